@@ -1,0 +1,3 @@
+"""gait_env: a Mini Cheetah in MuJoCo under convex MPC, with gait-transition choice as an RL task."""
+
+__version__ = "0.1.0"

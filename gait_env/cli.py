@@ -1,0 +1,67 @@
+"""The ``gait-env`` command line: one subcommand per module of :mod:`gait_env.commands`.
+
+Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
+``run(args) -> int``. Modules are imported only when their command runs, so that
+``gait-env run`` never pays for importing torch.
+
+Bad input (an unknown gait, a negative duration, a bad config file) ends with one
+line ``gait-env: error: ...`` on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from gait_env.config import ConfigError
+
+COMMANDS: dict[str, str] = {
+    "run": "Run one gait at a commanded velocity in MuJoCo; write summary.json and tracking.png.",
+    "bench": "Benchmark the MPC, the solvers and the closed loop; print a table and write JSON.",
+    "transition": "Run a gait transition at a chosen candidate phase; write transition.json and plots.",
+    "figures": "Reproduce the seed paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md.",
+    "train": "Train a PPO agent on a GaitTransition env with stable-baselines3.",
+    "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
+    "video": "Record a video of one episode under a policy.",
+}
+
+
+class UsageError(ValueError):
+    """Bad command-line input that argparse itself cannot catch."""
+
+
+def _module(name: str):
+    return importlib.import_module(f"gait_env.commands.{name}")
+
+
+def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser; ``commands`` limits which subcommands get their arguments."""
+    parser = argparse.ArgumentParser(prog="gait-env", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, help_text in COMMANDS.items():
+        command_parser = sub.add_parser(name, help=help_text, description=help_text)
+        if commands is None or name in commands:
+            _module(name).add_arguments(command_parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``gait-env`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    chosen = [a for a in argv if a in COMMANDS][:1]
+    parser = build_parser(chosen or [])
+    args = parser.parse_args(argv)
+    try:
+        return int(_module(args.command).run(args) or 0)
+    except (ConfigError, UsageError) as exc:
+        print(f"gait-env: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("gait-env: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

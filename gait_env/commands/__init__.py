@@ -1,0 +1,1 @@
+"""Subcommands of ``gait-env``; see :mod:`gait_env.cli`."""

@@ -1,0 +1,307 @@
+"""The locomotion controller: scheduler, footstep planner, convex MPC and leg control.
+
+Composed like Cheetah-Software's ConvexMPCLocomotion. Each leg-control tick
+(``leg_dt_s``, 500 Hz by default):
+
+1. every ``mpc_every_ticks`` ticks: advance the body reference, take the contact plan
+   from the scheduler, plan the footholds, and solve the MPC from the measured state;
+2. stance legs apply the MPC force of step 0 through the foot Jacobian,
+   tau = -J^T f + bias (f is the ground's force on the foot, world frame);
+3. swing legs follow a Bezier from lift-off to the foothold under Cartesian PD,
+   gains in the body frame, plus the leg's gravity and Coriolis torques (bias).
+
+The simulator's state serves as the state estimate. A failed QP is counted and
+the controller holds a safe command: the previous plan's next forces if there is
+one, else the body weight shared among the stance feet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gait_env.config import ConfigError, check_range
+from gait_env.footstep import FootstepConfig, plan_footholds
+from gait_env.gaits import Gait
+from gait_env.legs import NUM_LEGS
+from gait_env.mpc import GRAVITY_M_S2, STATE_DIM, ConvexMPC, MPCConfig, MPCSolution, SolveStatus
+from gait_env.reference import BodyReference, Command, ReferenceConfig
+from gait_env.robot import MiniCheetah
+from gait_env.scheduler import GaitScheduler
+from gait_env.swing import swing_reference
+
+
+@dataclass(frozen=True)
+class LegControlConfig:
+    """Gains of the leg controllers (Cheetah-Software's values by default).
+
+    Attributes:
+        swing_apex_m: swing-foot rise at mid-swing, m.
+        swing_kp: (3,) Cartesian stiffness in the body frame (x, y, z), N/m.
+        swing_kd: (3,) Cartesian damping in the body frame, N s/m.
+    """
+
+    swing_apex_m: float = 0.06
+    swing_kp: tuple[float, float, float] = (700.0, 700.0, 150.0)
+    swing_kd: tuple[float, float, float] = (7.0, 7.0, 7.0)
+
+    def __post_init__(self) -> None:
+        check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
+        for name in ("swing_kp", "swing_kd"):
+            for i, gain in enumerate(getattr(self, name)):
+                check_range(f"{name}[{i}]", gain, 0.0, 1e4)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Settings of the whole locomotion stack (``configs/controller.yaml`` overrides fields).
+
+    Attributes:
+        sim_dt_s: MuJoCo timestep, s.
+        leg_dt_s: leg-control period, s (a whole multiple of ``sim_dt_s``).
+        mpc: the MPC; ``mpc.dt_s`` must be a whole multiple of ``leg_dt_s``.
+        footstep: the footstep planner.
+        legs: the leg controllers.
+        reference: the body reference.
+        min_swing_fraction: at a gait switch, swings shorter than this fraction are skipped.
+    """
+
+    sim_dt_s: float = 0.002
+    leg_dt_s: float = 0.002
+    mpc: MPCConfig = field(default_factory=MPCConfig)
+    footstep: FootstepConfig = field(default_factory=FootstepConfig)
+    legs: LegControlConfig = field(default_factory=LegControlConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    min_swing_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_range("sim_dt_s", self.sim_dt_s, 1e-4, 0.01)
+        check_range("leg_dt_s", self.leg_dt_s, 1e-4, 0.01)
+        check_range("min_swing_fraction", self.min_swing_fraction, 0.0, 1.0)
+        for name, ratio in (
+            ("leg_dt_s / sim_dt_s", self.leg_dt_s / self.sim_dt_s),
+            ("mpc.dt_s / leg_dt_s", self.mpc.dt_s / self.leg_dt_s),
+        ):
+            if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+                raise ConfigError(f"{name} = {ratio:g} must be a whole number")
+
+    @property
+    def sim_substeps(self) -> int:
+        """MuJoCo steps per leg-control tick."""
+        return round(self.leg_dt_s / self.sim_dt_s)
+
+    @property
+    def mpc_every_ticks(self) -> int:
+        """Leg-control ticks per MPC step."""
+        return round(self.mpc.dt_s / self.leg_dt_s)
+
+
+@dataclass
+class ControllerStats:
+    """Counters of one run: MPC timing (ms per solve, build + solve) and failures."""
+
+    mpc_ms: list[float] = field(default_factory=list)
+    mpc_build_ms: list[float] = field(default_factory=list)
+    mpc_solve_ms: list[float] = field(default_factory=list)
+    mpc_failures: int = 0
+    mpc_solves: int = 0
+
+
+class LocomotionController:
+    """Drives a :class:`MiniCheetah` in a gait at a commanded velocity.
+
+    Args:
+        robot: the simulated robot (its state is the state estimate).
+        gait: the gait to start in.
+        config: settings.
+    """
+
+    def __init__(self, robot: MiniCheetah, gait: Gait, config: ControllerConfig | None = None) -> None:
+        self.robot = robot
+        self.config = config or ControllerConfig()
+        cfg = self.config
+        self.mass_kg = robot.total_mass()
+        self.hip_pos_body = robot.hip_pos_body()
+        self.torque_limits = robot.torque_limits()
+        self.scheduler = GaitScheduler(gait, 0.0, cfg.min_swing_fraction)
+        self._swing_kp = np.asarray(cfg.legs.swing_kp)
+        self._swing_kd = np.asarray(cfg.legs.swing_kd)
+        self.command = Command()
+        self.reset(gait)
+
+    # --- lifecycle ---------------------------------------------------------------
+    def reset(self, gait: Gait, phase: float = 0.0) -> None:
+        """Start from the robot's current state (call after resetting the robot)."""
+        robot, cfg = self.robot, self.config
+        self.nominal_height_m = robot.nominal_height()
+        # Height of a foot-sphere centre on the floor, read at the (standing) start.
+        self.ground_foot_z = float(np.mean(robot.feet_pos_world()[:, 2]))
+        # The lumped inertia is the whole robot's, at the current (standing) pose, from the MJCF.
+        self.inertia_body = robot.lumped_inertia_body()
+        self.mpc = ConvexMPC(self.mass_kg, self.inertia_body, cfg.mpc)
+        self.scheduler.reset(gait, phase)
+        self.reference = BodyReference(self.nominal_height_m, cfg.reference)
+        rpy = robot.base_rpy()
+        self.reference.reset(robot.base_pos_world(), rpy[2], robot.base_lin_vel_body()[:2], robot.base_ang_vel_world()[2])
+        self.stats = ControllerStats()
+        self.last_solution: MPCSolution | None = None
+        self.stance_forces = np.zeros((NUM_LEGS, 3))
+        self.footholds = robot.feet_pos_world().copy()
+        self.liftoff_pos = robot.feet_pos_world().copy()
+        self._stance = self.scheduler.contacts()
+        self._solution_age = 0
+        self._tick = 0
+        self.last_torques = np.zeros((NUM_LEGS, 3))
+        self._update_swing_timing()
+
+    def switch_gait(self, target: Gait, entry_phase: float, delay_s: float = 0.0) -> None:
+        """Switch to ``target`` entering it at ``entry_phase`` (see :meth:`GaitScheduler.switch`)."""
+        self.scheduler.switch(target, entry_phase, delay_s)
+        self._update_swing_timing()
+
+    def set_command(self, command: Command) -> None:
+        """Set the velocity command (the reference ramps to it)."""
+        self.command = command
+
+    # --- state -------------------------------------------------------------------
+    def measured_state(self) -> np.ndarray:
+        """(13,) MPC state from the simulator: rpy (yaw unwrapped), position, world angular and
+        linear velocity, and -g."""
+        robot = self.robot
+        x = np.empty(STATE_DIM)
+        rpy = robot.base_rpy()
+        x[0:2] = rpy[0:2]
+        x[2] = self.reference.unwrap_yaw(rpy[2])
+        x[3:6] = robot.base_pos_world()
+        x[6:9] = robot.base_ang_vel_world()
+        x[9:12] = robot.base_lin_vel_world()
+        x[12] = -GRAVITY_M_S2
+        return x
+
+    # --- the loop ----------------------------------------------------------------
+    def tick(self) -> None:
+        """One leg-control tick: maybe an MPC step, leg torques, and the simulation steps."""
+        robot = self.robot
+        robot.begin_step()
+        stance = self.scheduler.contacts()
+        changed = stance != self._stance
+        if changed.any():
+            lifted = changed & ~stance
+            self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
+            self._stance = stance
+            self._update_swing_timing()
+        if self._tick % self.config.mpc_every_ticks == 0:
+            self.mpc_step()
+            self._update_swing_timing()
+        tau = self.leg_torques(stance)
+        robot.apply_leg_torques(tau)
+        self.last_torques = tau
+        robot.end_step()
+        if self.config.sim_substeps > 1:
+            robot.step(self.config.sim_substeps - 1)
+        self.scheduler.advance(self.config.leg_dt_s)
+        self._tick += 1
+
+    def plan_horizon(
+        self, scheduler: GaitScheduler, horizon: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contact plan (h, 4), stance-foot positions (h, 4, 3) and footholds (4, 3).
+
+        A foot in stance now stays where it is until it lifts; every later stance is at the
+        planned foothold of the scheduler's next touchdown.
+        """
+        plan = scheduler.contact_plan(horizon, self.config.mpc.dt_s)
+        footholds = self.plan_footholds(scheduler)
+        lifted_before = np.logical_or.accumulate(~plan, axis=0)
+        feet = np.where(lifted_before[:, :, None], footholds[None], self.robot.feet_pos_world()[None])
+        return plan, feet, footholds
+
+    def plan_footholds(self, scheduler: GaitScheduler) -> np.ndarray:
+        """(4, 3) next touchdown point of each foot, world frame."""
+        robot, ref = self.robot, self.reference
+        stance = scheduler.contacts()
+        left = scheduler.time_left_in_mode_s()
+        swing_s = scheduler.gait.swing_duration_s
+        to_touchdown = np.where(stance, left + swing_s, left)
+        yaw = robot.base_rpy()[2]
+        return plan_footholds(
+            self.hip_pos_body,
+            robot.base_pos_world(),
+            yaw,
+            robot.base_lin_vel_world(),
+            ref.vel_world(),
+            ref.yaw_rate,
+            to_touchdown,
+            scheduler.next_stance_duration_s(),
+            self.ground_foot_z,
+            self.config.footstep,
+        )
+
+    def mpc_step(self) -> MPCSolution:
+        """Advance the reference by one MPC step and solve the MPC from the measured state."""
+        cfg = self.config.mpc
+        self.reference.update(cfg.dt_s, self.command, self.robot.base_pos_world())
+        x0 = self.measured_state()
+        x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
+        plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
+        solution = self.mpc.solve(x0, x_ref, feet, plan)
+        self._record(solution)
+        return solution
+
+    def _update_swing_timing(self) -> None:
+        """Cache each swing's start and end times (they change only at mode changes and
+        switches), so that a tick needs no scheduler query for them."""
+        sched = self.scheduler
+        self._swing_start_s = sched.time_s - sched.time_in_mode_s()
+        self._swing_end_s = sched.time_s + sched.time_left_in_mode_s()
+
+    def _record(self, solution: MPCSolution) -> None:
+        stats = self.stats
+        stats.mpc_solves += 1
+        stats.mpc_build_ms.append(solution.build_ms)
+        stats.mpc_solve_ms.append(solution.solve_ms)
+        stats.mpc_ms.append(solution.build_ms + solution.solve_ms)
+        if solution.status is SolveStatus.FAILED:
+            stats.mpc_failures += 1
+            self.stance_forces = self._safe_forces()
+            self._solution_age += 1
+        else:
+            self.last_solution = solution
+            self._solution_age = 0
+            self.stance_forces = solution.first_forces.copy()
+
+    def _safe_forces(self) -> np.ndarray:
+        """(4, 3) forces to hold after a failed solve."""
+        previous = self.last_solution
+        step = self._solution_age + 1
+        if previous is not None and step < len(previous.forces):
+            return previous.forces[step].copy()
+        forces = np.zeros((NUM_LEGS, 3))
+        stance = self.scheduler.contacts()
+        if stance.any():
+            forces[stance, 2] = self.mass_kg * GRAVITY_M_S2 / stance.sum()
+        return forces
+
+    def leg_torques(self, stance: np.ndarray) -> np.ndarray:
+        """(4, 3) joint torques, N m: MPC forces for stance legs, swing PD for the others."""
+        robot, cfg = self.robot, self.config.legs
+        feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
+        # Foot force to command, world frame: minus the ground's force on a stance foot.
+        force = -self.stance_forces
+        swing = ~stance
+        if swing.any():
+            rot = robot.base_rot_world()
+            force = force.copy()
+            start, end = self._swing_start_s[swing], self._swing_end_s[swing]
+            duration = end - start
+            progress = (self.scheduler.time_s - start) / np.maximum(duration, 1e-9)
+            pos_des, vel_des = swing_reference(
+                self.liftoff_pos[swing], self.footholds[swing], cfg.swing_apex_m, progress, duration
+            )
+            # PD gains act along the body axes.
+            pos_err = (pos_des - feet_pos[swing]) @ rot
+            vel_err = (vel_des - feet_vel[swing]) @ rot
+            force[swing] = (pos_err * self._swing_kp + vel_err * self._swing_kd) @ rot.T
+        tau = robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked)
+        return tau + robot.leg_bias_torques()

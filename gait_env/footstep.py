@@ -1,0 +1,93 @@
+"""Footstep planner (seed eq. 1 to 4, after Kim et al. 2019).
+
+    r_i = p_shoulder,i + p_symmetry + p_centrifugal                          (1)
+    p_shoulder,i = p + R_z(psi) l_i        (the hip, where it will be at touchdown)  (2)
+    p_symmetry = (t_stance / 2) v + k (v - v_cmd)           (Raibert heuristic)  (3)
+    p_centrifugal = 1/2 sqrt(h / g) v x w_cmd                                 (4)
+
+All vectors are in the world frame, m and m/s. The symmetry and centrifugal
+terms are clipped to a reachable range around the hip.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gait_env.config import check_range
+
+GRAVITY_M_S2 = 9.81
+
+
+@dataclass(frozen=True)
+class FootstepConfig:
+    """Settings of the footstep planner.
+
+    Attributes:
+        raibert_gain: k of eq. 3, s.
+        max_offset_m: the horizontal offset of a foothold from its hip is clipped to +- this, m.
+        use_centrifugal: include eq. 4.
+    """
+
+    raibert_gain: float = 0.03
+    max_offset_m: float = 0.2
+    use_centrifugal: bool = True
+
+    def __post_init__(self) -> None:
+        check_range("raibert_gain", self.raibert_gain, 0.0, 1.0)
+        check_range("max_offset_m", self.max_offset_m, 0.0, 0.4)
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    """(3, 3) rotation about z by ``yaw`` rad (body to world for a yawed body)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def plan_footholds(
+    hip_pos_body: np.ndarray,
+    base_pos_world: np.ndarray,
+    yaw: float,
+    base_vel_world: np.ndarray,
+    vel_cmd_world: np.ndarray,
+    yaw_rate_cmd: float,
+    time_to_touchdown_s: np.ndarray,
+    stance_duration_s: np.ndarray,
+    ground_height_m: float,
+    config: FootstepConfig,
+) -> np.ndarray:
+    """Planned touchdown point of each foot, world frame, m: shape (4, 3).
+
+    Args:
+        hip_pos_body: (4, 3) hip (ab/ad joint) positions in the body frame, m.
+        base_pos_world: (3,) body position now, m.
+        yaw: body yaw now, rad.
+        base_vel_world: (3,) body velocity now, m/s.
+        vel_cmd_world: (3,) commanded body velocity, m/s.
+        yaw_rate_cmd: commanded yaw rate, rad/s.
+        time_to_touchdown_s: (4,) time until each foot lands, s (0 for a foot in stance).
+        stance_duration_s: (4,) stance time of each foot's coming stance, s.
+        ground_height_m: z of the footholds (the foot-centre height on flat ground), m.
+        config: planner settings.
+    """
+    time_to_touchdown_s = np.where(np.isfinite(time_to_touchdown_s), time_to_touchdown_s, 0.0)
+    vel_xy = np.array([base_vel_world[0], base_vel_world[1], 0.0])
+    cmd_xy = np.array([vel_cmd_world[0], vel_cmd_world[1], 0.0])
+    # Where each hip will be at touchdown, the body moving and turning with the command (eq. 2).
+    yaw_td = yaw + yaw_rate_cmd * time_to_touchdown_s  # (4,)
+    c, s = np.cos(yaw_td), np.sin(yaw_td)
+    hips = np.asarray(hip_pos_body)
+    hip_world = np.empty_like(hips)
+    hip_world[:, 0] = c * hips[:, 0] - s * hips[:, 1]
+    hip_world[:, 1] = s * hips[:, 0] + c * hips[:, 1]
+    hip_world[:, 2] = hips[:, 2]
+    hip_world += base_pos_world + time_to_touchdown_s[:, None] * cmd_xy
+    # Raibert symmetry term (eq. 3) and centrifugal term (eq. 4).
+    offset = 0.5 * stance_duration_s[:, None] * vel_xy + config.raibert_gain * (vel_xy - cmd_xy)
+    if config.use_centrifugal:
+        height = max(float(base_pos_world[2]), 0.05)
+        offset += 0.5 * np.sqrt(height / GRAVITY_M_S2) * np.cross(vel_xy, [0.0, 0.0, yaw_rate_cmd])
+    footholds = hip_world + np.clip(offset, -config.max_offset_m, config.max_offset_m)
+    footholds[:, 2] = ground_height_m
+    return footholds

@@ -1,0 +1,119 @@
+"""Gaits as data (seed II-A): a period, and per leg a phase offset and a duty factor.
+
+A leg is in stance while its own progress ``(phase - offset) mod 1`` is below its
+duty factor, and in swing for the rest of the period. ``phase`` is the gait clock
+in [0, 1). The library of named gaits is ``configs/gaits.yaml``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+from gait_env.config import PACKAGE_CONFIG_DIR, ConfigError, check_range, from_dict, read_yaml
+from gait_env.legs import LEG_NAMES, NUM_LEGS
+
+GAIT_LIBRARY_FILE = PACKAGE_CONFIG_DIR / "gaits.yaml"
+
+
+@dataclass(frozen=True)
+class Gait:
+    """One periodic gait.
+
+    Attributes:
+        name: library name, e.g. ``"trot"``.
+        period_s: duration of one gait cycle, s.
+        offsets: (4,) phase in [0, 1) at which each leg's stance starts (leg order FR, FL, HR, HL).
+        duty: (4,) stance fraction of each leg, in (0, 1]; 1 means always in stance.
+    """
+
+    name: str
+    period_s: float
+    offsets: tuple[float, float, float, float]
+    duty: tuple[float, float, float, float]
+
+    def __post_init__(self) -> None:
+        check_range(f"{self.name}.period_s", self.period_s, 0.05, 5.0)
+        for leg, offset, duty in zip(LEG_NAMES, self.offsets, self.duty, strict=True):
+            check_range(f"{self.name}.offsets[{leg}]", offset, 0.0, 1.0)
+            check_range(f"{self.name}.duty[{leg}]", duty, 0.05, 1.0)
+
+    @property
+    def offsets_array(self) -> np.ndarray:
+        """(4,) phase offsets."""
+        return np.asarray(self.offsets, dtype=float)
+
+    @property
+    def duty_array(self) -> np.ndarray:
+        """(4,) duty factors."""
+        return np.asarray(self.duty, dtype=float)
+
+    @property
+    def stance_duration_s(self) -> np.ndarray:
+        """(4,) stance time of each leg per cycle, s."""
+        return self.duty_array * self.period_s
+
+    @property
+    def swing_duration_s(self) -> np.ndarray:
+        """(4,) swing time of each leg per cycle, s (0 for a leg always in stance)."""
+        return (1.0 - self.duty_array) * self.period_s
+
+    def leg_progress(self, phase: float | np.ndarray) -> np.ndarray:
+        """Each leg's progress through its own cycle, in [0, 1): shape (..., 4)."""
+        phase = np.asarray(phase, dtype=float)[..., None]
+        return np.mod(phase - self.offsets_array, 1.0)
+
+    def contacts(self, phase: float | np.ndarray) -> np.ndarray:
+        """Planned stance of each leg at ``phase``: bool, shape (..., 4)."""
+        return self.leg_progress(phase) < self.duty_array
+
+    def distinct_offsets(self) -> tuple[float, ...]:
+        """The distinct phase offsets of this gait, sorted (the seed code's candidates)."""
+        return tuple(sorted({round(o, 9) for o in self.offsets}))
+
+    def with_period(self, period_s: float) -> Gait:
+        """The same gait at another period."""
+        return Gait(self.name, period_s, self.offsets, self.duty)
+
+
+@dataclass(frozen=True)
+class _GaitEntry:
+    period_s: float
+    offsets: tuple[float, float, float, float]
+    duty: float | tuple[float, float, float, float]
+
+
+def load_gait_library(path: str | Path = GAIT_LIBRARY_FILE) -> dict[str, Gait]:
+    """All gaits of a YAML library file, by name."""
+    raw = read_yaml(path)
+    library = {}
+    for name, values in raw.items():
+        if not isinstance(values, dict):
+            raise ConfigError(f"{path}: gait '{name}' must be a mapping")
+        try:
+            entry = from_dict(_GaitEntry, values)
+            duty = entry.duty if isinstance(entry.duty, tuple) else (entry.duty,) * NUM_LEGS
+            library[name] = Gait(name, entry.period_s, entry.offsets, duty)
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: gait '{name}': {exc}") from None
+    return library
+
+
+@cache
+def default_library() -> dict[str, Gait]:
+    """The packaged gait library (read once)."""
+    return load_gait_library()
+
+
+def get_gait(name: str, library: dict[str, Gait] | None = None) -> Gait:
+    """The gait called ``name``; an unknown name is a ConfigError listing the known ones."""
+    library = default_library() if library is None else library
+    try:
+        return library[name]
+    except KeyError:
+        raise ConfigError(
+            f"unknown gait '{name}'; known gaits: {', '.join(sorted(library))}"
+        ) from None

@@ -1,0 +1,124 @@
+"""Commands and the body reference the MPC tracks.
+
+The command is a body-frame forward and lateral speed and a yaw rate. The
+reference starts at the measured state and ramps to the command with bounded
+accelerations; its desired position integrates the reference velocity and is
+kept within ``max_position_error_m`` of the measured one, so that a push or a
+slip does not wind up a large position error.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gait_env.config import check_range
+from gait_env.mpc import GRAVITY_M_S2, STATE_DIM
+
+
+@dataclass(frozen=True)
+class Command:
+    """A velocity command.
+
+    Attributes:
+        vx: forward speed, body (yaw) frame, m/s.
+        vy: lateral speed, body (yaw) frame, m/s (positive to the left).
+        yaw_rate: rad/s (positive counter-clockwise seen from above).
+    """
+
+    vx: float = 0.0
+    vy: float = 0.0
+    yaw_rate: float = 0.0
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    """Settings of the body reference.
+
+    Attributes:
+        max_accel_m_s2: largest change of the reference speed, m/s^2.
+        max_yaw_accel_rad_s2: largest change of the reference yaw rate, rad/s^2.
+        max_position_error_m: the desired xy position stays within this of the measured one, m.
+    """
+
+    max_accel_m_s2: float = 2.0
+    max_yaw_accel_rad_s2: float = 4.0
+    max_position_error_m: float = 0.1
+
+    def __post_init__(self) -> None:
+        check_range("max_accel_m_s2", self.max_accel_m_s2, 0.01, 100.0)
+        check_range("max_yaw_accel_rad_s2", self.max_yaw_accel_rad_s2, 0.01, 100.0)
+        check_range("max_position_error_m", self.max_position_error_m, 0.0, 10.0)
+
+
+def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
+    """Angle(s) wrapped to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class BodyReference:
+    """The reference trajectory of the lumped body over the MPC horizon.
+
+    Args:
+        nominal_height_m: body height to hold, m.
+        config: ramp limits.
+    """
+
+    def __init__(self, nominal_height_m: float, config: ReferenceConfig) -> None:
+        self.nominal_height_m = nominal_height_m
+        self.config = config
+        self.vel_body = np.zeros(2)
+        self.yaw_rate = 0.0
+        self.yaw = 0.0
+        self.pos_xy = np.zeros(2)
+
+    def reset(self, pos_world: np.ndarray, yaw: float, vel_body_xy: np.ndarray, yaw_rate: float) -> None:
+        """Start the reference at the measured state."""
+        self.pos_xy = np.array(pos_world[:2], dtype=float)
+        self.yaw = float(yaw)
+        self.vel_body = np.array(vel_body_xy[:2], dtype=float)
+        self.yaw_rate = float(yaw_rate)
+
+    def unwrap_yaw(self, measured_yaw: float) -> float:
+        """The measured yaw on the branch nearest the reference yaw (the MPC needs no jumps)."""
+        return self.yaw + float(wrap_angle(measured_yaw - self.yaw))
+
+    def update(self, dt_s: float, command: Command, measured_pos_world: np.ndarray) -> None:
+        """Ramp toward ``command`` and integrate the desired pose over ``dt_s``."""
+        target = np.array([command.vx, command.vy])
+        step = self.config.max_accel_m_s2 * dt_s
+        self.vel_body += np.clip(target - self.vel_body, -step, step)
+        yaw_step = self.config.max_yaw_accel_rad_s2 * dt_s
+        self.yaw_rate += float(np.clip(command.yaw_rate - self.yaw_rate, -yaw_step, yaw_step))
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        self.pos_xy += dt_s * np.array([c * self.vel_body[0] - s * self.vel_body[1], s * self.vel_body[0] + c * self.vel_body[1]])
+        self.yaw += self.yaw_rate * dt_s
+        limit = self.config.max_position_error_m
+        measured = np.asarray(measured_pos_world[:2])
+        self.pos_xy = measured + np.clip(self.pos_xy - measured, -limit, limit)
+
+    def vel_world(self) -> np.ndarray:
+        """(3,) reference velocity now, world frame, m/s."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        vx, vy = self.vel_body
+        return np.array([c * vx - s * vy, s * vx + c * vy, 0.0])
+
+    def trajectory(self, horizon: int, dt_s: float) -> np.ndarray:
+        """(horizon, 13) reference states x_1 .. x_h (roll = pitch = 0, height nominal)."""
+        k = np.arange(1, horizon + 1) * dt_s
+        yaw = self.yaw + self.yaw_rate * k
+        c, s = np.cos(yaw), np.sin(yaw)
+        vx, vy = self.vel_body
+        vel_x, vel_y = c * vx - s * vy, s * vx + c * vy
+        ref = np.zeros((horizon, STATE_DIM))
+        ref[:, 2] = yaw
+        # Position: integrate the (rotating) velocity with the same Euler rule as the MPC.
+        ref[:, 3] = self.pos_xy[0] + np.cumsum(np.concatenate([[np.cos(self.yaw) * vx - np.sin(self.yaw) * vy], vel_x[:-1]])) * dt_s
+        ref[:, 4] = self.pos_xy[1] + np.cumsum(np.concatenate([[np.sin(self.yaw) * vx + np.cos(self.yaw) * vy], vel_y[:-1]])) * dt_s
+        ref[:, 5] = self.nominal_height_m
+        ref[:, 8] = self.yaw_rate
+        ref[:, 9] = vel_x
+        ref[:, 10] = vel_y
+        ref[:, 12] = -GRAVITY_M_S2
+        return ref

@@ -1,0 +1,227 @@
+"""Phase-based gait scheduler (seed II-A), with switches between gaits.
+
+The scheduler runs a gait clock and answers, for every leg, whether it is in
+stance now, how long it has been in its current mode (stance or swing), how long
+that mode has left, and the contact plan over an MPC horizon.
+
+A switch to a target gait enters it at a chosen phase. It never makes a foot
+teleport or skip a swing half done:
+
+- a leg in swing at the switch finishes its own swing first (it is held in swing
+  until its planned touchdown), then follows the target gait (which may keep it in
+  the air until the target's own touchdown);
+- a leg in stance that the target gait puts in swing lifts off, unless the swing
+  left is shorter than ``min_swing_fraction`` of the target's swing time: then it
+  stays down for that swing and follows the target gait from its next stance.
+
+A switch may be immediate or scheduled at a later time; the contact plan follows
+the current gait until the switch and the target gait after it.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gait_env.gaits import Gait
+from gait_env.legs import NUM_LEGS
+
+_NEVER = -np.inf
+
+
+@dataclass
+class _Clock:
+    """One gait running from ``start_s`` with phase ``phase_at_start``, plus per-leg holds."""
+
+    gait: Gait
+    start_s: float
+    phase_at_start: float
+    swing_hold_until_s: np.ndarray = field(default_factory=lambda: np.full(NUM_LEGS, _NEVER))
+    stance_hold_until_s: np.ndarray = field(default_factory=lambda: np.full(NUM_LEGS, _NEVER))
+
+    def __post_init__(self) -> None:
+        self._offsets = self.gait.offsets_array
+        self._duty = self.gait.duty_array
+
+    def contacts_now(self, time_s: float) -> np.ndarray:
+        """(4,) bool planned stance at one time: the per-tick fast path of :meth:`contacts`."""
+        phase = (self.phase_at_start + (time_s - self.start_s) / self.gait.period_s) % 1.0
+        stance = (phase - self._offsets) % 1.0 < self._duty
+        stance &= self.swing_hold_until_s <= time_s
+        stance |= self.stance_hold_until_s > time_s
+        return stance
+
+    def phase(self, time_s: float | np.ndarray) -> np.ndarray:
+        return np.mod(self.phase_at_start + (np.asarray(time_s) - self.start_s) / self.gait.period_s, 1.0)
+
+    def contacts(self, time_s: float | np.ndarray) -> np.ndarray:
+        """(..., 4) bool planned stance at absolute time(s) ``time_s``."""
+        time_s = np.asarray(time_s, dtype=float)
+        stance = self.gait.contacts(self.phase(time_s))
+        t = time_s[..., None]
+        stance = np.where(t < self.swing_hold_until_s, False, stance)
+        return np.where(t < self.stance_hold_until_s, True, stance)
+
+    def _gait_next_change_s(self, leg: int, time_s: float) -> float:
+        """Absolute time of the gait's own next stance/swing change of ``leg`` after ``time_s``."""
+        duty = self.gait.duty[leg]
+        if duty >= 1.0:
+            return np.inf
+        progress = (self.phase(time_s) - self.gait.offsets[leg]) % 1.0
+        left = (duty - progress) if progress < duty else (1.0 - progress)
+        return time_s + left * self.gait.period_s
+
+    def next_change_s(self, leg: int, time_s: float) -> float:
+        """Absolute time at which ``leg`` next changes mode after ``time_s``, holds included."""
+        for hold in (self.swing_hold_until_s[leg], self.stance_hold_until_s[leg]):
+            if time_s < hold:
+                stance_during = bool(self.contacts(time_s)[leg])
+                if bool(self.contacts(hold)[leg]) != stance_during:
+                    return float(hold)
+                return self._gait_next_change_s(leg, float(hold))
+        return self._gait_next_change_s(leg, time_s)
+
+
+class GaitScheduler:
+    """Gait clock with switches. Time is the scheduler's own, in s, from 0 at reset.
+
+    Args:
+        gait: the gait to start in.
+        phase: its starting phase in [0, 1).
+        min_swing_fraction: at a switch, a swing shorter than this fraction of the
+            target gait's swing time is skipped (the leg stays in stance).
+    """
+
+    def __init__(self, gait: Gait, phase: float = 0.0, min_swing_fraction: float = 0.5) -> None:
+        self.min_swing_fraction = min_swing_fraction
+        self.reset(gait, phase)
+
+    def reset(self, gait: Gait, phase: float = 0.0) -> None:
+        """Start over at time 0 in ``gait`` at ``phase``."""
+        self.time_s = 0.0
+        self._clocks = [_Clock(gait, 0.0, phase % 1.0)]
+        self._stance = self._clocks[0].contacts(0.0).copy()
+        self._mode_start_s = np.zeros(NUM_LEGS)
+
+    # --- queries -----------------------------------------------------------------
+    @property
+    def gait(self) -> Gait:
+        """The gait in force now."""
+        return self._clock_at(self.time_s).gait
+
+    @property
+    def phase(self) -> float:
+        """Phase of the gait in force now, in [0, 1)."""
+        return float(self._clock_at(self.time_s).phase(self.time_s))
+
+    @property
+    def pending_switch_s(self) -> float | None:
+        """Absolute time of a scheduled switch not yet reached, if any."""
+        last = self._clocks[-1]
+        return last.start_s if last.start_s > self.time_s else None
+
+    def contacts(self) -> np.ndarray:
+        """(4,) bool: planned stance of each leg now."""
+        return self._stance.copy()
+
+    def contacts_at(self, times_s: np.ndarray) -> np.ndarray:
+        """(n, 4) bool: planned stance at absolute times ``times_s`` (n,), switches included."""
+        times_s = np.asarray(times_s, dtype=float)
+        out = np.empty((times_s.size, NUM_LEGS), dtype=bool)
+        bounds = [c.start_s for c in self._clocks[1:]] + [np.inf]
+        lower = -np.inf
+        for clock, upper in zip(self._clocks, bounds, strict=True):
+            mask = (times_s >= lower) & (times_s < upper)
+            if mask.any():
+                out[mask] = clock.contacts(times_s[mask])
+            lower = upper
+        return out
+
+    def contact_plan(self, horizon: int, dt_s: float) -> np.ndarray:
+        """(horizon, 4) bool: stance of each leg over MPC steps k = 0..horizon-1.
+
+        Step k covers [t + k dt, t + (k + 1) dt) and is sampled at its midpoint.
+        """
+        return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
+
+    def time_in_mode_s(self) -> np.ndarray:
+        """(4,) time since each leg entered its current mode (stance or swing), s."""
+        return self.time_s - self._mode_start_s
+
+    def time_left_in_mode_s(self) -> np.ndarray:
+        """(4,) time until each leg next changes mode, s (inf for a leg that never lifts)."""
+        return np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
+
+    def swing_progress(self) -> np.ndarray:
+        """(4,) fraction of the current swing done, in [0, 1]; 0 for legs in stance."""
+        elapsed = self.time_in_mode_s()
+        total = elapsed + self.time_left_in_mode_s()
+        progress = np.where(np.isfinite(total) & (total > 0), elapsed / np.maximum(total, 1e-9), 0.0)
+        return np.where(self._stance, 0.0, np.clip(progress, 0.0, 1.0))
+
+    def next_stance_duration_s(self) -> np.ndarray:
+        """(4,) stance time each leg will get at its next touchdown, s (for the footstep planner)."""
+        return self._clocks[-1].gait.stance_duration_s
+
+    # --- changes -----------------------------------------------------------------
+    def advance(self, dt_s: float) -> None:
+        """Move the clock on by ``dt_s`` seconds."""
+        self.time_s += dt_s
+        while len(self._clocks) > 1 and self._clocks[1].start_s <= self.time_s:
+            self._clocks.pop(0)
+        stance = self._clocks[0].contacts_now(self.time_s)
+        changed = stance != self._stance
+        self._mode_start_s[changed] = self.time_s
+        self._stance = stance
+
+    def switch(self, target: Gait, entry_phase: float, delay_s: float = 0.0) -> None:
+        """Switch to ``target`` entering it at ``entry_phase``, now or after ``delay_s``.
+
+        A later call replaces a switch that has not happened yet.
+        """
+        if delay_s < 0.0:
+            raise ValueError(f"delay_s must be >= 0, got {delay_s}")
+        switch_s = self.time_s + delay_s
+        self._clocks = [c for c in self._clocks if c.start_s <= self.time_s]
+        before = self._clocks[-1]
+        after = _Clock(target, switch_s, entry_phase % 1.0)
+        stance_before = before.contacts(switch_s)
+        stance_after = after.contacts(switch_s)
+        min_swing_s = self.min_swing_fraction * target.swing_duration_s
+        for leg in range(NUM_LEGS):
+            if not stance_before[leg]:
+                after.swing_hold_until_s[leg] = before.next_change_s(leg, switch_s)
+            elif not stance_after[leg]:
+                touchdown_s = after.next_change_s(leg, switch_s)
+                if touchdown_s - switch_s < min_swing_s[leg]:
+                    after.stance_hold_until_s[leg] = touchdown_s
+        if delay_s == 0.0:
+            self._clocks = [after]
+        else:
+            self._clocks.append(after)
+
+    def copy(self) -> GaitScheduler:
+        """An independent copy (for evaluating candidate switches)."""
+        return copy.deepcopy(self)
+
+    # --- internals ---------------------------------------------------------------
+    def _clock_at(self, time_s: float) -> _Clock:
+        current = self._clocks[0]
+        for clock in self._clocks[1:]:
+            if clock.start_s <= time_s:
+                current = clock
+        return current
+
+    def _next_change_s(self, leg: int, time_s: float) -> float:
+        """Next mode change of ``leg``, following a pending switch if it comes first."""
+        clock = self._clock_at(time_s)
+        change_s = clock.next_change_s(leg, time_s)
+        pending = self._clocks[-1]
+        if pending is not clock and pending.start_s <= change_s:
+            stance_now = bool(clock.contacts(time_s)[leg])
+            if bool(pending.contacts(pending.start_s)[leg]) != stance_now:
+                return pending.start_s
+            return pending.next_change_s(leg, pending.start_s)
+        return change_s
