@@ -40,11 +40,13 @@ class LegControlConfig:
         swing_apex_m: swing-foot rise at mid-swing, m.
         swing_kp: (3,) Cartesian stiffness in the body frame (x, y, z), N/m.
         swing_kd: (3,) Cartesian damping in the body frame, N s/m.
+        swing_feedforward: add the inverse-dynamics torques of the swing trajectory's acceleration.
     """
 
     swing_apex_m: float = 0.06
     swing_kp: tuple[float, float, float] = (700.0, 700.0, 150.0)
     swing_kd: tuple[float, float, float] = (7.0, 7.0, 7.0)
+    swing_feedforward: bool = False
 
     def __post_init__(self) -> None:
         check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
@@ -290,18 +292,25 @@ class LocomotionController:
         # Foot force to command, world frame: minus the ground's force on a stance foot.
         force = -self.stance_forces
         swing = ~stance
-        if swing.any():
-            rot = robot.base_rot_world()
-            force = force.copy()
-            start, end = self._swing_start_s[swing], self._swing_end_s[swing]
-            duration = end - start
-            progress = (self.scheduler.time_s - start) / np.maximum(duration, 1e-9)
-            pos_des, vel_des = swing_reference(
-                self.liftoff_pos[swing], self.footholds[swing], cfg.swing_apex_m, progress, duration
-            )
-            # PD gains act along the body axes.
-            pos_err = (pos_des - feet_pos[swing]) @ rot
-            vel_err = (vel_des - feet_vel[swing]) @ rot
-            force[swing] = (pos_err * self._swing_kp + vel_err * self._swing_kd) @ rot.T
-        tau = robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked)
-        return tau + robot.leg_bias_torques()
+        if not swing.any():
+            return robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
+        rot = robot.base_rot_world()
+        force = force.copy()
+        start, end = self._swing_start_s[swing], self._swing_end_s[swing]
+        duration = end - start
+        progress = (self.scheduler.time_s - start) / np.maximum(duration, 1e-9)
+        pos_des, vel_des, acc_des = swing_reference(
+            self.liftoff_pos[swing], self.footholds[swing], cfg.swing_apex_m, progress, duration
+        )
+        # Cartesian PD, gains along the body axes.
+        pos_err = (pos_des - feet_pos[swing]) @ rot
+        vel_err = (vel_des - feet_vel[swing]) @ rot
+        force[swing] = (pos_err * self._swing_kp + vel_err * self._swing_kd) @ rot.T
+        tau = robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
+        # Feed-forward of the swing legs: M_leg J^-1 a_des, the torques that give the leg the
+        # trajectory's acceleration (so that the PD only corrects errors).
+        if cfg.swing_feedforward:
+            jac = robot.leg_jacobians()[swing]
+            qdd = np.linalg.solve(jac, acc_des[:, :, None])
+            tau[swing] += (robot.leg_mass_matrices()[swing] @ qdd)[:, :, 0]
+        return tau

@@ -3,10 +3,14 @@
     r_i = p_shoulder,i + p_symmetry + p_centrifugal                          (1)
     p_shoulder,i = p + R_z(psi) l_i        (the hip, where it will be at touchdown)  (2)
     p_symmetry = (t_stance / 2) v + k (v - v_cmd)           (Raibert heuristic)  (3)
-    p_centrifugal = 1/2 sqrt(h / g) v x w_cmd                                 (4)
+    p_centrifugal = 1/2 (h / g) v x w_cmd                                     (4)
 
 All vectors are in the world frame, m and m/s. The symmetry and centrifugal
 terms are clipped to a reachable range around the hip.
+
+Eq. 4 is used as Cheetah-Software computes it, with h / g. The seed paper prints
+sqrt(h / g), which is not a length (s m/s^2 = m/s): with it the offset is six
+times larger at h = 0.29 m and a 0.5 m/s trot turning at 1 rad/s falls.
 """
 
 from __future__ import annotations
@@ -87,7 +91,7 @@ def plan_footholds(
     offset = 0.5 * stance_duration_s[:, None] * vel_xy + config.raibert_gain * (vel_xy - cmd_xy)
     if config.use_centrifugal:
         height = max(float(base_pos_world[2]), 0.05)
-        offset += 0.5 * np.sqrt(height / GRAVITY_M_S2) * np.cross(vel_xy, [0.0, 0.0, yaw_rate_cmd])
+        offset += 0.5 * (height / GRAVITY_M_S2) * np.cross(vel_xy, [0.0, 0.0, yaw_rate_cmd])
     footholds = hip_world + np.clip(offset, -config.max_offset_m, config.max_offset_m)
     footholds[:, 2] = ground_height_m
     return footholds

@@ -110,6 +110,9 @@ class MiniCheetah:
         self._is_ground_geom = m.geom_bodyid == 0
         self._geom_foot_index = np.full(m.ngeom, -1)
         self._geom_foot_index[self._foot_geoms] = np.arange(NUM_LEGS)
+        self._full_mass = np.zeros((m.nv, m.nv))
+        leg_dofs = _BASE_DOF + NUM_LEG_JOINTS * np.arange(NUM_LEGS)[:, None] + np.arange(NUM_LEG_JOINTS)
+        self._leg_mass_index = (leg_dofs[:, :, None], leg_dofs[:, None, :])
         # Preallocated buffers for the foot Jacobians, (4, 3, nv) each full translational Jacobian.
         self._jacp = np.zeros((NUM_LEGS, 3, m.nv))
         legs = np.arange(NUM_LEGS)
@@ -235,9 +238,21 @@ class MiniCheetah:
         jac = self._jacp.reshape(NUM_LEGS * 3, -1)
         return self.data.site_xpos[self._foot_sites], (jac @ self.data.qvel).reshape(NUM_LEGS, 3), jac
 
+    def leg_jacobians(self) -> np.ndarray:
+        """(4, 3, 3) per-leg foot Jacobians of the last :meth:`leg_kinematics` call (no new evaluation)."""
+        return self._jacp[self._leg_jac_index]
+
     def leg_generalized_torques(self, jac_stacked_force: np.ndarray) -> np.ndarray:
         """The (4, 3) leg-dof part of a generalized force vector (nv,)."""
         return jac_stacked_force[self._dof_legs].reshape(NUM_LEGS, NUM_LEG_JOINTS)
+
+    def leg_mass_matrices(self) -> np.ndarray:
+        """(4, 3, 3) joint-space mass matrix block of each leg (rotor armature included), kg m^2.
+
+        From the sparse inertia that mj_step1 / mj_forward computed for the current pose.
+        """
+        mujoco.mj_fullM(self.model, self.data, self._full_mass)
+        return self._full_mass[self._leg_mass_index]
 
     def hip_pos_body(self) -> np.ndarray:
         """Ab/ad joint anchors in the trunk frame, (4, 3) m, read from the model."""

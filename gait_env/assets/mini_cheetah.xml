@@ -35,7 +35,7 @@
       <geom group="1" rgba="0.25 0.25 0.3 1"/>
     </default>
     <default class="foot">
-      <geom type="sphere" size="0.019" friction="0.8 0.005 0.0001" condim="3"
+      <geom type="sphere" size="0.019" friction="0.8 0.005 0.0001" condim="3" solref="0.005 1"
             conaffinity="1" group="2" rgba="0.1 0.1 0.1 1"/>
     </default>
   </default>

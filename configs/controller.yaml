@@ -1,0 +1,31 @@
+# Example override of the locomotion controller's settings (gait_env.controller.ControllerConfig).
+#
+#   gait-env run --gait trot --speed 1.0 --config configs/controller.yaml
+#
+# Every key is optional: a key left out keeps its default from the code. The values below ARE
+# the defaults (tests/test_cli_run.py checks that), so this file changes nothing until you edit
+# it. An unknown key or an out-of-range value is an error naming the key and this file. Each run
+# writes its fully resolved settings to <out>/config.yaml.
+
+mpc:
+  horizon_steps: 10        # MPC steps over the horizon (10 x 0.026 s = one 0.26 s gait period)
+  dt_s: 0.026              # length of one MPC step, s; a whole multiple of leg_dt_s (0.002 s)
+  mu: 0.4                  # friction coefficient of the friction pyramid
+  fz_max_n: 120.0          # largest normal force of one foot, N
+  # Diagonal of Q, order: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz.
+  state_weights: [0.25, 0.25, 10.0, 2.0, 2.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1]
+  force_weight: 4.0e-05    # alpha of R = alpha I, 1/N^2
+  solver: piqp             # piqp, daqp, proxqp, clarabel, quadprog or osqp (qpsolvers names)
+
+footstep:
+  raibert_gain: 0.03       # k of the Raibert heuristic, s: foothold += k (v - v_cmd)
+  max_offset_m: 0.2        # foothold offset from the hip clipped to +- this, m
+  use_centrifugal: true    # add the centrifugal term of the footstep planner (eq. 4)
+
+legs:
+  swing_apex_m: 0.06       # swing-foot rise at mid-swing, m
+  swing_kp: [700.0, 700.0, 150.0]   # swing Cartesian stiffness, body x y z, N/m
+  swing_kd: [7.0, 7.0, 7.0]         # swing Cartesian damping, body x y z, N s/m
+
+reference:
+  max_accel_m_s2: 2.0      # ramp of the reference speed toward the command, m/s^2

@@ -1,0 +1,143 @@
+"""``gait-env run``: one gait at a commanded velocity in MuJoCo.
+
+Writes ``summary.json``, ``config.yaml`` (the resolved controller config) and
+``tracking.png`` to the output directory, and prints the summary. Every input is
+checked before the directory is created.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from gait_env.config import ConfigError, load, write_resolved
+from gait_env.controller import ControllerConfig
+from gait_env.reference import Command
+from gait_env.simulation import RunSpec, run_closed_loop
+
+HELP = "Run one gait at a commanded velocity in MuJoCo; write summary.json and tracking.png."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options."""
+    parser.add_argument("--gait", required=True, help="gait name from configs/gaits.yaml (e.g. trot)")
+    parser.add_argument(
+        "--speed", type=float, required=True, metavar="VX", help="forward speed, m/s (body frame)"
+    )
+    parser.add_argument(
+        "--lateral", type=float, default=0.0, metavar="VY", help="lateral speed, m/s (left +)"
+    )
+    parser.add_argument("--yaw-rate", type=float, default=0.0, metavar="WZ", help="yaw rate, rad/s (CCW +)")
+    parser.add_argument(
+        "--duration", type=float, default=10.0, metavar="S", help="simulated time, s (default 10)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="0: exact home start; else a perturbed start (default 0)"
+    )
+    parser.add_argument("--config", type=Path, metavar="FILE", help="ControllerConfig YAML override")
+    parser.add_argument("--solver", help="QP solver of the MPC (overrides mpc.solver)")
+    parser.add_argument(
+        "--out", type=Path, metavar="DIR", help="output directory (default runs/run_<gait>_<speed>)"
+    )
+    parser.add_argument("--no-plot", action="store_true", help="skip tracking.png")
+
+
+def resolve_config(config_path: Path | None, solver: str | None) -> ControllerConfig:
+    """The controller config: defaults, the YAML override, then ``--solver``."""
+    config = load(ControllerConfig, config_path)
+    if solver is not None:
+        try:
+            config = dataclasses.replace(config, mpc=dataclasses.replace(config.mpc, solver=solver))
+        except ConfigError as exc:
+            raise ConfigError(f"--solver: {exc}") from None
+    return config
+
+
+def write_json(data: Any, path: Path) -> None:
+    """Write JSON via a temporary file and a rename."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.replace(path)
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A compact, aligned plain-text table of a run's summary."""
+    mpc = summary["mpc_solve_ms"]
+    rows = [
+        ("gait", summary["gait"]),
+        (
+            "command",
+            f"vx {summary['speed_cmd']:g} m/s, vy {summary['lateral_cmd']:g} m/s, "
+            f"yaw rate {summary['yaw_rate_cmd']:g} rad/s",
+        ),
+        (
+            "simulated",
+            f"{_fmt(summary['duration_s'], 2)} s of {summary['duration_cmd_s']:g} s, seed {summary['seed']}",
+        ),
+        ("fell", _fmt(summary["fell"]) + (f" ({summary['fall_reason']})" if summary["fell"] else "")),
+        (
+            "mean speed",
+            f"{_fmt(summary['mean_speed'])} m/s (|error| {_fmt(summary['mean_speed_error'])} m/s)",
+        ),
+        ("lateral |error|", f"{_fmt(summary['mean_lateral_error'])} m/s"),
+        ("yaw rate |error|", f"{_fmt(summary['mean_yaw_rate_error'])} rad/s"),
+        (
+            "mean height",
+            f"{_fmt(summary['mean_height_m'])} m (nominal {_fmt(summary['nominal_height_m'])} m)",
+        ),
+        ("max tilt", f"{_fmt(summary['max_tilt_deg'], 1)} deg"),
+        (
+            "cost of transport",
+            f"{_fmt(summary['cost_of_transport'], 2)} ({_fmt(summary['mean_positive_power_w'], 1)} W)",
+        ),
+        (
+            f"MPC ({summary['solver']})",
+            f"{_fmt(mpc['median'], 2)} ms median, {_fmt(mpc['p95'], 2)} ms p95 "
+            f"(build {_fmt(summary['mpc_build_ms'], 2)}, QP {_fmt(summary['mpc_qp_ms'], 2)}); "
+            f"{summary['mpc_failures']} failed of {summary['mpc_solves']}",
+        ),
+        (
+            "real-time factor",
+            f"{_fmt(summary['real_time_factor'], 1)} x ({_fmt(summary['wall_time_s'], 1)} s wall)",
+        ),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, simulate, write the outputs, print the summary."""
+    config = resolve_config(args.config, args.solver)
+    spec = RunSpec(args.gait, Command(args.speed, args.lateral, args.yaw_rate), args.duration, args.seed)
+    out = args.out if args.out is not None else Path("runs") / f"run_{spec.gait}_{args.speed:g}"
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out} exists and is not a directory")
+
+    result = run_closed_loop(spec, config, progress=True)
+    summary = result.summary()
+    out.mkdir(parents=True, exist_ok=True)
+    write_resolved(config, out / "config.yaml")
+    write_json(summary, out / "summary.json")
+    if not args.no_plot:
+        from gait_env.plotting import plot_tracking
+
+        plot_tracking(result, out / "tracking.png")
+    print(format_summary(summary))
+    if result.fell:
+        print(f"The robot FELL at t = {result.sim_time_s:.2f} s ({result.fall_reason}).")
+    print(f"wrote {out}/")
+    return 0

@@ -1,0 +1,385 @@
+"""The closed-loop runner: one gait at one commanded velocity in MuJoCo, logged and summarised.
+
+:func:`run_closed_loop` builds the robot and the :class:`LocomotionController`, ticks
+the loop for the spec's duration (or until the robot falls) and returns a
+:class:`RunResult` with the logs (one row per MPC step by default), the MPC timing
+and a JSON-ready :meth:`RunResult.summary`.
+
+Logged quantities (n rows; world frame unless named ``body``):
+    time_s (n,) s; rpy (n, 3) rad (yaw unwrapped); pos (n, 3) m; ang_vel_world (n, 3)
+    rad/s; lin_vel_world, lin_vel_body (n, 3) m/s; and the reference at the same
+    step: rpy_ref, pos_ref, ang_vel_ref, lin_vel_ref (n, 3); planned contacts (n, 4)
+    from the scheduler, actual foot contacts (n, 4) from MuJoCo, and the stance forces
+    the MPC commanded (n, 4, 3) N (the ground's force on each foot).
+
+A fall ends the run: the body's up axis tilts more than 60 deg from vertical, the trunk
+drops below :data:`FALL_HEIGHT_M`, or any robot geom other than a foot touches the ground.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from gait_env.config import ConfigError, check_range
+from gait_env.controller import ControllerConfig, LocomotionController
+from gait_env.gaits import get_gait
+from gait_env.legs import NUM_LEGS
+from gait_env.mpc import GRAVITY_M_S2
+from gait_env.reference import Command
+from gait_env.robot import MiniCheetah
+
+MAX_DURATION_S = 3600.0
+MAX_SPEED_X_M_S = 4.0
+MAX_SPEED_Y_M_S = 2.0
+MAX_YAW_RATE_RAD_S = 4.0
+# Seeded start: uniform perturbations of the home pose of at most these.
+INIT_JOINT_NOISE_RAD = 0.02
+INIT_BASE_VEL_NOISE_M_S = 0.05
+# Fall detection.
+FALL_UP_Z = 0.5  # z component of the body's up axis below this (tilt > 60 deg)
+FALL_HEIGHT_M = 0.12
+# Tracking statistics leave out the start (the reference ramps up, the gait settles).
+SETTLE_S = 1.0
+# Below this mean forward speed the cost of transport is not reported.
+MIN_COT_SPEED_M_S = 0.05
+# Progress bars only for runs longer than this.
+PROGRESS_MIN_DURATION_S = 5.0
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What to run.
+
+    Attributes:
+        gait: name of a gait in the library (``configs/gaits.yaml``).
+        command: the velocity command (a :class:`Command`, or a tuple (vx, vy, yaw_rate)).
+        duration_s: simulated time, s, in (0, 3600].
+        seed: 0 starts at the exact home pose; any other seed perturbs the initial joint
+            angles (+-0.02 rad) and base velocity (+-0.05 m/s) with ``default_rng(seed)``.
+    """
+
+    gait: str
+    command: Command = field(default_factory=Command)
+    duration_s: float = 10.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.command, Command):
+            try:
+                object.__setattr__(self, "command", Command(*map(float, self.command)))
+            except (TypeError, ValueError):
+                raise ConfigError(
+                    f"command must be a Command or (vx, vy, yaw_rate), got {self.command!r}"
+                ) from None
+        get_gait(self.gait)
+        if not self.duration_s > 0:
+            raise ConfigError(f"duration_s = {self.duration_s!r} must be positive")
+        check_range("duration_s", self.duration_s, 0.0, MAX_DURATION_S)
+        check_range("speed (vx)", self.command.vx, -MAX_SPEED_X_M_S, MAX_SPEED_X_M_S)
+        check_range("lateral speed (vy)", self.command.vy, -MAX_SPEED_Y_M_S, MAX_SPEED_Y_M_S)
+        check_range("yaw_rate", self.command.yaw_rate, -MAX_YAW_RATE_RAD_S, MAX_YAW_RATE_RAD_S)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ConfigError(f"seed = {self.seed!r} must be a non-negative integer")
+
+
+@dataclass
+class RunLog:
+    """Per-step logs of a run (see the module docstring for shapes, frames and units)."""
+
+    time_s: np.ndarray
+    rpy: np.ndarray
+    pos: np.ndarray
+    ang_vel_world: np.ndarray
+    lin_vel_world: np.ndarray
+    lin_vel_body: np.ndarray
+    rpy_ref: np.ndarray
+    pos_ref: np.ndarray
+    ang_vel_ref: np.ndarray
+    lin_vel_ref: np.ndarray
+    contacts_planned: np.ndarray
+    contacts_actual: np.ndarray
+    stance_forces: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.time_s)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The logs by name."""
+        return dict(vars(self))
+
+
+class _Recorder:
+    """Lists of log rows, turned into a :class:`RunLog` at the end."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list[np.ndarray | float]] = {name: [] for name in RunLog.__dataclass_fields__}
+
+    def add(self, **values: np.ndarray | float) -> None:
+        for name, value in values.items():
+            self.rows[name].append(value)
+
+    def finish(self) -> RunLog:
+        n = min(len(v) for v in self.rows.values())
+        shapes = {
+            "contacts_planned": (NUM_LEGS,),
+            "contacts_actual": (NUM_LEGS,),
+            "stance_forces": (NUM_LEGS, 3),
+        }
+        arrays = {}
+        for name, rows in self.rows.items():
+            if n:
+                arrays[name] = np.array(rows[:n])
+            else:
+                shape = (0, *shapes.get(name, () if name == "time_s" else (3,)))
+                arrays[name] = np.zeros(shape, dtype=bool if name.startswith("contacts") else float)
+        return RunLog(**arrays)
+
+
+@dataclass
+class RunResult:
+    """Outcome of :func:`run_closed_loop`.
+
+    Attributes:
+        spec: what was run.
+        solver: the MPC's QP solver.
+        log: the per-step logs.
+        fell: whether the run ended in a fall.
+        fall_reason: why (``"tilt"``, ``"height"``, ``"trunk contact"``), or None.
+        sim_time_s: simulated time, s (up to the fall).
+        wall_time_s: wall-clock time of the loop, s.
+        mass_kg: robot mass, kg.
+        nominal_height_m: trunk height the controller holds, m.
+        mean_positive_power_w: mean over the run of sum_joints max(tau * qdot, 0), W.
+        mpc_ms, mpc_build_ms, mpc_qp_ms: (k,) per-MPC-step times, ms (build + solve, build, solve).
+        mpc_failures, mpc_solves: QP solves that failed, and all of them.
+    """
+
+    spec: RunSpec
+    solver: str
+    log: RunLog
+    fell: bool
+    fall_reason: str | None
+    sim_time_s: float
+    wall_time_s: float
+    mass_kg: float
+    nominal_height_m: float
+    mean_positive_power_w: float
+    mpc_ms: np.ndarray
+    mpc_build_ms: np.ndarray
+    mpc_qp_ms: np.ndarray
+    mpc_failures: int
+    mpc_solves: int
+
+    def settled(self) -> np.ndarray:
+        """(n,) bool: log rows after the first :data:`SETTLE_S` s."""
+        return self.log.time_s >= SETTLE_S
+
+    def mean_forward_speed_m_s(self) -> float:
+        """Mean body-frame forward speed over the whole run, m/s (nan without logs)."""
+        v = self.log.lin_vel_body[:, 0]
+        return float(np.mean(v)) if len(v) else math.nan
+
+    def cost_of_transport(self) -> float | None:
+        """Mean positive mechanical power / (m g |v_mean|); None after a fall or when
+        |v_mean| < 0.05 m/s."""
+        v = self.mean_forward_speed_m_s()
+        if self.fell or not abs(v) >= MIN_COT_SPEED_M_S:
+            return None
+        return self.mean_positive_power_w / (self.mass_kg * GRAVITY_M_S2 * abs(v))
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready statistics of the run (nan becomes None)."""
+        log, cmd = self.log, self.spec.command
+        settled = self.settled()
+
+        def settled_mean(values: np.ndarray) -> float:
+            return float(np.mean(values[settled])) if settled.any() else math.nan
+
+        tilt_deg = np.degrees(np.arccos(np.clip(np.cos(log.rpy[:, 0]) * np.cos(log.rpy[:, 1]), -1.0, 1.0)))
+        summary = {
+            "gait": self.spec.gait,
+            "speed_cmd": cmd.vx,
+            "lateral_cmd": cmd.vy,
+            "yaw_rate_cmd": cmd.yaw_rate,
+            "duration_s": self.sim_time_s,
+            "duration_cmd_s": self.spec.duration_s,
+            "fell": self.fell,
+            "fall_reason": self.fall_reason,
+            "mean_speed": settled_mean(log.lin_vel_body[:, 0]),
+            "mean_speed_error": settled_mean(np.abs(log.lin_vel_body[:, 0] - cmd.vx)),
+            "mean_lateral_error": settled_mean(np.abs(log.lin_vel_body[:, 1] - cmd.vy)),
+            "mean_yaw_rate_error": settled_mean(np.abs(log.ang_vel_world[:, 2] - cmd.yaw_rate)),
+            "mean_height_m": settled_mean(log.pos[:, 2]),
+            "nominal_height_m": self.nominal_height_m,
+            "max_tilt_deg": float(np.max(tilt_deg)) if len(tilt_deg) else math.nan,
+            "mpc_solve_ms": {"median": _percentile(self.mpc_ms, 50), "p95": _percentile(self.mpc_ms, 95)},
+            "mpc_build_ms": _percentile(self.mpc_build_ms, 50),
+            "mpc_qp_ms": _percentile(self.mpc_qp_ms, 50),
+            "mpc_failures": self.mpc_failures,
+            "mpc_solves": self.mpc_solves,
+            "real_time_factor": self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else math.nan,
+            "wall_time_s": self.wall_time_s,
+            "mean_positive_power_w": self.mean_positive_power_w,
+            "cost_of_transport": self.cost_of_transport(),
+            "mass_kg": self.mass_kg,
+            "seed": int(self.spec.seed),
+            "solver": self.solver,
+        }
+        return _json_ready(summary)
+
+
+def _percentile(values: np.ndarray, q: float) -> float:
+    return float(np.percentile(values, q)) if len(values) else math.nan
+
+
+def _json_ready(value: Any) -> Any:
+    """Plain Python types, with nan and inf as None."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def perturb_initial_state(robot: MiniCheetah, seed: int) -> None:
+    """Perturb the robot's (home) state with ``default_rng(seed)``; seed 0 leaves it exact."""
+    if seed == 0:
+        return
+    rng = np.random.default_rng(seed)
+    qpos, qvel = robot.get_state()
+    qpos[7:] += rng.uniform(-INIT_JOINT_NOISE_RAD, INIT_JOINT_NOISE_RAD, size=qpos.size - 7)
+    qvel[0:3] += rng.uniform(-INIT_BASE_VEL_NOISE_M_S, INIT_BASE_VEL_NOISE_M_S, size=3)
+    robot.set_state(qpos, qvel)
+
+
+def fall_reason(robot: MiniCheetah) -> str | None:
+    """Why the robot counts as fallen now, or None (needs fresh derived data)."""
+    if robot.base_rot_world()[2, 2] < FALL_UP_Z:
+        return "tilt"
+    if robot.base_pos_world()[2] < FALL_HEIGHT_M:
+        return "height"
+    if robot.trunk_touches_ground():
+        return "trunk contact"
+    return None
+
+
+def run_closed_loop(
+    spec: RunSpec,
+    config: ControllerConfig | None = None,
+    progress: bool = False,
+    log_every_ticks: int | None = None,
+) -> RunResult:
+    """Run ``spec`` under the locomotion controller and log it.
+
+    Args:
+        spec: gait, command, duration and seed.
+        config: controller settings (defaults if None).
+        progress: show a tqdm bar over simulated time (for runs longer than 5 s).
+        log_every_ticks: log every this many leg-control ticks (default: every MPC step).
+
+    Returns:
+        The logs and statistics; a fall ends the run early with ``fell=True``.
+    """
+    config = config or ControllerConfig()
+    log_every = config.mpc_every_ticks if log_every_ticks is None else int(log_every_ticks)
+    if log_every < 1:
+        raise ConfigError(f"log_every_ticks = {log_every_ticks!r} must be at least 1")
+    gait = get_gait(spec.gait)
+    robot = MiniCheetah(config.sim_dt_s)
+    robot.reset_home()
+    perturb_initial_state(robot, spec.seed)
+    controller = LocomotionController(robot, gait, config)
+    controller.set_command(spec.command)
+    n_ticks = round(spec.duration_s / config.leg_dt_s)
+    recorder = _Recorder()
+    reason = None
+    energy_j = 0.0
+    ticks_done = 0
+    bar = None
+    if progress and spec.duration_s > PROGRESS_MIN_DURATION_S:
+        from tqdm import tqdm
+
+        bar = tqdm(
+            total=spec.duration_s,
+            unit="sim s",
+            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
+        )
+    model, data = robot.model, robot.data
+    nominal = controller.nominal_height_m
+    start = time.perf_counter()
+    with threadpool_limits(1):
+        for tick in range(n_ticks):
+            logging = tick % log_every == 0
+            if logging:
+                # The controller's split steps leave kinematics and contacts one step behind
+                # qpos; refresh them so that the row and the fall check describe one instant.
+                mujoco.mj_forward(model, data)
+                reason = fall_reason(robot)
+                if reason is not None:
+                    break
+                ref = controller.reference
+                rpy = robot.base_rpy()
+                rpy[2] = ref.unwrap_yaw(rpy[2])
+                recorder.add(
+                    time_s=robot.time,
+                    rpy=rpy,
+                    pos=robot.base_pos_world(),
+                    ang_vel_world=robot.base_ang_vel_world(),
+                    lin_vel_world=robot.base_lin_vel_world(),
+                    lin_vel_body=robot.base_lin_vel_body(),
+                    contacts_planned=controller.scheduler.contacts().copy(),
+                    contacts_actual=robot.feet_in_contact(),
+                )
+            controller.tick()
+            ticks_done += 1
+            # Power of this tick: the torques applied times the joint velocities they produced.
+            energy_j += float(np.maximum(data.actuator_force * data.qvel[6:], 0.0).sum()) * config.leg_dt_s
+            if logging:
+                # The reference and the forces of the MPC step taken in this tick (at the row's time).
+                ref = controller.reference
+                recorder.add(
+                    rpy_ref=np.array([0.0, 0.0, ref.yaw]),
+                    pos_ref=np.array([ref.pos_xy[0], ref.pos_xy[1], nominal]),
+                    ang_vel_ref=np.array([0.0, 0.0, ref.yaw_rate]),
+                    lin_vel_ref=ref.vel_world(),
+                    stance_forces=controller.stance_forces.copy(),
+                )
+                if bar is not None:
+                    bar.update(robot.time - bar.n)
+        if reason is None:
+            mujoco.mj_forward(model, data)
+            reason = fall_reason(robot)
+    wall_s = time.perf_counter() - start
+    sim_time_s = ticks_done * config.leg_dt_s
+    if bar is not None:
+        bar.update(sim_time_s - bar.n)
+        bar.close()
+    stats = controller.stats
+    return RunResult(
+        spec=spec,
+        solver=config.mpc.solver,
+        log=recorder.finish(),
+        fell=reason is not None,
+        fall_reason=reason,
+        sim_time_s=sim_time_s,
+        wall_time_s=wall_s,
+        mass_kg=controller.mass_kg,
+        nominal_height_m=nominal,
+        mean_positive_power_w=energy_j / sim_time_s if sim_time_s > 0 else math.nan,
+        mpc_ms=np.asarray(stats.mpc_ms),
+        mpc_build_ms=np.asarray(stats.mpc_build_ms),
+        mpc_qp_ms=np.asarray(stats.mpc_solve_ms),
+        mpc_failures=stats.mpc_failures,
+        mpc_solves=stats.mpc_solves,
+    )
