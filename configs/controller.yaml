@@ -24,8 +24,9 @@ footstep:
 
 legs:
   swing_apex_m: 0.06       # swing-foot rise at mid-swing, m
-  swing_kp: [700.0, 700.0, 150.0]   # swing Cartesian stiffness, body x y z, N/m
-  swing_kd: [7.0, 7.0, 7.0]         # swing Cartesian damping, body x y z, N s/m
+  swing_kp: [700.0, 700.0, 400.0]   # swing Cartesian stiffness, body x y z, N/m
+  swing_kd: [7.0, 7.0, 10.0]        # swing Cartesian damping, body x y z, N s/m
+  swing_feedforward: true  # add the swing legs' inverse-dynamics torques M J^-1 a_des
 
 reference:
   max_accel_m_s2: 2.0      # ramp of the reference speed toward the command, m/s^2

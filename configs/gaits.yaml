@@ -2,6 +2,12 @@
 # the phase offset at which its stance starts and its duty factor (stance fraction).
 # Offsets and duties are MIT Cheetah-Software's tables (10 segments a period, divided by 10),
 # so their period is 10 MPC steps of 0.026 s = 0.26 s. A duty may be one number for all legs.
+#
+# `tuning` overrides controller settings while the gait is in force (gait_env.gaits.GaitTuning).
+# The overrides were chosen by 20 s closed-loop runs of every gait at the speeds of the test
+# list: with the default weights the bound pitches up and the gallop falls; with the
+# weights that hold them the trot rides 2 cm high; the pronk falls with the swing legs'
+# inertial feed-forward, which the trot needs above 1.5 m/s.
 stand:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]
@@ -10,6 +16,8 @@ walk:
   period_s: 0.26
   offsets: [0.0, 0.3, 0.5, 0.8]
   duty: 0.5
+  tuning:
+    mpc_state_weights: [1, 1, 10, 5, 5, 200, 0, 0, 0.3, 0.2, 0.2, 0.1]
 trot:
   period_s: 0.26
   offsets: [0.0, 0.5, 0.5, 0.0]
@@ -26,11 +34,18 @@ bound:
   period_s: 0.26
   offsets: [0.5, 0.5, 0.0, 0.0]
   duty: 0.4
+  tuning:
+    mpc_state_weights: [1, 1, 10, 5, 5, 200, 0, 0, 0.3, 0.2, 0.2, 0.1]
 pronk:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]
   duty: 0.4
+  tuning:
+    swing_feedforward: false
+    swing_apex_m: 0.04
 gallop:
   period_s: 0.26
   offsets: [0.0, 0.2, 0.7, 0.9]
   duty: 0.4
+  tuning:
+    mpc_state_weights: [1, 1, 10, 2, 2, 200, 0, 0, 0.3, 1, 1, 0.1]

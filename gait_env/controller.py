@@ -44,9 +44,9 @@ class LegControlConfig:
     """
 
     swing_apex_m: float = 0.06
-    swing_kp: tuple[float, float, float] = (700.0, 700.0, 150.0)
-    swing_kd: tuple[float, float, float] = (7.0, 7.0, 7.0)
-    swing_feedforward: bool = False
+    swing_kp: tuple[float, float, float] = (700.0, 700.0, 400.0)
+    swing_kd: tuple[float, float, float] = (7.0, 7.0, 10.0)
+    swing_feedforward: bool = True
 
     def __post_init__(self) -> None:
         check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
@@ -145,7 +145,9 @@ class LocomotionController:
         self.scheduler.reset(gait, phase)
         self.reference = BodyReference(self.nominal_height_m, cfg.reference)
         rpy = robot.base_rpy()
-        self.reference.reset(robot.base_pos_world(), rpy[2], robot.base_lin_vel_body()[:2], robot.base_ang_vel_world()[2])
+        self.reference.reset(
+            robot.base_pos_world(), rpy[2], robot.base_lin_vel_body()[:2], robot.base_ang_vel_world()[2]
+        )
         self.stats = ControllerStats()
         self.last_solution: MPCSolution | None = None
         self.stance_forces = np.zeros((NUM_LEGS, 3))
@@ -247,7 +249,7 @@ class LocomotionController:
         x0 = self.measured_state()
         x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
         plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
-        solution = self.mpc.solve(x0, x_ref, feet, plan)
+        solution = self.mpc.solve(x0, x_ref, feet, plan, self.scheduler.gait.tuning.mpc_state_weights)
         self._record(solution)
         return solution
 
@@ -288,6 +290,7 @@ class LocomotionController:
     def leg_torques(self, stance: np.ndarray) -> np.ndarray:
         """(4, 3) joint torques, N m: MPC forces for stance legs, swing PD for the others."""
         robot, cfg = self.robot, self.config.legs
+        tuning = self.scheduler.gait.tuning
         feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
         # Foot force to command, world frame: minus the ground's force on a stance foot.
         force = -self.stance_forces
@@ -299,8 +302,9 @@ class LocomotionController:
         start, end = self._swing_start_s[swing], self._swing_end_s[swing]
         duration = end - start
         progress = (self.scheduler.time_s - start) / np.maximum(duration, 1e-9)
+        apex = cfg.swing_apex_m if tuning.swing_apex_m is None else tuning.swing_apex_m
         pos_des, vel_des, acc_des = swing_reference(
-            self.liftoff_pos[swing], self.footholds[swing], cfg.swing_apex_m, progress, duration
+            self.liftoff_pos[swing], self.footholds[swing], apex, progress, duration
         )
         # Cartesian PD, gains along the body axes.
         pos_err = (pos_des - feet_pos[swing]) @ rot
@@ -309,7 +313,7 @@ class LocomotionController:
         tau = robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
         # Feed-forward of the swing legs: M_leg J^-1 a_des, the torques that give the leg the
         # trajectory's acceleration (so that the PD only corrects errors).
-        if cfg.swing_feedforward:
+        if cfg.swing_feedforward if tuning.swing_feedforward is None else tuning.swing_feedforward:
             jac = robot.leg_jacobians()[swing]
             qdd = np.linalg.solve(jac, acc_des[:, :, None])
             tau[swing] += (robot.leg_mass_matrices()[swing] @ qdd)[:, :, 0]

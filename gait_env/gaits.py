@@ -7,7 +7,7 @@ in [0, 1). The library of named gaits is ``configs/gaits.yaml``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
@@ -20,6 +20,35 @@ GAIT_LIBRARY_FILE = PACKAGE_CONFIG_DIR / "gaits.yaml"
 
 
 @dataclass(frozen=True)
+class GaitTuning:
+    """Per-gait controller settings; None keeps the controller's own value.
+
+    The support pattern changes what the MPC can do: with one pair of feet down
+    (bound, gallop) or none (pronk's flight) the attitude and speed need other
+    weights than in a trot, and the swing legs' inertial feed-forward, which helps
+    the trot, shakes the pronk (all four legs swing together).
+
+    Attributes:
+        mpc_state_weights: (12,) MPC state weights Q while this gait is in force.
+        swing_feedforward: the swing legs' inverse-dynamics feed-forward on or off.
+        swing_apex_m: swing-foot rise, m.
+    """
+
+    mpc_state_weights: tuple[float, ...] | None = None
+    swing_feedforward: bool | None = None
+    swing_apex_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.mpc_state_weights is not None:
+            if len(self.mpc_state_weights) != 12:
+                raise ConfigError(f"mpc_state_weights needs 12 values, got {len(self.mpc_state_weights)}")
+            for i, w in enumerate(self.mpc_state_weights):
+                check_range(f"mpc_state_weights[{i}]", w, 0.0, 1e9)
+        if self.swing_apex_m is not None:
+            check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
+
+
+@dataclass(frozen=True)
 class Gait:
     """One periodic gait.
 
@@ -28,12 +57,15 @@ class Gait:
         period_s: duration of one gait cycle, s.
         offsets: (4,) phase in [0, 1) at which each leg's stance starts (leg order FR, FL, HR, HL).
         duty: (4,) stance fraction of each leg, in (0, 1]; 1 means always in stance.
+        tuning: controller settings this gait needs, overriding the controller's defaults
+            while it is in force (see :class:`GaitTuning`).
     """
 
     name: str
     period_s: float
     offsets: tuple[float, float, float, float]
     duty: tuple[float, float, float, float]
+    tuning: GaitTuning = field(default_factory=lambda: GaitTuning())
 
     def __post_init__(self) -> None:
         check_range(f"{self.name}.period_s", self.period_s, 0.05, 5.0)
@@ -76,7 +108,7 @@ class Gait:
 
     def with_period(self, period_s: float) -> Gait:
         """The same gait at another period."""
-        return Gait(self.name, period_s, self.offsets, self.duty)
+        return Gait(self.name, period_s, self.offsets, self.duty, self.tuning)
 
 
 @dataclass(frozen=True)
@@ -84,6 +116,7 @@ class _GaitEntry:
     period_s: float
     offsets: tuple[float, float, float, float]
     duty: float | tuple[float, float, float, float]
+    tuning: GaitTuning = field(default_factory=GaitTuning)
 
 
 def load_gait_library(path: str | Path = GAIT_LIBRARY_FILE) -> dict[str, Gait]:
@@ -96,7 +129,7 @@ def load_gait_library(path: str | Path = GAIT_LIBRARY_FILE) -> dict[str, Gait]:
         try:
             entry = from_dict(_GaitEntry, values)
             duty = entry.duty if isinstance(entry.duty, tuple) else (entry.duty,) * NUM_LEGS
-            library[name] = Gait(name, entry.period_s, entry.offsets, duty)
+            library[name] = Gait(name, entry.period_s, entry.offsets, duty, entry.tuning)
         except ConfigError as exc:
             raise ConfigError(f"{path}: gait '{name}': {exc}") from None
     return library
@@ -114,6 +147,4 @@ def get_gait(name: str, library: dict[str, Gait] | None = None) -> Gait:
     try:
         return library[name]
     except KeyError:
-        raise ConfigError(
-            f"unknown gait '{name}'; known gaits: {', '.join(sorted(library))}"
-        ) from None
+        raise ConfigError(f"unknown gait '{name}'; known gaits: {', '.join(sorted(library))}") from None

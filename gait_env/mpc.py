@@ -190,7 +190,9 @@ class CondensedQP:
 
     def cost(self, forces_flat: np.ndarray) -> float:
         """Eq. 14 at stacked stance forces (3 n,)."""
-        return float(0.5 * forces_flat @ self.hessian @ forces_flat + self.gradient @ forces_flat + self.constant)
+        return float(
+            0.5 * forces_flat @ self.hessian @ forces_flat + self.gradient @ forces_flat + self.constant
+        )
 
     def predict(self, forces_flat: np.ndarray) -> np.ndarray:
         """(h, 13) predicted states x_1 .. x_h for stacked stance forces (3 n,)."""
@@ -198,7 +200,7 @@ class CondensedQP:
 
     def unflatten(self, forces_flat: np.ndarray) -> np.ndarray:
         """(h, 4, 3) forces with zeros for swing feet."""
-        forces = np.zeros(self.active.shape + (3,))
+        forces = np.zeros((*self.active.shape, 3))
         forces[self.active] = forces_flat.reshape(-1, 3)
         return forces
 
@@ -246,12 +248,17 @@ class ConvexMPC:
         self._q_diag = np.tile(np.append(np.asarray(config.state_weights, dtype=float), 0.0), h)
         mu = config.mu
         # One foot's friction pyramid rows, C f <= 0 (eq. 15).
-        self._pyramid = np.array(
-            [[1.0, 0.0, -mu], [-1.0, 0.0, -mu], [0.0, 1.0, -mu], [0.0, -1.0, -mu]]
-        )
+        self._pyramid = np.array([[1.0, 0.0, -mu], [-1.0, 0.0, -mu], [0.0, 1.0, -mu], [0.0, -1.0, -mu]])
         self._solver_options = SOLVER_OPTIONS[config.solver]
         self._inertia_inv = np.linalg.inv(self.inertia_body)
         self._allocate_constraints(NUM_LEGS * h)
+
+    def stacked_weights(self, horizon: int, state_weights: tuple[float, ...] | None = None) -> np.ndarray:
+        """(13 h,) diagonal of Q over a horizon (0 for the gravity state)."""
+        if state_weights is None and horizon == self.config.horizon_steps:
+            return self._q_diag
+        weights = self.config.state_weights if state_weights is None else state_weights
+        return np.tile(np.append(np.asarray(weights, dtype=float), 0.0), horizon)
 
     def _allocate_constraints(self, max_forces: int) -> None:
         """Precompute the pyramid and bounds of ``max_forces`` forces; block-diagonal, so
@@ -267,6 +274,7 @@ class ConvexMPC:
         x_ref: np.ndarray,
         feet_world: np.ndarray,
         contact_plan: np.ndarray,
+        state_weights: tuple[float, ...] | None = None,
     ) -> CondensedQP:
         """Condense the MPC over the horizon.
 
@@ -275,6 +283,7 @@ class ConvexMPC:
             x_ref: (h, 13) reference for x_1 .. x_h; its yaw and position give psi_k and p_ref,k.
             feet_world: (h, 4, 3) or (4, 3) foot positions (stance points) over the horizon, m.
             contact_plan: (h, 4) bool, True where a foot is in stance at step k.
+            state_weights: (12,) diagonal of Q for this problem; None: the config's.
 
         The products of A_k are written in closed form: A_k differs from the identity
         only in Theta += R_z^T omega dt, p += v dt and v_z += g dt, and no force
@@ -329,7 +338,7 @@ class ConvexMPC:
         b[:, 9:12] = (later * (dt / mass))[:, None, :, None] * eye[None, :, None, :]
         b_qp = b.reshape(h * STATE_DIM, 3 * n)
 
-        q_diag = self._q_diag[: STATE_DIM * h]
+        q_diag = self.stacked_weights(h, state_weights)
         residual = free.reshape(-1) - x_ref.reshape(-1)
         bt_q = b_qp.T * q_diag
         hessian = bt_q @ b_qp
@@ -356,30 +365,57 @@ class ConvexMPC:
         if n == 0:
             zero = np.zeros(0)
             return MPCSolution(
-                np.zeros((h, NUM_LEGS, 3)), qp.cost(zero), SolveStatus.NO_CONTACT, build_ms, 0.0, qp.predict(zero)
+                np.zeros((h, NUM_LEGS, 3)),
+                qp.cost(zero),
+                SolveStatus.NO_CONTACT,
+                build_ms,
+                0.0,
+                qp.predict(zero),
             )
         g, h_vec, lb, ub = self.constraints(n)
         start = time.perf_counter()
         try:
             forces_flat = qpsolvers.solve_qp(
-                qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver=self.config.solver, **self._solver_options
+                qp.hessian,
+                qp.gradient,
+                g,
+                h_vec,
+                lb=lb,
+                ub=ub,
+                solver=self.config.solver,
+                **self._solver_options,
             )
-        except Exception:  # noqa: BLE001 - any solver error is a failed solve, counted by the caller
+        except Exception:
             forces_flat = None
         solve_ms = 1e3 * (time.perf_counter() - start)
         if forces_flat is None or not np.all(np.isfinite(forces_flat)):
             return MPCSolution(
-                np.zeros((h, NUM_LEGS, 3)), float("nan"), SolveStatus.FAILED, build_ms, solve_ms, np.full((h, STATE_DIM), np.nan)
+                np.zeros((h, NUM_LEGS, 3)),
+                float("nan"),
+                SolveStatus.FAILED,
+                build_ms,
+                solve_ms,
+                np.full((h, STATE_DIM), np.nan),
             )
         return MPCSolution(
-            qp.unflatten(forces_flat), qp.cost(forces_flat), SolveStatus.OPTIMAL, build_ms, solve_ms, qp.predict(forces_flat)
+            qp.unflatten(forces_flat),
+            qp.cost(forces_flat),
+            SolveStatus.OPTIMAL,
+            build_ms,
+            solve_ms,
+            qp.predict(forces_flat),
         )
 
     def solve(
-        self, x0: np.ndarray, x_ref: np.ndarray, feet_world: np.ndarray, contact_plan: np.ndarray
+        self,
+        x0: np.ndarray,
+        x_ref: np.ndarray,
+        feet_world: np.ndarray,
+        contact_plan: np.ndarray,
+        state_weights: tuple[float, ...] | None = None,
     ) -> MPCSolution:
         """Build and solve; see :meth:`build` for the arguments."""
         start = time.perf_counter()
-        qp = self.build(x0, x_ref, feet_world, contact_plan)
+        qp = self.build(x0, x_ref, feet_world, contact_plan, state_weights)
         build_ms = 1e3 * (time.perf_counter() - start)
         return self.solve_qp(qp, build_ms)

@@ -92,7 +92,9 @@ class BodyReference:
         yaw_step = self.config.max_yaw_accel_rad_s2 * dt_s
         self.yaw_rate += float(np.clip(command.yaw_rate - self.yaw_rate, -yaw_step, yaw_step))
         c, s = np.cos(self.yaw), np.sin(self.yaw)
-        self.pos_xy += dt_s * np.array([c * self.vel_body[0] - s * self.vel_body[1], s * self.vel_body[0] + c * self.vel_body[1]])
+        self.pos_xy += dt_s * np.array(
+            [c * self.vel_body[0] - s * self.vel_body[1], s * self.vel_body[0] + c * self.vel_body[1]]
+        )
         self.yaw += self.yaw_rate * dt_s
         limit = self.config.max_position_error_m
         measured = np.asarray(measured_pos_world[:2])
@@ -114,8 +116,14 @@ class BodyReference:
         ref = np.zeros((horizon, STATE_DIM))
         ref[:, 2] = yaw
         # Position: integrate the (rotating) velocity with the same Euler rule as the MPC.
-        ref[:, 3] = self.pos_xy[0] + np.cumsum(np.concatenate([[np.cos(self.yaw) * vx - np.sin(self.yaw) * vy], vel_x[:-1]])) * dt_s
-        ref[:, 4] = self.pos_xy[1] + np.cumsum(np.concatenate([[np.sin(self.yaw) * vx + np.cos(self.yaw) * vy], vel_y[:-1]])) * dt_s
+        ref[:, 3] = (
+            self.pos_xy[0]
+            + np.cumsum(np.concatenate([[np.cos(self.yaw) * vx - np.sin(self.yaw) * vy], vel_x[:-1]])) * dt_s
+        )
+        ref[:, 4] = (
+            self.pos_xy[1]
+            + np.cumsum(np.concatenate([[np.sin(self.yaw) * vx + np.cos(self.yaw) * vy], vel_y[:-1]])) * dt_s
+        )
         ref[:, 5] = self.nominal_height_m
         ref[:, 8] = self.yaw_rate
         ref[:, 9] = vel_x

@@ -55,13 +55,9 @@ def _leg_ids(model: mujoco.MjModel, obj: mujoco.mjtObj, pattern: str) -> np.ndar
 class MiniCheetah:
     """The Mini Cheetah simulation: model, data and meaningful state accessors."""
 
-    def __init__(
-        self, sim_dt: float = 0.002, xml_path: pathlib.Path | None = None
-    ) -> None:
+    def __init__(self, sim_dt: float = 0.002, xml_path: pathlib.Path | None = None) -> None:
         """Load the MJCF (default :data:`SCENE_XML`) and set the timestep to ``sim_dt`` s."""
-        self.model: mujoco.MjModel = mujoco.MjModel.from_xml_path(
-            str(xml_path or SCENE_XML)
-        )
+        self.model: mujoco.MjModel = mujoco.MjModel.from_xml_path(str(xml_path or SCENE_XML))
         self.model.opt.timestep = sim_dt
         self.data: mujoco.MjData = mujoco.MjData(self.model)
         m = self.model
@@ -78,24 +74,16 @@ class MiniCheetah:
         for k, kind in enumerate(JOINT_KINDS):
             pattern = LEG_JOINT.replace("{kind}", kind)
             jnt = _leg_ids(m, mujoco.mjtObj.mjOBJ_JOINT, pattern)
-            act = _leg_ids(
-                m, mujoco.mjtObj.mjOBJ_ACTUATOR, LEG_ACTUATOR.replace("{kind}", kind)
-            )
+            act = _leg_ids(m, mujoco.mjtObj.mjOBJ_ACTUATOR, LEG_ACTUATOR.replace("{kind}", kind))
             expected = order[k::NUM_LEG_JOINTS]
             if not (
                 np.array_equal(m.jnt_qposadr[jnt], _BASE_QPOS + expected)
                 and np.array_equal(m.jnt_dofadr[jnt], _BASE_DOF + expected)
                 and np.array_equal(act, expected)
             ):
-                raise ValueError(
-                    f"{kind} joints/actuators are out of the project leg order"
-                )
-            if np.any(m.actuator_trnid[act, 0] != jnt) or np.any(
-                m.actuator_gear[act, 0] != 1
-            ):
-                raise ValueError(
-                    f"{kind} actuators must drive their joints with gear 1"
-                )
+                raise ValueError(f"{kind} joints/actuators are out of the project leg order")
+            if np.any(m.actuator_trnid[act, 0] != jnt) or np.any(m.actuator_gear[act, 0] != 1):
+                raise ValueError(f"{kind} actuators must drive their joints with gear 1")
         self._qpos_legs = slice(_BASE_QPOS, _BASE_QPOS + n)
         self._dof_legs = slice(_BASE_DOF, _BASE_DOF + n)
         self._ctrl_lo = m.actuator_ctrlrange[:n, 0].copy()
@@ -119,9 +107,7 @@ class MiniCheetah:
         self._leg_jac_index = (
             legs[:, None, None],
             np.arange(3)[None, :, None],
-            (_BASE_DOF + NUM_LEG_JOINTS * legs[:, None] + np.arange(NUM_LEG_JOINTS))[
-                :, None, :
-            ],
+            (_BASE_DOF + NUM_LEG_JOINTS * legs[:, None] + np.arange(NUM_LEG_JOINTS))[:, None, :],
         )
 
     # ---- simulation ----
@@ -268,9 +254,7 @@ class MiniCheetah:
 
     def leg_bias_torques(self) -> np.ndarray:
         """Gravity + Coriolis/centrifugal generalized forces at the leg dofs, (4, 3) N m."""
-        return (
-            self.data.qfrc_bias[self._dof_legs].reshape(NUM_LEGS, NUM_LEG_JOINTS).copy()
-        )
+        return self.data.qfrc_bias[self._dof_legs].reshape(NUM_LEGS, NUM_LEG_JOINTS).copy()
 
     def torque_limits(self) -> np.ndarray:
         """Symmetric joint torque limits from the actuator ctrlrange, (4, 3) N m."""

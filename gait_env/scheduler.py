@@ -78,9 +78,11 @@ class _Clock:
         for hold in (self.swing_hold_until_s[leg], self.stance_hold_until_s[leg]):
             if time_s < hold:
                 stance_during = bool(self.contacts(time_s)[leg])
-                if bool(self.contacts(hold)[leg]) != stance_during:
+                # The mode just after the hold: at the hold itself the phase may round either way.
+                after_hold = float(hold) + 1e-9
+                if bool(self.contacts(after_hold)[leg]) != stance_during:
                     return float(hold)
-                return self._gait_next_change_s(leg, float(hold))
+                return self._gait_next_change_s(leg, after_hold)
         return self._gait_next_change_s(leg, time_s)
 
 
@@ -199,6 +201,11 @@ class GaitScheduler:
                     after.stance_hold_until_s[leg] = touchdown_s
         if delay_s == 0.0:
             self._clocks = [after]
+            # contacts() answers for the new clock at once; a leg whose mode changes
+            # here starts its new mode now.
+            stance = after.contacts_now(self.time_s)
+            self._mode_start_s[stance != self._stance] = self.time_s
+            self._stance = stance
         else:
             self._clocks.append(after)
 

@@ -22,15 +22,11 @@ def robot() -> MiniCheetah:
     return r
 
 
-def stand(
-    robot: MiniCheetah, seconds: float, kp: float = 40.0, kd: float = 1.0
-) -> None:
+def stand(robot: MiniCheetah, seconds: float, kp: float = 40.0, kd: float = 1.0) -> None:
     """Hold the current joint angles with a joint PD through ctrl for ``seconds``."""
     q_des = robot.joint_pos()
     for _ in range(round(seconds / robot.model.opt.timestep)):
-        robot.apply_leg_torques(
-            kp * (q_des - robot.joint_pos()) - kd * robot.joint_vel()
-        )
+        robot.apply_leg_torques(kp * (q_des - robot.joint_pos()) - kd * robot.joint_vel())
         robot.step()
 
 
@@ -56,9 +52,7 @@ def test_home_feet_under_hips_touching_floor(robot: MiniCheetah) -> None:
     feet = robot.feet_pos_world()
     hips_world = robot.base_pos_world() + robot.hip_pos_body()
     np.testing.assert_allclose(feet[:, 0], hips_world[:, 0], atol=1e-6)
-    radius = np.array(
-        [robot.model.geom(FOOT_GEOM.format(leg=leg)).size[0] for leg in LEG_NAMES]
-    )
+    radius = np.array([robot.model.geom(FOOT_GEOM.format(leg=leg)).size[0] for leg in LEG_NAMES])
     penetration = radius - feet[:, 2]
     assert np.all(penetration >= 0.0) and np.all(penetration < 2e-3)
     assert robot.feet_in_contact().all()
@@ -126,7 +120,7 @@ def test_feet_velocity_matches_jacobian(robot: MiniCheetah) -> None:
 
 def test_hip_positions(robot: MiniCheetah) -> None:
     expected = np.array(
-        [[0.19 * f, 0.049 * s, 0.0] for f, s in zip(LEG_FRONT_SIGN, LEG_SIDE_SIGN)]
+        [[0.19 * f, 0.049 * s, 0.0] for f, s in zip(LEG_FRONT_SIGN, LEG_SIDE_SIGN, strict=True)]
     )
     np.testing.assert_allclose(robot.hip_pos_body(), expected, atol=1e-12)
 
