@@ -1,0 +1,260 @@
+"""The condensed convex MPC: prediction, constraints, optimum, cost, statuses (no MuJoCo)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import qpsolvers
+from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, standing_state
+
+from gait_env.config import ConfigError, from_dict
+from gait_env.mpc import (
+    GRAVITY_M_S2,
+    STATE_DIM,
+    ConvexMPC,
+    MPCConfig,
+    SolveStatus,
+    rollout,
+)
+
+CONFIG = MPCConfig()
+
+
+def needs_solvers(*names: str) -> pytest.MarkDecorator:
+    missing = [n for n in names if n not in qpsolvers.available_solvers]
+    return pytest.mark.skipif(
+        bool(missing), reason=f"qpsolvers lacks {', '.join(missing)} (pip install -e .[solvers])"
+    )
+
+
+@pytest.fixture()
+def mpc() -> ConvexMPC:
+    return ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG)
+
+
+def test_condensed_prediction_equals_rollout(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    for _ in range(30):
+        p = random_problem(rng)
+        assert abs(p.x0[2]) > 1e-3  # yaw != 0 exercises the rotations
+        qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
+        forces = rng.normal(0.0, 20.0, 3 * qp.num_forces)
+        full = qp.unflatten(forces)
+        assert np.all(full[~p.plan] == 0.0)
+        expected = rollout(p.x0, p.x_ref, p.feet, full, MASS_KG, INERTIA_BODY, CONFIG.dt_s)
+        np.testing.assert_allclose(qp.predict(forces), expected, rtol=0.0, atol=1e-9)
+
+
+def test_rollout_has_gravity_and_kinematics() -> None:
+    """The reference rollout itself: no force means free fall; the angle integrates omega."""
+    x0 = standing_state()
+    x0[6:9] = [0.1, -0.2, 0.3]
+    x_ref = np.tile(x0, (5, 1))
+    states = rollout(x0, x_ref, FEET_UNDER_HIPS, np.zeros((5, 4, 3)), MASS_KG, INERTIA_BODY, 0.02)
+    np.testing.assert_allclose(states[:, 11], -GRAVITY_M_S2 * 0.02 * np.arange(1, 6))
+    np.testing.assert_allclose(states[-1, 0:3], 5 * 0.02 * x0[6:9])
+
+
+def test_friction_pyramid_and_bounds_hold(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    mu, fz_max = CONFIG.mu, CONFIG.fz_max_n
+    for _ in range(30):
+        p = random_problem(rng)
+        sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+        assert sol.status is SolveStatus.OPTIMAL
+        f = sol.forces
+        assert np.all(np.abs(f[..., 0]) <= mu * f[..., 2] + 1e-6)
+        assert np.all(np.abs(f[..., 1]) <= mu * f[..., 2] + 1e-6)
+        assert np.all(f[..., 2] >= -1e-6)
+        assert np.all(f[..., 2] <= fz_max + 1e-6)
+
+
+def test_swing_feet_get_zero_force(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    for _ in range(10):
+        p = random_problem(rng)
+        qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
+        assert qp.num_forces == p.plan.sum()
+        assert qp.hessian.shape == (3 * p.plan.sum(),) * 2
+        sol = mpc.solve_qp(qp)
+        assert np.all(sol.forces[~p.plan] == 0.0)
+        assert np.any(sol.forces[p.plan] != 0.0)
+
+
+def _standing_solution(mpc: ConvexMPC):
+    x0 = standing_state()
+    h = CONFIG.horizon_steps
+    x_ref = np.tile(x0, (h, 1))
+    feet = x0[3:6] + FEET_UNDER_HIPS
+    sol = mpc.solve(x0, x_ref, feet, np.ones((h, 4), dtype=bool))
+    assert sol.status is SolveStatus.OPTIMAL
+    return sol
+
+
+def test_standing_has_no_horizontal_force(mpc: ConvexMPC) -> None:
+    sol = _standing_solution(mpc)
+    weight = MASS_KG * GRAVITY_M_S2
+    total = sol.forces.sum(axis=1)  # (h, 3)
+    assert np.all(np.abs(total[:, :2]) < 1e-3 * weight)
+    # Symmetric feet share the load: left equals right.
+    np.testing.assert_allclose(sol.forces[:, [0, 2], 2], sol.forces[:, [1, 3], 2], atol=1e-2)
+    # Step 0 carries the weight within a few percent (see the xfail below for 1 %).
+    assert abs(total[0, 2] - weight) < 0.05 * weight
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="no terminal cost: the last steps' forces only reach v_h (weight 0.1), so the optimum lets the "
+    "body fall at the end of the horizon (sum fz of the last step about 14 N) and pushes about 3 % more "
+    "than m g at step 0 to hold the height in between",
+)
+def test_standing_carries_body_weight(mpc: ConvexMPC) -> None:
+    sol = _standing_solution(mpc)
+    weight = MASS_KG * GRAVITY_M_S2
+    assert abs(sol.forces[0, :, 2].sum() - weight) < 0.01 * weight
+
+
+# An independent reference: the interior-point solver clarabel at a tolerance tighter than the project's.
+CLARABEL_TIGHT = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
+
+
+def _clarabel(hessian: np.ndarray, gradient: np.ndarray, g, h_vec, lb, ub) -> np.ndarray:
+    forces = qpsolvers.solve_qp(
+        hessian, gradient, g, h_vec, lb=lb, ub=ub, solver="clarabel", **CLARABEL_TIGHT
+    )
+    assert forces is not None
+    return forces
+
+
+@needs_solvers("clarabel", "daqp")
+def test_optimum_agrees_with_clarabel(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    """piqp reaches clarabel's optimum; its forces match to a few hundredths of a newton.
+
+    The Hessian's smallest eigenvalue is only 2 alpha = 8e-5, so an objective within delta of
+    the optimum leaves forces up to sqrt(2 delta / 8e-5) off along the flattest directions:
+    piqp's stopping tolerance leaves up to ~0.03 N while the objective agrees to 1e-7. The
+    active-set solver daqp, exact at its solution, agrees with clarabel to 1e-3 N: the gap is
+    the interior-point tolerance, not the formulation.
+    """
+    for _ in range(20):
+        p = random_problem(rng)
+        qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
+        constraints = mpc.constraints(qp.num_forces)
+        reference = _clarabel(qp.hessian, qp.gradient, *constraints)
+        ref_cost = qp.cost(reference)
+        sol = mpc.solve_qp(qp)
+        assert abs(sol.cost - ref_cost) <= 1e-6 * max(abs(ref_cost), 1.0)
+        np.testing.assert_allclose(sol.forces[p.plan].reshape(-1), reference, rtol=0.0, atol=0.05)
+        g, h_vec, lb, ub = constraints
+        exact = qpsolvers.solve_qp(qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver="daqp")
+        np.testing.assert_allclose(exact, reference, rtol=0.0, atol=1e-3)
+
+
+def test_reported_cost_is_eq14_of_the_predicted_states(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    q = np.append(np.asarray(CONFIG.state_weights), 0.0)
+    for _ in range(10):
+        p = random_problem(rng)
+        sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+        err = sol.predicted_states - p.x_ref
+        expected = float(np.sum(err * err * q) + CONFIG.force_weight * np.sum(sol.forces**2))
+        assert sol.cost == pytest.approx(expected, rel=1e-9, abs=1e-9)
+        full = rollout(p.x0, p.x_ref, p.feet, sol.forces, MASS_KG, INERTIA_BODY, CONFIG.dt_s)
+        np.testing.assert_allclose(sol.predicted_states, full, atol=1e-9)
+
+
+@needs_solvers("clarabel")
+def test_dropping_swing_variables_is_exact(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    """The pinned form (every foot a variable, swing feet bounded to zero) has the same optimum."""
+    for _ in range(10):
+        p = random_problem(rng)
+        qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
+        h = len(p.plan)
+        pinned = mpc.build(p.x0, p.x_ref, p.feet, np.ones((h, 4), dtype=bool))
+        g, h_vec, lb, ub = mpc.constraints(4 * h)
+        swing = np.repeat(~p.plan.reshape(-1), 3)
+        lb, ub = lb.copy(), ub.copy()
+        lb[swing] = 0.0
+        ub[swing] = 0.0
+        forces = _clarabel(pinned.hessian, pinned.gradient, g, h_vec, lb, ub)
+        dropped = _clarabel(qp.hessian, qp.gradient, *mpc.constraints(qp.num_forces))
+        assert pinned.cost(forces) == pytest.approx(qp.cost(dropped), rel=1e-7, abs=1e-9)
+        np.testing.assert_allclose(forces.reshape(h, 4, 3), qp.unflatten(dropped), atol=1e-3)
+        np.testing.assert_allclose(pinned.predict(forces), qp.predict(dropped), atol=1e-6)
+
+
+def test_solution_depends_on_x0(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    p = random_problem(rng)
+    first = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    x0 = p.x0.copy()
+    x0[11] -= 0.3  # falling faster: more push needed
+    second = mpc.solve(x0, p.x_ref, p.feet, p.plan)
+    assert np.abs(first.forces - second.forces).max() > 1.0
+    assert second.forces[..., 2].sum() > first.forces[..., 2].sum()
+
+
+def test_no_foot_in_stance_is_no_contact(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    p = random_problem(rng)
+    sol = mpc.solve(p.x0, p.x_ref, p.feet, np.zeros_like(p.plan))
+    assert sol.status is SolveStatus.NO_CONTACT
+    assert sol.ok
+    assert np.all(sol.forces == 0.0)
+    free = rollout(p.x0, p.x_ref, p.feet, np.zeros_like(p.feet), MASS_KG, INERTIA_BODY, CONFIG.dt_s)
+    np.testing.assert_allclose(sol.predicted_states, free, atol=1e-12)
+
+
+@pytest.mark.parametrize("failure", ["none", "raise", "nan"])
+def test_failing_solver_is_failed_status(
+    mpc: ConvexMPC, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str
+) -> None:
+    def broken(*args, **kwargs):
+        if failure == "raise":
+            raise RuntimeError("solver crashed")
+        if failure == "nan":
+            return np.full(len(args[1]), np.nan)
+        return None
+
+    monkeypatch.setattr(qpsolvers, "solve_qp", broken)
+    p = random_problem(rng)
+    sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    assert sol.status is SolveStatus.FAILED
+    assert not sol.ok
+    assert np.isnan(sol.cost)
+    assert np.all(sol.forces == 0.0)
+
+
+def test_every_supported_solver_finds_the_optimum(rng: np.random.Generator) -> None:
+    p = random_problem(rng)
+    costs = {}
+    for solver in ("piqp", "daqp", "proxqp", "clarabel"):
+        if solver not in qpsolvers.available_solvers:
+            continue
+        mpc = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver=solver))
+        sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+        assert sol.status is SolveStatus.OPTIMAL, solver
+        costs[solver] = sol.cost
+    assert "piqp" in costs
+    assert max(costs.values()) - min(costs.values()) <= 1e-5 * max(abs(c) for c in costs.values())
+
+
+def test_horizon_shorter_than_config_is_accepted(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    p = random_problem(rng, horizon=6)
+    sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    assert sol.forces.shape == (6, 4, 3)
+    assert sol.predicted_states.shape == (6, STATE_DIM)
+
+
+@pytest.mark.parametrize(
+    ("values", "key"),
+    [
+        ({"mu": 0.0}, "mu"),
+        ({"mu": -0.3}, "mu"),
+        ({"solver": "gurobi"}, "gurobi"),
+        ({"horizon_steps": 0}, "horizon_steps"),
+        ({"state_weights": [1.0, 2.0]}, "state_weights"),
+        ({"fz_max_n": -1.0}, "fz_max_n"),
+    ],
+)
+def test_mpc_config_rejects_bad_values(values: dict, key: str) -> None:
+    with pytest.raises(ConfigError, match=key):
+        from_dict(MPCConfig, values, source="mpc.yaml")
+    with pytest.raises(ConfigError, match=r"mpc\.yaml"):
+        from_dict(MPCConfig, values, source="mpc.yaml")
