@@ -1,0 +1,91 @@
+"""Benchmark section ``transition``: time to score every transition candidate.
+
+The robot trots in MuJoCo at :data:`BENCH_SPEEDS_M_S` [0] (2 m/s, where the seed code
+switched trot to gallop) for :data:`SETTLE_S`; if the trot does not hold there, the next
+slower speed is used (the JSON says which). At that real state, at an MPC step
+boundary, every grid candidate of the switch to gallop is evaluated repeatedly (one BLAS
+thread) at the full and the half horizon; the section reports the median wall time of
+one whole evaluation (all candidates), ms.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING, Any
+
+import mujoco
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from gait_env.controller import ControllerConfig, LocomotionController
+from gait_env.gaits import get_gait
+from gait_env.reference import Command
+from gait_env.robot import MiniCheetah
+from gait_env.simulation import fall_reason
+from gait_env.transition import EvalHorizon, TransitionConfig, candidate_phases, evaluate_candidates
+
+if TYPE_CHECKING:
+    from gait_env.bench import BenchContext
+
+BENCH_SPEEDS_M_S: tuple[float, ...] = (2.0, 1.5, 1.0)
+FROM_GAIT, TO_GAIT = "trot", "gallop"
+SETTLE_S = 3.0
+REPEATS, REPEATS_QUICK = 100, 20
+
+
+def trot_controller(speed_m_s: float, settle_s: float = SETTLE_S) -> tuple[LocomotionController, bool]:
+    """A controller trotting at ``speed_m_s`` for ``settle_s`` (ended on an MPC step boundary),
+    and whether the robot is still up."""
+    config = ControllerConfig()
+    robot = MiniCheetah(config.sim_dt_s)
+    robot.reset_home()
+    controller = LocomotionController(robot, get_gait(FROM_GAIT), config)
+    controller.set_command(Command(vx=speed_m_s))
+    every = config.mpc_every_ticks
+    ticks = int(np.ceil(settle_s / config.leg_dt_s / every)) * every
+    with threadpool_limits(1):
+        for _ in range(ticks):
+            controller.tick()
+    mujoco.mj_forward(robot.model, robot.data)
+    return controller, fall_reason(robot) is None
+
+
+def measure(controller: LocomotionController, horizon: EvalHorizon, repeats: int) -> tuple[float, int]:
+    """Median ms of one evaluation of every grid candidate to gallop, and the candidate count."""
+    target = get_gait(TO_GAIT)
+    config = TransitionConfig(horizon=horizon)
+    phases = candidate_phases(target, config)
+    times = []
+    with threadpool_limits(1):
+        evaluate_candidates(controller, target, phases, config)  # warm-up (caches the evaluation MPC)
+        for _ in range(repeats):
+            start = time.perf_counter()
+            evaluate_candidates(controller, target, phases, config)
+            times.append(time.perf_counter() - start)
+    return 1e3 * float(np.median(times)), len(phases)
+
+
+def section_transition(context: BenchContext | None = None) -> dict[str, Any]:
+    """``transition_full_ms``, ``transition_half_ms`` (median ms for all candidates),
+    ``transition_candidates`` and the speed of the trot they were measured at."""
+    repeats = REPEATS_QUICK if context is not None and context.quick else REPEATS
+    controller, upright, speed = None, False, BENCH_SPEEDS_M_S[-1]
+    for speed in BENCH_SPEEDS_M_S:
+        controller, upright = trot_controller(speed)
+        if upright:
+            break
+    full_ms, k = measure(controller, EvalHorizon.FULL, repeats)
+    half_ms, _ = measure(controller, EvalHorizon.HALF, repeats)
+    return {
+        "transition_full_ms": full_ms,
+        "transition_half_ms": half_ms,
+        "transition_candidates": k,
+        "transition_bench": {
+            "from": FROM_GAIT,
+            "to": TO_GAIT,
+            "trot_speed_m_s": speed,
+            "upright": upright,
+            "repeats": repeats,
+            "solver": controller.config.mpc.solver,
+        },
+    }

@@ -1,0 +1,150 @@
+"""``gait-env transition``: one gait transition at a chosen candidate phase, in MuJoCo.
+
+Writes ``DIR/transition.json`` (every candidate's phase, total and mean cost and
+evaluation time, the chosen one, whether the robot fell, and the realized tracking
+cost over the second after the switch), ``contacts.png`` (planned and actual contact
+sequence around the switch) and ``forces.png`` (the MPC's normal foot forces). Every
+input is checked before the directory is created.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+from gait_env.config import ConfigError, load
+from gait_env.controller import ControllerConfig
+from gait_env.transition import CandidateMode, EvalHorizon, load_transition_settings
+from gait_env.transition_run import TransitionSpec, parse_phase_choice, run_transition
+
+HELP = "Run a gait transition at a chosen candidate phase; write transition.json and plots."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options."""
+    parser.add_argument(
+        "--from", dest="from_gait", required=True, metavar="GAIT", help="gait before the switch"
+    )
+    parser.add_argument("--to", dest="to_gait", required=True, metavar="GAIT", help="gait after the switch")
+    parser.add_argument(
+        "--speed-from", type=float, required=True, metavar="V1", help="forward speed before, m/s"
+    )
+    parser.add_argument(
+        "--speed-to", type=float, required=True, metavar="V2", help="forward speed from the switch, m/s"
+    )
+    parser.add_argument("--at", type=float, required=True, metavar="T", help="switch time, s")
+    parser.add_argument(
+        "--horizon", choices=[h.value for h in EvalHorizon], help="evaluation horizon (default full)"
+    )
+    parser.add_argument(
+        "--phase", default="best", metavar="best|worst|INDEX", help="candidate to switch to (default best)"
+    )
+    parser.add_argument(
+        "--candidates", choices=[m.value for m in CandidateMode], help="candidate phases (default grid)"
+    )
+    parser.add_argument(
+        "--method",
+        choices=["qp", "rollout"],
+        help="candidate score: QP cost or closed-loop rollout (default qp)",
+    )
+    parser.add_argument(
+        "--duration", type=float, metavar="S", help="simulated time, s (default 2 x --at, >= --at + 1)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="0: exact home start; else a perturbed start")
+    parser.add_argument(
+        "--transitions", type=Path, metavar="FILE", help="transitions YAML (configs/transitions.yaml)"
+    )
+    parser.add_argument("--config", type=Path, metavar="FILE", help="ControllerConfig YAML override")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    parser.add_argument("--no-plot", action="store_true", help="skip the PNGs")
+
+
+def write_json(data: Any, path: Path) -> None:
+    """Write JSON via a temporary file and a rename."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.replace(path)
+
+
+def build_spec(args: argparse.Namespace) -> TransitionSpec:
+    """The run from the arguments (a ConfigError for any bad value)."""
+    if args.at < 0:
+        raise ConfigError(f"--at {args.at:g}: the switch time must be >= 0 s")
+    duration = 2.0 * args.at if args.duration is None else args.duration
+    duration = max(duration, args.at + 1.0) if args.duration is None else duration
+    if duration <= 0:
+        raise ConfigError(f"--duration {duration:g}: must be positive")
+    if duration < args.at + 1.0:
+        raise ConfigError(
+            f"--duration {duration:g} s must reach at least 1 s past --at {args.at:g} s "
+            "(the realized cost covers the second after the switch)"
+        )
+    return TransitionSpec(
+        from_gait=args.from_gait,
+        to_gait=args.to_gait,
+        speed_from=args.speed_from,
+        speed_to=args.speed_to,
+        switch_time_s=args.at,
+        phase_choice=parse_phase_choice(args.phase),
+        duration_s=duration,
+        seed=args.seed,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, run, write the outputs; 0 on success (a fall is reported, not an error)."""
+    settings = load_transition_settings(args.transitions)
+    config = settings.transition
+    changes = {
+        name: value
+        for name, value in (
+            ("horizon", args.horizon),
+            ("candidates", args.candidates),
+            ("method", args.method),
+        )
+        if value is not None
+    }
+    config = dataclasses.replace(config, **changes)
+    controller_config = load(ControllerConfig, args.config)
+    spec = build_spec(args)
+    spec.check_index(config)
+    result = run_transition(spec, config, controller_config)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    summary = result.summary()
+    write_json(summary, out / "transition.json")
+    if not args.no_plot:
+        from gait_env.figures import plot_transition_contacts, plot_transition_forces
+
+        plot_transition_contacts(result, out / "contacts.png")
+        plot_transition_forces(result, out / "forces.png")
+    print(format_summary(summary))
+    print(f"wrote {out / 'transition.json'}")
+    return 0
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A short plain-text table: the candidates, the choice and the outcome."""
+    lines = [
+        f"{summary['from']} at {summary['speed_from']:g} m/s -> "
+        f"{summary['to']} at {summary['speed_to']:g} m/s, "
+        f"switch at {summary['switch_time_s']:.3f} s ({summary['horizon']} horizon, "
+        f"{summary['eval_horizon_steps']} steps, {summary['method']})",
+        f"{'':3}{'phase':>7}{'total cost':>12}{'mean cost':>11}{'eval ms':>9}",
+    ]
+    for i, c in enumerate(summary["candidates"]):
+        mark = "*" if i == summary["chosen"] else " "
+        total = "failed" if c["total_cost"] is None else f"{c['total_cost']:.3f}"
+        mean = "-" if c["mean_cost"] is None else f"{c['mean_cost']:.3f}"
+        lines.append(f"{mark}{i:2d}{c['phase']:7.3f}{total:>12}{mean:>11}{c['eval_ms']:9.3f}")
+    realized = summary["realized_cost"]
+    fell = f"yes at {summary['fall_time_s']:.2f} s ({summary['fall_reason']})" if summary["fell"] else "no"
+    lines.append(f"evaluation {summary['eval_ms']:.2f} ms in total; fell: {fell}")
+    lines.append(
+        "realized cost over the second after the switch: " + ("-" if realized is None else f"{realized:.3f}")
+    )
+    return "\n".join(lines)

@@ -1,0 +1,732 @@
+"""The seed paper's figures from closed-loop MuJoCo runs, and a report of its claims.
+
+:func:`make_figures` runs every scenario, writes ``figN.png`` and ``figN.json`` (the
+numbers behind the plot) for N = 1 .. 11 into a directory, and ``REPORT.md``, which sets
+each claim of the paper beside what the simulation shows. A run that falls is kept and
+said so (``fell`` in the JSON, stated in the report); nothing is hidden.
+
+Figures (legs labelled FR, FL, HR, HL; time in s):
+    1, 2   trot and bound contact schedules (planned and measured)
+    3      single-gait tracking, trot and bound
+    4      contact sequences of the lowest- and highest-cost trot to gallop transitions
+    5, 6   the switch moment on the trot schedule; the candidate phases on the bound schedule
+    7      position tracking error against gait period
+    8      trot to bound contact sequence (the chosen candidate)
+    9      foot forces of that transition
+    10, 11 MPC time per control step through a transition, full and half horizon
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gait_env.controller import ControllerConfig
+from gait_env.gaits import Gait, get_gait
+from gait_env.legs import LEG_NAMES, NUM_LEGS
+from gait_env.plotting import plot_contacts, save_figure
+from gait_env.simulation import RunResult, RunSpec, run_closed_loop
+from gait_env.transition import EvalHorizon, TransitionConfig, candidate_phases
+from gait_env.transition_run import TransitionRunResult, TransitionSpec, run_transition
+
+FIGURE_IDS: tuple[int, ...] = tuple(range(1, 12))
+CONTACT_WINDOW_S = 1.0  # span of the contact diagrams, s
+AROUND_SWITCH_S = (0.5, 1.0)  # before and after the switch, s
+
+
+@dataclass(frozen=True)
+class FiguresConfig:
+    """Scenarios of the figures.
+
+    Attributes:
+        single_duration_s: length of the single-gait runs (figs 1 to 3), s.
+        trot_speed_m_s, bound_speed_m_s: their commanded speeds, m/s.
+        transition_speed_from_m_s, transition_speed_to_m_s: speeds before and after the switch, m/s.
+        switch_time_s, transition_duration_s: when the switch happens and how long the runs are, s.
+        periods_s: gait periods of the fig. 7 sweep (trot), s.
+        period_duration_s: length of each sweep run, s.
+        settle_s: tracking statistics leave out this start, s.
+    """
+
+    single_duration_s: float = 10.0
+    trot_speed_m_s: float = 1.0
+    bound_speed_m_s: float = 1.0
+    transition_speed_from_m_s: float = 1.0
+    transition_speed_to_m_s: float = 1.5
+    switch_time_s: float = 10.0
+    transition_duration_s: float = 20.0
+    periods_s: tuple[float, ...] = (0.2, 0.26, 0.34, 0.42)
+    period_duration_s: float = 10.0
+    settle_s: float = 1.0
+
+
+QUICK = FiguresConfig(
+    single_duration_s=2.0,
+    switch_time_s=1.5,
+    transition_duration_s=2.6,
+    periods_s=(0.2, 0.26, 0.34),
+    period_duration_s=2.0,
+)
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_ready(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def write_json(data: Any, path: Path) -> None:
+    """JSON via a temporary file and a rename (nan and inf become null)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(_json_ready(data), indent=1) + "\n")
+    tmp.replace(path)
+
+
+def _plt():
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+# --- plots of one transition run (also used by ``gait-env transition``) ----------------------------
+
+
+def _window(t: np.ndarray, start: float, end: float) -> np.ndarray:
+    return (t >= start - 1e-9) & (t <= end + 1e-9)
+
+
+def _fell_note(result: TransitionRunResult | RunResult) -> str:
+    if not result.fell:
+        return ""
+    when = getattr(result, "fall_time_s", None) or getattr(result, "sim_time_s", math.nan)
+    return f" - FELL at {when:.2f} s ({result.fall_reason})"
+
+
+def plot_transition_contacts(
+    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
+) -> Path:
+    """Planned (top) and measured (bottom) contacts around the switch, dotted at the switch."""
+    plt = _plt()
+    before, after = window_s or AROUND_SWITCH_S
+    t = result.log.time_s
+    w = _window(t, result.switch_time_s - before, result.switch_time_s + after)
+    fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.0), sharex=True, layout="constrained")
+    s = result.spec
+    label = f"switch, phase {result.chosen_phase:.2f}" if result.chosen >= 0 else "switch"
+    if w.any():
+        plot_contacts(
+            t[w],
+            result.log.contacts_planned[w],
+            ax=axes[0],
+            title="planned",
+            markers=[(result.switch_time_s, label)],
+        )
+        plot_contacts(
+            t[w],
+            result.log.contacts_actual[w],
+            ax=axes[1],
+            title="measured (MuJoCo)",
+            markers=[(result.switch_time_s, "")],
+        )
+    fig.suptitle(f"{s.from_gait} to {s.to_gait}, {s.speed_from:g} -> {s.speed_to:g} m/s{_fell_note(result)}")
+    return save_figure(fig, path)
+
+
+def plot_transition_forces(
+    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
+) -> Path:
+    """The MPC's normal force of each foot around the switch, N."""
+    plt = _plt()
+    before, after = window_s or AROUND_SWITCH_S
+    t = result.log.time_s
+    w = _window(t, result.switch_time_s - before, result.switch_time_s + after)
+    fig, axes = plt.subplots(NUM_LEGS, 1, figsize=(9.0, 7.0), sharex=True, layout="constrained")
+    for leg, ax in enumerate(axes):
+        if w.any():
+            ax.step(
+                t[w], result.log.stance_forces[w, leg, 2], where="post", color="tab:blue", lw=1.2, label="f_z"
+            )
+            ax.step(
+                t[w], result.log.stance_forces[w, leg, 0], where="post", color="tab:red", lw=0.8, label="f_x"
+            )
+        ax.axvline(result.switch_time_s, color="tab:red", ls=":", lw=1.5)
+        ax.set_ylabel(f"{LEG_NAMES[leg]} (N)")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    s = result.spec
+    fig.suptitle(
+        f"MPC foot forces, {s.from_gait} to {s.to_gait} (phase {result.chosen_phase:.2f}){_fell_note(result)}"
+    )
+    return save_figure(fig, path)
+
+
+# --- the figures -----------------------------------------------------------------------------------
+
+
+class _Runs:
+    """Every closed-loop run the figures need, each made once."""
+
+    def __init__(self, config: FiguresConfig, controller_config: ControllerConfig) -> None:
+        self.config = config
+        self.controller_config = controller_config
+        self._cache: dict[Any, Any] = {}
+
+    def single(self, gait: str) -> RunResult:
+        key = ("single", gait)
+        if key not in self._cache:
+            speed = self.config.trot_speed_m_s if gait == "trot" else self.config.bound_speed_m_s
+            spec = RunSpec(gait, (speed, 0.0, 0.0), self.config.single_duration_s)
+            self._cache[key] = run_closed_loop(spec, self.controller_config)
+        return self._cache[key]
+
+    def transition(
+        self, to_gait: str, choice: str, horizon: EvalHorizon = EvalHorizon.FULL
+    ) -> TransitionRunResult:
+        key = ("transition", to_gait, choice, horizon)
+        if key not in self._cache:
+            c = self.config
+            spec = TransitionSpec(
+                "trot",
+                to_gait,
+                c.transition_speed_from_m_s,
+                c.transition_speed_to_m_s,
+                c.switch_time_s,
+                choice,
+                c.transition_duration_s,
+            )
+            self._cache[key] = run_transition(spec, TransitionConfig(horizon=horizon), self.controller_config)
+        return self._cache[key]
+
+
+def _last_window(result: RunResult) -> np.ndarray:
+    t = result.log.time_s
+    return t >= (t[-1] - CONTACT_WINDOW_S if len(t) else 0.0)
+
+
+def _fig_schedule(runs: _Runs, gait: str, out: Path, number: int) -> dict[str, Any]:
+    plt = _plt()
+    result = runs.single(gait)
+    w = _last_window(result)
+    log = result.log
+    fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.0), sharex=True, layout="constrained")
+    if w.any():
+        plot_contacts(log.time_s[w], log.contacts_planned[w], ax=axes[0], title="planned (scheduler)")
+        plot_contacts(log.time_s[w], log.contacts_actual[w], ax=axes[1], title="measured (MuJoCo)")
+    note = f" - FELL at {result.sim_time_s:.2f} s ({result.fall_reason})" if result.fell else ""
+    fig.suptitle(f"Fig. {number}: {gait} contact schedule at {result.spec.command.vx:g} m/s{note}")
+    save_figure(fig, out / f"fig{number}.png")
+    agree = float(np.mean(log.contacts_planned[w] == log.contacts_actual[w])) if w.any() else math.nan
+    return {
+        "gait": gait,
+        "speed_m_s": result.spec.command.vx,
+        "fell": result.fell,
+        "fall_reason": result.fall_reason,
+        "simulated_s": result.sim_time_s,
+        "time_s": log.time_s[w],
+        "contacts_planned": log.contacts_planned[w].astype(int),
+        "contacts_actual": log.contacts_actual[w].astype(int),
+        "planned_equals_measured_fraction": agree,
+        "legs": LEG_NAMES,
+    }
+
+
+def _tracking_stats(result: RunResult, settle_s: float) -> dict[str, Any]:
+    log = result.log
+    w = log.time_s >= settle_s
+    if not w.any():
+        return {"pos_err_rms_m": None, "height_err_rms_m": None, "vx_err_rms_m_s": None}
+    err = log.pos[w] - log.pos_ref[w]
+    return {
+        "pos_err_rms_m": float(np.sqrt(np.mean(np.sum(err**2, axis=1)))),
+        "xy_err_rms_m": float(np.sqrt(np.mean(np.sum(err[:, :2] ** 2, axis=1)))),
+        "height_err_rms_m": float(np.sqrt(np.mean(err[:, 2] ** 2))),
+        "vx_err_rms_m_s": float(np.sqrt(np.mean((log.lin_vel_world[w, 0] - log.lin_vel_ref[w, 0]) ** 2))),
+        "pitch_rms_deg": float(np.degrees(np.sqrt(np.mean(log.rpy[w, 1] ** 2)))),
+    }
+
+
+def _fig3(runs: _Runs, out: Path) -> dict[str, Any]:
+    plt = _plt()
+    fig, axes = plt.subplots(4, 2, figsize=(13.0, 10.0), sharex="col", layout="constrained")
+    data: dict[str, Any] = {}
+    colors = ("tab:red", "tab:green", "tab:blue")
+    for col, gait in enumerate(("trot", "bound")):
+        result = runs.single(gait)
+        log = result.log
+        t = log.time_s
+        rows = [
+            (np.degrees(log.rpy), np.degrees(log.rpy_ref), ("roll", "pitch", "yaw"), "angle (deg)"),
+            (log.pos - log.pos_ref, None, ("x err", "y err", "z err"), "position error (m)"),
+            (log.ang_vel_world, log.ang_vel_ref, ("ωx", "ωy", "ωz"), "angular velocity (rad/s)"),
+            (log.lin_vel_world, log.lin_vel_ref, ("vx", "vy", "vz"), "linear velocity (m/s)"),
+        ]
+        for row, (values, ref, labels, ylabel) in enumerate(rows):
+            ax = axes[row, col]
+            for k in range(3):
+                ax.plot(t, values[:, k], color=colors[k], lw=1.0, label=labels[k])
+                if ref is not None:
+                    ax.plot(t, ref[:, k], color=colors[k], lw=0.8, ls="--", alpha=0.8)
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=7)
+        axes[-1, col].set_xlabel("time (s)")
+        note = f" - FELL at {result.sim_time_s:.2f} s ({result.fall_reason})" if result.fell else ""
+        axes[0, col].set_title(f"{gait} at {result.spec.command.vx:g} m/s{note}")
+        data[gait] = {
+            "fell": result.fell,
+            "fall_reason": result.fall_reason,
+            "simulated_s": result.sim_time_s,
+            **_tracking_stats(result, runs.config.settle_s),
+            "time_s": t,
+            "pos_err": log.pos - log.pos_ref,
+            "rpy": log.rpy,
+            "lin_vel": log.lin_vel_world,
+        }
+    fig.suptitle("Fig. 3: single-gait tracking (dashed: reference)")
+    save_figure(fig, out / "fig3.png")
+    return data
+
+
+def _transition_record(result: TransitionRunResult) -> dict[str, Any]:
+    summary = result.summary()
+    t = result.log.time_s
+    w = _window(t, result.switch_time_s - AROUND_SWITCH_S[0], result.switch_time_s + AROUND_SWITCH_S[1])
+    summary.update(_flight_stats(result))
+    summary["time_s"] = t[w]
+    summary["contacts_planned"] = result.log.contacts_planned[w].astype(int)
+    summary["contacts_actual"] = result.log.contacts_actual[w].astype(int)
+    return summary
+
+
+def _flight_stats(result: TransitionRunResult) -> dict[str, Any]:
+    """How the switch treated the feet: stance legs kept down, and flight in the second after."""
+    log, ts = result.log, result.switch_time_s
+    t = log.time_s
+    before = np.flatnonzero(t < ts - 1e-9)
+    after = np.flatnonzero(t >= ts - 1e-9)
+    if len(before) == 0 or len(after) < 2:
+        return {
+            "stance_legs_before": None,
+            "stance_legs_kept": None,
+            "flight_planned_s": None,
+            "flight_measured_s": None,
+        }
+    stance_before = log.contacts_planned[before[-1]]
+    # The plan of the first MPC step after the switch decides which stance feet stay down.
+    first = log.contacts_planned[after[1]] if len(after) > 1 else log.contacts_planned[after[0]]
+    w = (t >= ts - 1e-9) & (t < ts + 1.0)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return {
+        "stance_legs_before": int(stance_before.sum()),
+        "stance_legs_kept": int((stance_before & first).sum()),
+        "flight_planned_s": float(np.sum(~log.contacts_planned[w].any(axis=1)) * dt),
+        "flight_measured_s": float(np.sum(~log.contacts_actual[w].any(axis=1)) * dt),
+    }
+
+
+def _fig4(runs: _Runs, out: Path) -> dict[str, Any]:
+    plt = _plt()
+    best, worst = runs.transition("gallop", "best"), runs.transition("gallop", "worst")
+    fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.5), sharex=True, layout="constrained")
+    data = {}
+    for ax, (name, result) in zip(axes, (("lowest cost", best), ("highest cost", worst)), strict=True):
+        t = result.log.time_s
+        w = _window(t, result.switch_time_s - AROUND_SWITCH_S[0], result.switch_time_s + AROUND_SWITCH_S[1])
+        cost = result.candidates[result.chosen].total_cost if result.chosen >= 0 else math.nan
+        title = f"{name}: phase {result.chosen_phase:.2f}, MPC cost {cost:.3g}{_fell_note(result)}"
+        if w.any():
+            plot_contacts(
+                t[w],
+                result.log.contacts_planned[w],
+                ax=ax,
+                title=title,
+                markers=[(result.switch_time_s, "switch")],
+            )
+        data[name.replace(" ", "_")] = _transition_record(result)
+    fig.suptitle("Fig. 4: trot to gallop, planned contacts of the lowest- and highest-cost candidates")
+    save_figure(fig, out / "fig4.png")
+    return data
+
+
+def _fig5(runs: _Runs, out: Path) -> dict[str, Any]:
+    plt = _plt()
+    result = runs.transition("bound", "best")
+    t = result.log.time_s
+    w = _window(t, result.switch_time_s - 2 * AROUND_SWITCH_S[0], result.switch_time_s - 1e-6)
+    fig, ax = plt.subplots(figsize=(9.0, 3.0), layout="constrained")
+    if w.any():
+        plot_contacts(
+            t[w], result.log.contacts_planned[w], ax=ax, markers=[(result.switch_time_s, "transition")]
+        )
+        ax.set_xlim(t[w][0], result.switch_time_s + 0.05)
+    ax.set_title(
+        f"Fig. 5: trot schedule up to the transition at {result.switch_time_s:.3f} s{_fell_note(result)}"
+    )
+    save_figure(fig, out / "fig5.png")
+    return {
+        "switch_time_s": result.switch_time_s,
+        "time_s": t[w],
+        "contacts_planned": result.log.contacts_planned[w].astype(int),
+    }
+
+
+def _gait_schedule(gait: Gait, samples: int = 200) -> tuple[np.ndarray, np.ndarray]:
+    phases = np.arange(samples) / samples
+    return phases * gait.period_s, gait.contacts(phases)
+
+
+def _fig6(runs: _Runs, out: Path) -> dict[str, Any]:
+    plt = _plt()
+    result = runs.transition("bound", "best")
+    bound = get_gait("bound")
+    times, contacts = _gait_schedule(bound)
+    fig, ax = plt.subplots(figsize=(9.0, 3.2), layout="constrained")
+    markers = []
+    for i, c in enumerate(result.candidates):
+        label = f"{c.phase:.1f}" + ("*" if i == result.chosen else "")
+        markers.append((c.phase * bound.period_s, label))
+    plot_contacts(times, contacts, ax=ax, markers=markers)
+    ax.set_title("Fig. 6: bound schedule (one period) with the candidate entry phases (* = chosen)")
+    save_figure(fig, out / "fig6.png")
+    return {
+        "period_s": bound.period_s,
+        "candidates": [c.to_dict() for c in result.candidates],
+        "chosen": result.chosen,
+        "candidate_phases": candidate_phases(bound, TransitionConfig()),
+    }
+
+
+def _run_period(gait: Gait, speed: float, duration_s: float, config: ControllerConfig) -> dict[str, Any]:
+    """A trot at another period: the position error over time."""
+    import mujoco
+    from threadpoolctl import threadpool_limits
+
+    from gait_env.controller import LocomotionController
+    from gait_env.reference import Command
+    from gait_env.robot import MiniCheetah
+    from gait_env.simulation import fall_reason
+
+    robot = MiniCheetah(config.sim_dt_s)
+    robot.reset_home()
+    controller = LocomotionController(robot, gait, config)
+    controller.set_command(Command(vx=speed))
+    every = config.mpc_every_ticks
+    times, errors, reason = [], [], None
+    with threadpool_limits(1):
+        for tick in range(round(duration_s / config.leg_dt_s)):
+            controller.tick()
+            if (tick + 1) % every == 0:
+                mujoco.mj_forward(robot.model, robot.data)
+                reason = fall_reason(robot)
+                if reason is not None:
+                    break
+                ref = controller.reference
+                ref_pos = np.array([ref.pos_xy[0], ref.pos_xy[1], controller.nominal_height_m])
+                times.append(robot.time)
+                errors.append(robot.base_pos_world() - ref_pos)
+    return {
+        "time_s": np.array(times),
+        "pos_err": np.array(errors).reshape(-1, 3),
+        "fell": reason is not None,
+        "fall_reason": reason,
+    }
+
+
+def _fig7(runs: _Runs, out: Path) -> dict[str, Any]:
+    plt = _plt()
+    c = runs.config
+    trot = get_gait("trot")
+    fig, axes = plt.subplots(1, 2, figsize=(12.0, 4.0), layout="constrained")
+    data: dict[str, Any] = {"speed_m_s": c.trot_speed_m_s, "runs": []}
+    for period in c.periods_s:
+        run = _run_period(
+            trot.with_period(period), c.trot_speed_m_s, c.period_duration_s, runs.controller_config
+        )
+        t, err = run["time_s"], run["pos_err"]
+        norm = np.linalg.norm(err, axis=1) if len(err) else np.zeros(0)
+        label = f"T = {period:g} s" + (" (fell)" if run["fell"] else "")
+        axes[0].plot(t, norm, lw=1.0, label=label)
+        settled = t >= c.settle_s
+        rms = float(np.sqrt(np.mean(norm[settled] ** 2))) if settled.any() else math.nan
+        z_rms = float(np.sqrt(np.mean(err[settled, 2] ** 2))) if settled.any() else math.nan
+        data["runs"].append(
+            {
+                "period_s": period,
+                "pos_err_rms_m": rms,
+                "height_err_rms_m": z_rms,
+                "fell": run["fell"],
+                "fall_reason": run["fall_reason"],
+                "time_s": t,
+                "pos_err_norm_m": norm,
+            }
+        )
+    axes[0].set_xlabel("time (s)")
+    axes[0].set_ylabel("|position error| (m)")
+    axes[0].legend(fontsize=8)
+    axes[0].grid(True, alpha=0.3)
+    periods = [r["period_s"] for r in data["runs"]]
+    axes[1].plot(periods, [r["pos_err_rms_m"] for r in data["runs"]], "o-", label="3D position")
+    axes[1].plot(periods, [r["height_err_rms_m"] for r in data["runs"]], "s--", label="height")
+    for r in data["runs"]:
+        if r["fell"]:
+            axes[1].annotate(
+                "fell", (r["period_s"], r["pos_err_rms_m"] if math.isfinite(r["pos_err_rms_m"]) else 0.0)
+            )
+    axes[1].set_xlabel("gait period (s)")
+    axes[1].set_ylabel(f"RMS error after {c.settle_s:g} s (m)")
+    axes[1].legend(fontsize=8)
+    axes[1].grid(True, alpha=0.3)
+    fig.suptitle(f"Fig. 7: trot at {c.trot_speed_m_s:g} m/s, position tracking error against gait period")
+    save_figure(fig, out / "fig7.png")
+    return data
+
+
+def _fig8(runs: _Runs, out: Path) -> dict[str, Any]:
+    result = runs.transition("bound", "best")
+    plot_transition_contacts(result, out / "fig8.png")
+    return _transition_record(result)
+
+
+def _fig9(runs: _Runs, out: Path) -> dict[str, Any]:
+    result = runs.transition("bound", "best")
+    plot_transition_forces(result, out / "fig9.png")
+    t = result.log.time_s
+    w = _window(t, result.switch_time_s - AROUND_SWITCH_S[0], result.switch_time_s + AROUND_SWITCH_S[1])
+    before = w & (t < result.switch_time_s)
+    after = (t >= result.switch_time_s) & (t < result.switch_time_s + 0.3)
+    fz = result.log.stance_forces[..., 2]
+    return {
+        "switch_time_s": result.switch_time_s,
+        "chosen_phase": result.chosen_phase,
+        "fell": result.fell,
+        "time_s": t[w],
+        "forces_n": result.log.stance_forces[w],
+        "peak_fz_before_n": float(fz[before].max()) if before.any() else None,
+        "peak_fz_after_n": float(fz[after].max()) if after.any() else None,
+        "legs": LEG_NAMES,
+    }
+
+
+def _fig_timing(runs: _Runs, out: Path, number: int, horizon: EvalHorizon) -> dict[str, Any]:
+    plt = _plt()
+    result = runs.transition("gallop", "best", horizon)
+    t, ms = result.log.time_s[: len(result.step_ms)], result.step_ms
+    fig, ax = plt.subplots(figsize=(9.0, 3.5), layout="constrained")
+    ax.plot(t, ms, lw=0.8, color="tab:blue")
+    ax.axvline(result.switch_time_s, color="tab:red", ls=":", lw=1.5)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("MPC time per control step (ms)")
+    ax.grid(True, alpha=0.3)
+    k = len(result.candidates)
+    ax.set_title(
+        f"Fig. {number}: trot to gallop, {horizon.value} horizon "
+        f"({result.eval_horizon_steps} steps, {k} candidates): "
+        f"spike {result.eval_ms:.1f} ms{_fell_note(result)}"
+    )
+    save_figure(fig, out / f"fig{number}.png")
+    at = np.flatnonzero(np.abs(t - result.switch_time_s) < 1e-9)
+    return {
+        "horizon": horizon.value,
+        "eval_horizon_steps": result.eval_horizon_steps,
+        "candidates": k,
+        "eval_ms": result.eval_ms,
+        "step_ms_at_switch": float(ms[at[0]]) if len(at) else None,
+        "step_ms_median": float(np.median(ms)) if len(ms) else None,
+        "step_ms_p99_excluding_switch": float(np.percentile(np.delete(ms, at), 99)) if len(ms) > 1 else None,
+        "fell": result.fell,
+        "time_s": t,
+        "step_ms": ms,
+    }
+
+
+# --- report ----------------------------------------------------------------------------------------
+
+
+def _fmt(value: Any, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _outcome(record: dict[str, Any]) -> str:
+    if record.get("fell"):
+        return f"**fell** at {_fmt(record.get('fall_time_s'))} s ({record.get('fall_reason')})"
+    return "no fall"
+
+
+def build_report(data: dict[int, dict[str, Any]], config: FiguresConfig, quick: bool) -> str:
+    """REPORT.md: each claim of the seed paper beside what the simulation shows."""
+    f3, f4, f7, f10, f11 = data[3], data[4], data[7], data[10], data[11]
+    best_g, worst_g = f4["lowest_cost"], f4["highest_cost"]
+    best_b, worst_b = data[8], data.get("bound_worst", {})
+    lines = [
+        "# The seed paper's claims against the simulation",
+        "",
+        f"Generated by `gait-env figures{' --quick' if quick else ''}` from closed-loop MuJoCo runs "
+        f"({'short runs: indicative only' if quick else 'full-length runs'}). Single-gait runs "
+        f"{config.single_duration_s:g} s; transitions from trot at {config.transition_speed_from_m_s:g} m/s, "
+        f"switch at {config.switch_time_s:g} s of {config.transition_duration_s:g} s, target speed "
+        f"{config.transition_speed_to_m_s:g} m/s. A fall is reported as such, never left out.",
+        "",
+        "| claim (seed paper) | what the simulation shows | figure |",
+        "|---|---|---|",
+    ]
+
+    def kept(rec: dict[str, Any]) -> str:
+        return (
+            f"{_fmt(rec.get('stance_legs_kept'))} of {_fmt(rec.get('stance_legs_before'))} "
+            f"stance feet kept down, planned flight {_fmt(rec.get('flight_planned_s'))} s, "
+            f"measured flight {_fmt(rec.get('flight_measured_s'))} s"
+        )
+
+    lines.append(
+        "| The cheapest transition keeps the stance feet on the ground; "
+        "the costliest throws the robot into the air "
+        f"| trot to gallop: cheapest (phase {_fmt(best_g['chosen_phase'])}): "
+        f"{kept(best_g)}, {_outcome(best_g)}; "
+        f"costliest (phase {_fmt(worst_g['chosen_phase'])}): {kept(worst_g)}, {_outcome(worst_g)} | 4 |"
+    )
+    runs7 = f7["runs"]
+    errs = [r["pos_err_rms_m"] for r in runs7]
+    finite = [e for e in errs if e is not None and math.isfinite(e)]
+    grows = len(finite) == len(errs) and all(b > a for a, b in itertools.pairwise(finite))
+    sweep = ", ".join(
+        f"T {r['period_s']:g} s: {_fmt(r['pos_err_rms_m'])} m" + (" (fell)" if r["fell"] else "")
+        for r in runs7
+    )
+    lines.append(
+        f"| Tracking error grows with the gait period | RMS position error {sweep}: "
+        f"{'grows monotonically' if grows else 'does not grow monotonically'} | 7 |"
+    )
+    trot, bound = f3["trot"], f3["bound"]
+    worse = (
+        bound["height_err_rms_m"] is not None
+        and trot["height_err_rms_m"] is not None
+        and bound["height_err_rms_m"] > trot["height_err_rms_m"]
+    )
+    bound_note = f" (the bound **fell** at {_fmt(bound['simulated_s'])} s)" if bound["fell"] else ""
+    trot_note = f" (the trot **fell** at {_fmt(trot['simulated_s'])} s)" if trot["fell"] else ""
+    lines.append(
+        "| Bound tracks height worse than trot | RMS height error "
+        f"trot {_fmt(trot['height_err_rms_m'])} m{trot_note}, "
+        f"bound {_fmt(bound['height_err_rms_m'])} m{bound_note}: {'yes' if worse else 'no'} | 3 |"
+    )
+    spike_full, spike_half = f10["step_ms_at_switch"], f11["step_ms_at_switch"]
+    reduces = "reduces" if (spike_half or 0) < (spike_full or 0) else "does not reduce"
+    above = (spike_half or 0) > 2 * (f10["step_ms_median"] or 0)
+    stays = "it stays above the ordinary step time" if above else "it is within the ordinary step time"
+    lines.append(
+        "| The half-period horizon removes the time spike at the switch | step time at the switch: full "
+        f"{_fmt(spike_full)} ms ({f10['candidates']} candidates, {f10['eval_horizon_steps']} steps), "
+        f"half {_fmt(spike_half)} ms ({f11['eval_horizon_steps']} steps); "
+        f"median step {_fmt(f10['step_ms_median'])} ms. "
+        f"The half horizon {reduces} the spike; {stays} | 10, 11 |"
+    )
+
+    def realized(rec: dict[str, Any]) -> str:
+        return f"{_fmt(rec.get('realized_cost'))} ({_outcome(rec)})"
+
+    verdicts = []
+    for name, b, w in (("trot to gallop", best_g, worst_g), ("trot to bound", best_b, worst_b)):
+        rb, rw = b.get("realized_cost"), w.get("realized_cost")
+        if b.get("fell") and not w.get("fell"):
+            verdict = "no: the cheapest fell, the costliest did not"
+        elif w.get("fell") and not b.get("fell"):
+            verdict = "yes: the costliest fell, the cheapest did not"
+        elif rb is None or rw is None:
+            verdict = "undecided: both fell"
+        else:
+            verdict = "yes" if rb < rw else "no"
+        verdicts.append(
+            f"{name}: realized cost of the cheapest {realized(b)} "
+            f"against the costliest {realized(w)}: {verdict}"
+        )
+    lines.append(
+        "| The predicted-cheapest candidate also does best in the full simulation | "
+        + "; ".join(verdicts)
+        + " | 4, 8 |"
+    )
+    lines += [
+        "",
+        "Realized cost: the MPC's stage cost ||x - x_ref||_Q^2 + alpha ||f||^2 on the measured state, summed "
+        "over the MPC steps of the second after the switch (n/a when the robot fell within that second).",
+        "",
+        "## Runs",
+        "",
+        "| run | fell | realized cost | evaluation ms |",
+        "|---|---|---|---|",
+    ]
+    for name, rec in (
+        ("trot to gallop, cheapest", best_g),
+        ("trot to gallop, costliest", worst_g),
+        ("trot to bound, cheapest", best_b),
+        ("trot to bound, costliest", worst_b),
+    ):
+        lines.append(
+            f"| {name} | {_outcome(rec)} | {_fmt(rec.get('realized_cost'))} | {_fmt(rec.get('eval_ms'))} |"
+        )
+    for gait in ("trot", "bound"):
+        rec = f3[gait]
+        fell = f"**fell** at {_fmt(rec['simulated_s'])} s" if rec["fell"] else "no fall"
+        lines.append(f"| {gait} alone | {fell} | - | - |")
+    lines.append("")
+    lines += [f"![Fig. {n}](fig{n}.png)" for n in FIGURE_IDS]
+    return "\n".join(lines) + "\n"
+
+
+def make_figures(
+    out: Path,
+    quick: bool = False,
+    controller_config: ControllerConfig | None = None,
+    only: tuple[int, ...] | None = None,
+) -> dict[int, dict[str, Any]]:
+    """Run the scenarios and write ``figN.png`` + ``figN.json`` (and ``REPORT.md`` if all figures)."""
+    config = QUICK if quick else FiguresConfig()
+    runs = _Runs(config, controller_config or ControllerConfig())
+    makers = {
+        1: lambda: _fig_schedule(runs, "trot", out, 1),
+        2: lambda: _fig_schedule(runs, "bound", out, 2),
+        3: lambda: _fig3(runs, out),
+        4: lambda: _fig4(runs, out),
+        5: lambda: _fig5(runs, out),
+        6: lambda: _fig6(runs, out),
+        7: lambda: _fig7(runs, out),
+        8: lambda: _fig8(runs, out),
+        9: lambda: _fig9(runs, out),
+        10: lambda: _fig_timing(runs, out, 10, EvalHorizon.FULL),
+        11: lambda: _fig_timing(runs, out, 11, EvalHorizon.HALF),
+    }
+    chosen = FIGURE_IDS if only is None else only
+    data: dict[int, dict[str, Any]] = {}
+    for number in chosen:
+        data[number] = makers[number]()
+        write_json(data[number], out / f"fig{number}.json")
+    if only is None:
+        data["bound_worst"] = _transition_record(runs.transition("bound", "worst"))  # type: ignore[index]
+        report = build_report(data, config, quick)
+        tmp = out / f".REPORT.md.{os.getpid()}.tmp"
+        tmp.write_text(report)
+        tmp.replace(out / "REPORT.md")
+    return data

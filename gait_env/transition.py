@@ -1,0 +1,483 @@
+r"""Gait transitions chosen by the least MPC cost (seed section III, eq. 16).
+
+When the robot must change gait, every phase at which it could enter the target gait
+is a candidate. Each candidate gives a contact plan (the scheduler's switch rules:
+swings in progress finish, see :mod:`gait_env.scheduler`), and the MPC scores it from
+the measured state against the same body reference:
+
+    gamma_next = argmin_{gamma in candidates} J(gamma)                        (16)
+
+Two readings of J are offered (:class:`EvalMethod`):
+
+``qp``
+    the optimal value of the MPC QP (eq. 14) over the evaluation horizon: one target
+    period (``full``) or half of it (``half``), in MPC steps rounded up.
+``rollout``
+    a closed-loop rollout of the MPC on its own lumped linear model: from the measured
+    state, re-solve the MPC every step (over the evaluation horizon), apply the first
+    forces to the linear model, and sum the stage costs
+    ||x_{k+1} - x_ref,k+1||_Q^2 + alpha ||f_k||^2 over one target period.
+
+Shared work (``qp``). The reference, the free response A_qp x0 and the constant of the
+cost are the same for every candidate. The forced response of one force of step s
+applied at a foot with moment arm r is affine in r (B_k = [0; 0; I_w^-1 [r]_x dt; I dt/m]),
+so one condensed build with four "unit feet" per step (arms e_x, e_y, e_z and 0) gives,
+for every step, a basis from which the exact B_qp column block of any (step, foot
+position) is assembled by a (13 h, 3, 3) contraction. Each candidate then needs only its
+own contact plan and foot positions (which do differ: a leg that lifts earlier lands at
+its foothold earlier, and the footholds depend on the time to touchdown), the gather of
+its columns, H = 2 (B^T Q B + alpha I), q = 2 B^T Q (A_qp x0 - X_ref), and one solve. This
+is exact up to rounding (the tests compare it with a from-scratch build of each
+candidate to 1e-9); nothing is approximated.
+"""
+
+from __future__ import annotations
+
+import copy
+import enum
+import math
+import time
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from gait_env.config import ConfigError, check_range, from_dict, read_yaml
+from gait_env.controller import LocomotionController
+from gait_env.footstep import plan_footholds
+from gait_env.gaits import Gait, get_gait
+from gait_env.legs import NUM_LEGS
+from gait_env.mpc import STATE_DIM, CondensedQP, ConvexMPC, MPCConfig, SolveStatus
+from gait_env.scheduler import GaitScheduler
+
+# Guards the rounding of period / dt when the period is a whole number of MPC steps.
+_STEP_ROUNDING = 1e-9
+
+
+class CandidateMode(str, enum.Enum):
+    """Which entry phases of the target gait are candidates."""
+
+    GRID = "grid"  # grid_size equally spaced phases across one period
+    OFFSETS = "offsets"  # the seed code's: only the distinct phase offsets of the target gait
+
+
+class EvalHorizon(str, enum.Enum):
+    """Evaluation horizon: one target gait period, or half of it."""
+
+    FULL = "full"
+    HALF = "half"
+
+
+class EvalMethod(str, enum.Enum):
+    """How a candidate is scored (see the module docstring)."""
+
+    QP = "qp"
+    ROLLOUT = "rollout"
+
+
+@dataclass(frozen=True)
+class TransitionConfig:
+    """How transition candidates are generated and scored.
+
+    Attributes:
+        candidates: ``grid`` (``grid_size`` phases) or ``offsets`` (the target's distinct offsets).
+        grid_size: number of equally spaced entry phases across one target period (>= 2).
+        horizon: evaluation horizon, ``full`` (one target period) or ``half``, in MPC steps rounded up.
+        method: ``qp`` (optimal QP cost) or ``rollout`` (closed-loop rollout on the lumped model).
+    """
+
+    candidates: CandidateMode = CandidateMode.GRID
+    grid_size: int = 10
+    horizon: EvalHorizon = EvalHorizon.FULL
+    method: EvalMethod = EvalMethod.QP
+
+    def __post_init__(self) -> None:
+        for name, kind in (("candidates", CandidateMode), ("horizon", EvalHorizon), ("method", EvalMethod)):
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                try:
+                    object.__setattr__(self, name, kind(value))
+                except ValueError:
+                    allowed = ", ".join(m.value for m in kind)
+                    raise ConfigError(f"{name}: {value!r} is not one of {allowed}") from None
+        if isinstance(self.grid_size, bool) or not isinstance(self.grid_size, (int, np.integer)):
+            raise ConfigError(f"grid_size: expected an integer, got {self.grid_size!r}")
+        check_range("grid_size", self.grid_size, 2, 1000)
+
+
+def candidate_phases(target: Gait, config: TransitionConfig) -> np.ndarray:
+    """(K,) entry phases of ``target`` in [0, 1), increasing."""
+    if config.candidates is CandidateMode.OFFSETS:
+        return np.array(target.distinct_offsets(), dtype=float) % 1.0
+    return np.arange(config.grid_size, dtype=float) / config.grid_size
+
+
+def horizon_steps(target: Gait, dt_s: float, horizon: EvalHorizon) -> int:
+    """MPC steps of the evaluation horizon: one target period, or half of it, rounded up."""
+    steps = target.period_s / dt_s
+    if horizon is EvalHorizon.HALF:
+        steps /= 2.0
+    return max(1, math.ceil(steps - _STEP_ROUNDING))
+
+
+@dataclass
+class CandidateResult:
+    """Score of one candidate entry phase.
+
+    Attributes:
+        phase: entry phase of the target gait, in [0, 1).
+        total_cost: optimal MPC cost over the evaluation horizon (``qp``), or the summed
+            stage costs of the rollout (``rollout``); nan if the evaluation failed.
+        mean_cost: ``total_cost`` per MPC step.
+        eval_ms: wall time of this candidate's evaluation, ms, including an equal share
+            of the work shared by all candidates (so the sum is the whole evaluation).
+        status: the solve's outcome (the worst over a rollout's solves).
+    """
+
+    phase: float
+    total_cost: float
+    mean_cost: float
+    eval_ms: float
+    status: SolveStatus
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready (nan becomes None)."""
+        finite = math.isfinite(self.total_cost)
+        return {
+            "phase": float(self.phase),
+            "total_cost": float(self.total_cost) if finite else None,
+            "mean_cost": float(self.mean_cost) if finite else None,
+            "eval_ms": float(self.eval_ms),
+            "status": self.status.value,
+        }
+
+
+@lru_cache(maxsize=16)
+def _evaluation_mpc(mass_kg: float, inertia: tuple[float, ...], config: MPCConfig) -> ConvexMPC:
+    """An MPC like the controller's with room for ``config.horizon_steps`` steps (cached)."""
+    return ConvexMPC(mass_kg, np.array(inertia).reshape(3, 3), config)
+
+
+def evaluation_mpc(controller: LocomotionController, steps: int) -> ConvexMPC:
+    """The controller's MPC settings with a horizon of ``steps`` MPC steps."""
+    mpc = controller.mpc
+    config = replace(mpc.config, horizon_steps=steps)
+    return _evaluation_mpc(mpc.mass_kg, tuple(np.asarray(mpc.inertia_body, float).ravel()), config)
+
+
+class SharedCondensation:
+    """The condensed QP of every contact plan over one horizon from one state (see module docstring).
+
+    Args:
+        mpc: the MPC (its horizon must hold ``len(x_ref)`` steps).
+        x0: (13,) measured state.
+        x_ref: (h, 13) reference x_1 .. x_h.
+    """
+
+    def __init__(self, mpc: ConvexMPC, x0: np.ndarray, x_ref: np.ndarray) -> None:
+        self.mpc = mpc
+        self.x0 = np.asarray(x0, dtype=float)
+        self.x_ref = np.asarray(x_ref, dtype=float)
+        h = len(self.x_ref)
+        # Moment arms are taken about the reference position of the state each step starts from.
+        self.ref_prev_pos = np.vstack([self.x0[None, 3:6], self.x_ref[:-1, 3:6]])  # (h, 3)
+        unit_feet = np.repeat(self.ref_prev_pos[:, None, :], NUM_LEGS, axis=1)
+        unit_feet[:, :3] += np.eye(3)[None]  # "legs" 0..2: arms e_x, e_y, e_z; "leg" 3: arm 0
+        basis = mpc.build(self.x0, self.x_ref, unit_feet, np.ones((h, NUM_LEGS), dtype=bool))
+        # Rows of B_qp^T per (step, unit foot, force axis): (h, 4, 3, 13 h).
+        rows = basis.b_qp.T.reshape(h, NUM_LEGS, 3, h * STATE_DIM)
+        self._bt_zero_arm = np.ascontiguousarray(rows[:, 3])  # (h, 3, 13h): the arm-free part
+        # (h, 3 arm axes, 3 * 13h): the change per metre of arm along each axis.
+        self._bt_per_arm = np.ascontiguousarray((rows[:, :3] - rows[:, 3:]).reshape(h, 3, 3 * h * STATE_DIM))
+        self.free_response = basis.free_response
+        self._residual = basis.free_response.reshape(-1) - self.x_ref.reshape(-1)
+        self._q_diag = mpc._q_diag[: STATE_DIM * h]
+        self._q_residual = self._q_diag * self._residual
+        self.constant = basis.constant
+
+    def condense(self, feet_world: np.ndarray, contact_plan: np.ndarray) -> CondensedQP:
+        """The condensed QP of one contact plan (h, 4) with stance feet (h, 4, 3), world, m.
+
+        Equals ``mpc.build(x0, x_ref, feet_world, contact_plan)`` up to rounding.
+        """
+        active = np.asarray(contact_plan, dtype=bool)
+        h = len(self.x_ref)
+        feet_world = np.broadcast_to(feet_world, (h, NUM_LEGS, 3))
+        step_of = np.nonzero(active)[0]
+        arms = feet_world[active] - self.ref_prev_pos[step_of]  # (n, 3)
+        n = len(step_of)
+        bt = (arms[:, None, :] @ self._bt_per_arm[step_of]).reshape(n, 3, h * STATE_DIM)
+        bt += self._bt_zero_arm[step_of]
+        bt = bt.reshape(3 * n, h * STATE_DIM)  # B_qp^T
+        bt_q = bt * self._q_diag
+        hessian = bt_q @ bt.T
+        hessian *= 2.0
+        hessian[np.diag_indices_from(hessian)] += 2.0 * self.mpc.config.force_weight
+        gradient = 2.0 * (bt @ self._q_residual)
+        return CondensedQP(
+            self.free_response, bt.T, active, self.x0, self.x_ref, hessian, gradient, self.constant
+        )
+
+
+def _failed(phase: float, eval_ms: float) -> CandidateResult:
+    return CandidateResult(float(phase), math.nan, math.nan, eval_ms, SolveStatus.FAILED)
+
+
+def coming_reference(controller: LocomotionController, steps: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """The reference the controller's next MPC step will track: (steps, 13) states, its (3,)
+    world velocity now, m/s, and its yaw rate, rad/s.
+
+    The controller's reference advanced by one MPC step under its command, on a copy (the
+    controller is not changed). Meant to be called at an MPC step boundary, before the tick
+    that solves, which is where transitions are decided.
+    """
+    dt = controller.config.mpc.dt_s
+    reference = copy.deepcopy(controller.reference)
+    reference.update(dt, controller.command, controller.robot.base_pos_world())
+    return reference.trajectory(steps, dt), reference.vel_world(), reference.yaw_rate
+
+
+def plan_candidates(
+    controller: LocomotionController,
+    schedulers: list[GaitScheduler],
+    steps: int,
+    ref_vel_world: np.ndarray,
+    ref_yaw_rate: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Contact plans (K, h, 4) and stance-foot positions (K, h, 4, 3) of K switched schedulers.
+
+    The same plan as :meth:`LocomotionController.plan_horizon` for each scheduler (a foot in
+    stance stays put until it lifts; later stances at its next foothold), with the robot
+    read once and the footholds of all candidates planned in one call; the reference
+    velocity and yaw rate are passed in (the tests check the equality).
+    """
+    robot, cfg = controller.robot, controller.config
+    k = len(schedulers)
+    plans = np.empty((k, steps, NUM_LEGS), dtype=bool)
+    to_touchdown = np.empty((k, NUM_LEGS))
+    stance_s = np.empty((k, NUM_LEGS))
+    for i, scheduler in enumerate(schedulers):
+        plans[i] = scheduler.contact_plan(steps, cfg.mpc.dt_s)
+        left = scheduler.time_left_in_mode_s()
+        to_touchdown[i] = np.where(scheduler.contacts(), left + scheduler.gait.swing_duration_s, left)
+        stance_s[i] = scheduler.next_stance_duration_s()
+    footholds = plan_footholds(
+        np.tile(controller.hip_pos_body, (k, 1)),
+        robot.base_pos_world(),
+        robot.base_rpy()[2],
+        robot.base_lin_vel_world(),
+        ref_vel_world,
+        ref_yaw_rate,
+        to_touchdown.reshape(-1),
+        stance_s.reshape(-1),
+        controller.ground_foot_z,
+        cfg.footstep,
+    ).reshape(k, 1, NUM_LEGS, 3)
+    lifted_before = np.logical_or.accumulate(~plans, axis=1)
+    feet = np.where(lifted_before[..., None], footholds, robot.feet_pos_world()[None, None])
+    return plans, feet
+
+
+def _switched(controller: LocomotionController, target: Gait, phase: float) -> GaitScheduler:
+    scheduler = controller.scheduler.copy()
+    scheduler.switch(target, float(phase))
+    return scheduler
+
+
+def _evaluate_qp(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int
+) -> list[CandidateResult]:
+    start = time.perf_counter()
+    try:
+        mpc = evaluation_mpc(controller, steps)
+        x0 = controller.measured_state()
+        x_ref, ref_vel, ref_yaw_rate = coming_reference(controller, steps)
+        shared = SharedCondensation(mpc, x0, x_ref)
+        schedulers = [_switched(controller, target, phase) for phase in phases]
+        plans, feet = plan_candidates(controller, schedulers, steps, ref_vel, ref_yaw_rate)
+    except Exception:  # a failed evaluation is counted, never raised
+        ms = 1e3 * (time.perf_counter() - start) / max(len(phases), 1)
+        return [_failed(phase, ms) for phase in phases]
+    shared_ms = 1e3 * (time.perf_counter() - start)
+    results = []
+    for i, phase in enumerate(phases):
+        t0 = time.perf_counter()
+        try:
+            solution = mpc.solve_qp(shared.condense(feet[i], plans[i]))
+            cost = solution.cost if solution.ok else math.nan
+            ms = 1e3 * (time.perf_counter() - t0)
+            results.append(CandidateResult(float(phase), cost, cost / steps, ms, solution.status))
+        except Exception:  # a failed candidate is counted, never raised
+            results.append(_failed(phase, 1e3 * (time.perf_counter() - t0)))
+    share = shared_ms / max(len(results), 1)
+    for result in results:
+        result.eval_ms += share
+    return results
+
+
+def rollout_feet(plan: np.ndarray, feet: np.ndarray, period_s: float, vel_world: np.ndarray) -> np.ndarray:
+    """(n, 4, 3) stance-foot positions over a long plan: touchdown m of a leg lands m - 1
+    strides (one target period of reference motion each) beyond its first foothold.
+
+    ``feet`` is :meth:`LocomotionController.plan_horizon`'s (one foothold per leg).
+    """
+    stance = plan.astype(np.int8)
+    touchdowns = np.cumsum(np.diff(stance, axis=0, prepend=stance[:1]) > 0, axis=0)  # (n, 4)
+    strides = np.maximum(touchdowns - 1, 0)
+    return feet + strides[..., None] * (period_s * np.asarray(vel_world) * np.array([1.0, 1.0, 0.0]))
+
+
+def _evaluate_rollout(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int
+) -> list[CandidateResult]:
+    cfg = controller.config.mpc
+    dt = cfg.dt_s
+    length = horizon_steps(target, dt, EvalHorizon.FULL)  # the rollout spans one target period
+    mpc = evaluation_mpc(controller, steps)
+    q_diag = np.append(np.asarray(cfg.state_weights, dtype=float), 0.0)
+    x_start = controller.measured_state()
+    x_ref_all, vel_world, yaw_rate = coming_reference(controller, length + steps)
+    schedulers = [_switched(controller, target, phase) for phase in phases]
+    plans, feet_all = plan_candidates(controller, schedulers, length + steps, vel_world, yaw_rate)
+    results = []
+    for i, phase in enumerate(phases):
+        t0 = time.perf_counter()
+        try:
+            plan = plans[i]
+            feet = rollout_feet(plan, feet_all[i], target.period_s, vel_world)
+            x = x_start
+            total = 0.0
+            status = SolveStatus.OPTIMAL
+            for k in range(length):
+                window = slice(k, k + steps)
+                solution = mpc.solve(x, x_ref_all[window], feet[window], plan[window])
+                if not solution.ok:
+                    status = SolveStatus.FAILED
+                    break
+                if solution.status is SolveStatus.NO_CONTACT and status is SolveStatus.OPTIMAL:
+                    status = SolveStatus.NO_CONTACT
+                x = solution.predicted_states[0]  # the MPC's own linear model is the plant
+                err = x - x_ref_all[k]
+                force = solution.forces[0]
+                total += float(err @ (q_diag * err)) + cfg.force_weight * float(np.sum(force * force))
+            ms = 1e3 * (time.perf_counter() - t0)
+            if status is SolveStatus.FAILED:
+                results.append(_failed(phase, ms))
+            else:
+                results.append(CandidateResult(float(phase), total, total / length, ms, status))
+        except Exception:  # a failed candidate is counted, never raised
+            results.append(_failed(phase, 1e3 * (time.perf_counter() - t0)))
+    return results
+
+
+def evaluate_candidates(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, config: TransitionConfig
+) -> list[CandidateResult]:
+    """Score each entry phase of ``target`` from the controller's measured state now.
+
+    Every candidate uses the same reference (the controller's, as of its last MPC step)
+    and its own contact plan: ``scheduler.copy()`` then ``switch(target, phase)``, over
+    the evaluation horizon. The controller is not changed. A failed evaluation gives
+    status FAILED and cost nan; it never raises.
+
+    Returns:
+        One result per phase, in the order of ``phases``.
+    """
+    steps = horizon_steps(target, controller.config.mpc.dt_s, config.horizon)
+    phases = np.atleast_1d(np.asarray(phases, dtype=float))
+    if config.method is EvalMethod.ROLLOUT:
+        return _evaluate_rollout(controller, target, phases, steps)
+    return _evaluate_qp(controller, target, phases, steps)
+
+
+def _finite_costs(results: list[CandidateResult]) -> np.ndarray:
+    return np.array(
+        [
+            r.total_cost if r.status is not SolveStatus.FAILED and math.isfinite(r.total_cost) else np.inf
+            for r in results
+        ]
+    )
+
+
+def argmin_candidate(results: list[CandidateResult]) -> int:
+    """Index of the least total cost (eq. 16); failed candidates count as +inf.
+
+    Ties go to the first. Raises ValueError for an empty list.
+    """
+    if not results:
+        raise ValueError("no candidates")
+    return int(np.argmin(_finite_costs(results)))
+
+
+def argmax_candidate(results: list[CandidateResult]) -> int:
+    """Index of the greatest finite total cost (the worst candidate that solved); 0 if none solved."""
+    if not results:
+        raise ValueError("no candidates")
+    costs = _finite_costs(results)
+    costs = np.where(np.isfinite(costs), costs, -np.inf)
+    return int(np.argmax(costs))
+
+
+@dataclass(frozen=True)
+class SpeedGaitSchedule:
+    """The commanded speed picks the desired gait (seed section III).
+
+    Attributes:
+        gaits: gait names from slow to fast.
+        upper_speeds_m_s: gait i is desired up to ``upper_speeds_m_s[i]`` (|forward speed|,
+            m/s, increasing); the last gait above the last threshold.
+        hysteresis_m_s: a current gait is left only once the speed is past its own
+            range by more than this, m/s (so a speed at a threshold does not flip gaits).
+    """
+
+    gaits: tuple[str, ...] = ("trot", "gallop", "bound")
+    upper_speeds_m_s: tuple[float, ...] = (2.0, 3.0)
+    hysteresis_m_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if len(self.gaits) < 1:
+            raise ConfigError("gaits: needs at least one gait")
+        for name in self.gaits:
+            get_gait(name)
+        if len(self.upper_speeds_m_s) != len(self.gaits) - 1:
+            raise ConfigError(
+                f"upper_speeds_m_s needs {len(self.gaits) - 1} values (one fewer than gaits), "
+                f"got {len(self.upper_speeds_m_s)}"
+            )
+        for i, speed in enumerate(self.upper_speeds_m_s):
+            check_range(f"upper_speeds_m_s[{i}]", speed, 0.0, 100.0)
+        if any(b <= a for a, b in zip(self.upper_speeds_m_s[:-1], self.upper_speeds_m_s[1:], strict=True)):
+            raise ConfigError(f"upper_speeds_m_s must increase, got {list(self.upper_speeds_m_s)}")
+        check_range("hysteresis_m_s", self.hysteresis_m_s, 0.0, 10.0)
+
+    def _index(self, speed: float) -> int:
+        return int(np.searchsorted(np.asarray(self.upper_speeds_m_s), speed, side="left"))
+
+    def desired_gait(self, speed_m_s: float, current: str | None = None) -> str:
+        """The gait for forward speed ``speed_m_s`` (its magnitude counts), given the current gait."""
+        speed = abs(float(speed_m_s))
+        if current in self.gaits:
+            i = self.gaits.index(current)
+            low = self.upper_speeds_m_s[i - 1] if i > 0 else -math.inf
+            high = self.upper_speeds_m_s[i] if i < len(self.upper_speeds_m_s) else math.inf
+            if low - self.hysteresis_m_s <= speed <= high + self.hysteresis_m_s:
+                return current
+        return self.gaits[self._index(speed)]
+
+
+@dataclass(frozen=True)
+class TransitionSettings:
+    """The contents of ``configs/transitions.yaml``: candidate settings and the speed schedule."""
+
+    transition: TransitionConfig = field(default_factory=TransitionConfig)
+    schedule: SpeedGaitSchedule = field(default_factory=SpeedGaitSchedule)
+
+
+TRANSITIONS_FILE = Path(__file__).resolve().parent / "configs" / "transitions.yaml"
+
+
+def load_transition_settings(path: str | Path | None = None) -> TransitionSettings:
+    """Defaults overridden by a YAML file (default: the packaged ``configs/transitions.yaml``)."""
+    path = TRANSITIONS_FILE if path is None else Path(path)
+    return from_dict(TransitionSettings, read_yaml(path), source=str(path))
