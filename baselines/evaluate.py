@@ -1,0 +1,344 @@
+"""One evaluator for every policy: the analytic selectors and trained SB3 agents, on the same episodes.
+
+Each policy runs on the same held-out seeded episodes (seeds S .. S+N-1: the env draws the
+command profile and the start from the seed, so every policy meets the same commands), and
+the evaluator reports, per policy, the mean and the spread (standard deviation over the
+episodes) of:
+
+- ``return``: the sum of the env's rewards;
+- ``tracking_cost``: the realized tracking cost, sum over MPC steps of e^T Q e;
+- ``falls``: the fraction of episodes that ended in a fall (and ``fall_count``);
+- ``cost_of_transport``: the episode's positive joint work / (m g distance);
+- ``wall_ms_per_decision``: wall time of ``predict`` + ``step`` per decision, ms (the oracle's
+  tries count).
+
+Policies are named ``argmin``, ``oracle``, ``random``, ``fixed`` or ``ppo:PATH`` (a model saved
+by stable-baselines3's ``PPO.save``: a ``.zip`` file, or a directory holding ``best_model.zip``
+or ``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pickle
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.selectors import Selector, SelectorName, selector
+from gait_env.cli import UsageError
+from gait_env.config import to_dict
+
+METRICS: tuple[str, ...] = ("return", "tracking_cost", "falls", "cost_of_transport", "wall_ms_per_decision")
+PPO_PREFIX = "ppo:"
+PPO_MODEL_FILES: tuple[str, ...] = ("best_model.zip", "model.zip")
+VECNORMALIZE_FILE = "vecnormalize.pkl"
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A policy to evaluate: a selector name, or a PPO model file (``path``)."""
+
+    label: str
+    selector: SelectorName | None = None
+    path: Path | None = None
+
+
+def parse_policies(text: str) -> list[PolicySpec]:
+    """``"argmin,oracle,ppo:runs/x"`` -> specs; an unknown name or a missing model is a UsageError."""
+    specs: list[PolicySpec] = []
+    for item in (part.strip() for part in text.split(",")):
+        if not item:
+            continue
+        if item.startswith(PPO_PREFIX):
+            specs.append(PolicySpec(item, path=resolve_model_path(item[len(PPO_PREFIX) :])))
+            continue
+        try:
+            specs.append(PolicySpec(item, selector=SelectorName(item)))
+        except ValueError:
+            known = ", ".join([s.value for s in SelectorName] + ["ppo:PATH"])
+            raise UsageError(f"unknown policy {item!r}; known policies: {known}") from None
+    if not specs:
+        raise UsageError("no policy given")
+    labels = [s.label for s in specs]
+    if len(set(labels)) != len(labels):
+        raise UsageError(f"a policy is given twice: {', '.join(labels)}")
+    return specs
+
+
+def resolve_model_path(text: str) -> Path:
+    """The model file of ``ppo:PATH``: PATH, PATH.zip, or PATH/best_model.zip or PATH/model.zip."""
+    if not text:
+        raise UsageError("ppo: needs a path, e.g. ppo:runs/ppo/best_model.zip")
+    path = Path(text)
+    candidates = (
+        [path, path.with_name(path.name + ".zip")]
+        if not path.is_dir()
+        else [path / f for f in PPO_MODEL_FILES]
+    )
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise UsageError(f"PPO model not found: {text} (looked for {', '.join(map(str, candidates))})")
+
+
+class SB3Policy:
+    """A saved SB3 model with the observation normalization it was trained with (if saved)."""
+
+    def __init__(self, path: Path, env: Any) -> None:
+        try:
+            from stable_baselines3 import PPO
+        except ImportError:
+            raise UsageError("ppo: policies need stable-baselines3 (pip install gait_env[rl])") from None
+        try:
+            self.model = PPO.load(str(path), device="cpu")
+        except Exception as exc:
+            raise UsageError(f"cannot load the PPO model {path}: {exc}") from None
+        expected, got = self.model.observation_space.shape, env.observation_space.shape
+        if expected != got:
+            raise UsageError(
+                f"the PPO model {path} expects observations of shape {expected}, the env gives {got}: "
+                "evaluate it on the env it was trained on (--env)"
+            )
+        if self.model.action_space != env.action_space:
+            raise UsageError(
+                f"the PPO model {path} acts in {self.model.action_space}, the env in {env.action_space}"
+            )
+        self.normalizer = None
+        stats = path.parent / VECNORMALIZE_FILE
+        if stats.is_file():
+            with stats.open("rb") as stream:
+                self.normalizer = pickle.load(stream)
+            self.normalizer.training = False
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ):
+        if self.normalizer is not None:
+            observation = self.normalizer.normalize_obs(observation)
+        return self.model.predict(
+            observation, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+
+
+def make_policy(spec: PolicySpec, env: Any) -> Selector | SB3Policy:
+    """The policy of ``spec``, acting in ``env``."""
+    if spec.path is not None:
+        return SB3Policy(spec.path, env)
+    return selector(spec.selector, env)
+
+
+@dataclass
+class EpisodeResult:
+    """One episode under one policy."""
+
+    seed: int
+    ret: float = 0.0
+    tracking_cost: float = 0.0
+    force_cost: float = 0.0
+    fell: bool = False
+    decisions: int = 0
+    sim_time_s: float = 0.0
+    energy_j: float = 0.0
+    distance_m: float = 0.0
+    mpc_failures: int = 0
+    wall_s: float = 0.0
+    chosen_actions: list[int] = field(default_factory=list)
+
+    def metrics(self, weight_n: float) -> dict[str, float]:
+        return {
+            "return": self.ret,
+            "tracking_cost": self.tracking_cost,
+            "falls": float(self.fell),
+            "cost_of_transport": self.energy_j / (weight_n * self.distance_m)
+            if self.distance_m > 0
+            else math.nan,
+            "wall_ms_per_decision": 1e3 * self.wall_s / self.decisions if self.decisions else math.nan,
+        }
+
+
+def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
+    """One episode of ``policy`` in ``env`` from ``reset(seed=seed)``."""
+    result = EpisodeResult(seed)
+    policy.reset(seed)
+    obs, info = env.reset(seed=seed)
+    done = False
+    while not done:
+        decision = bool(info.get("decision", True))
+        start = time.perf_counter()
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        elapsed = time.perf_counter() - start
+        done = terminated or truncated
+        result.ret += float(reward)
+        result.tracking_cost += info["cost_tracking"]
+        result.force_cost += info["cost_force"]
+        result.energy_j += info["energy_j"]
+        result.distance_m += info["distance_m"]
+        result.mpc_failures += info["mpc_failures"]
+        result.fell = result.fell or bool(info["fell"])
+        if decision:
+            result.decisions += 1
+            result.wall_s += elapsed
+            result.chosen_actions.append(int(np.asarray(action).reshape(-1)[0]))
+    result.sim_time_s = float(info["time_s"])
+    return result
+
+
+def summarize(episodes: list[EpisodeResult], weight_n: float) -> dict[str, Any]:
+    """Mean and standard deviation of each metric over the episodes (nan-aware), and counts."""
+    table = {m: np.array([e.metrics(weight_n)[m] for e in episodes], dtype=float) for m in METRICS}
+    summary: dict[str, Any] = {}
+    for name, values in table.items():
+        finite = values[np.isfinite(values)]
+        summary[name] = {
+            "mean": float(np.mean(finite)) if finite.size else math.nan,
+            "std": float(np.std(finite)) if finite.size else math.nan,
+        }
+    summary["fall_count"] = int(sum(e.fell for e in episodes))
+    summary["episodes"] = len(episodes)
+    summary["decisions"] = int(sum(e.decisions for e in episodes))
+    summary["mpc_failures"] = int(sum(e.mpc_failures for e in episodes))
+    return summary
+
+
+def evaluate(
+    specs: list[PolicySpec],
+    env_id: str = "GaitTransition-v0",
+    episodes: int = 5,
+    seed: int = 1000,
+    env_kwargs: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run every policy on episodes ``seed .. seed + episodes - 1`` of ``env_id``; JSON-ready results."""
+    import gymnasium
+    from threadpoolctl import threadpool_limits
+
+    from gait_env.envs import register_envs
+
+    register_envs()
+    seeds = list(range(seed, seed + episodes))
+    env = gymnasium.make(env_id, **(env_kwargs or {}))
+    policies = [(spec, make_policy(spec, env)) for spec in specs]  # load (and check) every model first
+    weight_n = env.unwrapped.weight_n
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(specs) * episodes, unit="episode", desc="evaluate")
+    results: dict[str, Any] = {}
+    try:
+        with threadpool_limits(1):
+            for spec, policy in policies:
+                runs = []
+                for s in seeds:
+                    if bar is not None:
+                        bar.set_postfix_str(f"{spec.label} seed {s}")
+                    runs.append(run_episode(env, policy, s))
+                    if bar is not None:
+                        bar.update()
+                results[spec.label] = {
+                    "summary": summarize(runs, weight_n),
+                    "episodes": [
+                        {
+                            "seed": e.seed,
+                            **e.metrics(weight_n),
+                            "force_cost": e.force_cost,
+                            "decisions": e.decisions,
+                            "sim_time_s": e.sim_time_s,
+                            "mpc_failures": e.mpc_failures,
+                            "actions": e.chosen_actions,
+                        }
+                        for e in runs
+                    ],
+                }
+    finally:
+        if bar is not None:
+            bar.close()
+        env.close()
+    return _json_ready(
+        {
+            "env_id": env_id,
+            "env_kwargs": {k: to_dict(v) for k, v in (env_kwargs or {}).items()},
+            "episodes": episodes,
+            "seeds": seeds,
+            "metrics": list(METRICS),
+            "policies": results,
+            "env_config": to_dict(env.unwrapped.config),
+        }
+    )
+
+
+def format_table(evaluation: dict[str, Any]) -> str:
+    """A text table: one row per policy, mean +- std of each metric."""
+    header = ["policy", *METRICS]
+    rows = [header]
+    for label, result in evaluation["policies"].items():
+        row = [label]
+        for metric in METRICS:
+            cell = result["summary"][metric]
+            mean, std = cell["mean"], cell["std"]
+            row.append("n/a" if mean is None else f"{mean:.4g} ± {std:.2g}")
+        rows.append(row)
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)
+
+
+def write_outputs(evaluation: dict[str, Any], out_dir: Path) -> tuple[Path, Path]:
+    """Write ``evaluation.json`` and ``evaluation.png`` (a bar chart, error bars = std) to ``out_dir``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    json_path, png_path = out_dir / "evaluation.json", out_dir / "evaluation.png"
+    tmp = json_path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(evaluation, indent=2))
+    tmp.replace(json_path)
+
+    labels = list(evaluation["policies"])
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(3.2 * len(METRICS), 3.4))
+    for ax, metric in zip(axes, METRICS, strict=True):
+        cells = [evaluation["policies"][p]["summary"][metric] for p in labels]
+        means = [np.nan if c["mean"] is None else c["mean"] for c in cells]
+        stds = [0.0 if c["std"] is None else c["std"] for c in cells]
+        ax.bar(range(len(labels)), means, yerr=stds, capsize=3, color=[f"C{i}" for i in range(len(labels))])
+        ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right")
+        ax.set_title(metric.replace("_", " "))
+    fig.suptitle(f"{evaluation['env_id']}: {evaluation['episodes']} episodes (mean ± std)")
+    fig.tight_layout()
+    tmp_png = png_path.with_suffix(".tmp.png")
+    fig.savefig(tmp_png, dpi=110)
+    plt.close(fig)
+    tmp_png.replace(png_path)
+    return json_path, png_path
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.ndarray):
+        return _json_ready(value.tolist())
+    return value

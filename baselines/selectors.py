@@ -1,0 +1,163 @@
+"""Analytic transition selectors for the GaitTransition envs, with Stable-Baselines3's ``predict``.
+
+Every selector answers ``predict(obs, state=None, episode_start=None, deterministic=True)
+-> (action, state)`` like an SB3 policy, so that one evaluator serves them and trained agents
+alike. The action is a 0-d int64 array: the index of the chosen candidate entry phase.
+
+The selectors need more than the observation (the raw predicted costs, the gait clock, a
+copy of the simulator), so each one is *attached* to the env it acts in: construct it, then
+call ``attach(env)`` (any wrapper of a :class:`~gait_env.envs.gait_transition.GaitTransitionEnv`;
+``selector(name, env)`` does both). ``predict`` then reads the env's pending decision, and
+``obs`` serves only for its shape (one observation at a time: these selectors are not
+vectorized).
+
+- ``argmin``: the seed paper's eq. 16, the candidate of least predicted MPC cost (in the
+  ``Blind`` variant the env evaluates the candidates on request).
+- ``oracle``: tries every candidate in a copy of the simulation (MuJoCo data and controller
+  state, restored exactly afterwards) up to the next decision point or ``window_s`` of
+  simulated time, whichever comes first, and takes the least realized cost: the upper bound.
+- ``random``: a uniformly random candidate (seeded).
+- ``fixed``: switch at once keeping the gait clock (Cheetah-Software's way): the candidate
+  whose phase is nearest the current gait's phase.
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Any
+
+import numpy as np
+
+DEFAULT_ORACLE_WINDOW_S = 1.0
+
+
+class SelectorName(str, enum.Enum):
+    """The analytic selectors."""
+
+    ARGMIN = "argmin"
+    ORACLE = "oracle"
+    RANDOM = "random"
+    FIXED = "fixed"
+
+
+class Selector:
+    """Base class: attach to an env, then ``predict`` like an SB3 policy."""
+
+    name: SelectorName
+
+    def __init__(self, env: Any = None) -> None:
+        self._env = None
+        if env is not None:
+            self.attach(env)
+
+    def attach(self, env: Any) -> Selector:
+        """Act in ``env`` (a GaitTransitionEnv or a wrapper of one); returns self."""
+        base = env.unwrapped
+        if not hasattr(base, "pending_decision"):
+            raise TypeError(f"{type(base).__name__} is not a GaitTransition env")
+        self._env = base
+        return self
+
+    @property
+    def env(self) -> Any:
+        if self._env is None:
+            raise RuntimeError(f"the {self.name.value} selector is not attached to an env: call attach(env)")
+        return self._env
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start an episode (the random selector reseeds)."""
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """The action for the env's pending decision, as a 0-d int64 array, and ``state`` unchanged."""
+        obs = np.asarray(observation)
+        if obs.ndim > 1 and obs.shape[0] != 1:
+            raise ValueError(f"the {self.name.value} selector acts in one env: got a batch of {obs.shape[0]}")
+        return np.array(self.choose(), dtype=np.int64), state
+
+    def choose(self) -> int:
+        raise NotImplementedError
+
+
+class ArgminSelector(Selector):
+    """Least predicted MPC cost (eq. 16); a failed candidate never wins unless all fail."""
+
+    name = SelectorName.ARGMIN
+
+    def choose(self) -> int:
+        return int(np.argmin(self.env.candidate_costs()))
+
+
+class OracleSelector(Selector):
+    """Least realized cost, every candidate tried in a copy of the simulation.
+
+    Args:
+        env: the env to attach to (or attach later).
+        window_s: each try runs up to the next decision point or this long, s (None: up to
+            the next decision point, a fall or the episode's end).
+    """
+
+    name = SelectorName.ORACLE
+
+    def __init__(self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S) -> None:
+        super().__init__(env)
+        self.window_s = window_s
+
+    def choose(self) -> int:
+        env = self.env
+        if env.pending_decision is None:
+            return 0
+        costs = [env.rollout_cost(k, self.window_s) for k in range(env.num_candidates)]
+        return int(np.argmin(costs))
+
+
+class RandomSelector(Selector):
+    """A uniformly random candidate from its own generator (``seed``; reseeded by ``reset``)."""
+
+    name = SelectorName.RANDOM
+
+    def __init__(self, env: Any = None, seed: int | None = 0) -> None:
+        super().__init__(env)
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def choose(self) -> int:
+        return int(self.rng.integers(self.env.num_candidates))
+
+
+class FixedSelector(Selector):
+    """The candidate phase nearest the current gait clock's phase (keep the clock running)."""
+
+    name = SelectorName.FIXED
+
+    def choose(self) -> int:
+        env = self.env
+        phases = env.candidate_phases()
+        gap = np.abs((phases - env.current_phase + 0.5) % 1.0 - 0.5)
+        return int(np.argmin(gap))
+
+
+SELECTORS: dict[SelectorName, type[Selector]] = {
+    SelectorName.ARGMIN: ArgminSelector,
+    SelectorName.ORACLE: OracleSelector,
+    SelectorName.RANDOM: RandomSelector,
+    SelectorName.FIXED: FixedSelector,
+}
+
+
+def selector(name: str | SelectorName, env: Any = None, **kwargs: Any) -> Selector:
+    """The selector called ``name``, attached to ``env`` if given; an unknown name is a ValueError."""
+    try:
+        key = SelectorName(name)
+    except ValueError:
+        known = ", ".join(s.value for s in SelectorName)
+        raise ValueError(f"unknown selector {name!r}; known selectors: {known}") from None
+    return SELECTORS[key](env, **kwargs)

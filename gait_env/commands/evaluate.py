@@ -1,0 +1,65 @@
+"""``gait-env evaluate``: every policy on the same held-out seeded episodes; a table, JSON and a chart.
+
+    gait-env evaluate --policies argmin,oracle,random,fixed,ppo:runs/ppo --episodes 50 --seed 1000 --out eval
+
+writes ``eval/evaluation.json`` and ``eval/evaluation.png`` and prints the table (mean ± std
+over the episodes of return, realized tracking cost, falls, cost of transport and wall time
+per decision). Bad input (an unknown policy, a missing model, a bad env id or config) ends
+with one error line and exit status 2, before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from gait_env.cli import UsageError
+
+HELP = "Evaluate selectors and trained agents on the same seeded episodes."
+DEFAULT_POLICIES = "argmin,oracle,random,fixed"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--policies",
+        default=DEFAULT_POLICIES,
+        help=f"comma-separated: argmin, oracle, random, fixed, ppo:PATH (default {DEFAULT_POLICIES})",
+    )
+    parser.add_argument("--episodes", type=int, default=5, help="episodes per policy (default 5)")
+    parser.add_argument(
+        "--seed", type=int, default=1000, help="first episode seed; seeds S .. S+N-1 (default 1000)"
+    )
+    parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
+    parser.add_argument("--config", type=Path, default=None, help="env settings YAML (e.g. configs/env.yaml)")
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    import gymnasium
+
+    from baselines.evaluate import evaluate, format_table, parse_policies, write_outputs
+    from gait_env.envs import register_envs
+    from gait_env.envs.config import load_env_config
+
+    register_envs()
+    specs = parse_policies(args.policies)
+    if args.episodes < 1:
+        raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be non-negative, got {args.seed}")
+    if args.env not in gymnasium.registry:
+        known = ", ".join(sorted(k for k in gymnasium.registry if k.startswith("GaitTransition")))
+        raise UsageError(f"unknown env id {args.env!r}; known: {known}")
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out {args.out} exists and is not a directory")
+    env_kwargs = {} if args.config is None else {"config": load_env_config(args.config)}
+    evaluation = evaluate(
+        specs, args.env, args.episodes, args.seed, env_kwargs, progress=not args.no_progress
+    )
+    if args.config is not None:
+        evaluation["env_kwargs"] = {"config": str(args.config)}
+    json_path, png_path = write_outputs(evaluation, args.out)
+    print(format_table(evaluation))
+    print(f"wrote {json_path} and {png_path}")
+    return 0

@@ -1,0 +1,89 @@
+"""``gait-env video``: an MP4 or GIF of one episode under a policy, gait and command written on the frames.
+
+    gait-env video --policy argmin --out trot.mp4 --seed 3
+    gait-env video --policy ppo:runs/ppo --env GaitTransitionBlind-v0 --out ppo.gif
+
+Frames are rendered offscreen (headless: OSMesa unless ``MUJOCO_GL`` says otherwise) from a
+camera that follows the trunk, at the env's ``render.fps`` frames per simulated second.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from gait_env.cli import UsageError
+
+HELP = "Record a video of one episode under a policy."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--policy", default="argmin", help="argmin, oracle, random, fixed or ppo:PATH (default argmin)"
+    )
+    parser.add_argument("--out", type=Path, required=True, help="output file, .mp4 or .gif")
+    parser.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
+    parser.add_argument("--config", type=Path, default=None, help="env settings YAML (e.g. configs/env.yaml)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gait_env.rendering import VIDEO_SUFFIXES, use_headless_gl
+
+    if args.out.suffix.lower() not in VIDEO_SUFFIXES:
+        raise UsageError(f"--out must end in .mp4 or .gif, got {args.out}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be non-negative, got {args.seed}")
+    if not args.out.parent.is_dir():
+        raise UsageError(f"directory of --out does not exist: {args.out.parent}")
+    use_headless_gl()
+
+    import gymnasium
+
+    from baselines.evaluate import make_policy, parse_policies
+    from gait_env.envs import register_envs
+    from gait_env.envs.config import load_env_config
+    from gait_env.rendering import annotate, write_video
+
+    register_envs()
+    specs = parse_policies(args.policy)
+    if len(specs) != 1:
+        raise UsageError(f"--policy takes one policy, got {args.policy!r}")
+    if args.env not in gymnasium.registry:
+        raise UsageError(f"unknown env id {args.env!r}")
+    kwargs = {} if args.config is None else {"config": load_env_config(args.config)}
+    env = gymnasium.make(args.env, render_mode="rgb_array", **kwargs)
+    policy = make_policy(specs[0], env)
+    base = env.unwrapped
+    frames = []
+
+    def record(e) -> None:
+        vx, vy, wz = e.command_now()
+        scheduler = e.controller.scheduler
+        lines = [
+            f"t {e.robot.time:5.2f} s   gait {scheduler.gait.name}   phase {scheduler.phase:.2f}",
+            f"command vx {vx:+.2f} m/s  vy {vy:+.2f} m/s  yaw {wz:+.2f} rad/s",
+            f"speed {e.robot.base_lin_vel_body()[0]:+.2f} m/s   policy {specs[0].label}",
+        ]
+        frames.append(annotate(e.render(), lines))
+
+    base.set_frame_callback(record)
+    total = 0.0
+    try:
+        policy.reset(args.seed)
+        obs, info = env.reset(seed=args.seed)
+        done = False
+        while not done:
+            action, _ = policy.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, info = env.step(action)
+            total += float(reward)
+            done = terminated or truncated
+    finally:
+        base.set_frame_callback(None)
+        env.close()
+    if not frames:
+        raise UsageError("the episode produced no frames")
+    write_video(frames, args.out, base.config.render.fps)
+    ending = f"fell ({info['fall_reason']})" if info["fell"] else "ran to the end"
+    print(f"wrote {args.out}: {len(frames)} frames, {info['time_s']:.1f} s, return {total:.1f}, {ending}")
+    return 0

@@ -1,0 +1,25 @@
+"""Gymnasium environments of the project, registered by :func:`register_envs`.
+
+``import gait_env`` calls :func:`register_envs`, so that ``gymnasium.make("GaitTransition-v0")``
+needs no other import (and ``gymnasium.make("gait_env:GaitTransition-v0")`` works in a fresh
+interpreter). This module imports only Gymnasium: the env (MuJoCo, the MPC) loads when made.
+"""
+
+from __future__ import annotations
+
+ENV_IDS: tuple[str, ...] = ("GaitTransition-v0", "GaitTransitionBlind-v0")
+ENTRY_POINT = "gait_env.envs.gait_transition:GaitTransitionEnv"
+# An episode of 12 s holds a handful of decisions; min_dwell_s bounds them, this bounds them again.
+MAX_EPISODE_STEPS = 64
+
+
+def register_envs() -> None:
+    """Register ``GaitTransition-v0`` and ``GaitTransitionBlind-v0`` (idempotent)."""
+    import gymnasium
+
+    kwargs = {"GaitTransition-v0": {}, "GaitTransitionBlind-v0": {"observe_costs": False}}
+    for env_id in ENV_IDS:
+        if env_id not in gymnasium.registry:
+            gymnasium.register(
+                id=env_id, entry_point=ENTRY_POINT, max_episode_steps=MAX_EPISODE_STEPS, kwargs=kwargs[env_id]
+            )

@@ -1,0 +1,755 @@
+"""The GaitTransition env: the choice of a gait transition's entry phase as an RL action."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from gait_env.config import ConfigError
+from gait_env.controller import LocomotionController
+from gait_env.envs.config import EnvConfig, load_env_config
+from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
+from gait_env.gaits import Gait, get_gait
+from gait_env.mpc import GRAVITY_M_S2
+from gait_env.robot import MiniCheetah
+from gait_env.simulation import fall_reason
+from gait_env.transition import (
+    CandidateResult,
+    EvalHorizon,
+    EvalMethod,
+    candidate_phases,
+    evaluate_candidates,
+)
+
+# Below this travelled distance an interval's cost of transport is computed over this, m.
+MIN_COT_DISTANCE_M = 1e-3
+# Observation bounds (the observation is clipped to them; only a robot in a wild fall reaches them).
+_ANGLE_BOUND = np.pi
+HEIGHT_BOUND_M = 2.0
+LIN_VEL_BOUND_M_S = 20.0
+ANG_VEL_BOUND_RAD_S = 50.0
+COMMAND_BOUND = 10.0
+
+
+@dataclass
+class _Interval:
+    """What happened between two stops of the simulation (sums over MPC steps and ticks)."""
+
+    cost_tracking: float = 0.0
+    cost_force: float = 0.0
+    mpc_steps: int = 0
+    energy_j: float = 0.0
+    distance_m: float = 0.0
+    fell: bool = False
+    fall_reason: str | None = None
+    profile_end: bool = False
+    decision: bool = False
+    mpc_failures: int = 0
+    mpc_ms: list[float] = field(default_factory=list)
+
+
+@dataclass
+class _Snapshot:
+    """Everything needed to put the env back where it was (see :meth:`GaitTransitionEnv.snapshot`)."""
+
+    data: mujoco.MjData
+    controller: LocomotionController
+    tick: int
+    last_switch_s: float
+    prev_pos_xy: np.ndarray
+    pending: _Decision | None
+
+
+@dataclass
+class _Decision:
+    """A decision point: switch from ``current`` to ``target`` at one of the candidate phases."""
+
+    current: Gait
+    target: Gait
+    phases: np.ndarray
+    results: list[CandidateResult] | None = None
+    eval_ms: float = 0.0
+
+
+class GaitTransitionEnv(gym.Env, EzPickle):
+    r"""A Mini Cheetah runs under convex MPC in MuJoCo; the agent chooses how each gait change enters.
+
+    ## Description
+    The robot follows a commanded velocity that changes over the episode (ramps and steps of the
+    forward speed across the gait thresholds, sometimes with a lateral speed or a yaw rate). A
+    speed-driven gait schedule picks the gait for the body reference's forward speed: gait i of
+    ``schedule.gaits`` up to ``schedule.upper_speeds_m_s[i]`` (with hysteresis). Whenever the
+    schedule asks for a new gait, the episode stops at a *decision point*: the agent chooses the
+    phase at which the robot enters the target gait, from a grid of K candidate phases. The
+    convex MPC, the footstep planner and the leg controllers do the rest. The analytic choice
+    of the seed paper (eq. 16) is the candidate of least predicted MPC cost; this env asks
+    whether an agent can do better.
+
+    One `step` is one decision: the env switches gait at the chosen phase and simulates on
+    (500 Hz leg control, MPC every 0.026 s) until the next decision point, a fall, or the end
+    of the command profile. Decision points fall on MPC-step boundaries, at least
+    ``min_dwell_s`` after the last switch.
+
+    ## Action Space
+    `Discrete(K)`, K = ``transition.grid_size`` (10 by default): action k enters the target gait
+    at phase k / K of its cycle. An action outside [0, K-1] (or not an integer) raises a
+    `ValueError` that names it and the valid range. "Switch at once keeping the gait clock"
+    (Cheetah-Software's way) is the candidate nearest the current phase, which the
+    observation holds.
+
+    ## Observation Space
+    A `Box(float32)` of 18 + 2 G + K entries (G = number of gaits, 3 by default: 34 entries;
+    the `Blind` variant leaves out the last K: 24 entries), clipped to the bounds, in this order:
+
+    | Index            | Observation                                              | Unit       | Bounds    |
+    |------------------|----------------------------------------------------------|------------|-----------|
+    | 0                | trunk height above the floor                             | m          | [-2, 2]   |
+    | 1, 2             | trunk roll, pitch                                        | rad        | [-pi, pi] |
+    | 3 - 5            | trunk linear velocity, trunk frame (x fwd, y left, z up) | m/s        | [-20, 20] |
+    | 6 - 8            | trunk angular velocity, trunk frame                      | rad/s      | [-50, 50] |
+    | 9 - 11           | command: forward, lateral speed, yaw rate                | m/s, rad/s | [-10, 10] |
+    | 12 .. 11+G       | current gait, one-hot over ``schedule.gaits``            |            | [0, 1]    |
+    | 12+G .. 11+2G    | target gait, one-hot (= current at the end)              |            | [0, 1]    |
+    | 12+2G, 13+2G     | sin, cos of 2 pi x the current gait's phase              |            | [-1, 1]   |
+    | 14+2G .. 17+2G   | foot contacts in MuJoCo, FR FL HR HL                     |            | {0, 1}    |
+    | 18+2G .. 17+2G+K | the K candidates' predicted costs, normalized            |            | [0, 1]    |
+
+    The predicted cost of candidate k is the optimal value of the MPC's QP (eq. 14) over the
+    evaluation horizon with that candidate's contact plan (:func:`gait_env.transition.
+    evaluate_candidates`); normalized as (c_k - min c) / (max c - min c + 1e-9), so that 0 marks
+    the argmin choice and 1 the worst; a failed evaluation counts as 1. At the end of an
+    episode (no decision pending) the costs are 0.
+
+    ## Rewards
+    The reward of a step is minus the cost realized in MuJoCo from the decision up to the next
+    one (or to the end), summed over the MPC steps of that interval (every 0.026 s):
+
+    - *reward_tracking* = - ``reward.tracking_weight`` sum_k (x_k - x_ref,k)^T Q (x_k - x_ref,k):
+      the measured state against the reference the MPC tracked, weighted by the MPC's Q
+      (``controller.mpc.state_weights``);
+    - *reward_force* = - ``reward.force_weight`` sum_k alpha ||f_k||^2: the foot forces the MPC
+      applied, weighted by the MPC's alpha (``controller.mpc.force_weight``);
+    - *reward_fall* = - ``reward.fall_penalty`` if the robot fell in the interval, else 0.
+
+    `reward = reward_tracking + reward_force + reward_fall`, and each term is in `info`.
+
+    ## Starting State
+    The home pose with the leg angles perturbed uniformly by +- ``init_joint_noise_rad``, at
+    rest, in the first gait of the schedule at a random phase; a command profile drawn from
+    the env's seeded generator. `reset` simulates up to the first decision point.
+
+    ## Episode End
+    - *Termination*: the robot falls: its up axis tilts more than 60 degrees, the trunk drops
+      below 0.12 m, or a robot part other than a foot touches the ground.
+    - *Truncation*: the command profile ends (``episode.duration_s`` of simulated time,
+      12 s by default), or the `TimeLimit` of the registration (64 decisions).
+    If no decision point comes before the episode ends (a fall in the first gait), `reset`
+    returns the final observation and the first `step` ends the episode with reward 0.
+
+    ## Info
+    From `step`: ``reward_tracking``, ``reward_force``, ``reward_fall`` (the reward's terms);
+    ``cost_tracking``, ``cost_force`` (the sums, unweighted); ``chosen_action``,
+    ``chosen_phase``, ``switched_from``, ``switched_to``; ``chosen_predicted_cost`` (nan-free:
+    inf if not evaluated or failed); ``interval_s``, ``mpc_steps``, ``energy_j`` (positive
+    mechanical work of the joints), ``distance_m`` (trunk path length in the ground plane),
+    ``cost_of_transport`` (energy / (m g distance)); ``mpc_failures``, ``mpc_solves`` (in the
+    interval); ``fell``, ``fall_reason`` ("" if none), ``profile_end``; and, from `step` and
+    `reset`, the decision point the observation shows: ``time_s``, ``current_gait``,
+    ``target_gait``, ``current_phase``, ``candidate_phases`` (K,), ``candidate_costs`` (K,
+    predicted, inf where failed; absent in the `Blind` variant unless requested), and
+    ``decision`` (False at the episode's end). With ``record_timing``: ``mpc_ms_median``,
+    ``candidate_eval_ms``, ``step_wall_ms``.
+
+    ## Arguments
+    `gymnasium.make("GaitTransition-v0", config=..., grid_size=..., ...)`: ``config`` is an
+    :class:`~gait_env.envs.config.EnvConfig` or the path of a YAML file of its fields
+    (``configs/env.yaml``); the keyword arguments override single fields: ``gaits``,
+    ``upper_speeds_m_s``, ``hysteresis_m_s``, ``grid_size``, ``eval_horizon`` ("full" or
+    "half"), ``eval_method`` ("qp" or "rollout"), ``episode_s``, ``speed_range_m_s``,
+    ``lateral_speed_max_m_s``, ``yaw_rate_max_rad_s``, ``observe_costs``, ``record_timing``;
+    and ``render_mode`` ("rgb_array" or "human").
+
+    ## Rendering
+    "rgb_array": an offscreen MuJoCo render from a camera that follows the trunk (works
+    headless with ``MUJOCO_GL=egl`` or ``MUJOCO_GL=osmesa``). "human": MuJoCo's passive
+    viewer, synchronized at ``render.fps`` in simulated time (needs a display). Between
+    decisions, :meth:`set_frame_callback` receives the env at ``render.fps`` frames per
+    simulated second (``gait-env video`` uses it).
+
+    ## Version History
+    * v0: initial version.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(
+        self,
+        config: EnvConfig | str | os.PathLike[str] | None = None,
+        *,
+        gaits: tuple[str, ...] | list[str] | None = None,
+        upper_speeds_m_s: tuple[float, ...] | list[float] | None = None,
+        hysteresis_m_s: float | None = None,
+        grid_size: int | None = None,
+        eval_horizon: str | None = None,
+        eval_method: str | None = None,
+        episode_s: float | None = None,
+        speed_range_m_s: tuple[float, float] | list[float] | None = None,
+        lateral_speed_max_m_s: float | None = None,
+        yaw_rate_max_rad_s: float | None = None,
+        observe_costs: bool | None = None,
+        record_timing: bool | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        EzPickle.__init__(
+            self,
+            config,
+            gaits=gaits,
+            upper_speeds_m_s=upper_speeds_m_s,
+            hysteresis_m_s=hysteresis_m_s,
+            grid_size=grid_size,
+            eval_horizon=eval_horizon,
+            eval_method=eval_method,
+            episode_s=episode_s,
+            speed_range_m_s=speed_range_m_s,
+            lateral_speed_max_m_s=lateral_speed_max_m_s,
+            yaw_rate_max_rad_s=yaw_rate_max_rad_s,
+            observe_costs=observe_costs,
+            record_timing=record_timing,
+            render_mode=render_mode,
+        )
+        if config is None or isinstance(config, (str, os.PathLike)):
+            config = load_env_config(None if config is None else Path(config))
+        elif not isinstance(config, EnvConfig):
+            raise ConfigError(f"config must be an EnvConfig or a YAML path, got {type(config).__name__}")
+        config = _override(
+            config,
+            gaits=gaits,
+            upper_speeds_m_s=upper_speeds_m_s,
+            hysteresis_m_s=hysteresis_m_s,
+            grid_size=grid_size,
+            eval_horizon=eval_horizon,
+            eval_method=eval_method,
+            episode_s=episode_s,
+            speed_range_m_s=speed_range_m_s,
+            lateral_speed_max_m_s=lateral_speed_max_m_s,
+            yaw_rate_max_rad_s=yaw_rate_max_rad_s,
+            observe_costs=observe_costs,
+            record_timing=record_timing,
+        )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode {render_mode!r} is not supported; choose one of {self.metadata['render_modes']}"
+            )
+        if render_mode == "human" and not _has_display():
+            raise RuntimeError(
+                "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
+                "use render_mode='rgb_array' (with MUJOCO_GL=egl or osmesa) to render headless"
+            )
+        self.config = config
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": config.render.fps}
+        ctrl_cfg = config.controller
+        self.gaits: tuple[Gait, ...] = tuple(get_gait(name) for name in config.schedule.gaits)
+        self._gait_index = {g.name: i for i, g in enumerate(self.gaits)}
+        self.num_candidates = config.num_candidates
+        self._bands = speed_bands(
+            config.schedule.upper_speeds_m_s, config.schedule.hysteresis_m_s, config.episode
+        )
+        self.robot = MiniCheetah(ctrl_cfg.sim_dt_s)
+        self.robot.reset_home()
+        self.controller = LocomotionController(self.robot, self.gaits[0], ctrl_cfg)
+        self._mpc_every = ctrl_cfg.mpc_every_ticks
+        self._leg_dt = ctrl_cfg.leg_dt_s
+        self._q_diag = np.asarray(ctrl_cfg.mpc.state_weights, dtype=float)
+        self._alpha = ctrl_cfg.mpc.force_weight
+        self._mass_g = self.robot.total_mass() * GRAVITY_M_S2
+
+        num_gaits = len(self.gaits)
+        h, a, v, w, c = HEIGHT_BOUND_M, _ANGLE_BOUND, LIN_VEL_BOUND_M_S, ANG_VEL_BOUND_RAD_S, COMMAND_BOUND
+        low = (
+            [-h, -a, -a] + [-v] * 3 + [-w] * 3 + [-c] * 3 + [0.0] * (2 * num_gaits) + [-1.0, -1.0] + [0.0] * 4
+        )
+        high = [h, a, a] + [v] * 3 + [w] * 3 + [c] * 3 + [1.0] * (2 * num_gaits) + [1.0, 1.0] + [1.0] * 4
+        if config.observe_costs:
+            low += [0.0] * self.num_candidates
+            high += [1.0] * self.num_candidates
+        self.observation_space = spaces.Box(
+            np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32
+        )
+        self.action_space = spaces.Discrete(self.num_candidates)
+
+        self.profile: CommandProfile | None = None
+        self._pending: _Decision | None = None
+        self._episode_over = True
+        self._tick = 0
+        self._last_switch_s = 0.0
+        self._prev_pos_xy = np.zeros(2)
+        self._frame_callback: Callable[[GaitTransitionEnv], None] | None = None
+        self._frame_every_ticks = max(1, round(1.0 / (config.render.fps * self._leg_dt)))
+        self._in_rollout = False
+        self._end_interval = _Interval()
+        self._renderer: mujoco.Renderer | None = None
+        self._camera: mujoco.MjvCamera | None = None
+        self._viewer: Any = None
+        self._viewer_wall_s = 0.0
+
+    # ---- the Gymnasium API -----------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Draw a command profile, start the robot, and simulate up to the first decision."""
+        super().reset(seed=seed)
+        rng = self.np_random
+        cfg = self.config
+        self.profile = generate_profile(
+            rng, self._bands, cfg.episode, cfg.controller.reference.max_accel_m_s2
+        )
+        robot = self.robot
+        robot.reset_home()
+        qpos, qvel = robot.get_state()
+        qpos[7:] += rng.uniform(-cfg.init_joint_noise_rad, cfg.init_joint_noise_rad, size=qpos.size - 7)
+        robot.set_state(qpos, qvel)
+        start_phase = float(rng.uniform())
+        self.controller.reset(self.gaits[0], start_phase)
+        self._tick = 0
+        self._last_switch_s = -math.inf
+        self._prev_pos_xy = robot.base_pos_world()[:2]
+        self._pending = None
+        self._episode_over = False
+        interval = _Interval()
+        self._boundary(interval, first=True)
+        if not self._stopped(interval):
+            self._simulate(interval)
+        self._end_interval = interval
+        return self._observation(), self._decision_info()
+
+    def step(self, action: Any):
+        """Switch at the chosen candidate phase and simulate up to the next decision (or the end)."""
+        if self.profile is None or self._episode_over:
+            raise RuntimeError("the episode is over (or was never started): call reset() first")
+        index = self._check_action(action)
+        start = time.perf_counter()
+        decision = self._pending
+        info: dict[str, Any] = {}
+        if decision is None:
+            # The episode ended before any decision point (see the env card): nothing to choose.
+            ended = self._end_interval
+            self._episode_over = True
+            empty = _Interval(fell=ended.fell, fall_reason=ended.fall_reason, profile_end=ended.profile_end)
+            info.update(self._reward(_Interval())[1])
+            info.update(self._interval_info(empty))
+            info.update(
+                chosen_action=index,
+                chosen_phase=0.0,
+                switched_from="",
+                switched_to="",
+                chosen_predicted_cost=math.inf,
+            )
+            info.update(self._decision_info())
+            return self._observation(), 0.0, ended.fell, not ended.fell, info
+        predicted = math.inf
+        if decision.results is not None:
+            cost = decision.results[index].total_cost
+            predicted = float(cost) if np.isfinite(cost) else math.inf
+        self._switch(decision, index)
+        interval = _Interval()
+        self._simulate(interval)
+        reward, terms = self._reward(interval)
+        terminated = interval.fell
+        truncated = interval.profile_end and not terminated
+        self._episode_over = terminated or truncated
+        info.update(terms)
+        info.update(self._interval_info(interval))
+        info.update(
+            chosen_action=index,
+            chosen_phase=float(decision.phases[index]),
+            switched_from=decision.current.name,
+            switched_to=decision.target.name,
+            chosen_predicted_cost=predicted,
+        )
+        info.update(self._decision_info())
+        if self.config.record_timing:
+            info["mpc_ms_median"] = float(np.median(interval.mpc_ms)) if interval.mpc_ms else 0.0
+            info["step_wall_ms"] = 1e3 * (time.perf_counter() - start)
+        return self._observation(), reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (H, W, 3) uint8 in "rgb_array" mode; a viewer sync in "human" mode."""
+        if self.render_mode == "rgb_array":
+            return self._render_rgb()
+        if self.render_mode == "human":
+            self._render_human()
+        return None
+
+    def close(self) -> None:
+        """Release the renderer and the viewer (safe to call twice)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    # ---- the decision point, for selectors ---------------------------------------------------
+    @property
+    def pending_decision(self) -> _Decision | None:
+        """The decision point the last observation shows, or None at the episode's end."""
+        return self._pending
+
+    @property
+    def weight_n(self) -> float:
+        """The robot's weight m g, N (for the cost of transport)."""
+        return self._mass_g
+
+    @property
+    def current_phase(self) -> float:
+        """Phase of the current gait's clock, in [0, 1)."""
+        return self.controller.scheduler.phase
+
+    def candidate_phases(self) -> np.ndarray:
+        """(K,) entry phases of the pending decision's candidates (the action's meaning)."""
+        if self._pending is None:
+            return np.arange(self.num_candidates) / self.num_candidates
+        return self._pending.phases.copy()
+
+    def candidate_costs(self) -> np.ndarray:
+        """(K,) predicted MPC costs of the pending decision's candidates, inf where failed.
+
+        Evaluates them now if the env has not (the ``Blind`` variant); all inf at the end.
+        """
+        decision = self._pending
+        if decision is None:
+            return np.full(self.num_candidates, np.inf)
+        self._evaluate(decision)
+        return np.array([r.total_cost if np.isfinite(r.total_cost) else np.inf for r in decision.results])
+
+    def snapshot(self) -> _Snapshot:
+        """A copy of the whole simulation state: MuJoCo data (all of it, so that a restored run
+        continues bit for bit), the controller (scheduler, reference, MPC, stats) and the
+        episode's counters."""
+        data = mujoco.MjData(self.robot.model)
+        mujoco.mj_copyData(data, self.robot.model, self.robot.data)
+        controller = copy.deepcopy(self.controller, memo={id(self.robot): self.robot})
+        return _Snapshot(
+            data,
+            controller,
+            self._tick,
+            self._last_switch_s,
+            self._prev_pos_xy.copy(),
+            copy.deepcopy(self._pending),
+        )
+
+    def restore(self, snap: _Snapshot) -> None:
+        """Put the env back at ``snap`` (which stays usable for further restores)."""
+        mujoco.mj_copyData(self.robot.data, self.robot.model, snap.data)
+        self.controller = copy.deepcopy(snap.controller, memo={id(self.robot): self.robot})
+        self._tick = snap.tick
+        self._last_switch_s = snap.last_switch_s
+        self._prev_pos_xy = snap.prev_pos_xy.copy()
+        self._pending = copy.deepcopy(snap.pending)
+
+    def rollout_cost(self, action: int, window_s: float | None = None) -> float:
+        """Realized cost (minus the reward) of ``action`` at the pending decision, tried in a copy.
+
+        Simulates from the decision with that candidate up to the next decision point, a fall,
+        the profile's end, or ``window_s`` of simulated time (if given), then restores the env
+        exactly. The oracle selector calls this for every candidate.
+        """
+        decision = self._pending
+        if decision is None:
+            return 0.0
+        index = self._check_action(action)
+        snap = self.snapshot()
+        self._in_rollout = True
+        try:
+            self._switch(decision, index)
+            interval = _Interval()
+            max_ticks = None if window_s is None else max(1, round(window_s / self._leg_dt))
+            self._simulate(interval, max_ticks)
+            reward, _ = self._reward(interval)
+        finally:
+            self._in_rollout = False
+            self.restore(snap)
+        return -reward
+
+    def set_frame_callback(self, callback: Callable[[GaitTransitionEnv], None] | None) -> None:
+        """Call ``callback(env)`` every 1 / ``render.fps`` simulated s while simulating (None: stop)."""
+        self._frame_callback = callback
+
+    def command_now(self) -> np.ndarray:
+        """(3,) the command now: forward speed m/s, lateral speed m/s, yaw rate rad/s."""
+        if self.profile is None:
+            return np.zeros(3)
+        return self.profile.value_at(self.robot.time)
+
+    # ---- simulation ----------------------------------------------------------------------------
+    def _check_action(self, action: Any) -> int:
+        value = action
+        if isinstance(value, np.ndarray) and value.size == 1 and np.issubdtype(value.dtype, np.integer):
+            value = value.reshape(()).item()
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+            raise ValueError(
+                f"invalid action {action!r}: expected an integer in [0, {self.num_candidates - 1}] "
+                f"(Discrete({self.num_candidates}))"
+            )
+        if not 0 <= int(value) < self.num_candidates:
+            raise ValueError(
+                f"invalid action {int(value)}: expected an integer in [0, {self.num_candidates - 1}] "
+                f"(Discrete({self.num_candidates}))"
+            )
+        return int(value)
+
+    def _switch(self, decision: _Decision, index: int) -> None:
+        self.controller.switch_gait(decision.target, float(decision.phases[index]))
+        self._last_switch_s = self.robot.time
+        self._pending = None
+
+    def _simulate(self, interval: _Interval, max_ticks: int | None = None) -> None:
+        """Tick on, one MPC step at a time, until a stop (decision, fall, profile end) or
+        ``max_ticks``; the interval's sums accumulate in ``interval``."""
+        controller, robot = self.controller, self.robot
+        data = robot.data
+        leg_dt = self._leg_dt
+        frames = self._frame_callback is not None and not self._in_rollout
+        human = self.render_mode == "human" and not self._in_rollout
+        ticks = 0
+        failures_before = controller.stats.mpc_failures
+        while True:
+            for _ in range(self._mpc_every):
+                controller.tick()
+                self._tick += 1
+                ticks += 1
+                interval.energy_j += (
+                    float(np.maximum(data.actuator_force * data.qvel[6:], 0.0).sum()) * leg_dt
+                )
+                if (frames or human) and self._tick % self._frame_every_ticks == 0:
+                    if frames:
+                        self._frame_callback(self)
+                    if human:
+                        self._render_human()
+            if controller.stats.mpc_ms:
+                interval.mpc_ms.append(controller.stats.mpc_ms[-1])
+            self._boundary(interval)
+            if self._stopped(interval) or (max_ticks is not None and ticks >= max_ticks):
+                interval.mpc_failures += controller.stats.mpc_failures - failures_before
+                return
+
+    def _boundary(self, interval: _Interval, first: bool = False) -> None:
+        """At an MPC-step boundary: account the step just done, check for the end, update the
+        command, and open a decision point if the schedule asks for a new gait."""
+        robot, controller = self.robot, self.controller
+        # The controller's split steps leave kinematics and contacts one step behind qpos.
+        mujoco.mj_forward(robot.model, robot.data)
+        now = robot.time
+        if not first:
+            x = controller.measured_state()
+            x_ref = controller.reference.trajectory(1, self.config.controller.mpc.dt_s)[0]
+            error = x[:12] - x_ref[:12]
+            interval.cost_tracking += float(error @ (self._q_diag * error))
+            forces = controller.stance_forces
+            interval.cost_force += self._alpha * float(np.sum(forces * forces))
+            interval.mpc_steps += 1
+            pos_xy = robot.base_pos_world()[:2]
+            interval.distance_m += float(np.hypot(*(pos_xy - self._prev_pos_xy)))
+            self._prev_pos_xy = pos_xy
+        reason = fall_reason(robot)
+        if reason is not None:
+            interval.fell, interval.fall_reason = True, reason
+            return
+        if now >= self.profile.duration_s - 1e-9:
+            interval.profile_end = True
+            return
+        controller.set_command(self.profile.command_at(now))
+        current = controller.scheduler.gait
+        if now - self._last_switch_s < self.config.min_dwell_s:
+            return
+        speed = float(controller.reference.vel_body[0])
+        desired = self.config.schedule.desired_gait(speed, current.name)
+        if desired != current.name:
+            interval.decision = True
+            target = self.gaits[self._gait_index[desired]]
+            if not self._in_rollout:
+                phases = np.asarray(candidate_phases(target, self.config.transition), dtype=float)
+                self._pending = _Decision(current, target, phases)
+                if self.config.observe_costs:
+                    self._evaluate(self._pending)
+
+    @staticmethod
+    def _stopped(interval: _Interval) -> bool:
+        return interval.fell or interval.profile_end or interval.decision
+
+    def _evaluate(self, decision: _Decision) -> None:
+        if decision.results is not None:
+            return
+        start = time.perf_counter()
+        decision.results = evaluate_candidates(
+            self.controller, decision.target, decision.phases, self.config.transition
+        )
+        decision.eval_ms = 1e3 * (time.perf_counter() - start)
+
+    # ---- observation, reward, info ---------------------------------------------------------
+    def _observation(self) -> np.ndarray:
+        robot, controller = self.robot, self.controller
+        num_gaits = len(self.gaits)
+        obs = np.zeros(self.observation_space.shape, dtype=np.float32)
+        obs[0] = robot.base_pos_world()[2]
+        obs[1:3] = robot.base_rpy()[:2]
+        obs[3:6] = robot.base_lin_vel_body()
+        obs[6:9] = robot.base_ang_vel_body()
+        obs[9:12] = self.command_now()
+        current = controller.scheduler.gait
+        decision = self._pending
+        target = current if decision is None else decision.target
+        obs[12 + self._gait_index[current.name]] = 1.0
+        obs[12 + num_gaits + self._gait_index[target.name]] = 1.0
+        angle = 2.0 * np.pi * controller.scheduler.phase
+        i = 12 + 2 * num_gaits
+        obs[i : i + 2] = np.sin(angle), np.cos(angle)
+        obs[i + 2 : i + 6] = robot.feet_in_contact()
+        if self.config.observe_costs and decision is not None:
+            obs[i + 6 :] = normalized_costs(self.candidate_costs())
+        # Bounded entries stay in the space even in a wild fall.
+        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+
+    def _reward(self, interval: _Interval) -> tuple[float, dict[str, float]]:
+        cfg = self.config.reward
+        terms = {
+            "reward_tracking": -cfg.tracking_weight * interval.cost_tracking,
+            "reward_force": -cfg.force_weight * interval.cost_force,
+            "reward_fall": -cfg.fall_penalty if interval.fell else 0.0,
+        }
+        return float(sum(terms.values())), terms
+
+    def _interval_info(self, interval: _Interval) -> dict[str, Any]:
+        return {
+            "cost_tracking": interval.cost_tracking,
+            "cost_force": interval.cost_force,
+            "interval_s": interval.mpc_steps * self.config.controller.mpc.dt_s,
+            "mpc_steps": interval.mpc_steps,
+            "energy_j": interval.energy_j,
+            "distance_m": interval.distance_m,
+            "cost_of_transport": interval.energy_j
+            / (self._mass_g * max(interval.distance_m, MIN_COT_DISTANCE_M)),
+            "mpc_failures": interval.mpc_failures,
+            "mpc_solves": len(interval.mpc_ms),
+            "fell": interval.fell,
+            "fall_reason": interval.fall_reason or "",
+            "profile_end": interval.profile_end,
+        }
+
+    def _decision_info(self) -> dict[str, Any]:
+        decision = self._pending
+        scheduler = self.controller.scheduler
+        info: dict[str, Any] = {
+            "time_s": self.robot.time,
+            "decision": decision is not None,
+            "current_gait": scheduler.gait.name,
+            "target_gait": scheduler.gait.name if decision is None else decision.target.name,
+            "current_phase": scheduler.phase,
+            "candidate_phases": self.candidate_phases(),
+        }
+        if decision is not None and decision.results is not None:
+            info["candidate_costs"] = self.candidate_costs()
+            if self.config.record_timing:
+                info["candidate_eval_ms"] = decision.eval_ms
+        return info
+
+    # ---- rendering -------------------------------------------------------------------------------
+    def _render_rgb(self) -> np.ndarray:
+        cfg = self.config.render
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.robot.model, cfg.height, cfg.width)
+            self._camera = mujoco.MjvCamera()
+            self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+            self._camera.distance = cfg.distance_m
+            self._camera.azimuth = cfg.azimuth_deg
+            self._camera.elevation = cfg.elevation_deg
+        self._camera.lookat[:] = self.robot.base_pos_world()
+        self._renderer.update_scene(self.robot.data, self._camera)
+        return self._renderer.render().copy()
+
+    def _render_human(self) -> None:
+        if self._viewer is None:
+            import mujoco.viewer
+
+            self._viewer = mujoco.viewer.launch_passive(self.robot.model, self.robot.data)
+            self._viewer.cam.distance = self.config.render.distance_m
+            self._viewer_wall_s = time.perf_counter()
+        self._viewer.cam.lookat[:] = self.robot.base_pos_world()
+        self._viewer.sync()
+        # Keep the picture at about real time.
+        frame_s = 1.0 / self.config.render.fps
+        wait = self._viewer_wall_s + frame_s - time.perf_counter()
+        if wait > 0:
+            time.sleep(wait)
+        self._viewer_wall_s = time.perf_counter()
+
+
+def normalized_costs(costs: np.ndarray) -> np.ndarray:
+    """(K,) costs mapped to [0, 1]: (c - min) / (max - min + 1e-9) over the finite ones; non-finite -> 1."""
+    costs = np.asarray(costs, dtype=float)
+    finite = np.isfinite(costs)
+    out = np.ones_like(costs)
+    if finite.any():
+        low, high = costs[finite].min(), costs[finite].max()
+        out[finite] = (costs[finite] - low) / (high - low + 1e-9)
+    return out
+
+
+def _has_display() -> bool:
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _override(config: EnvConfig, **values: Any) -> EnvConfig:
+    """``config`` with the constructor's keyword overrides applied (None keeps a field)."""
+    replace = dataclasses.replace
+    try:
+        schedule = config.schedule
+        gaits = schedule.gaits if values["gaits"] is None else tuple(values["gaits"])
+        thresholds = schedule.upper_speeds_m_s
+        if values["upper_speeds_m_s"] is not None:
+            thresholds = tuple(float(v) for v in values["upper_speeds_m_s"])
+        hysteresis = (
+            schedule.hysteresis_m_s if values["hysteresis_m_s"] is None else float(values["hysteresis_m_s"])
+        )
+        if (gaits, thresholds, hysteresis) != (
+            schedule.gaits,
+            schedule.upper_speeds_m_s,
+            schedule.hysteresis_m_s,
+        ):
+            schedule = replace(schedule, gaits=gaits, upper_speeds_m_s=thresholds, hysteresis_m_s=hysteresis)
+        transition = config.transition
+        if values["grid_size"] is not None:
+            transition = replace(transition, grid_size=int(values["grid_size"]))
+        if values["eval_horizon"] is not None:
+            transition = replace(transition, horizon=EvalHorizon(values["eval_horizon"]))
+        if values["eval_method"] is not None:
+            transition = replace(transition, method=EvalMethod(values["eval_method"]))
+        episode = config.episode
+        if values["episode_s"] is not None:
+            episode = replace(episode, duration_s=float(values["episode_s"]))
+        if values["speed_range_m_s"] is not None:
+            low, high = values["speed_range_m_s"]
+            episode = replace(episode, speed_min_m_s=float(low), speed_max_m_s=float(high))
+        if values["lateral_speed_max_m_s"] is not None:
+            episode = replace(episode, lateral_speed_max_m_s=float(values["lateral_speed_max_m_s"]))
+        if values["yaw_rate_max_rad_s"] is not None:
+            episode = replace(episode, yaw_rate_max_rad_s=float(values["yaw_rate_max_rad_s"]))
+        flags = {k: bool(values[k]) for k in ("observe_costs", "record_timing") if values[k] is not None}
+        return replace(config, schedule=schedule, transition=transition, episode=episode, **flags)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None

@@ -1,0 +1,59 @@
+"""Frames and videos: text on rendered frames, and MP4/GIF writing.
+
+Offscreen MuJoCo rendering needs an OpenGL backend. Without a display,
+:func:`use_headless_gl` selects OSMesa (``MUJOCO_GL=osmesa``, Debian's ``libosmesa6``) unless
+``MUJOCO_GL`` is already set (e.g. to ``egl``); it must run before MuJoCo is imported.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
+
+
+def use_headless_gl() -> None:
+    """Pick OSMesa for MuJoCo's offscreen rendering when there is no display and no choice yet."""
+    if "mujoco" in sys.modules or os.environ.get("MUJOCO_GL"):
+        return
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        os.environ["MUJOCO_GL"] = "osmesa"
+        os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+
+
+def annotate(frame: np.ndarray, lines: Sequence[str]) -> np.ndarray:
+    """(H, W, 3) uint8 frame with ``lines`` written at its top left on a dark band."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    image = Image.fromarray(frame)
+    draw = ImageDraw.Draw(image)
+    font = ImageFont.load_default()
+    line_h = 14
+    draw.rectangle([0, 0, image.width, 6 + line_h * len(lines)], fill=(0, 0, 0))
+    for i, line in enumerate(lines):
+        draw.text((6, 3 + line_h * i), line, fill=(255, 255, 255), font=font)
+    return np.asarray(image)
+
+
+def write_video(frames: Sequence[np.ndarray], path: Path, fps: float) -> None:
+    """Write ``frames`` (H, W, 3) uint8 as an MP4 (ffmpeg) or GIF, via a temporary file."""
+    import imageio.v2 as imageio
+
+    suffix = path.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise ValueError(f"video file must end in {' or '.join(VIDEO_SUFFIXES)}: {path}")
+    tmp = path.with_name(f".{path.stem}.tmp{suffix}")
+    if suffix == ".mp4":
+        with imageio.get_writer(tmp, fps=fps, codec="libx264", macro_block_size=8, quality=7) as writer:
+            for frame in frames:
+                writer.append_data(frame)
+    else:
+        imageio.mimsave(tmp, list(frames), duration=1000.0 / fps, loop=0)
+    tmp.replace(path)

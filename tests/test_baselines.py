@@ -1,0 +1,104 @@
+"""The analytic selectors and the evaluator (short episodes)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from test_env import SHORT, make_short, make_short_blind
+
+from baselines.evaluate import evaluate, format_table, parse_policies, write_outputs
+from baselines.selectors import SelectorName, selector
+from gait_env.cli import UsageError, main
+
+
+@pytest.mark.parametrize("name", [s.value for s in SelectorName])
+@pytest.mark.parametrize("make", [make_short, make_short_blind])
+def test_every_selector_predicts_a_valid_action(name, make):
+    env = make()
+    policy = selector(name, env, **({"window_s": 0.2} if name == "oracle" else {}))
+    obs, _ = env.reset(seed=1)
+    action, state = policy.predict(obs, state=None, episode_start=None, deterministic=True)
+    assert state is None and action.shape == () and env.action_space.contains(int(action))
+    env.step(action)
+
+
+def test_argmin_picks_the_least_predicted_cost():
+    env = make_short()
+    obs, info = env.reset(seed=2)
+    action, _ = selector("argmin", env).predict(obs)
+    assert int(action) == int(np.argmin(info["candidate_costs"]))
+    assert obs[-SHORT.num_candidates + int(action)] == 0.0
+
+
+def test_fixed_keeps_the_gait_clock():
+    env = make_short()
+    env.reset(seed=2)
+    action, _ = selector("fixed", env).predict(None)
+    phases = env.candidate_phases()
+    gap = np.abs((phases - env.current_phase + 0.5) % 1.0 - 0.5)
+    assert gap[int(action)] == gap.min() <= 0.5 / SHORT.num_candidates + 1e-12
+
+
+def test_oracle_takes_the_best_realized_cost_and_leaves_the_env_alone():
+    env = make_short()
+    obs, _ = env.reset(seed=3)
+    costs = [env.rollout_cost(k, 0.3) for k in range(env.num_candidates)]
+    action, _ = selector("oracle", env, window_s=0.3).predict(obs)
+    assert int(action) == int(np.argmin(costs))
+    # The tries did not move the env: the step is the one of a fresh env.
+    _, reward, *_ = env.step(action)
+    fresh = make_short()
+    fresh.reset(seed=3)
+    _, fresh_reward, *_ = fresh.step(action)
+    assert reward == fresh_reward
+
+
+def test_random_is_seeded():
+    env = make_short()
+    env.reset(seed=0)
+    a = selector("random", env, seed=7)
+    b = selector("random", env, seed=7)
+    assert [int(a.predict(None)[0]) for _ in range(10)] == [int(b.predict(None)[0]) for _ in range(10)]
+
+
+def test_unattached_selector_and_unknown_name():
+    with pytest.raises(RuntimeError, match="attach"):
+        selector("argmin").predict(np.zeros(3))
+    with pytest.raises(ValueError, match="unknown selector"):
+        selector("best")
+
+
+def test_parse_policies_validates(tmp_path):
+    assert [p.label for p in parse_policies("argmin, fixed")] == ["argmin", "fixed"]
+    with pytest.raises(UsageError, match="unknown policy 'best'"):
+        parse_policies("argmin,best")
+    with pytest.raises(UsageError, match="PPO model not found"):
+        parse_policies(f"ppo:{tmp_path / 'missing'}")
+
+
+def test_evaluator_smoke(tmp_path):
+    specs = parse_policies("argmin,oracle,random,fixed")
+    result = evaluate(
+        specs, "GaitTransition-v0", episodes=1, seed=100, env_kwargs={"config": SHORT}, progress=False
+    )
+    assert list(result["policies"]) == ["argmin", "oracle", "random", "fixed"]
+    for entry in result["policies"].values():
+        summary = entry["summary"]
+        assert summary["episodes"] == 1 and summary["decisions"] >= 1
+        assert summary["return"]["mean"] < 0
+    assert "argmin" in format_table(result)
+    json_path, png_path = write_outputs(result, tmp_path / "eval")
+    assert json.loads(json_path.read_text())["seeds"] == [100]
+    assert png_path.stat().st_size > 1000
+
+
+def test_evaluate_command_rejects_bad_input_and_writes_nothing(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["evaluate", "--policies", "argmin,nope", "--out", str(out)]) == 2
+    assert "unknown policy 'nope'" in capsys.readouterr().err
+    assert main(["evaluate", "--policies", f"ppo:{tmp_path / 'no.zip'}", "--out", str(out)]) == 2
+    assert "PPO model not found" in capsys.readouterr().err
+    assert main(["evaluate", "--env", "Nope-v0", "--out", str(out)]) == 2
+    assert not out.exists()

@@ -1,0 +1,276 @@
+"""Contract tests of the GaitTransition env (short episodes, gaits that hold: trot <-> trot_running)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import subprocess
+import sys
+import textwrap
+
+import gymnasium
+import numpy as np
+import pytest
+
+from gait_env.config import ConfigError
+from gait_env.envs import ENV_IDS, register_envs
+from gait_env.envs.config import DEFAULT_ENV_CONFIG_FILE, EnvConfig, load_env_config
+from gait_env.envs.episodes import EpisodeConfig, generate_profile, speed_bands
+from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
+from gait_env.transition import CandidateMode, SpeedGaitSchedule, TransitionConfig
+
+# Three simulated seconds, two gaits that hold at these speeds: every episode has decisions.
+SHORT = EnvConfig(
+    schedule=SpeedGaitSchedule(("trot", "trot_running"), (0.6,), 0.05),
+    episode=EpisodeConfig(
+        duration_s=3.0,
+        speed_min_m_s=0.2,
+        speed_max_m_s=1.0,
+        band_margin_m_s=0.1,
+        hold_s=(0.4, 0.8),
+        ramp_s=(0.2, 0.5),
+    ),
+    min_dwell_s=0.3,
+)
+TIMING_KEYS = ("mpc_ms_median", "step_wall_ms", "candidate_eval_ms")
+
+
+def make_short(**kwargs) -> GaitTransitionEnv:
+    return GaitTransitionEnv(SHORT, **kwargs)
+
+
+def make_short_blind() -> GaitTransitionEnv:
+    return GaitTransitionEnv(SHORT, observe_costs=False)
+
+
+def rollout(env, seed: int, actions=(3, 7, 0, 5, 9, 1)):
+    """(observations, rewards, infos) of one episode with a fixed action sequence."""
+    obs, info = env.reset(seed=seed)
+    observations, rewards, infos = [obs], [], [info]
+    for k in range(64):
+        obs, reward, terminated, truncated, info = env.step(actions[k % len(actions)])
+        observations.append(obs)
+        rewards.append(reward)
+        infos.append(info)
+        if terminated or truncated:
+            break
+    return observations, rewards, infos
+
+
+def test_registration_and_make():
+    register_envs()
+    register_envs()  # idempotent
+    for env_id in ENV_IDS:
+        spec = gymnasium.spec(env_id)
+        assert spec.max_episode_steps is not None and spec.max_episode_steps > 0
+    env = gymnasium.make("gait_env.envs:GaitTransitionBlind-v0", config=SHORT)
+    assert env.unwrapped.observation_space.shape[0] < make_short().observation_space.shape[0]
+    env.close()
+
+
+def test_gymnasium_check_env():
+    from gymnasium.utils.env_checker import check_env
+
+    check_env(make_short(), skip_render_check=True)
+
+
+def test_sb3_check_env():
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_checker.check_env(make_short(), warn=True)
+    sb3_checker.check_env(make_short_blind(), warn=True)
+
+
+def test_same_seed_same_episode():
+    first, second = rollout(make_short(), 5), rollout(make_short(), 5)
+    assert len(first[0]) == len(second[0]) >= 2
+    for a, b in zip(first[0], second[0], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert first[1] == second[1]
+    for a, b in zip(first[2], second[2], strict=True):
+        assert a.keys() == b.keys()
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    other = rollout(make_short(), 6)
+    assert not np.array_equal(first[0][0], other[0][0])
+
+
+def test_reset_again_replays_the_episode():
+    env = make_short()
+    first = rollout(env, 11)
+    again = rollout(env, 11)
+    assert first[1] == again[1]
+
+
+def test_reward_is_the_sum_of_its_terms_and_info_is_complete():
+    env = make_short(record_timing=True)
+    _observations, rewards, infos = rollout(env, 2)
+    for reward, info in zip(rewards, infos[1:], strict=True):
+        terms = info["reward_tracking"] + info["reward_force"] + info["reward_fall"]
+        assert reward == pytest.approx(terms, rel=1e-12, abs=1e-12)
+        assert info["reward_tracking"] <= 0 and info["reward_force"] < 0
+        assert info["reward_tracking"] == pytest.approx(-info["cost_tracking"])
+        for key in (
+            "chosen_phase",
+            "cost_of_transport",
+            "mpc_failures",
+            "mpc_solves",
+            "energy_j",
+            *TIMING_KEYS[:2],
+        ):
+            assert key in info, key
+    assert infos[0]["decision"] and infos[0]["candidate_costs"].shape == (SHORT.num_candidates,)
+    assert "candidate_eval_ms" in infos[0]
+
+
+def test_truncated_at_the_profile_end_or_terminated_on_a_fall():
+    env = make_short()
+    for seed in range(3):
+        _, _, infos = rollout(env, seed)
+        last = infos[-1]
+        assert last["profile_end"] or last["fell"]
+        assert not last["decision"]
+        if not last["fell"]:
+            assert last["time_s"] == pytest.approx(SHORT.episode.duration_s, abs=0.03)
+
+
+def test_observation_in_space_and_not_shared():
+    env = make_short()
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    costs = obs[-SHORT.num_candidates :]
+    assert costs.min() == 0.0 and costs.max() == pytest.approx(1.0)
+    obs2, *_ = env.step(0)
+    assert env.observation_space.contains(obs2)
+    assert not np.shares_memory(obs, obs2)
+    blind = make_short_blind()
+    assert blind.observation_space.shape[0] == env.observation_space.shape[0] - SHORT.num_candidates
+    obs_b, info_b = blind.reset(seed=0)
+    assert blind.observation_space.contains(obs_b)
+    np.testing.assert_array_equal(obs_b, obs[: -SHORT.num_candidates])
+    assert "candidate_costs" not in info_b
+
+
+@pytest.mark.parametrize("action", [-1, 10, 2.0, "3", np.array([1, 2]), True])
+def test_invalid_action_is_a_clear_error(action):
+    env = make_short()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"invalid action .*\[0, 9\]"):
+        env.step(action)
+
+
+def test_step_after_the_end_needs_a_reset():
+    env = make_short()
+    rollout(env, 0)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(0)
+
+
+def test_pickles():
+    env = make_short()
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.config == env.config
+    a, b = rollout(env, 4), rollout(clone, 4)
+    assert a[1] == b[1]
+
+
+def test_snapshot_restore_replays_bit_for_bit():
+    env = make_short()
+    env.reset(seed=3)
+    cost = env.rollout_cost(4)
+    _obs, reward, *_ = env.step(4)
+    assert -reward == pytest.approx(cost, rel=1e-12)
+
+
+def test_sb3_subproc_vec_env():
+    vec_env_module = pytest.importorskip("stable_baselines3.common.vec_env")
+    vec = vec_env_module.SubprocVecEnv([make_short, make_short])
+    try:
+        vec.seed(0)
+        obs = vec.reset()
+        assert obs.shape == (2, *make_short().observation_space.shape)
+        for _ in range(4):
+            obs, rewards, _dones, _infos = vec.step(np.array([1, 8]))
+        assert np.all(np.isfinite(rewards))
+    finally:
+        vec.close()
+
+
+def test_gymnasium_async_vector_env():
+    vec = gymnasium.vector.AsyncVectorEnv([make_short, make_short_blind][:1] * 2)
+    try:
+        obs, _ = vec.reset(seed=[0, 1])
+        assert obs.shape[0] == 2
+        for _ in range(4):
+            obs, rewards, _terminated, _truncated, _ = vec.step(np.array([2, 5]))
+        assert np.all(np.isfinite(rewards))
+    finally:
+        vec.close()
+
+
+def test_profiles_cross_a_threshold_every_episode():
+    bands = speed_bands((2.0, 3.0), 0.1, EpisodeConfig())
+    for seed in range(50):
+        profile = generate_profile(np.random.default_rng(seed), bands, EpisodeConfig(), 2.0)
+        assert len(set(profile.bands.tolist())) >= 2
+        assert profile.times_s[-1] >= profile.duration_s
+        assert np.all(np.diff(profile.times_s) >= 0)
+        vx = profile.values[:, 0]
+        assert np.all((vx >= bands[profile.bands, 0]) & (vx <= bands[profile.bands, 1]))
+
+
+def test_normalized_costs():
+    np.testing.assert_allclose(
+        normalized_costs(np.array([2.0, 4.0, np.inf, 3.0])), [0.0, 1.0, 1.0, 0.5], atol=1e-8
+    )
+    np.testing.assert_array_equal(normalized_costs(np.full(3, np.inf)), np.ones(3))
+
+
+def test_config_file_holds_the_defaults_and_errors_name_the_key(tmp_path):
+    assert load_env_config(DEFAULT_ENV_CONFIG_FILE) == EnvConfig()
+    bad = tmp_path / "env.yaml"
+    bad.write_text("episode:\n  duration_s: 1.0e9\n")
+    with pytest.raises(ConfigError, match=r"env.yaml.*duration_s"):
+        load_env_config(bad)
+    bad.write_text("episod: {}\n")
+    with pytest.raises(ConfigError, match="episod"):
+        load_env_config(bad)
+    with pytest.raises(ConfigError, match="too short"):
+        GaitTransitionEnv(SHORT, episode_s=1.0)
+    with pytest.raises(ConfigError, match="grid"):
+        dataclasses.replace(SHORT, transition=TransitionConfig(candidates=CandidateMode.OFFSETS))
+
+
+def test_constructor_overrides():
+    env = GaitTransitionEnv(SHORT, grid_size=6, episode_s=4.0)
+    assert env.action_space.n == 6 and env.config.episode.duration_s == 4.0
+    _obs, info = env.reset(seed=0)
+    assert info["candidate_phases"].shape == (6,)
+
+
+def test_rgb_array_rendering_headless():
+    """Offscreen rendering with OSMesa, in a fresh interpreter (the GL backend is chosen at import)."""
+    code = textwrap.dedent(
+        f"""
+        import sys
+        sys.path.insert(0, {os.path.dirname(__file__)!r})
+        from test_env import make_short
+        env = make_short(render_mode="rgb_array")
+        env.reset(seed=0)
+        frames = []
+        env.unwrapped.set_frame_callback(lambda e: frames.append(e.render()))
+        env.step(0)
+        frame = env.render()
+        assert frame.shape == (360, 480, 3) and frame.dtype.name == "uint8", frame.shape
+        assert frame.std() > 5, "blank frame"
+        assert len(frames) > 3
+        env.close(); env.close()
+        print("ok", len(frames))
+        """
+    )
+    gl = {"MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ, **gl}
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.startswith("ok")
