@@ -9,8 +9,8 @@
 # locomotion stack can be set here too, under `controller:` (the keys of configs/controller.yaml).
 
 schedule:
-  gaits: [trot, gallop, bound]   # from slow to fast; the observation's one-hots follow this order
-  upper_speeds_m_s: [2.0, 3.0]   # gait i is desired up to upper_speeds_m_s[i] (reference forward speed, m/s)
+  gaits: [trot, bound, gallop]   # from slow to fast; the observation's one-hots follow this order
+  upper_speeds_m_s: [1.6, 2.3]   # gait i is desired up to upper_speeds_m_s[i] (reference forward speed, m/s)
   hysteresis_m_s: 0.1            # a gait is left only this far past its range, m/s
 
 transition:
@@ -22,7 +22,7 @@ transition:
 episode:
   duration_s: 12.0               # simulated length of an episode, s
   speed_min_m_s: 0.4             # slowest forward-speed level, m/s
-  speed_max_m_s: 3.5             # fastest forward-speed level, m/s
+  speed_max_m_s: 3.0             # fastest forward-speed level, m/s (the gallop holds to 3 m/s)
   band_margin_m_s: 0.15          # levels keep this far from a threshold's hysteresis band, m/s
   hold_s: [1.0, 2.0]             # a level is held this long (uniform) once reachable, s
   ramp_s: [0.3, 1.2]             # a ramp between levels lasts this long (uniform), s

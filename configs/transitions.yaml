@@ -17,9 +17,10 @@ transition:
 
 schedule:
   # The commanded forward speed picks the desired gait (seed section III): gaits[i] up to
-  # upper_speeds_m_s[i], the last gait above the last threshold. These are the seed code's
-  # thresholds (trot to 2 m/s, gallop to 3 m/s, bound above). They are kept configurable while
-  # the bound and gallop are being tuned in the full simulation.
-  gaits: [trot, gallop, bound]
-  upper_speeds_m_s: [2.0, 3.0]
+  # upper_speeds_m_s[i], the last gait above the last threshold. The seed code used trot to
+  # 2 m/s, gallop to 3 m/s and bound above; in MuJoCo this robot's bound holds 1-2.5 m/s and
+  # its gallop 1.5-3 m/s, gallop to bound falls from 2.5 m/s up, and trot/bound at 1.4-1.8
+  # m/s and bound/gallop at 2.1-2.5 m/s hold both ways. Hence trot, bound, gallop.
+  gaits: [trot, bound, gallop]
+  upper_speeds_m_s: [1.6, 2.3]
   hysteresis_m_s: 0.1  # leave the current gait only once the speed is this far past its range, m/s

@@ -431,8 +431,12 @@ class SpeedGaitSchedule:
             range by more than this, m/s (so a speed at a threshold does not flip gaits).
     """
 
-    gaits: tuple[str, ...] = ("trot", "gallop", "bound")
-    upper_speeds_m_s: tuple[float, ...] = (2.0, 3.0)
+    # Not the seed code's (trot to 2 m/s, gallop to 3, bound above): in MuJoCo this robot's
+    # bound holds 1 to 2.5 m/s and its gallop 1.5 to 3 m/s, and gallop to bound falls at
+    # 2.5 m/s and above, while trot/bound at 1.4-1.8 m/s and bound/gallop at 2.1-2.5 m/s
+    # hold both ways (20 s runs, two seeds each).
+    gaits: tuple[str, ...] = ("trot", "bound", "gallop")
+    upper_speeds_m_s: tuple[float, ...] = (1.6, 2.3)
     hysteresis_m_s: float = 0.1
 
     def __post_init__(self) -> None:

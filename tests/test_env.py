@@ -209,7 +209,7 @@ def test_gymnasium_async_vector_env():
 
 
 def test_profiles_cross_a_threshold_every_episode():
-    bands = speed_bands((2.0, 3.0), 0.1, EpisodeConfig())
+    bands = speed_bands(SpeedGaitSchedule().upper_speeds_m_s, 0.1, EpisodeConfig())
     for seed in range(50):
         profile = generate_profile(np.random.default_rng(seed), bands, EpisodeConfig(), 2.0)
         assert len(set(profile.bands.tolist())) >= 2

@@ -295,7 +295,8 @@ def test_known_answer_keeping_the_stance_feet_down_is_picked(trotting: Locomotio
 
 
 def test_speed_schedule_thresholds_and_hysteresis() -> None:
-    schedule = SpeedGaitSchedule()
+    # The seed code's schedule: trot to 2 m/s, gallop to 3 m/s, bound above.
+    schedule = SpeedGaitSchedule(gaits=("trot", "gallop", "bound"), upper_speeds_m_s=(2.0, 3.0))
     assert [schedule.desired_gait(v) for v in (0.5, 2.0, 2.01, 3.0, 3.5)] == [
         "trot",
         "trot",

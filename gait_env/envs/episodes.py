@@ -42,7 +42,7 @@ class EpisodeConfig:
 
     duration_s: float = 12.0
     speed_min_m_s: float = 0.4
-    speed_max_m_s: float = 3.5
+    speed_max_m_s: float = 3.0
     band_margin_m_s: float = 0.15
     hold_s: tuple[float, float] = (1.0, 2.0)
     ramp_s: tuple[float, float] = (0.3, 1.2)
