@@ -13,7 +13,7 @@ mpc:
   mu: 0.4                  # friction coefficient of the friction pyramid
   fz_max_n: 120.0          # largest normal force of one foot, N
   # Diagonal of Q, order: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz.
-  state_weights: [0.25, 0.25, 10.0, 2.0, 2.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1]
+  state_weights: [0.25, 0.25, 10.0, 5.0, 5.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1]
   force_weight: 4.0e-05    # alpha of R = alpha I, 1/N^2
   solver: piqp             # piqp, daqp, proxqp, clarabel, quadprog or osqp (qpsolvers names)
 

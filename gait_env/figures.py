@@ -58,9 +58,11 @@ class FiguresConfig:
     single_duration_s: float = 10.0
     trot_speed_m_s: float = 1.0
     bound_speed_m_s: float = 1.0
-    transition_speed_from_m_s: float = 1.0
-    transition_speed_to_m_s: float = 1.5
-    switch_time_s: float = 10.0
+    transition_speed_from_m_s: float = 1.5
+    transition_speed_to_m_s: float = 2.0
+    # 10.07 s is 38.7 trot periods: two feet are mid-stance, so "does the cheapest
+    # transition keep the stance feet down" is put to the test (at 10.0 s they lift anyway).
+    switch_time_s: float = 10.07
     transition_duration_s: float = 20.0
     periods_s: tuple[float, ...] = (0.2, 0.26, 0.34, 0.42)
     period_duration_s: float = 10.0

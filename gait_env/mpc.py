@@ -43,10 +43,11 @@ GRAVITY_M_S2 = 9.81
 
 # MIT Cheetah-Software weights, order (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz).
 CHEETAH_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 2.0, 50.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1)
-# The project's default: Cheetah-Software's, with the height weight raised from 50 to 200.
-# With 50 the trunk rides 1.6 cm above the reference in a 1 m/s trot (the stance feet push
-# about 10 N more than commanded, on average, in the full simulation); with 200, 0.7 cm.
-DEFAULT_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 2.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1)
+# The project's default: Cheetah-Software's, with the height weight raised from 50 to 200
+# and the horizontal position weight from 2 to 5. With 50 the trunk rides 1.6 cm above the
+# reference in a 1 m/s trot; with position weight 2 a straight trot drifts sideways and
+# rolls 22 degrees (10 s at 1 m/s), with 5 it holds within 6 degrees.
+DEFAULT_STATE_WEIGHTS = (0.25, 0.25, 10.0, 5.0, 5.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1)
 
 # Solver options: tight enough for the friction pyramid to hold to 1e-6 N.
 SOLVER_OPTIONS: dict[str, dict[str, object]] = {
