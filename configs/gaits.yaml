@@ -7,7 +7,8 @@
 # The overrides were chosen by 20 s closed-loop runs of every gait at the speeds of the test
 # list: with the default weights the bound pitches up and the gallop falls; with the
 # weights that hold them the trot rides 2 cm high; the pronk falls with the swing legs'
-# inertial feed-forward, which the trot needs above 1.5 m/s.
+# inertial feed-forward, which the trot needs above 1.5 m/s, and its roll drifts off
+# unless the MPC weighs the angular velocity a little (it is in the air 60% of the time).
 stand:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]
@@ -43,6 +44,7 @@ pronk:
   tuning:
     swing_feedforward: false
     swing_apex_m: 0.04
+    mpc_state_weights: [0.25, 0.25, 10, 5, 5, 200, 0.05, 0.05, 0.3, 0.5, 0.5, 0.1]
 gallop:
   period_s: 0.26
   offsets: [0.0, 0.2, 0.7, 0.9]

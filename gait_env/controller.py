@@ -125,7 +125,6 @@ class LocomotionController:
         cfg = self.config
         self.mass_kg = robot.total_mass()
         self.hip_pos_body = robot.hip_pos_body()
-        self.torque_limits = robot.torque_limits()
         self.scheduler = GaitScheduler(gait, 0.0, cfg.min_swing_fraction)
         self._swing_kp = np.asarray(cfg.legs.swing_kp)
         self._swing_kd = np.asarray(cfg.legs.swing_kd)

@@ -1,0 +1,92 @@
+"""``gait-env survey``: the acceptance cases of the gaits and transitions, as Markdown tables."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from gait_env.cli import UsageError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--out", type=Path, default=Path("runs/survey"), help="output directory")
+    parser.add_argument("--jobs", type=int, default=2, help="processes to run the cases in (default 2)")
+    parser.add_argument("--only", choices=("gaits", "transitions"), help="run one of the two case lists")
+
+
+def _fmt(value: Any, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def gait_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| gait | command | fell | mean abs. v_x error (m/s) | mean height (m) | max tilt (deg) "
+        "| MPC ms median / p95 | real-time factor |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        command = f"{r['speed_cmd']:g} m/s" + (f", {r['yaw_rate_cmd']:g} rad/s" if r["yaw_rate_cmd"] else "")
+        fell = f"**fell** at {r['duration_s']:.1f} s" if r["fell"] else "no"
+        lines.append(
+            f"| {r['gait']} | {command} | {fell} "
+            f"| {_fmt(r['mean_speed_error'], '.3f')} | {_fmt(r['mean_height_m'], '.3f')} "
+            f"| {_fmt(r['max_tilt_deg'], '.1f')} "
+            f"| {r['mpc_solve_ms']['median']:.2f} / {r['mpc_solve_ms']['p95']:.2f} "
+            f"| {r['real_time_factor']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def transition_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| transition | speed (m/s) | chosen phase | fell | realized cost, 1 s after | all candidates, ms |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        fell = f"**fell** at {r['fall_time_s']:.1f} s" if r["fell"] else "no"
+        lines.append(
+            f"| {r['from']} to {r['to']} | {r['speed_from']:g} to {r['speed_to']:g} "
+            f"| {r['chosen_phase']:.1f} | {fell} | {_fmt(r['realized_cost'], '.1f')} | {r['eval_ms']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    with os.fdopen(fd, "w") as stream:
+        stream.write(text)
+    os.replace(tmp, path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from gait_env.survey import run_survey
+
+    if args.jobs < 1:
+        raise UsageError(f"--jobs must be >= 1, got {args.jobs}")
+    print("running the survey cases (20 s each) ...", flush=True)
+    rows = run_survey(args.jobs, gaits=args.only != "transitions", transitions=args.only != "gaits")
+    gaits = [r for r in rows if r["kind"] == "gait"]
+    transitions = [r for r in rows if r["kind"] == "transition"]
+    parts = []
+    if gaits:
+        parts += ["## Gaits, 20 s from the home keyframe", "", gait_table(gaits), ""]
+    if transitions:
+        parts += [
+            "## Transitions at the least-cost phase, switch at 10 s of 20 s",
+            "",
+            transition_table(transitions),
+            "",
+        ]
+    text = "\n".join(parts)
+    print(text)
+    args.out.mkdir(parents=True, exist_ok=True)
+    _write_atomic(args.out / "survey.json", json.dumps(rows, indent=2, default=str))
+    _write_atomic(args.out / "survey.md", text)
+    print(f"wrote {args.out / 'survey.json'} and {args.out / 'survey.md'}")
+    falls = sum(bool(r["fell"]) for r in rows)
+    print(f"{len(rows) - falls} of {len(rows)} cases held without a fall")
+    return 0

@@ -1,0 +1,85 @@
+"""The locomotion controller in MuJoCo: failed solves are counted and survived."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from threadpoolctl import threadpool_limits
+
+import gait_env.mpc
+from gait_env.controller import LocomotionController
+from gait_env.gaits import get_gait
+from gait_env.mpc import GRAVITY_M_S2
+from gait_env.reference import Command
+from gait_env.robot import MiniCheetah
+
+
+def _run(controller: LocomotionController, seconds: float) -> None:
+    with threadpool_limits(1):
+        for _ in range(round(seconds / controller.config.leg_dt_s)):
+            controller.tick()
+
+
+@pytest.fixture()
+def failing_solver(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
+    """Make every third QP solve fail (the solver returns no solution)."""
+    calls = {"n": 0, "failed": 0}
+    solve = gait_env.mpc.qpsolvers.solve_qp
+
+    def sometimes_failing(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] % 3 == 0:
+            calls["failed"] += 1
+            return None
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", sometimes_failing)
+    return calls
+
+
+def test_failed_solves_are_counted_and_the_trot_holds(failing_solver: dict[str, int]) -> None:
+    robot = MiniCheetah()
+    robot.reset_home()
+    controller = LocomotionController(robot, get_gait("trot"))
+    controller.set_command(Command(0.5))
+    _run(controller, 2.0)
+    assert failing_solver["failed"] > 10
+    assert controller.stats.mpc_failures == failing_solver["failed"]
+    assert controller.stats.mpc_solves == failing_solver["n"]
+    assert abs(robot.base_pos_world()[2] - controller.nominal_height_m) < 0.03
+    assert np.degrees(np.abs(robot.base_rpy()[:2])).max() < 20.0
+
+
+def test_with_no_plan_at_all_the_safe_command_carries_the_weight(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", lambda *a, **k: None)
+    robot = MiniCheetah()
+    robot.reset_home()
+    controller = LocomotionController(robot, get_gait("stand"))
+    _run(controller, 0.5)
+    assert controller.stats.mpc_failures == controller.stats.mpc_solves > 0
+    # No solution ever: the body weight shared among the stance feet.
+    np.testing.assert_allclose(controller.stance_forces[:, 2].sum(), controller.mass_kg * GRAVITY_M_S2)
+    np.testing.assert_allclose(controller.stance_forces[:, :2], 0.0)
+    assert abs(robot.base_pos_world()[2] - controller.nominal_height_m) < 0.02
+
+
+def test_the_mpc_starts_from_the_measured_state() -> None:
+    robot = MiniCheetah()
+    robot.reset_home()
+    controller = LocomotionController(robot, get_gait("trot"))
+    controller.set_command(Command(1.0))
+    seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    solve = controller.mpc.solve
+
+    def recording_solve(x0, x_ref, *args):
+        seen.append((x0.copy(), x_ref[0].copy(), controller.measured_state()))
+        return solve(x0, x_ref, *args)
+
+    controller.mpc.solve = recording_solve
+    _run(controller, 0.5)
+    assert len(seen) > 10
+    for x0, _, measured in seen:
+        np.testing.assert_array_equal(x0, measured)
+    # ... and not from the reference, which runs ahead of the robot while it speeds up.
+    gaps = [np.abs(x0[9] - ref[9]) for x0, ref, _ in seen]
+    assert max(gaps) > 0.05
