@@ -32,6 +32,7 @@ import numpy as np
 from baselines.selectors import Selector, SelectorName, selector
 from gait_env.cli import UsageError
 from gait_env.config import to_dict
+from gait_env.io import json_ready
 
 METRICS: tuple[str, ...] = ("return", "tracking_cost", "falls", "cost_of_transport", "wall_ms_per_decision")
 PPO_PREFIX = "ppo:"
@@ -267,7 +268,7 @@ def evaluate(
         if bar is not None:
             bar.close()
         env.close()
-    return _json_ready(
+    return json_ready(
         {
             "env_id": env_id,
             "env_kwargs": {k: to_dict(v) for k, v in (env_kwargs or {}).items()},
@@ -326,19 +327,3 @@ def write_outputs(evaluation: dict[str, Any], out_dir: Path) -> tuple[Path, Path
     plt.close(fig)
     tmp_png.replace(png_path)
     return json_path, png_path
-
-
-def _json_ready(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.ndarray):
-        return _json_ready(value.tolist())
-    return value

@@ -41,6 +41,7 @@ import qpsolvers
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from gait_env.config import ConfigError
+from gait_env.io import write_json
 from gait_env.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCConfig
 
 BENCH_GAIT = "trot"
@@ -465,17 +466,6 @@ def merge_results(existing: dict[str, Any], new: dict[str, Any]) -> dict[str, An
     return merged
 
 
-def write_json_atomic(data: dict[str, Any], path: Path) -> None:
-    """Write JSON through a temporary file in the same directory and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 def _fmt(value: Any) -> str:
     if isinstance(value, bool) or value is None:
         return str(value)
@@ -583,7 +573,8 @@ def run_benchmark(
         ],
     }
     results["sections"] = record
-    write_json_atomic(merge_results(existing, results), out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    write_json(merge_results(existing, results), out_path)
     if echo is not None:
         echo(format_table(results))
         echo(f"\nwrote {out_path}")

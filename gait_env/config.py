@@ -17,6 +17,8 @@ from typing import Any, TypeVar
 
 import yaml
 
+from gait_env.io import write_text_atomic
+
 T = TypeVar("T")
 
 PACKAGE_CONFIG_DIR = Path(__file__).resolve().parent / "configs"
@@ -155,7 +157,4 @@ def to_dict(config: Any) -> Any:
 
 def write_resolved(config: Any, path: str | Path) -> None:
     """Write the resolved config as YAML (via a temporary file, so never half-written)."""
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(yaml.safe_dump(to_dict(config), sort_keys=False))
-    tmp.replace(path)
+    write_text_atomic(path, yaml.safe_dump(to_dict(config), sort_keys=False))

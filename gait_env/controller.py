@@ -293,13 +293,13 @@ class LocomotionController:
         feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
         # Foot force to command, world frame: minus the ground's force on a stance foot.
         force = -self.stance_forces
-        swing = ~stance
-        if not swing.any():
+        swing = np.flatnonzero(~stance)
+        if swing.size == 0:
             return robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
         rot = robot.base_rot_world()
         force = force.copy()
-        start, end = self._swing_start_s[swing], self._swing_end_s[swing]
-        duration = end - start
+        start = self._swing_start_s[swing]
+        duration = self._swing_end_s[swing] - start
         progress = (self.scheduler.time_s - start) / np.maximum(duration, 1e-9)
         apex = cfg.swing_apex_m if tuning.swing_apex_m is None else tuning.swing_apex_m
         pos_des, vel_des, acc_des = swing_reference(
@@ -313,7 +313,6 @@ class LocomotionController:
         # Feed-forward of the swing legs: M_leg J^-1 a_des, the torques that give the leg the
         # trajectory's acceleration (so that the PD only corrects errors).
         if cfg.swing_feedforward if tuning.swing_feedforward is None else tuning.swing_feedforward:
-            jac = robot.leg_jacobians()[swing]
-            qdd = np.linalg.solve(jac, acc_des[:, :, None])
+            qdd = np.linalg.solve(robot.leg_jacobians()[swing], acc_des[:, :, None])
             tau[swing] += (robot.leg_mass_matrices()[swing] @ qdd)[:, :, 0]
         return tau

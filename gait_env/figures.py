@@ -19,7 +19,6 @@ Figures (legs labelled FR, FL, HR, HL; time in s):
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -30,6 +29,7 @@ import numpy as np
 
 from gait_env.controller import ControllerConfig
 from gait_env.gaits import Gait, get_gait
+from gait_env.io import write_json
 from gait_env.legs import LEG_NAMES, NUM_LEGS
 from gait_env.plotting import plot_contacts, save_figure
 from gait_env.simulation import RunResult, RunSpec, run_closed_loop
@@ -76,29 +76,6 @@ QUICK = FiguresConfig(
     periods_s=(0.2, 0.26, 0.34),
     period_duration_s=2.0,
 )
-
-
-def _json_ready(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _json_ready(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
-def write_json(data: Any, path: Path) -> None:
-    """JSON via a temporary file and a rename (nan and inf become null)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(_json_ready(data), indent=1) + "\n")
-    tmp.replace(path)
 
 
 def _plt():

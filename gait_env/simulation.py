@@ -30,6 +30,7 @@ from threadpoolctl import threadpool_limits
 from gait_env.config import ConfigError, check_range
 from gait_env.controller import ControllerConfig, LocomotionController
 from gait_env.gaits import get_gait
+from gait_env.io import json_ready
 from gait_env.legs import NUM_LEGS
 from gait_env.mpc import GRAVITY_M_S2
 from gait_env.reference import Command
@@ -232,24 +233,11 @@ class RunResult:
             "seed": int(self.spec.seed),
             "solver": self.solver,
         }
-        return _json_ready(summary)
+        return json_ready(summary)
 
 
 def _percentile(values: np.ndarray, q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else math.nan
-
-
-def _json_ready(value: Any) -> Any:
-    """Plain Python types, with nan and inf as None."""
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
 
 
 def perturb_initial_state(robot: MiniCheetah, seed: int) -> None:

@@ -9,13 +9,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import os
 from pathlib import Path
 from typing import Any
 
 from gait_env.config import ConfigError, load, write_resolved
 from gait_env.controller import ControllerConfig
+from gait_env.io import write_json
 from gait_env.reference import Command
 from gait_env.simulation import RunSpec, run_closed_loop
 
@@ -55,13 +54,6 @@ def resolve_config(config_path: Path | None, solver: str | None) -> ControllerCo
         except ConfigError as exc:
             raise ConfigError(f"--solver: {exc}") from None
     return config
-
-
-def write_json(data: Any, path: Path) -> None:
-    """Write JSON via a temporary file and a rename."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
 
 
 def _fmt(value: Any, digits: int = 3) -> str:

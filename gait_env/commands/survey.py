@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from gait_env.cli import UsageError
+from gait_env.io import write_json, write_text_atomic
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,13 +53,6 @@ def transition_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as stream:
-        stream.write(text)
-    os.replace(tmp, path)
-
-
 def run(args: argparse.Namespace) -> int:
     from gait_env.survey import run_survey
 
@@ -84,8 +75,8 @@ def run(args: argparse.Namespace) -> int:
     text = "\n".join(parts)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)
-    _write_atomic(args.out / "survey.json", json.dumps(rows, indent=2, default=str))
-    _write_atomic(args.out / "survey.md", text)
+    write_json(rows, args.out / "survey.json")
+    write_text_atomic(args.out / "survey.md", text)
     print(f"wrote {args.out / 'survey.json'} and {args.out / 'survey.md'}")
     falls = sum(bool(r["fell"]) for r in rows)
     print(f"{len(rows) - falls} of {len(rows)} cases held without a fall")

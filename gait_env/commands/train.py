@@ -22,14 +22,15 @@ ALGOS: tuple[str, ...] = ("ppo",)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    if not any(a.dest == "algo" for a in parser._actions):
-        parser.add_argument("--algo", default="ppo", help=f"algorithm: {', '.join(ALGOS)} (default ppo)")
+    parser.add_argument("--algo", default="ppo", help=f"algorithm: {', '.join(ALGOS)} (default ppo)")
     parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
     parser.add_argument(
         "--config", type=Path, default=None, help="hyperparameters keyed by env id (default configs/ppo.yaml)"
     )
     parser.add_argument("--env-config", type=Path, default=None, help="env settings YAML (configs/env.yaml)")
-    parser.add_argument("--timesteps", type=int, default=None, help="budget in decisions (default: the YAML's)")
+    parser.add_argument(
+        "--timesteps", type=int, default=None, help="budget in decisions (default: the YAML's)"
+    )
     parser.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: the YAML's)")
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     parser.add_argument(
@@ -37,7 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--eval-episodes", type=int, default=5, help="episodes per evaluation (default 5)")
     parser.add_argument(
-        "--checkpoint-freq", type=int, default=2048, help="checkpoint every N decisions, 0 = never (default 2048)"
+        "--checkpoint-freq",
+        type=int,
+        default=2048,
+        help="checkpoint every N decisions, 0 = never (default 2048)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--quiet", action="store_true", help="no SB3 log tables")

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
-import os
 from pathlib import Path
 from typing import Any
 
 from gait_env.config import ConfigError, load
 from gait_env.controller import ControllerConfig
+from gait_env.io import write_json
 from gait_env.transition import CandidateMode, EvalHorizon, load_transition_settings
 from gait_env.transition_run import TransitionSpec, parse_phase_choice, run_transition
 
@@ -61,13 +60,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, metavar="FILE", help="ControllerConfig YAML override")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     parser.add_argument("--no-plot", action="store_true", help="skip the PNGs")
-
-
-def write_json(data: Any, path: Path) -> None:
-    """Write JSON via a temporary file and a rename."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
 
 
 def build_spec(args: argparse.Namespace) -> TransitionSpec:
