@@ -22,17 +22,18 @@ def _fmt(value: Any, spec: str) -> str:
 
 def gait_table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| gait | command | fell | mean abs. v_x error (m/s) | mean height (m) | max tilt (deg) "
-        "| MPC ms median / p95 | real-time factor |",
-        "|---|---|---|---|---|---|---|---|",
+        "| gait | command | fell | mean abs. v_x error (m/s) | mean abs. v_y error (m/s) | mean height (m) "
+        "| max tilt (deg) | cost of transport | MPC ms median / p95 | real-time factor |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         command = f"{r['speed_cmd']:g} m/s" + (f", {r['yaw_rate_cmd']:g} rad/s" if r["yaw_rate_cmd"] else "")
         fell = f"**fell** at {r['duration_s']:.1f} s" if r["fell"] else "no"
         lines.append(
             f"| {r['gait']} | {command} | {fell} "
-            f"| {_fmt(r['mean_speed_error'], '.3f')} | {_fmt(r['mean_height_m'], '.3f')} "
-            f"| {_fmt(r['max_tilt_deg'], '.1f')} "
+            f"| {_fmt(r['mean_speed_error'], '.3f')} | {_fmt(r['mean_lateral_error'], '.3f')} "
+            f"| {_fmt(r['mean_height_m'], '.3f')} | {_fmt(r['max_tilt_deg'], '.1f')} "
+            f"| {_fmt(r['cost_of_transport'], '.2f')} "
             f"| {r['mpc_solve_ms']['median']:.2f} / {r['mpc_solve_ms']['p95']:.2f} "
             f"| {r['real_time_factor']:.1f} |"
         )
