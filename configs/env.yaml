@@ -35,7 +35,8 @@ episode:
 reward:
   tracking_weight: 1.0           # reward_tracking = - this * sum over MPC steps of e^T Q e
   force_weight: 1.0              # reward_force = - this * sum over MPC steps of alpha ||f||^2
-  fall_penalty: 100.0            # reward_fall = - this on a fall
+  fall_penalty: 100.0            # reward_fall = - (this + fall_penalty_per_s x the profile time left) on a fall
+  fall_penalty_per_s: 40.0       # per second left: more than surviving costs, so an early fall never pays
 
 render:
   width: 480                     # pixels

@@ -274,3 +274,21 @@ def test_rgb_array_rendering_headless():
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.startswith("ok")
+
+
+def test_a_fall_costs_its_penalty_plus_the_profile_time_left():
+    env = make_short()
+    env.reset(seed=3)
+    # Knock the robot over: roll the trunk by 80 degrees; the next interval ends in a fall.
+    qpos, qvel = env.robot.get_state()
+    qpos[3:7] = [np.cos(0.7), np.sin(0.7), 0.0, 0.0]
+    env.robot.set_state(qpos, qvel)
+    time_left_s = env.profile.duration_s - env.robot.time
+    _, reward, terminated, _, info = env.step(0)
+    assert terminated and info["fell"]
+    cfg = env.config.reward
+    # The fall is seen within a few MPC steps of the push, so the time left is nearly the same.
+    expected = -(cfg.fall_penalty + cfg.fall_penalty_per_s * time_left_s)
+    assert info["reward_fall"] == pytest.approx(expected, abs=cfg.fall_penalty_per_s * 0.2)
+    assert reward == pytest.approx(info["reward_tracking"] + info["reward_force"] + info["reward_fall"])
+    env.close()

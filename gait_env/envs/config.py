@@ -32,16 +32,21 @@ class RewardConfig:
         tracking_weight: weight of the realized tracking cost, sum over MPC steps of e^T Q e.
         force_weight: weight of the realized force cost, sum over MPC steps of alpha ||f||^2.
         fall_penalty: subtracted once when the robot falls.
+        fall_penalty_per_s: also subtracted on a fall, per second of the command profile left.
+            It must exceed the cost rate of surviving (about 15 a second here): without it,
+            an early fall ends the episode's costs and scores better than running on.
     """
 
     tracking_weight: float = 1.0
     force_weight: float = 1.0
     fall_penalty: float = 100.0
+    fall_penalty_per_s: float = 40.0
 
     def __post_init__(self) -> None:
         check_range("tracking_weight", self.tracking_weight, 0.0, 1e6)
         check_range("force_weight", self.force_weight, 0.0, 1e6)
         check_range("fall_penalty", self.fall_penalty, 0.0, 1e9)
+        check_range("fall_penalty_per_s", self.fall_penalty_per_s, 0.0, 1e9)
 
 
 @dataclass(frozen=True)

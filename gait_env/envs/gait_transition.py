@@ -143,7 +143,9 @@ class GaitTransitionEnv(gym.Env, EzPickle):
       (``controller.mpc.state_weights``);
     - *reward_force* = - ``reward.force_weight`` sum_k alpha ||f_k||^2: the foot forces the MPC
       applied, weighted by the MPC's alpha (``controller.mpc.force_weight``);
-    - *reward_fall* = - ``reward.fall_penalty`` if the robot fell in the interval, else 0.
+    - *reward_fall* = - (``reward.fall_penalty`` + ``reward.fall_penalty_per_s`` x the time left
+      in the command profile) if the robot fell in the interval, else 0: a fall costs more than
+      running on would have, so that falling early never pays.
 
     `reward = reward_tracking + reward_force + reward_fall`, and each term is in `info`.
 
@@ -623,12 +625,18 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         # Bounded entries stay in the space even in a wild fall.
         return np.clip(obs, self.observation_space.low, self.observation_space.high)
 
+    def _time_left_s(self) -> float:
+        """Simulated time left in the command profile, s."""
+        return max(self.profile.duration_s - self.robot.time, 0.0)
+
     def _reward(self, interval: _Interval) -> tuple[float, dict[str, float]]:
         cfg = self.config.reward
         terms = {
             "reward_tracking": -cfg.tracking_weight * interval.cost_tracking,
             "reward_force": -cfg.force_weight * interval.cost_force,
-            "reward_fall": -cfg.fall_penalty if interval.fell else 0.0,
+            "reward_fall": -(cfg.fall_penalty + cfg.fall_penalty_per_s * self._time_left_s())
+            if interval.fell
+            else 0.0,
         }
         return float(sum(terms.values())), terms
 
