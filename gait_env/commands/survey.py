@@ -1,4 +1,8 @@
-"""``gait-env survey``: the acceptance cases of the gaits and transitions, as Markdown tables."""
+"""``gait-env survey``: the acceptance cases of the gaits and transitions, as Markdown tables.
+
+The tables hold what the robot does; timings are the benchmark's (``gait-env bench``), measured
+on a quiet machine, and are in the JSON only.
+"""
 
 from __future__ import annotations
 
@@ -23,8 +27,8 @@ def _fmt(value: Any, spec: str) -> str:
 def gait_table(rows: list[dict[str, Any]]) -> str:
     lines = [
         "| gait | command | fell | mean abs. v_x error (m/s) | mean abs. v_y error (m/s) | mean height (m) "
-        "| max tilt (deg) | cost of transport | MPC ms median / p95 | real-time factor |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| max tilt (deg) | cost of transport |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         command = f"{r['speed_cmd']:g} m/s" + (f", {r['yaw_rate_cmd']:g} rad/s" if r["yaw_rate_cmd"] else "")
@@ -33,23 +37,21 @@ def gait_table(rows: list[dict[str, Any]]) -> str:
             f"| {r['gait']} | {command} | {fell} "
             f"| {_fmt(r['mean_speed_error'], '.3f')} | {_fmt(r['mean_lateral_error'], '.3f')} "
             f"| {_fmt(r['mean_height_m'], '.3f')} | {_fmt(r['max_tilt_deg'], '.1f')} "
-            f"| {_fmt(r['cost_of_transport'], '.2f')} "
-            f"| {r['mpc_solve_ms']['median']:.2f} / {r['mpc_solve_ms']['p95']:.2f} "
-            f"| {r['real_time_factor']:.1f} |"
+            f"| {_fmt(r['cost_of_transport'], '.2f')} |"
         )
     return "\n".join(lines)
 
 
 def transition_table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| transition | speed (m/s) | chosen phase | fell | realized cost, 1 s after | all candidates, ms |",
-        "|---|---|---|---|---|---|",
+        "| transition | speed (m/s) | chosen phase | fell | realized cost, 1 s after |",
+        "|---|---|---|---|---|",
     ]
     for r in rows:
         fell = f"**fell** at {r['fall_time_s']:.1f} s" if r["fell"] else "no"
         lines.append(
             f"| {r['from']} to {r['to']} | {r['speed_from']:g} to {r['speed_to']:g} "
-            f"| {r['chosen_phase']:.1f} | {fell} | {_fmt(r['realized_cost'], '.1f')} | {r['eval_ms']:.1f} |"
+            f"| {r['chosen_phase']:.1f} | {fell} | {_fmt(r['realized_cost'], '.1f')} |"
         )
     return "\n".join(lines)
 
