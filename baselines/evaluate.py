@@ -49,6 +49,14 @@ class PolicySpec:
     path: Path | None = None
 
 
+def ppo_label(path: str) -> str:
+    """A short name for a PPO policy: its run directory (and ``/best`` for the best model)."""
+    run = Path(path)
+    if run.suffix == ".zip":
+        run = run.parent if run.stem in ("model", "best_model") else run.with_suffix("")
+    return f"{PPO_PREFIX}{run.parent.name}/best" if run.name == "best" else f"{PPO_PREFIX}{run.name}"
+
+
 def parse_policies(text: str) -> list[PolicySpec]:
     """``"argmin,oracle,ppo:runs/x"`` -> specs; an unknown name or a missing model is a UsageError."""
     specs: list[PolicySpec] = []
@@ -56,7 +64,11 @@ def parse_policies(text: str) -> list[PolicySpec]:
         if not item:
             continue
         if item.startswith(PPO_PREFIX):
-            specs.append(PolicySpec(item, path=resolve_model_path(item[len(PPO_PREFIX) :])))
+            specs.append(
+                PolicySpec(
+                    ppo_label(item[len(PPO_PREFIX) :]), path=resolve_model_path(item[len(PPO_PREFIX) :])
+                )
+            )
             continue
         try:
             specs.append(PolicySpec(item, selector=SelectorName(item)))

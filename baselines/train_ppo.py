@@ -338,6 +338,7 @@ def train(args: TrainArgs) -> dict[str, Any]:
         )
     if args.eval_freq > 0:
         eval_seed = args.seed + EVAL_SEED_OFFSET
+        on_best = SaveVecNormalize(out / BEST_DIR / VECNORMALIZE_FILE) if norm.enabled else None
         eval_env = make_vec_env(args.env_id, env_config, 1, eval_seed)
         if norm.enabled:
             # Statistics are copied from the training env before every evaluation (EvalCallback).
@@ -348,7 +349,7 @@ def train(args: TrainArgs) -> dict[str, Any]:
             SeededEvalCallback(
                 eval_seed,
                 eval_env,
-                callback_on_new_best=SaveVecNormalize(out / BEST_DIR / VECNORMALIZE_FILE) if norm.enabled else None,
+                callback_on_new_best=on_best,
                 n_eval_episodes=args.eval_episodes,
                 eval_freq=max(1, args.eval_freq // hyper.n_envs),
                 log_path=str(out / "eval"),
@@ -445,9 +446,10 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m baselines.train_ppo``: the same arguments as ``gait-env train``."""
     from gait_env.commands import train as command
 
-    parser = argparse.ArgumentParser(prog="python -m baselines.train_ppo", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.train_ppo", description=__doc__.splitlines()[0]
+    )
     command.add_arguments(parser)
-    parser.set_defaults(algo="ppo")
     return command.run(parser.parse_args(argv))
 
 

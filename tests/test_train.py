@@ -1,0 +1,236 @@
+"""Tests of PPO training (``gait-env train``, :mod:`baselines.train_ppo`) on short GaitTransition episodes."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from baselines.evaluate import PolicySpec, evaluate, resolve_model_path
+from baselines.train_ppo import (
+    DEFAULT_HYPERPARAMS_FILE,
+    PPOHyperparams,
+    load_hyperparams,
+)
+from gait_env.cli import main
+from gait_env.config import ConfigError, to_dict
+from gait_env.envs import ENV_IDS
+from gait_env.envs.config import EnvConfig
+from gait_env.envs.episodes import EpisodeConfig
+from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
+from gait_env.transition import SpeedGaitSchedule, TransitionConfig
+
+# Three simulated seconds, two gaits that hold at these speeds: every episode has decisions.
+SHORT = EnvConfig(
+    schedule=SpeedGaitSchedule(("trot", "trot_running"), (0.6,), 0.05),
+    episode=EpisodeConfig(
+        duration_s=3.0,
+        speed_min_m_s=0.2,
+        speed_max_m_s=1.0,
+        band_margin_m_s=0.1,
+        hold_s=(0.4, 0.8),
+        ramp_s=(0.2, 0.5),
+    ),
+    min_dwell_s=0.3,
+)
+
+
+@pytest.fixture()
+def short_env_yaml(tmp_path: Path) -> Path:
+    path = tmp_path / "short_env.yaml"
+    path.write_text(yaml.safe_dump(to_dict(SHORT)))
+    return path
+
+
+def train_cli(out: Path, *extra: str) -> int:
+    return main(["train", "--algo", "ppo", "--no-progress", "--quiet", "--out", str(out), *extra])
+
+
+def test_repo_hyperparams_cover_both_env_ids():
+    for env_id in ENV_IDS:
+        hyper = load_hyperparams(env_id, DEFAULT_HYPERPARAMS_FILE)
+        assert isinstance(hyper, PPOHyperparams)
+        assert hyper.batch_size <= hyper.n_steps * hyper.n_envs
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("GaitTransition-v0:\n  n_stepz: 8\n", "n_stepz"),
+        ("GaitTransition-v0:\n  policy_kwargs: {net_arch: [8], width: 3}\n", "width"),
+        ("GaitTransition-v0:\n  gamma: 1.5\n", "gamma"),
+        ("GaitTransition-v0:\n  batch_size: 512\n  n_steps: 64\n", "batch_size"),
+        ("CartPole-v1:\n  n_steps: 8\n", "CartPole-v1"),
+        ("GaitTransitionBlind-v0:\n  n_steps: 8\n", "no section"),
+    ],
+)
+def test_bad_hyperparams_name_key_and_file(tmp_path: Path, content: str, message: str):
+    path = tmp_path / "bad_ppo.yaml"
+    path.write_text(content)
+    with pytest.raises(ConfigError) as info:
+        load_hyperparams("GaitTransition-v0", path)
+    assert message in str(info.value) and "bad_ppo.yaml" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--algo", "sac"], "unknown algorithm 'sac'"),
+        (["--env", "CartPole-v1"], "unknown env id 'CartPole-v1'"),
+        (["--timesteps", "0"], "timesteps must be positive"),
+        (["--timesteps", "-5"], "timesteps must be positive"),
+        (["--n-envs", "0"], "n-envs must be positive"),
+        (["--config", "BAD_PPO"], "learning_rat"),
+        (["--env-config", "BAD_ENV"], "duration_z"),
+    ],
+)
+def test_bad_input_exits_2_and_writes_nothing(tmp_path: Path, capsys, extra: list[str], message: str):
+    bad_ppo = tmp_path / "bad_ppo.yaml"
+    bad_ppo.write_text("GaitTransition-v0:\n  learning_rat: 0.1\n")
+    bad_env = tmp_path / "bad_env.yaml"
+    bad_env.write_text("episode:\n  duration_z: 3.0\n")
+    extra = [str(bad_ppo) if a == "BAD_PPO" else str(bad_env) if a == "BAD_ENV" else a for a in extra]
+    out = tmp_path / "run"
+    code = main(["train", "--no-progress", "--quiet", "--out", str(out), *extra])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith("gait-env: error:") and message in err[0], err
+    assert not out.exists()
+
+
+def test_nonempty_out_is_refused(tmp_path: Path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "model.zip").write_text("not mine")
+    assert train_cli(out) == 2
+    assert "not an empty directory" in capsys.readouterr().err
+    assert (out / "model.zip").read_text() == "not mine"
+
+
+def test_tiny_training_writes_run_and_the_evaluator_loads_it(tmp_path: Path, short_env_yaml: Path):
+    out = tmp_path / "run"
+    code = train_cli(
+        out,
+        *("--timesteps", "16", "--n-envs", "1", "--seed", "3", "--env-config", str(short_env_yaml)),
+        *("--eval-freq", "8", "--eval-episodes", "1", "--checkpoint-freq", "8"),
+    )
+    assert code == 0
+    for name in ("model.zip", "vecnormalize.pkl", "config.yaml", "summary.json", "best/best_model.zip"):
+        assert (out / name).is_file(), name
+    assert any((out / "tb").rglob("events.out.tfevents.*"))
+    assert any((out / "checkpoints").glob("ppo_*_steps.zip"))
+    assert not list(out.rglob("*.tmp*"))
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["env_id"] == "GaitTransition-v0"
+    assert resolved["hyperparams"]["n_timesteps"] == 16
+    assert resolved["env_config"]["episode"]["duration_s"] == SHORT.episode.duration_s
+    # ppo:OUT resolves to the final model (and its statistics next to it).
+    assert resolve_model_path(str(out)) == out / "model.zip"
+    result = evaluate(
+        [
+            PolicySpec("ppo", path=resolve_model_path(str(out))),
+            PolicySpec("best", path=out / "best/best_model.zip"),
+        ],
+        "GaitTransition-v0",
+        episodes=1,
+        seed=10_000,
+        env_kwargs={"config": SHORT},
+        progress=False,
+    )
+    for label in ("ppo", "best"):
+        summary = result["policies"][label]["summary"]
+        assert summary["episodes"] == 1 and summary["decisions"] >= 1
+
+
+def test_two_envs_train_in_subprocesses(tmp_path: Path, short_env_yaml: Path):
+    out = tmp_path / "run2"
+    args = ("--timesteps", "8", "--n-envs", "2", "--env-config", str(short_env_yaml))
+    assert train_cli(out, *args, "--eval-freq", "0", "--checkpoint-freq", "0") == 0
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["hyperparams"]["n_envs"] == 2
+    assert (out / "model.zip").is_file() and not (out / "best").exists()
+
+
+# ---- identity-style test: one candidate is plainly best, PPO must find it ------------------------
+IDENTITY_GRID = 4
+# A decision's best candidate is plainly best if the runner-up's normalized cost is at least this.
+PLAIN_MARGIN = 0.1
+
+
+class PlainlyBestCandidate(gymnasium.Wrapper):
+    """The real env, with the reward tied to one candidate: minus its normalized predicted cost.
+
+    The candidate the observation marks 0 (the argmin of the predicted MPC costs, eq. 16) earns
+    0, the worst earns -1: one candidate is plainly best at every decision, and the observation
+    says which. The simulation, the decisions and the observations are the real env's.
+    """
+
+    def step(self, action):
+        base = self.env.unwrapped
+        scores = None
+        if base.pending_decision is not None:
+            scores = normalized_costs(base.candidate_costs())
+        obs, _, terminated, truncated, info = self.env.step(action)
+        reward = 0.0 if scores is None else -float(scores[int(action)])
+        return obs, reward, terminated, truncated, info
+
+
+def identity_env() -> PlainlyBestCandidate:
+    config = dataclasses.replace(SHORT, transition=TransitionConfig(grid_size=IDENTITY_GRID))
+    return PlainlyBestCandidate(gymnasium.wrappers.TimeLimit(GaitTransitionEnv(config), 64))
+
+
+@pytest.mark.slow
+def test_identity_ppo_learns_the_plainly_best_candidate():
+    import torch
+    from stable_baselines3 import PPO
+    from threadpoolctl import threadpool_limits
+
+    torch.set_num_threads(1)
+    env = identity_env()
+    with threadpool_limits(1):
+        env.reset(seed=0)
+        model = PPO(
+            "MlpPolicy",
+            env,
+            n_steps=64,
+            batch_size=32,
+            n_epochs=10,
+            learning_rate=3e-3,
+            gamma=0.0,  # a bandit: each decision's reward is its own
+            ent_coef=0.0,
+            seed=0,
+            device="cpu",
+        )
+        model.learn(1536)
+
+        plain, plain_hits, decisions, regret = 0, 0, 0, 0.0
+        for seed in range(50_000, 50_030):  # held-out episodes
+            obs, info = env.reset(seed=seed)
+            done = False
+            while not done:
+                action, _ = model.predict(obs, deterministic=True)
+                if info["decision"]:
+                    scores = normalized_costs(info["candidate_costs"])
+                    decisions += 1
+                    regret += float(scores[int(action)])
+                    # Plainly best: every other candidate is at least PLAIN_MARGIN worse (normalized).
+                    if np.sort(scores)[1] >= PLAIN_MARGIN:
+                        plain += 1
+                        plain_hits += int(action) == int(np.argmin(scores))
+                obs, _, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+    report = (
+        f"{decisions} decisions, mean regret {regret / decisions:.3f}; "
+        f"best candidate in {plain_hits} of {plain} decisions where it is plainly best"
+    )
+    assert decisions >= 20 and plain >= 10, report
+    # A uniformly random choice: regret about 0.5, and the best candidate 1 in 4.
+    assert regret / decisions <= 0.1, report
+    assert plain_hits / plain >= 0.8, report
