@@ -1,7 +1,7 @@
 """The ``gait-env`` command line: one subcommand per module of :mod:`gait_env.commands`.
 
-Each command module defines ``HELP`` (one line), ``add_arguments(parser)`` and
-``run(args) -> int``. Modules are imported only when their command runs, so that
+Each command module defines ``add_arguments(parser)`` and ``run(args) -> int``; its
+one-line help is here in :data:`COMMANDS`. Modules are imported only when their command runs, so that
 ``gait-env run`` never pays for importing torch.
 
 Bad input (an unknown gait, a negative duration, a bad config file) ends with one

@@ -155,7 +155,6 @@ class LocomotionController:
         self._stance = self.scheduler.contacts()
         self._solution_age = 0
         self._tick = 0
-        self.last_torques = np.zeros((NUM_LEGS, 3))
         self._update_swing_timing()
 
     def switch_gait(self, target: Gait, entry_phase: float, delay_s: float = 0.0) -> None:
@@ -197,9 +196,7 @@ class LocomotionController:
         if self._tick % self.config.mpc_every_ticks == 0:
             self.mpc_step()
             self._update_swing_timing()
-        tau = self.leg_torques(stance)
-        robot.apply_leg_torques(tau)
-        self.last_torques = tau
+        robot.apply_leg_torques(self.leg_torques(stance))
         robot.end_step()
         if self.config.sim_substeps > 1:
             robot.step(self.config.sim_substeps - 1)

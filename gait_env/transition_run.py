@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -158,7 +158,6 @@ class TransitionRunResult:
     wall_time_s: float
     mpc_failures: int
     mpc_solves: int
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready record (nan and inf become None)."""

@@ -12,6 +12,7 @@ import textwrap
 import gymnasium
 import numpy as np
 import pytest
+from short_env import SHORT
 
 from gait_env.config import ConfigError
 from gait_env.envs import ENV_IDS, register_envs
@@ -20,19 +21,6 @@ from gait_env.envs.episodes import EpisodeConfig, generate_profile, speed_bands
 from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
 from gait_env.transition import CandidateMode, SpeedGaitSchedule, TransitionConfig
 
-# Three simulated seconds, two gaits that hold at these speeds: every episode has decisions.
-SHORT = EnvConfig(
-    schedule=SpeedGaitSchedule(("trot", "trot_running"), (0.6,), 0.05),
-    episode=EpisodeConfig(
-        duration_s=3.0,
-        speed_min_m_s=0.2,
-        speed_max_m_s=1.0,
-        band_margin_m_s=0.1,
-        hold_s=(0.4, 0.8),
-        ramp_s=(0.2, 0.5),
-    ),
-    min_dwell_s=0.3,
-)
 TIMING_KEYS = ("mpc_ms_median", "step_wall_ms", "candidate_eval_ms")
 
 

@@ -12,6 +12,8 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
+from short_env import SHORT
+
 from baselines.evaluate import PolicySpec, evaluate, resolve_model_path
 from baselines.train_ppo import (
     DEFAULT_HYPERPARAMS_FILE,
@@ -21,24 +23,8 @@ from baselines.train_ppo import (
 from gait_env.cli import main
 from gait_env.config import ConfigError, to_dict
 from gait_env.envs import ENV_IDS
-from gait_env.envs.config import EnvConfig
-from gait_env.envs.episodes import EpisodeConfig
 from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
-from gait_env.transition import SpeedGaitSchedule, TransitionConfig
-
-# Three simulated seconds, two gaits that hold at these speeds: every episode has decisions.
-SHORT = EnvConfig(
-    schedule=SpeedGaitSchedule(("trot", "trot_running"), (0.6,), 0.05),
-    episode=EpisodeConfig(
-        duration_s=3.0,
-        speed_min_m_s=0.2,
-        speed_max_m_s=1.0,
-        band_margin_m_s=0.1,
-        hold_s=(0.4, 0.8),
-        ramp_s=(0.2, 0.5),
-    ),
-    min_dwell_s=0.3,
-)
+from gait_env.transition import TransitionConfig
 
 
 @pytest.fixture()

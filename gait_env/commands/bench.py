@@ -12,8 +12,6 @@ from pathlib import Path
 from gait_env.bench import SECTIONS, check_sections, run_benchmark
 from gait_env.cli import UsageError
 
-HELP = "Benchmark the MPC, the solvers and the closed loop; print a table and write JSON."
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options."""

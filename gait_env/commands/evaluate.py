@@ -15,7 +15,6 @@ from pathlib import Path
 
 from gait_env.cli import UsageError
 
-HELP = "Evaluate selectors and trained agents on the same seeded episodes."
 DEFAULT_POLICIES = "argmin,oracle,random,fixed"
 
 

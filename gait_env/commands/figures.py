@@ -14,8 +14,6 @@ from pathlib import Path
 from gait_env.config import load
 from gait_env.controller import ControllerConfig
 
-HELP = "Reproduce the seed paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md."
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options."""

@@ -18,8 +18,6 @@ from gait_env.io import write_json
 from gait_env.reference import Command
 from gait_env.simulation import RunSpec, run_closed_loop
 
-HELP = "Run one gait at a commanded velocity in MuJoCo; write summary.json and tracking.png."
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options."""

@@ -17,7 +17,6 @@ from pathlib import Path
 
 from gait_env.cli import UsageError
 
-HELP = "Train a PPO agent on a GaitTransition env with stable-baselines3."
 ALGOS: tuple[str, ...] = ("ppo",)
 
 

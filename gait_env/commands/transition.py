@@ -20,8 +20,6 @@ from gait_env.io import write_json
 from gait_env.transition import CandidateMode, EvalHorizon, load_transition_settings
 from gait_env.transition_run import TransitionSpec, parse_phase_choice, run_transition
 
-HELP = "Run a gait transition at a chosen candidate phase; write transition.json and plots."
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options."""

@@ -14,8 +14,6 @@ from pathlib import Path
 
 from gait_env.cli import UsageError
 
-HELP = "Record a video of one episode under a policy."
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
