@@ -10,10 +10,18 @@ Dynamics of step k (eq. 8, 12, 13), with small roll and pitch (eq. 5, 6, 7):
     x_{k+1} = A_k x_k + B_k f_k
     A_k: Theta += R_z(psi_k)^T omega dt,  p += v dt,  v_z += g dt
     B_k: omega += I_w^{-1} [r_i]_x f_i dt,  v += f_i dt / m
-    I_w = R_z(psi_k) I_body R_z(psi_k)^T,  r_i = foot_i - p_ref,k  (moment arms)
+    I_w = R_z(psi_k) I_body R_z(psi_k)^T,  r_i = foot_i - p_k  (moment arms)
 (The seed writes R_z(psi) for the world-to-yaw-frame rotation; with the usual
-R_z it is its transpose.) psi_k, the moment arms and the contact plan come from
-the reference and the footstep plan, so the dynamics are linear in (x, f).
+R_z it is its transpose.) psi_k comes from the reference, the contact plan and the
+feet from the footstep plan, and p_k, the body position the moment arms are taken
+about, from the *measured* position moved on by the reference velocity
+(:func:`linearization_positions`), so the dynamics are linear in (x, f).
+
+Why the measured position: the reference position may sit up to
+``max_position_error_m`` (0.1 m) from the robot, and in a steady turn it sits inward
+the whole time. Arms taken about it carry a roll-torque model error of several N m per
+stance foot; a trot at 1 m/s turning at 1 rad/s then rolled outward by 24 degrees and
+fell. Cheetah-Software takes r = foot - estimated body position, as here.
 
 Condensed over the horizon h:  X = A_qp x_0 + B_qp F, with X = (x_1 .. x_h).
 Cost (eq. 14):  J = ||X - X_ref||_Q^2 + alpha ||F||^2
@@ -206,6 +214,26 @@ class CondensedQP:
         return forces
 
 
+def linearization_positions(x0: np.ndarray, x_ref: np.ndarray, dt_s: float) -> np.ndarray:
+    """(h, 3) body positions p_k about which the moment arms of step k are taken, world, m.
+
+    p_0 is the measured position; later steps move it on horizontally with the measured
+    velocity for the first step and the reference velocity after (the same Euler rule as
+    the dynamics), at the measured height. So the arms follow the robot, not the
+    reference position, which may lag or lead it by up to 0.1 m.
+    """
+    x0 = np.asarray(x0, dtype=float)
+    h = len(x_ref)
+    step_vel = np.empty((h, 3))
+    step_vel[0] = x0[9:12]
+    step_vel[1:] = np.asarray(x_ref, dtype=float)[: h - 1, 9:12]
+    step_vel[:, 2] = 0.0
+    positions = np.empty((h, 3))
+    positions[0] = x0[3:6]
+    positions[1:] = x0[3:6] + np.cumsum(step_vel[:-1], axis=0) * dt_s
+    return positions
+
+
 def rollout(
     x0: np.ndarray,
     x_ref: np.ndarray,
@@ -224,9 +252,10 @@ def rollout(
     feet_world = np.broadcast_to(feet_world, (h, NUM_LEGS, 3))
     states = np.empty((h, STATE_DIM))
     x = np.asarray(x0, dtype=float)
+    arm_origin = linearization_positions(x0, x_ref, dt_s)
     for k in range(h):
-        ref_prev = x_ref[k - 1] if k > 0 else x0
-        a_k, b_k = step_matrices(ref_prev[2], feet_world[k] - ref_prev[3:6], mass_kg, inertia_body, dt_s)
+        yaw = x_ref[k - 1][2] if k > 0 else x[2]
+        a_k, b_k = step_matrices(yaw, feet_world[k] - arm_origin[k], mass_kg, inertia_body, dt_s)
         x = a_k @ x + b_k @ forces[k].reshape(-1)
         states[k] = x
     return states
@@ -281,7 +310,8 @@ class ConvexMPC:
 
         Args:
             x0: (13,) measured state (x0[12] = -9.81).
-            x_ref: (h, 13) reference for x_1 .. x_h; its yaw and position give psi_k and p_ref,k.
+            x_ref: (h, 13) reference for x_1 .. x_h; its yaw gives psi_k, its velocity moves the
+                moment arms' origin on (:func:`linearization_positions`).
             feet_world: (h, 4, 3) or (4, 3) foot positions (stance points) over the horizon, m.
             contact_plan: (h, 4) bool, True where a foot is in stance at step k.
             state_weights: (12,) diagonal of Q for this problem; None: the config's.
@@ -321,7 +351,7 @@ class ConvexMPC:
         # Forced response B_qp, one (3,)-column block per (step, stance foot).
         step_of = np.nonzero(active)[0]  # (n,) step index of each force
         n = len(step_of)
-        arms = feet_world[active] - ref_prev[step_of, 3:6]  # (n, 3)
+        arms = feet_world[active] - linearization_positions(x0, x_ref, dt)[step_of]  # (n, 3)
         skew_arms = np.zeros((n, 3, 3))
         skew_arms[:, 0, 1], skew_arms[:, 0, 2] = -arms[:, 2], arms[:, 1]
         skew_arms[:, 1, 0], skew_arms[:, 1, 2] = arms[:, 2], -arms[:, 0]

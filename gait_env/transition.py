@@ -48,7 +48,7 @@ from gait_env.controller import LocomotionController
 from gait_env.footstep import plan_footholds
 from gait_env.gaits import Gait, get_gait
 from gait_env.legs import NUM_LEGS
-from gait_env.mpc import STATE_DIM, CondensedQP, ConvexMPC, MPCConfig, SolveStatus
+from gait_env.mpc import STATE_DIM, CondensedQP, ConvexMPC, MPCConfig, SolveStatus, linearization_positions
 from gait_env.scheduler import GaitScheduler
 
 # Guards the rounding of period / dt when the period is a whole number of MPC steps.
@@ -180,9 +180,9 @@ class SharedCondensation:
         self.x0 = np.asarray(x0, dtype=float)
         self.x_ref = np.asarray(x_ref, dtype=float)
         h = len(self.x_ref)
-        # Moment arms are taken about the reference position of the state each step starts from.
-        self.ref_prev_pos = np.vstack([self.x0[None, 3:6], self.x_ref[:-1, 3:6]])  # (h, 3)
-        unit_feet = np.repeat(self.ref_prev_pos[:, None, :], NUM_LEGS, axis=1)
+        # Moment arms are taken about the measured position moved on by the reference velocity.
+        self.arm_origin = linearization_positions(self.x0, self.x_ref, mpc.config.dt_s)  # (h, 3)
+        unit_feet = np.repeat(self.arm_origin[:, None, :], NUM_LEGS, axis=1)
         unit_feet[:, :3] += np.eye(3)[None]  # "legs" 0..2: arms e_x, e_y, e_z; "leg" 3: arm 0
         basis = mpc.build(self.x0, self.x_ref, unit_feet, np.ones((h, NUM_LEGS), dtype=bool))
         # Rows of B_qp^T per (step, unit foot, force axis): (h, 4, 3, 13 h).
@@ -205,7 +205,7 @@ class SharedCondensation:
         h = len(self.x_ref)
         feet_world = np.broadcast_to(feet_world, (h, NUM_LEGS, 3))
         step_of = np.nonzero(active)[0]
-        arms = feet_world[active] - self.ref_prev_pos[step_of]  # (n, 3)
+        arms = feet_world[active] - self.arm_origin[step_of]  # (n, 3)
         n = len(step_of)
         bt = (arms[:, None, :] @ self._bt_per_arm[step_of]).reshape(n, 3, h * STATE_DIM)
         bt += self._bt_zero_arm[step_of]
