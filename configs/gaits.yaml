@@ -9,6 +9,10 @@
 # weights that hold them the trot rides 2 cm high; the pronk falls with the swing legs'
 # inertial feed-forward, which the trot needs above 1.5 m/s, and its roll drifts off
 # unless the MPC weighs the angular velocity a little (it is in the air 60% of the time).
+# The pace steps under its ab/ad joints (footstep_lateral_offset_m 0): with the stance points
+# of the other gaits, 0.11 m to the side, each lateral pair stands too far off the centre
+# of mass and the pace fell within a second at every command of an 8 s sweep. The gallop
+# too: with the wide stance it fell in 6 of 9 commands of that sweep, without in 3.
 stand:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]
@@ -31,6 +35,8 @@ pace:
   period_s: 0.26
   offsets: [0.5, 0.0, 0.5, 0.0]
   duty: 0.5
+  tuning:
+    footstep_lateral_offset_m: 0.0
 bound:
   period_s: 0.26
   offsets: [0.5, 0.5, 0.0, 0.0]
@@ -50,4 +56,5 @@ gallop:
   offsets: [0.0, 0.2, 0.7, 0.9]
   duty: 0.4
   tuning:
+    footstep_lateral_offset_m: 0.0
     mpc_state_weights: [1, 1, 10, 2, 2, 200, 0, 0, 0.3, 1, 1, 0.1]

@@ -17,7 +17,7 @@ one, else the body weight shared among the stance feet.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -129,6 +129,7 @@ class LocomotionController:
         self._swing_kp = np.asarray(cfg.legs.swing_kp)
         self._swing_kd = np.asarray(cfg.legs.swing_kd)
         self.command = Command()
+        self._footstep_configs: dict[float | None, FootstepConfig] = {}
         self.reset(gait)
 
     # --- lifecycle ---------------------------------------------------------------
@@ -235,8 +236,19 @@ class LocomotionController:
             to_touchdown,
             scheduler.next_stance_duration_s(),
             self.ground_foot_z,
-            self.config.footstep,
+            self._footstep_config(scheduler.gait),
         )
+
+    def _footstep_config(self, gait: Gait) -> FootstepConfig:
+        """The footstep settings with ``gait``'s overrides (cached by override)."""
+        offset = gait.tuning.footstep_lateral_offset_m
+        config = self._footstep_configs.get(offset)
+        if config is None:
+            config = self.config.footstep
+            if offset is not None:
+                config = replace(config, lateral_offset_m=offset)
+            self._footstep_configs[offset] = config
+        return config
 
     def mpc_step(self) -> MPCSolution:
         """Advance the reference by one MPC step and solve the MPC from the measured state."""

@@ -8,6 +8,14 @@
 All vectors are in the world frame, m and m/s. The symmetry and centrifugal
 terms are clipped to a reachable range around the hip.
 
+l_i is the hip's *stance point*, as in Cheetah-Software: the ab/ad joint moved
+outward by the hip link (``lateral_offset_m``, 0.062 m), where the foot stands in the
+home pose. Stepping under the ab/ad joint itself makes the stance 0.10 m wide instead
+of 0.22 m: a trot at 1 m/s turning at 1 rad/s then rolled 5.8 degrees and drifted
+outward at 0.12 m/s; with the offset, 1.6 degrees and 0.02 m/s (8 s runs).
+Cheetah-Software also rotates the hip on by half the stance's yaw; that changed
+nothing measurable here, so it is left out.
+
 Eq. 4 is used as Cheetah-Software computes it, with h / g. The seed paper prints
 sqrt(h / g), which is not a length (s m/s^2 = m/s): with it the offset is six
 times larger at h = 0.29 m and a 0.5 m/s trot turning at 1 rad/s falls.
@@ -32,15 +40,19 @@ class FootstepConfig:
         raibert_gain: k of eq. 3, s.
         max_offset_m: the horizontal offset of a foothold from its hip is clipped to +- this, m.
         use_centrifugal: include eq. 4.
+        lateral_offset_m: the stance point of each leg lies this far outward of its ab/ad
+            joint, m (the hip link; the home pose's feet).
     """
 
     raibert_gain: float = 0.03
     max_offset_m: float = 0.2
     use_centrifugal: bool = True
+    lateral_offset_m: float = 0.062
 
     def __post_init__(self) -> None:
         check_range("raibert_gain", self.raibert_gain, 0.0, 1.0)
         check_range("max_offset_m", self.max_offset_m, 0.0, 0.4)
+        check_range("lateral_offset_m", self.lateral_offset_m, 0.0, 0.2)
 
 
 def rot_z(yaw: float) -> np.ndarray:
@@ -64,7 +76,8 @@ def plan_footholds(
     """Planned touchdown point of each foot, world frame, m: shape (4, 3).
 
     Args:
-        hip_pos_body: (4, 3) hip (ab/ad joint) positions in the body frame, m.
+        hip_pos_body: (4, 3) hip (ab/ad joint) positions in the body frame, m; the stance
+            points lie ``config.lateral_offset_m`` outward of them.
         base_pos_world: (3,) body position now, m.
         yaw: body yaw now, rad.
         base_vel_world: (3,) body velocity now, m/s.
@@ -78,10 +91,12 @@ def plan_footholds(
     time_to_touchdown_s = np.where(np.isfinite(time_to_touchdown_s), time_to_touchdown_s, 0.0)
     vel_xy = np.array([base_vel_world[0], base_vel_world[1], 0.0])
     cmd_xy = np.array([vel_cmd_world[0], vel_cmd_world[1], 0.0])
-    # Where each hip will be at touchdown, the body moving and turning with the command (eq. 2).
+    # Where each hip's stance point will be at touchdown, the body moving and turning with
+    # the command (eq. 2).
     yaw_td = yaw + yaw_rate_cmd * time_to_touchdown_s  # (4,)
     c, s = np.cos(yaw_td), np.sin(yaw_td)
-    hips = np.asarray(hip_pos_body)
+    hips = np.array(hip_pos_body, dtype=float)
+    hips[:, 1] += np.sign(hips[:, 1]) * config.lateral_offset_m
     hip_world = np.empty_like(hips)
     hip_world[:, 0] = c * hips[:, 0] - s * hips[:, 1]
     hip_world[:, 1] = s * hips[:, 0] + c * hips[:, 1]

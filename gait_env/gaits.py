@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_env.config import PACKAGE_CONFIG_DIR, ConfigError, check_range, from_dict, read_yaml
+from gait_env.config import ConfigError, check_range, from_dict, packaged_config, read_yaml
 from gait_env.legs import LEG_NAMES, NUM_LEGS
 
-GAIT_LIBRARY_FILE = PACKAGE_CONFIG_DIR / "gaits.yaml"
+GAIT_LIBRARY_FILE = packaged_config("gaits.yaml")
 
 
 @dataclass(frozen=True)
@@ -32,11 +32,14 @@ class GaitTuning:
         mpc_state_weights: (12,) MPC state weights Q while this gait is in force.
         swing_feedforward: the swing legs' inverse-dynamics feed-forward on or off.
         swing_apex_m: swing-foot rise, m.
+        footstep_lateral_offset_m: the footstep planner's stance points this far outward of
+            the ab/ad joints, m (see :class:`gait_env.footstep.FootstepConfig`).
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
     swing_feedforward: bool | None = None
     swing_apex_m: float | None = None
+    footstep_lateral_offset_m: float | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
@@ -46,6 +49,8 @@ class GaitTuning:
                 check_range(f"mpc_state_weights[{i}]", w, 0.0, 1e9)
         if self.swing_apex_m is not None:
             check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
+        if self.footstep_lateral_offset_m is not None:
+            check_range("footstep_lateral_offset_m", self.footstep_lateral_offset_m, 0.0, 0.2)
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,10 @@ from gait_env.footstep import FootstepConfig, plan_footholds
 GROUND_Z = 0.02
 STANCE_S = np.full(4, 0.13)
 BASE = np.array([1.0, -2.0, 0.29])
+# The stance points: the ab/ad joints moved outward by the hip link.
+STANCE_POINTS = HIP_POS_BODY + np.outer(
+    np.sign(HIP_POS_BODY[:, 1]), [0.0, FootstepConfig().lateral_offset_m, 0.0]
+)
 
 
 def plan(
@@ -40,7 +44,7 @@ def plan(
 
 def test_at_rest_footholds_are_under_the_hips() -> None:
     feet = plan(touchdown=np.array([0.0, 0.1, 0.05, np.inf]))
-    np.testing.assert_allclose(feet[:, :2], BASE[:2] + HIP_POS_BODY[:, :2], atol=1e-12)
+    np.testing.assert_allclose(feet[:, :2], BASE[:2] + STANCE_POINTS[:, :2], atol=1e-12)
     np.testing.assert_allclose(feet[:, 2], GROUND_Z)
 
 
@@ -52,38 +56,38 @@ def test_raibert_term_steps_further_when_faster_than_commanded() -> None:
     assert np.all(too_fast[:, 0] > on_command[:, 0])
     assert np.all(too_slow[:, 0] < on_command[:, 0])
     # Eq. 3 exactly: t_stance / 2 v + k (v - v_cmd).
-    expected = BASE[0] + HIP_POS_BODY[:, 0] + 0.5 * STANCE_S * 0.7 + config.raibert_gain * 0.2
+    expected = BASE[0] + STANCE_POINTS[:, 0] + 0.5 * STANCE_S * 0.7 + config.raibert_gain * 0.2
     np.testing.assert_allclose(too_fast[:, 0], expected, atol=1e-12)
-    np.testing.assert_allclose(too_fast[:, 1], BASE[1] + HIP_POS_BODY[:, 1], atol=1e-12)
+    np.testing.assert_allclose(too_fast[:, 1], BASE[1] + STANCE_POINTS[:, 1], atol=1e-12)
 
 
 def test_hips_move_with_the_command_until_touchdown() -> None:
     touchdown = np.array([0.0, 0.1, 0.2, 0.0])
     config = FootstepConfig(raibert_gain=0.0)
     feet = plan(vel=(0.0, 0.0, 0.0), cmd=(1.0, 0.0, 0.0), touchdown=touchdown, config=config)
-    np.testing.assert_allclose(feet[:, 0], BASE[0] + HIP_POS_BODY[:, 0] + touchdown * 1.0, atol=1e-12)
+    np.testing.assert_allclose(feet[:, 0], BASE[0] + STANCE_POINTS[:, 0] + touchdown * 1.0, atol=1e-12)
 
 
 def test_offset_is_clipped() -> None:
     config = FootstepConfig(max_offset_m=0.05)
     feet = plan(vel=(3.0, -3.0, 0.0), cmd=(0.0, 0.0, 0.0), config=config)
-    offset = feet[:, :2] - (BASE[:2] + HIP_POS_BODY[:, :2])
+    offset = feet[:, :2] - (BASE[:2] + STANCE_POINTS[:, :2])
     np.testing.assert_allclose(offset, np.tile([0.05, -0.05], (4, 1)), atol=1e-12)
     unclipped = plan(vel=(3.0, -3.0, 0.0), config=dataclasses.replace(config, max_offset_m=0.4))
-    assert np.all(np.abs(unclipped[:, :2] - (BASE[:2] + HIP_POS_BODY[:, :2])) > 0.05)
+    assert np.all(np.abs(unclipped[:, :2] - (BASE[:2] + STANCE_POINTS[:, :2])) > 0.05)
 
 
 @pytest.mark.parametrize("yaw", [0.3, -1.2, np.pi / 2, 3.0])
 def test_yaw_rotates_the_hips(yaw: float) -> None:
     feet = plan(yaw=yaw)
-    np.testing.assert_allclose(feet[:, :2], BASE[:2] + (HIP_POS_BODY @ rot_z(yaw).T)[:, :2], atol=1e-12)
+    np.testing.assert_allclose(feet[:, :2], BASE[:2] + (STANCE_POINTS @ rot_z(yaw).T)[:, :2], atol=1e-12)
 
 
 def test_turning_rotates_the_hips_by_the_yaw_at_touchdown() -> None:
     touchdown = np.array([0.0, 0.1, 0.2, 0.3])
     feet = plan(yaw=0.2, yaw_rate=1.0, touchdown=touchdown, config=FootstepConfig(use_centrifugal=False))
     for leg in range(4):
-        hip = rot_z(0.2 + touchdown[leg]) @ HIP_POS_BODY[leg]
+        hip = rot_z(0.2 + touchdown[leg]) @ STANCE_POINTS[leg]
         np.testing.assert_allclose(feet[leg, :2], BASE[:2] + hip[:2], atol=1e-12)
 
 
@@ -103,3 +107,23 @@ def test_footstep_config_rejects_out_of_range() -> None:
         from_dict(FootstepConfig, {"max_offset_m": 1.0})
     with pytest.raises(ConfigError, match="raibert_gain"):
         from_dict(FootstepConfig, {"raibert_gain": -0.1})
+
+
+def test_zero_lateral_offset_steps_under_the_ab_ad_joints() -> None:
+    feet = plan(config=FootstepConfig(lateral_offset_m=0.0))
+    np.testing.assert_allclose(feet[:, :2], BASE[:2] + HIP_POS_BODY[:, :2], atol=1e-12)
+
+
+def test_stance_points_are_where_the_model_stands() -> None:
+    """The default offset puts the stance points under the home pose's feet (the MJCF's hip link)."""
+    import mujoco
+
+    from gait_env.robot import MiniCheetah
+
+    robot = MiniCheetah()
+    robot.reset_home()
+    mujoco.mj_forward(robot.model, robot.data)
+    feet_body = (robot.feet_pos_world() - robot.base_pos_world()) @ robot.base_rot_world()
+    hips = robot.hip_pos_body()
+    stance = hips + np.outer(np.sign(hips[:, 1]), [0.0, FootstepConfig().lateral_offset_m, 0.0])
+    np.testing.assert_allclose(stance[:, :2], feet_body[:, :2], atol=2e-3)
