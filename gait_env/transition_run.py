@@ -35,7 +35,14 @@ from gait_env.controller import ControllerConfig, LocomotionController
 from gait_env.gaits import get_gait
 from gait_env.reference import Command
 from gait_env.robot import MiniCheetah
-from gait_env.simulation import MAX_DURATION_S, MAX_SPEED_X_M_S, RunLog, fall_reason, perturb_initial_state
+from gait_env.simulation import (
+    MAX_DURATION_S,
+    MAX_SPEED_X_M_S,
+    MAX_YAW_RATE_RAD_S,
+    RunLog,
+    fall_reason,
+    perturb_initial_state,
+)
 from gait_env.transition import (
     CandidateResult,
     TransitionConfig,
@@ -78,6 +85,7 @@ class TransitionSpec:
         phase_choice: ``"best"``, ``"worst"`` or a candidate index.
         duration_s: simulated time, s (> switch_time_s).
         seed: 0 starts at the exact home pose; another seed perturbs it (as ``gait-env run``).
+        yaw_rate: yaw-rate command before and after the switch, rad/s (counter-clockwise +).
     """
 
     from_gait: str
@@ -88,6 +96,7 @@ class TransitionSpec:
     phase_choice: str | int = "best"
     duration_s: float = 20.0
     seed: int = 0
+    yaw_rate: float = 0.0
 
     def __post_init__(self) -> None:
         from_gait, to_gait = get_gait(self.from_gait), get_gait(self.to_gait)
@@ -95,6 +104,7 @@ class TransitionSpec:
         object.__setattr__(self, "phase_choice", parse_phase_choice(self.phase_choice))
         for name in ("speed_from", "speed_to"):
             check_range(name, getattr(self, name), -MAX_SPEED_X_M_S, MAX_SPEED_X_M_S)
+        check_range("yaw_rate", self.yaw_rate, -MAX_YAW_RATE_RAD_S, MAX_YAW_RATE_RAD_S)
         if not self.switch_time_s >= 0.0:
             raise ConfigError(f"switch time = {self.switch_time_s!r} must be >= 0 s")
         if not self.duration_s > self.switch_time_s:
@@ -235,7 +245,7 @@ def run_transition(
     robot.reset_home()
     perturb_initial_state(robot, spec.seed)
     controller = LocomotionController(robot, get_gait(spec.from_gait), ccfg)
-    controller.set_command(Command(vx=spec.speed_from))
+    controller.set_command(Command(vx=spec.speed_from, yaw_rate=spec.yaw_rate))
     # Allocate the evaluation MPC now, as a real-time system would, not in the switch step.
     evaluation_mpc(controller, horizon_steps(target, ccfg.mpc.dt_s, config.horizon))
     every = ccfg.mpc_every_ticks
@@ -264,7 +274,7 @@ def run_transition(
                     fall_time = robot.time
                     break
             if tick == switch_tick:
-                controller.set_command(Command(vx=spec.speed_to))
+                controller.set_command(Command(vx=spec.speed_to, yaw_rate=spec.yaw_rate))
                 t0 = time.perf_counter()
                 results = evaluate_candidates(controller, target, candidate_phases(target, config), config)
                 chosen = choose(results, spec.phase_choice)
