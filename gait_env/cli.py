@@ -22,6 +22,7 @@ COMMANDS: dict[str, str] = {
     "survey": "Run the acceptance cases of every gait and transition (20 s each); print the tables.",
     "bench": "Benchmark the MPC, the solvers and the closed loop; print a table and write JSON.",
     "transition": "Run a gait transition at a chosen candidate phase; write transition.json and plots.",
+    "switches": "Run every switch the env can ask for at every candidate phase; write the switch table.",
     "figures": "Reproduce the seed paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md.",
     "train": "Train a PPO agent on a GaitTransition env with stable-baselines3.",
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",

@@ -1,0 +1,488 @@
+"""The switch table: every switch the env can ask for, at every candidate phase, in MuJoCo.
+
+The seed paper's selector (its eq. 16) enters the new gait at the candidate phase of least
+predicted MPC cost. This module tests that claim over many switches instead of two: for every
+case of ``configs/switches.yaml`` (a switch from a steady gait, straight or turning) it runs one
+closed loop per candidate phase of the grid, each from the same steady start and each with
+:func:`gait_env.transition_run.run_transition`, and sets the predicted cost of each phase beside
+what happened in MuJoCo: whether the robot fell, and otherwise the realized cost over the second
+after the switch (the MPC's stage cost on the measured state).
+
+Per case: the argmin phase and whether it fell, the share of phases that fell, and Spearman's
+rank correlation of predicted against realized cost over the phases that did not fall
+(:func:`spearman`). The runs go to a pool of spawned processes; every run is deterministic, so
+the table does not depend on the number of workers. This module prints nothing; ``gait-env
+switches`` (:mod:`gait_env.commands.switches`) prints and plots.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fnmatch
+import math
+import multiprocessing
+import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gait_env.config import PACKAGE_CONFIG_DIR, ConfigError, check_range, from_dict, read_yaml, to_dict
+from gait_env.controller import ControllerConfig
+from gait_env.gaits import get_gait
+from gait_env.simulation import MAX_SPEED_X_M_S, MAX_YAW_RATE_RAD_S
+from gait_env.transition import (
+    SpeedGaitSchedule,
+    TransitionConfig,
+    argmin_candidate,
+    candidate_phases,
+)
+from gait_env.transition_run import REALIZED_WINDOW_S, TransitionSpec, run_transition
+
+SWITCHES_FILE = PACKAGE_CONFIG_DIR / "switches.yaml"
+MIN_SWITCH_TIME_S = 1.0  # the gait must be steady at the switch: from rest, give it a second at least
+MIN_RANK_POINTS = 3  # fewer points than this make any rank correlation +-1 or undefined
+
+
+# ---- configuration ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SwitchEntry:
+    """One switch of the table, run once per yaw rate.
+
+    Attributes:
+        from_gait, to_gait: gait names from the library (different).
+        speed_from: forward speed command before the switch, m/s (body frame).
+        speed_to: forward speed command from the switch, m/s.
+        yaw_rates_rad_s: yaw-rate commands, one case each, rad/s (counter-clockwise +); the yaw
+            rate holds before and after the switch.
+    """
+
+    from_gait: str
+    to_gait: str
+    speed_from: float
+    speed_to: float
+    yaw_rates_rad_s: tuple[float, ...] = (0.0,)
+
+    def __post_init__(self) -> None:
+        get_gait(self.from_gait)
+        get_gait(self.to_gait)
+        if self.from_gait == self.to_gait:
+            raise ConfigError(f"from_gait and to_gait are both {self.from_gait!r}: not a switch")
+        for name in ("speed_from", "speed_to"):
+            check_range(name, getattr(self, name), -MAX_SPEED_X_M_S, MAX_SPEED_X_M_S)
+        if not self.yaw_rates_rad_s:
+            raise ConfigError("yaw_rates_rad_s: needs at least one yaw rate")
+        for i, rate in enumerate(self.yaw_rates_rad_s):
+            check_range(f"yaw_rates_rad_s[{i}]", rate, -MAX_YAW_RATE_RAD_S, MAX_YAW_RATE_RAD_S)
+        if len(set(self.yaw_rates_rad_s)) != len(self.yaw_rates_rad_s):
+            raise ConfigError(f"yaw_rates_rad_s has duplicates: {list(self.yaw_rates_rad_s)}")
+
+
+@dataclass(frozen=True)
+class QuickConfig:
+    """The ``--quick`` table (for tests): a few named cases at a few candidate indices."""
+
+    cases: tuple[str, ...] = ()
+    phases: tuple[int, ...] = ()
+
+    def __post_init__(self) -> None:
+        for i, index in enumerate(self.phases):
+            if isinstance(index, bool) or not isinstance(index, int) or index < 0:
+                raise ConfigError(f"phases[{i}]: expected a candidate index >= 0, got {index!r}")
+        if len(set(self.phases)) != len(self.phases):
+            raise ConfigError(f"phases has duplicates: {list(self.phases)}")
+
+
+@dataclass(frozen=True)
+class SwitchTableConfig:
+    """The contents of ``configs/switches.yaml``.
+
+    Attributes:
+        switch_time_s: when each switch is decided, s (moved to the next MPC step); the
+            from-gait runs from the home pose until then.
+        switches: the switches, each run at every yaw rate of its entry.
+        quick: the cases and candidate indices of ``--quick``.
+    """
+
+    switch_time_s: float = 3.0
+    switches: tuple[SwitchEntry, ...] = ()
+    quick: QuickConfig = field(default_factory=QuickConfig)
+
+    def __post_init__(self) -> None:
+        check_range("switch_time_s", self.switch_time_s, MIN_SWITCH_TIME_S, 60.0)
+        if not self.switches:
+            raise ConfigError("switches: needs at least one switch")
+        names = [case.name for case in expand_cases(self.switches)]
+        doubled = sorted({n for n in names if names.count(n) > 1})
+        if doubled:
+            raise ConfigError(f"switches: cases listed twice: {', '.join(doubled)}")
+        unknown = [n for n in self.quick.cases if n not in names]
+        if unknown:
+            raise ConfigError(f"quick.cases: unknown case {unknown[0]!r}; cases: {', '.join(names)}")
+
+
+def load_switch_config(path: str | Path | None = None) -> SwitchTableConfig:
+    """The table's cases from ``path`` (default ``configs/switches.yaml``); errors name the file."""
+    path = Path(path) if path is not None else SWITCHES_FILE
+    raw = read_yaml(path)
+    entries = raw.get("switches")
+    if isinstance(entries, list):
+        required = [f.name for f in dataclasses.fields(SwitchEntry) if f.default is dataclasses.MISSING]
+        for i, entry in enumerate(entries):
+            if isinstance(entry, Mapping):
+                missing = [name for name in required if name not in entry]
+                if missing:
+                    raise ConfigError(f"{path}: switches[{i}]: missing key {missing[0]!r}")
+    return from_dict(SwitchTableConfig, raw, source=str(path))
+
+
+# ---- cases ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SwitchCase:
+    """One row of the table: a switch at one yaw rate (see :class:`SwitchEntry`)."""
+
+    from_gait: str
+    to_gait: str
+    speed_from: float
+    speed_to: float
+    yaw_rate: float = 0.0
+
+    @property
+    def name(self) -> str:
+        """``FROM-TO``, with ``-yaw+W`` or ``-yaw-W`` when turning (e.g. ``trot-bound-yaw+0.5``)."""
+        turn = f"-yaw{self.yaw_rate:+g}" if self.yaw_rate else ""
+        return f"{self.from_gait}-{self.to_gait}{turn}"
+
+
+def expand_cases(switches: Sequence[SwitchEntry]) -> list[SwitchCase]:
+    """One case per entry and yaw rate, in the file's order."""
+    return [
+        SwitchCase(e.from_gait, e.to_gait, e.speed_from, e.speed_to, float(rate))
+        for e in switches
+        for rate in e.yaw_rates_rad_s
+    ]
+
+
+def check_schedule(cases: Sequence[SwitchCase], schedule: SpeedGaitSchedule) -> None:
+    """A switch between two of the schedule's gaits must be one the env asks for.
+
+    ``speed_from`` must be where the schedule picks ``from_gait``, and ``speed_to`` where it
+    leaves ``from_gait`` for ``to_gait`` (hysteresis included). Cases with another gait are not
+    schedule-driven and pass.
+    """
+    for case in cases:
+        if case.from_gait not in schedule.gaits or case.to_gait not in schedule.gaits:
+            continue
+        where = (
+            f"switch {case.name}: the env's schedule ({', '.join(schedule.gaits)} up to "
+            f"{', '.join(f'{v:g}' for v in schedule.upper_speeds_m_s)} m/s, hysteresis "
+            f"{schedule.hysteresis_m_s:g} m/s)"
+        )
+        if schedule.desired_gait(case.speed_from) != case.from_gait:
+            raise ConfigError(f"{where} does not run {case.from_gait} at speed_from {case.speed_from:g} m/s")
+        desired = schedule.desired_gait(case.speed_to, case.from_gait)
+        if desired != case.to_gait:
+            raise ConfigError(
+                f"{where} asks for {desired}, not {case.to_gait}, at speed_to {case.speed_to:g} m/s"
+            )
+
+
+def select_cases(cases: Sequence[SwitchCase], patterns: Sequence[str]) -> list[SwitchCase]:
+    """The cases whose names match any of the shell-style ``patterns`` (file order kept).
+
+    A pattern that matches no case is a ConfigError listing the cases.
+    """
+    names = [c.name for c in cases]
+    for pattern in patterns:
+        if not fnmatch.filter(names, pattern):
+            raise ConfigError(f"--cases: {pattern!r} matches no case; cases: {', '.join(names)}")
+    return [c for c in cases if any(fnmatch.fnmatchcase(c.name, p) for p in patterns)]
+
+
+# ---- rank correlation -----------------------------------------------------------------------------
+def average_ranks(values: Sequence[float] | np.ndarray) -> np.ndarray:
+    """(n,) ranks 1 .. n of ``values``; tied values share the mean of the ranks they span."""
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1:
+        raise ValueError(f"expected a 1-D sequence, got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError("ranks of non-finite values")
+    _, inverse, counts = np.unique(v, return_inverse=True, return_counts=True)
+    first = np.cumsum(counts) - counts  # 0-based rank of each distinct value's first copy
+    return (first + (counts + 1) / 2.0)[inverse]
+
+
+def spearman(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> float:
+    """Spearman's rank correlation: Pearson's correlation of the average ranks of x and y.
+
+    nan with fewer than :data:`MIN_RANK_POINTS` pairs, or when either side is all ties.
+    """
+    rx, ry = average_ranks(x), average_ranks(y)
+    if rx.shape != ry.shape:
+        raise ValueError(f"x and y differ in length: {rx.size} and {ry.size}")
+    if rx.size < MIN_RANK_POINTS:
+        return math.nan
+    dx, dy = rx - rx.mean(), ry - ry.mean()
+    denominator = math.sqrt(float(dx @ dx) * float(dy @ dy))
+    return float(dx @ dy) / denominator if denominator > 0.0 else math.nan
+
+
+# ---- runs -------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunTask:
+    """One closed-loop run: a case at one candidate index (picklable, for the pool)."""
+
+    case_index: int
+    phase_index: int
+    spec: TransitionSpec
+    transition: TransitionConfig
+    controller: ControllerConfig
+
+
+def run_task(task: RunTask) -> dict[str, Any]:
+    """Run one task (the pool's worker: top level, so that spawned processes can import it)."""
+    result = run_transition(task.spec, task.transition, task.controller)
+    switched = result.chosen >= 0
+    return {
+        "case_index": task.case_index,
+        "phase_index": task.phase_index,
+        "switched": switched,
+        "switch_time_s": result.switch_time_s,
+        "predicted": [c.total_cost for c in result.candidates],
+        "predicted_status": [c.status.value for c in result.candidates],
+        "argmin": argmin_candidate(result.candidates) if switched else None,
+        "fell": result.fell,
+        "fall_reason": result.fall_reason,
+        "fall_time_s": result.fall_time_s,
+        "realized_cost": result.realized_cost,
+        "realized_steps": result.realized_steps,
+        "mpc_failures": result.mpc_failures,
+        "wall_time_s": result.wall_time_s,
+    }
+
+
+def _phase_row(run: dict[str, Any], phases: Sequence[float]) -> dict[str, Any]:
+    i = run["phase_index"]
+    predicted = run["predicted"][i] if run["switched"] else math.nan
+    fall_after = run["fall_time_s"] - run["switch_time_s"] if run["fell"] and run["switched"] else None
+    return {
+        "index": i,
+        "phase": float(phases[i]),
+        "predicted_cost": predicted,
+        "fell": bool(run["fell"]),
+        "fall_reason": run["fall_reason"],
+        "fall_after_switch_s": fall_after,
+        "realized_cost": math.nan if run["fell"] else run["realized_cost"],
+        "realized_steps": run["realized_steps"],
+        "mpc_failures": run["mpc_failures"],
+    }
+
+
+def summarize_case(case: SwitchCase, runs: list[dict[str, Any]], phases: Sequence[float]) -> dict[str, Any]:
+    """A case's row from its runs (in candidate-index order): per phase and in total."""
+    rows = [_phase_row(run, phases) for run in runs]
+    switched = [run for run in runs if run["switched"]]
+    predicted = switched[0]["predicted"] if switched else []
+    consistent = all(
+        np.array_equal(np.asarray(r["predicted"]), np.asarray(predicted), equal_nan=True) for r in switched
+    )
+    argmin = switched[0]["argmin"] if switched else None
+    by_index = {row["index"]: row for row in rows}
+    argmin_row = by_index.get(argmin) if argmin is not None else None
+    kept = [
+        row
+        for row in rows
+        if not row["fell"] and math.isfinite(row["realized_cost"]) and math.isfinite(row["predicted_cost"])
+    ]
+    realized = [row["realized_cost"] for row in kept]
+    rho = spearman([row["predicted_cost"] for row in kept], realized) if kept else math.nan
+    falls = sum(row["fell"] for row in rows)
+    return {
+        "name": case.name,
+        "from": case.from_gait,
+        "to": case.to_gait,
+        "speed_from": case.speed_from,
+        "speed_to": case.speed_to,
+        "yaw_rate": case.yaw_rate,
+        "switch_time_s": switched[0]["switch_time_s"] if switched else None,
+        "fell_before_switch": len(switched) < len(runs),
+        "predicted_costs": predicted,
+        "predicted_status": switched[0]["predicted_status"] if switched else [],
+        "predicted_consistent": consistent,
+        "argmin_index": argmin,
+        "argmin_phase": float(phases[argmin]) if argmin is not None else None,
+        "argmin_run": argmin_row is not None,
+        "argmin_fell": argmin_row["fell"] if argmin_row is not None else None,
+        "argmin_realized_cost": argmin_row["realized_cost"] if argmin_row is not None else None,
+        "phases_run": len(rows),
+        "falls": falls,
+        "fall_share": falls / len(rows) if rows else math.nan,
+        "spearman": rho,
+        "spearman_points": len(kept),
+        "realized_min": min(realized) if realized else None,
+        "realized_max": max(realized) if realized else None,
+        "phases": rows,
+    }
+
+
+def summarize_table(cases: list[dict[str, Any]]) -> dict[str, Any]:
+    """Totals over the cases: argmin falls, the share of falling phases, the rank correlations."""
+    argmin_fell = [c["name"] for c in cases if c["argmin_fell"]]
+    run = sum(c["phases_run"] for c in cases)
+    fell = sum(c["falls"] for c in cases)
+    rhos = [c["spearman"] for c in cases if math.isfinite(c["spearman"])]
+    return {
+        "cases": len(cases),
+        "argmin_run": sum(c["argmin_run"] for c in cases),
+        "argmin_falls": len(argmin_fell),
+        "argmin_fall_cases": argmin_fell,
+        "phases_run": run,
+        "phases_fell": fell,
+        "fall_share": fell / run if run else math.nan,
+        "cases_with_a_fall": sum(c["falls"] > 0 for c in cases),
+        "fell_before_switch": [c["name"] for c in cases if c["fell_before_switch"]],
+        "spearman_mean": float(np.mean(rhos)) if rhos else math.nan,
+        "spearman_median": float(np.median(rhos)) if rhos else math.nan,
+        "spearman_cases": len(rhos),
+        "spearman_positive": sum(r > 0 for r in rhos),
+    }
+
+
+@dataclass(frozen=True)
+class TablePlan:
+    """What a table run will do, checked before anything runs (see :func:`plan_table`)."""
+
+    cases: tuple[SwitchCase, ...]
+    phase_indices: tuple[int, ...]
+    phases: tuple[float, ...]
+    tasks: tuple[RunTask, ...]
+    config: SwitchTableConfig
+    transition: TransitionConfig
+    controller: ControllerConfig
+    schedule: SpeedGaitSchedule
+
+
+def plan_table(
+    config: SwitchTableConfig,
+    transition: TransitionConfig,
+    controller: ControllerConfig,
+    schedule: SpeedGaitSchedule,
+    quick: bool = False,
+    patterns: Sequence[str] | None = None,
+    source: str = "",
+) -> TablePlan:
+    """The cases and runs of a table; every bad input is a ConfigError before any run.
+
+    ``quick`` takes ``config.quick``'s cases and candidate indices; ``patterns`` (shell-style)
+    then filter the cases by name. Every case must be a switch the env asks for
+    (:func:`check_schedule`). Errors about the cases name ``source`` (the config file).
+    """
+    where = f"{source}: " if source else ""
+    if transition.candidates.value != "grid":
+        raise ConfigError("transition.candidates must be 'grid': the table runs every phase of the grid")
+    cases = expand_cases(config.switches)
+    try:
+        check_schedule(cases, schedule)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}{exc}") from None
+    grid = transition.grid_size
+    indices: tuple[int, ...] = tuple(range(grid))
+    if quick:
+        if not config.quick.cases or not config.quick.phases:
+            raise ConfigError(f"{where}--quick: the config's quick section names no cases or no phases")
+        cases = [c for c in cases if c.name in config.quick.cases]
+        indices = tuple(sorted(config.quick.phases))
+        if indices[-1] >= grid:
+            raise ConfigError(
+                f"{where}quick.phases: index {indices[-1]} is out of range (grid of {grid}: 0 to {grid - 1})"
+            )
+    if patterns:
+        cases = select_cases(cases, patterns)
+    duration = config.switch_time_s + REALIZED_WINDOW_S + 2.0 * controller.mpc.dt_s
+    tasks = []
+    for ci, case in enumerate(cases):
+        for k in indices:
+            spec = TransitionSpec(
+                from_gait=case.from_gait,
+                to_gait=case.to_gait,
+                speed_from=case.speed_from,
+                speed_to=case.speed_to,
+                switch_time_s=config.switch_time_s,
+                phase_choice=k,
+                duration_s=duration,
+                seed=0,
+                yaw_rate=case.yaw_rate,
+            )
+            spec.check_index(transition)
+            tasks.append(RunTask(ci, k, spec, transition, controller))
+    # The grid's phases k / K are the same for every target gait.
+    phases = (
+        tuple(float(p) for p in candidate_phases(get_gait(cases[0].to_gait), transition)) if cases else ()
+    )
+    return TablePlan(tuple(cases), indices, phases, tuple(tasks), config, transition, controller, schedule)
+
+
+def run_tasks(
+    tasks: Sequence[RunTask], workers: int, progress: Callable[[dict[str, Any]], None] | None = None
+) -> list[dict[str, Any]]:
+    """Every task's run, in the order of ``tasks``, in ``workers`` spawned processes (1: here).
+
+    ``progress`` is called with each run's record as it completes (completion order).
+    """
+    if workers < 1:
+        raise ConfigError(f"workers must be >= 1, got {workers}")
+    records: list[dict[str, Any] | None] = [None] * len(tasks)
+    if workers == 1 or len(tasks) <= 1:
+        for i, task in enumerate(tasks):
+            records[i] = run_task(task)
+            if progress is not None:
+                progress(records[i])
+    else:
+        context = multiprocessing.get_context("spawn")  # no fork of a process holding MuJoCo and BLAS
+        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context) as pool:
+            futures = {pool.submit(run_task, task): i for i, task in enumerate(tasks)}
+            for future in as_completed(futures):
+                records[futures[future]] = future.result()
+                if progress is not None:
+                    progress(records[futures[future]])
+    return [r for r in records if r is not None]
+
+
+def run_table(
+    plan: TablePlan, workers: int, progress: Callable[[dict[str, Any]], None] | None = None
+) -> dict[str, Any]:
+    """Run the plan; the whole table, JSON-ready (see ``switches.json``).
+
+    ``cases`` and ``summary`` depend only on the plan, never on ``workers``; wall-clock
+    figures are under ``timing``.
+    """
+    start = time.perf_counter()
+    records = run_tasks(plan.tasks, workers, progress)
+    wall_s = time.perf_counter() - start
+    cases = []
+    for ci, case in enumerate(plan.cases):
+        runs = sorted((r for r in records if r["case_index"] == ci), key=lambda r: r["phase_index"])
+        cases.append(summarize_case(case, runs, plan.phases))
+    return {
+        "settings": {
+            "switch_time_s": plan.config.switch_time_s,
+            "realized_window_s": REALIZED_WINDOW_S,
+            "phase_indices": list(plan.phase_indices),
+            "phases": plan.phases,
+            "transition": to_dict(plan.transition),
+            "schedule": to_dict(plan.schedule),
+            "reference_max_accel_m_s2": plan.controller.reference.max_accel_m_s2,
+            "seed": 0,
+        },
+        "cases": cases,
+        "summary": summarize_table(cases),
+        "timing": {
+            "workers": workers,
+            "runs": len(records),
+            "wall_s": wall_s,
+            "run_wall_s_total": float(sum(r["wall_time_s"] for r in records)),
+        },
+    }
