@@ -1,0 +1,163 @@
+"""``gait-env envelope``: the command envelope of every gait, as tables, a JSON and heat maps.
+
+Runs every grid point of ``configs/envelope.yaml`` from several perturbed starts in a process
+pool (see :mod:`gait_env.envelope`), prints one table per gait and the total falls, and writes
+``envelope.json`` and ``envelope_<gait>.png`` to the output directory. It reports falls; it does
+not fail on them (exit 0). Every input is checked before the directory is created.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from gait_env.cli import UsageError
+from gait_env.config import ConfigError
+
+if TYPE_CHECKING:
+    from gait_env.envelope import EnvelopeConfig
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The command's options."""
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path("runs/envelope"),
+        metavar="DIR",
+        help="output directory (default runs/envelope)",
+    )
+    parser.add_argument(
+        "--config", type=Path, metavar="FILE", help="envelope YAML (default configs/envelope.yaml)"
+    )
+    parser.add_argument("--gaits", metavar="LIST", help="comma-separated gaits to run (default: every gait)")
+    parser.add_argument("--seeds", type=int, metavar="N", help="perturbed starts per point, seeds 1..N")
+    parser.add_argument("--duration", type=float, metavar="S", help="simulated time per run, s")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="a smoke test: each axis's ends and value nearest 0, the config's quick seeds and duration",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help="processes (default: every core)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _fmt(value: Any, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
+def gait_table(gait: str, entry: dict[str, Any]) -> str:
+    """A Markdown table of one gait's grid points (means over each point's runs)."""
+    lines = [
+        f"| {gait}: v_x (m/s) | v_y (m/s) | yaw rate (rad/s) | falls | mean abs. v_x error (m/s) "
+        "| lateral drift (m/s) | mean abs. roll (deg) | RMS roll (deg) | RMS pitch (deg) | peak pitch (deg) "
+        "| mean abs. yaw-rate error (rad/s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for p in entry["points"]:
+        a = p["aggregate"]
+        falls = f"**{a['falls']}** of {a['runs']}" if a["falls"] else f"0 of {a['runs']}"
+        lines.append(
+            f"| {p['vx_m_s']:g} | {p['vy_m_s']:g} | {p['yaw_rate_rad_s']:g} | {falls} "
+            f"| {_fmt(a['mean_abs_vx_error_m_s'], '.3f')} | {_fmt(a['mean_lateral_drift_m_s'], '+.3f')} "
+            f"| {_fmt(a['mean_abs_roll_deg'], '.1f')} | {_fmt(a['rms_roll_deg'], '.1f')} "
+            f"| {_fmt(a['rms_pitch_deg'], '.1f')} | {_fmt(a['peak_abs_pitch_deg'], '.1f')} "
+            f"| {_fmt(a['mean_abs_yaw_rate_error_rad_s'], '.3f')} |"
+        )
+    return "\n".join(lines)
+
+
+def _resolve(args: argparse.Namespace) -> EnvelopeConfig:
+    """The envelope to run, from the config and the options; any bad input raises here."""
+    from gait_env.envelope import load_envelope_config
+
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out {args.out} exists and is not a directory")
+    if args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if args.seeds is not None and args.seeds < 1:
+        raise UsageError(f"--seeds must be at least 1, got {args.seeds}")
+    config = load_envelope_config(args.config)
+    if args.gaits is not None:
+        names = [g.strip() for g in args.gaits.split(",") if g.strip()]
+        if not names:
+            raise UsageError(f"--gaits needs at least one gait name, got {args.gaits!r}")
+        try:
+            config = config.select(names)
+        except ConfigError as exc:
+            raise UsageError(f"--gaits: {exc}") from None
+    if args.quick:
+        config = config.quick_version()
+    for option, name, value in (
+        ("--seeds", "seeds", args.seeds),
+        ("--duration", "duration_s", args.duration),
+    ):
+        if value is not None:
+            try:
+                config = dataclasses.replace(config, **{name: value})
+            except ConfigError as exc:
+                raise UsageError(f"{option}: {exc}") from None
+    return config
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, run the envelope, write the JSON and the heat maps, print the tables."""
+    from gait_env.envelope import jobs, run_envelope
+    from gait_env.envelope_plot import plot_gait_envelope
+    from gait_env.io import write_json
+
+    config = _resolve(args)
+    source = str(args.config) if args.config is not None else "configs/envelope.yaml"
+    n_runs = len(jobs(config))
+    print(
+        f"envelope: {', '.join(config.gaits)}; {n_runs} runs of {config.duration_s:g} s "
+        f"({config.seeds} starts per point) in {args.workers} processes ...",
+        flush=True,
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n_runs, unit="run", desc="envelope")
+    falls = 0
+
+    def on_done(record: dict[str, Any]) -> None:
+        nonlocal falls
+        falls += bool(record["fell"])
+        if bar is not None:
+            bar.set_postfix_str(f"{record['gait']}, {falls} falls", refresh=False)
+            bar.update()
+
+    start = time.perf_counter()
+    try:
+        data = run_envelope(config, args.workers, on_done, source=source)
+    finally:
+        if bar is not None:
+            bar.close()
+    data["timing"] = {"workers": args.workers, "wall_time_s": time.perf_counter() - start}
+    data["settings"]["quick"] = bool(args.quick)
+    write_json(data, args.out / "envelope.json")
+    pngs = [plot_gait_envelope(data, gait, args.out / f"envelope_{gait}.png") for gait in data["gaits"]]
+    for gait, entry in data["gaits"].items():
+        print(f"\n## {gait}: {entry['falls']} falls in {entry['runs']} runs\n")
+        print(gait_table(gait, entry))
+    total = data["total"]
+    wall_s = data["timing"]["wall_time_s"]
+    maps = f"{len(pngs)} heat map" + ("s" if len(pngs) != 1 else "")
+    print(f"\nwrote {args.out / 'envelope.json'} and {maps} ({wall_s:.0f} s)")
+    print(
+        f"total falls: {total['falls']} of {total['runs']} runs "
+        f"({total['points_with_falls']} of {total['points']} grid points with a fall)"
+    )
+    return 0
