@@ -11,7 +11,7 @@ mpc:
   horizon_steps: 10        # MPC steps over the horizon (10 x 0.026 s = one 0.26 s gait period)
   dt_s: 0.026              # length of one MPC step, s; a whole multiple of leg_dt_s (0.002 s)
   mu: 0.4                  # friction coefficient of the friction pyramid
-  fz_max_n: 120.0          # largest normal force of one foot, N
+  fz_max_n: 180.0          # largest normal force of one foot, N
   # Diagonal of Q, order: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz.
   state_weights: [0.25, 0.25, 10.0, 5.0, 5.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1]
   force_weight: 4.0e-05    # alpha of R = alpha I, 1/N^2

@@ -85,7 +85,12 @@ class MPCConfig:
     horizon_steps: int = 10
     dt_s: float = 0.026
     mu: float = 0.4
-    fz_max_n: float = 120.0
+    # Cheetah-Software caps a foot at 120 N. Here the bound and gallop press against that cap
+    # in their one- and two-foot stances, and a bound turning at 2 to 3 m/s fell (2 of 12
+    # commands of an 8 s sweep); at 180 N none fell. The joints stay within their limits at
+    # 2.5 m/s; a bound at 3 m/s turning at 0.75 rad/s clips its torques 5 to 18% of the time
+    # (1 to 4% at 120 N, where it rolled to 30 degrees).
+    fz_max_n: float = 180.0
     state_weights: tuple[float, ...] = DEFAULT_STATE_WEIGHTS
     force_weight: float = 4e-5
     solver: str = "piqp"
