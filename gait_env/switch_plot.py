@@ -36,7 +36,7 @@ def plot_table(table: dict[str, Any], path: str | Path, columns: int = 6) -> Pat
     fig.suptitle(
         "Realized against predicted cost per candidate phase (x at the top: fell; circled: argmin)\n"
         f"argmin fell in {summary['argmin_falls']} of {summary['argmin_run']} cases; "
-        f"{summary['phases_fell']} of {summary['phases_run']} phases fell",
+        f"{summary['phases_fell']} of {summary['phases_switched']} phases fell after the switch",
         fontsize=9,
     )
     fig.tight_layout()
@@ -91,6 +91,21 @@ def _plot_case(ax: Any, case: dict[str, Any]) -> None:
     ax.set_ylim(low - pad, top + pad)
     rho = case["spearman"]
     rho_text = f"rho {rho:+.2f}" if rho is not None and math.isfinite(rho) else "rho n/a"
-    ax.set_title(f"{case['name']}\n{rho_text}, {case['falls']}/{case['phases_run']} fell", fontsize=7)
+    falls = f"{case['falls']}/{case['phases_switched']} fell"
+    if case["fell_before_switch"]:
+        falls = "fell before the switch"
+        ax.text(
+            0.5,
+            0.5,
+            "the steady gait fell\nbefore the switch",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+            fontsize=7,
+            color="tab:red",
+        )
+        ax.set_xticks([])
+        ax.set_yticks([])
+    ax.set_title(f"{case['name']}\n{rho_text}, {falls}", fontsize=7)
     ax.tick_params(labelsize=6)
     ax.grid(True, alpha=0.3)

@@ -270,6 +270,7 @@ def _phase_row(run: dict[str, Any], phases: Sequence[float]) -> dict[str, Any]:
     fall_after = run["fall_time_s"] - run["switch_time_s"] if run["fell"] and run["switched"] else None
     return {
         "index": i,
+        "switched": bool(run["switched"]),
         "phase": float(phases[i]),
         "predicted_cost": predicted,
         "fell": bool(run["fell"]),
@@ -299,7 +300,9 @@ def summarize_case(case: SwitchCase, runs: list[dict[str, Any]], phases: Sequenc
     ]
     realized = [row["realized_cost"] for row in kept]
     rho = spearman([row["predicted_cost"] for row in kept], realized) if kept else math.nan
-    falls = sum(row["fell"] for row in rows)
+    # A run that fell before the switch says nothing about the switch: its steady gait failed.
+    after = [row for row, run in zip(rows, runs, strict=True) if run["switched"]]
+    falls = sum(row["fell"] for row in after)
     return {
         "name": case.name,
         "from": case.from_gait,
@@ -318,8 +321,9 @@ def summarize_case(case: SwitchCase, runs: list[dict[str, Any]], phases: Sequenc
         "argmin_fell": argmin_row["fell"] if argmin_row is not None else None,
         "argmin_realized_cost": argmin_row["realized_cost"] if argmin_row is not None else None,
         "phases_run": len(rows),
+        "phases_switched": len(after),
         "falls": falls,
-        "fall_share": falls / len(rows) if rows else math.nan,
+        "fall_share": falls / len(after) if after else math.nan,
         "spearman": rho,
         "spearman_points": len(kept),
         "realized_min": min(realized) if realized else None,
@@ -329,9 +333,14 @@ def summarize_case(case: SwitchCase, runs: list[dict[str, Any]], phases: Sequenc
 
 
 def summarize_table(cases: list[dict[str, Any]]) -> dict[str, Any]:
-    """Totals over the cases: argmin falls, the share of falling phases, the rank correlations."""
+    """Totals over the cases: argmin falls, the share of falling phases, the rank correlations.
+
+    The share of falls counts the runs that reached the switch; cases whose steady gait fell
+    before it are listed under ``fell_before_switch``.
+    """
     argmin_fell = [c["name"] for c in cases if c["argmin_fell"]]
     run = sum(c["phases_run"] for c in cases)
+    switched = sum(c["phases_switched"] for c in cases)
     fell = sum(c["falls"] for c in cases)
     rhos = [c["spearman"] for c in cases if math.isfinite(c["spearman"])]
     return {
@@ -340,8 +349,9 @@ def summarize_table(cases: list[dict[str, Any]]) -> dict[str, Any]:
         "argmin_falls": len(argmin_fell),
         "argmin_fall_cases": argmin_fell,
         "phases_run": run,
+        "phases_switched": switched,
         "phases_fell": fell,
-        "fall_share": fell / run if run else math.nan,
+        "fall_share": fell / switched if switched else math.nan,
         "cases_with_a_fall": sum(c["falls"] > 0 for c in cases),
         "fell_before_switch": [c["name"] for c in cases if c["fell_before_switch"]],
         "spearman_mean": float(np.mean(rhos)) if rhos else math.nan,

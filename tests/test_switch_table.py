@@ -30,23 +30,25 @@ from gait_env.switch_table import (
     plan_table,
     select_cases,
     spearman,
+    summarize_case,
+    summarize_table,
 )
 
 ENV_GAITS = ("trot", "bound", "gallop")
 CASE_KEYS = {
     "name", "from", "to", "speed_from", "speed_to", "yaw_rate", "switch_time_s", "fell_before_switch",
     "predicted_costs", "predicted_status", "predicted_consistent", "argmin_index", "argmin_phase",
-    "argmin_run", "argmin_fell", "argmin_realized_cost", "phases_run", "falls", "fall_share", "spearman",
-    "spearman_points", "realized_min", "realized_max", "phases",
+    "argmin_run", "argmin_fell", "argmin_realized_cost", "phases_run", "phases_switched", "falls",
+    "fall_share", "spearman", "spearman_points", "realized_min", "realized_max", "phases",
 }  # fmt: skip
 PHASE_KEYS = {
-    "index", "phase", "predicted_cost", "fell", "fall_reason", "fall_after_switch_s", "realized_cost",
-    "realized_steps", "mpc_failures",
+    "index", "switched", "phase", "predicted_cost", "fell", "fall_reason", "fall_after_switch_s",
+    "realized_cost", "realized_steps", "mpc_failures",
 }  # fmt: skip
 SUMMARY_KEYS = {
-    "cases", "argmin_run", "argmin_falls", "argmin_fall_cases", "phases_run", "phases_fell", "fall_share",
-    "cases_with_a_fall", "fell_before_switch", "spearman_mean", "spearman_median", "spearman_cases",
-    "spearman_positive",
+    "cases", "argmin_run", "argmin_falls", "argmin_fall_cases", "phases_run", "phases_switched",
+    "phases_fell", "fall_share", "cases_with_a_fall", "fell_before_switch", "spearman_mean",
+    "spearman_median", "spearman_cases", "spearman_positive",
 }  # fmt: skip
 
 
@@ -138,6 +140,44 @@ def test_a_case_the_env_would_not_ask_for_is_an_error() -> None:
     with pytest.raises(ConfigError, match="does not run bound"):
         check_schedule([SwitchCase("bound", "trot", 1.2, 1.0)], schedule)
     check_schedule([SwitchCase("trot", "pace", 0.5, 0.5)], schedule)  # not the env's: not checked
+
+
+def _record(k: int, predicted: list[float], fell: bool, realized: float, switched: bool = True) -> dict:
+    return {
+        "case_index": 0, "phase_index": k, "switched": switched, "switch_time_s": 3.016,
+        "predicted": predicted if switched else [], "predicted_status": ["optimal"] * len(predicted),
+        "argmin": int(np.argmin(predicted)) if switched else None, "fell": fell,
+        "fall_reason": "tilt" if fell else None, "fall_time_s": 3.5 if fell else None,
+        "realized_cost": math.nan if fell else realized, "realized_steps": 19 if fell else 39,
+        "mpc_failures": 0, "wall_time_s": 1.0,
+    }  # fmt: skip
+
+
+def test_case_summary_of_known_runs() -> None:
+    """Falls, the argmin's fall and the correlation over the survivors, from made-up runs."""
+    predicted = [4.0, 1.0, 3.0, 2.0, 5.0]
+    realized = [35.0, math.nan, 40.0, 20.0, 50.0]  # phase 1, the argmin, fell
+    phases = [k / 5 for k in range(5)]
+    runs = [_record(k, predicted, math.isnan(r), r) for k, r in enumerate(realized)]
+    case = summarize_case(SwitchCase("gallop", "bound", 2.5, 2.1, 0.5), runs, phases)
+    assert case["name"] == "gallop-bound-yaw+0.5"
+    assert (case["argmin_index"], case["argmin_phase"], case["argmin_fell"]) == (1, 0.2, True)
+    assert (case["falls"], case["phases_switched"], case["fall_share"]) == (1, 5, 0.2)
+    assert case["spearman_points"] == 4 and case["spearman"] == pytest.approx(0.8)  # 1 - 6 * 2 / 60
+    assert (case["realized_min"], case["realized_max"]) == (20.0, 50.0)
+    assert case["phases"][1]["fall_after_switch_s"] == pytest.approx(3.5 - 3.016)
+    steady_fell = summarize_case(
+        SwitchCase("gallop", "trot", 2.5, 1.4, -0.5),
+        [_record(k, predicted, True, math.nan, switched=False) for k in range(5)],
+        phases,
+    )
+    assert steady_fell["fell_before_switch"] and steady_fell["argmin_index"] is None
+    assert steady_fell["falls"] == 0 and steady_fell["phases_switched"] == 0
+    total = summarize_table([case, steady_fell])
+    assert total["argmin_falls"] == 1 and total["argmin_fall_cases"] == ["gallop-bound-yaw+0.5"]
+    assert total["argmin_run"] == 1 and total["fell_before_switch"] == ["gallop-trot-yaw-0.5"]
+    assert (total["phases_run"], total["phases_switched"], total["phases_fell"]) == (10, 5, 1)
+    assert total["fall_share"] == pytest.approx(0.2) and total["spearman_cases"] == 1
 
 
 # ---- bad input: one line, exit 2, nothing written -----------------------------------------------------
@@ -233,7 +273,9 @@ def test_quick_table_json_and_figure(quick_tables: dict[int, Path]) -> None:
         assert case["switch_time_s"] == pytest.approx(3.016)  # the first MPC step at or after 3 s
         assert [p["index"] for p in case["phases"]] == [0, 3, 7]
         assert case["falls"] == sum(p["fell"] for p in case["phases"])
+        assert case["phases_switched"] == 3 and case["fell_before_switch"] is False
         assert case["fall_share"] == pytest.approx(case["falls"] / 3)
+        assert all(p["switched"] for p in case["phases"])
         assert 0 <= case["argmin_index"] < 10
         assert case["argmin_phase"] == pytest.approx(case["argmin_index"] / 10)
         assert case["predicted_costs"][case["argmin_index"]] == min(case["predicted_costs"])

@@ -130,23 +130,31 @@ def format_table(table: dict[str, Any]) -> str:
         phase = "-" if c["argmin_phase"] is None else f"{c['argmin_phase']:.1f}"
         span = "-" if c["realized_min"] is None else f"{c['realized_min']:.1f} to {c['realized_max']:.1f}"
         note = " (fell before the switch)" if c["fell_before_switch"] else ""
+        falls = "-" if c["fell_before_switch"] else f"{c['falls']}/{c['phases_switched']}"
         lines.append(
             f"| {c['name']}{note} | {c['speed_from']:g} to {c['speed_to']:g} | {phase} | {fell} "
-            f"| {c['falls']}/{c['phases_run']} | {_num(c['spearman'], '+.2f')} ({c['spearman_points']}) "
+            f"| {falls} | {_num(c['spearman'], '+.2f')} ({c['spearman_points']}) "
             f"| {span} |"
         )
     return "\n".join(lines)
 
 
 def format_summary(table: dict[str, Any]) -> str:
-    """One line: argmin falls across the cases, the share of falling phases, the mean correlation."""
+    """The summary: argmin falls across the cases, the share of falling phases, the correlations."""
     s = table["summary"]
     which = f" ({', '.join(s['argmin_fall_cases'])})" if s["argmin_fall_cases"] else ""
-    return (
+    lines = [
         f"argmin fell in {s['argmin_falls']} of {s['argmin_run']} cases{which}; "
-        f"{s['phases_fell']} of {s['phases_run']} phases fell ({_num(100 * s['fall_share'], '.0f')}%) "
-        f"in {s['cases_with_a_fall']} of {s['cases']} cases; rank correlation mean "
-        f"{_num(s['spearman_mean'], '+.2f')}, median {_num(s['spearman_median'], '+.2f')}, positive in "
-        f"{s['spearman_positive']} of {s['spearman_cases']} cases; "
-        f"{table['timing']['wall_s']:.0f} s wall with {table['timing']['workers']} workers"
-    )
+        f"{s['phases_fell']} of {s['phases_switched']} phases fell after the switch "
+        f"({_num(100 * s['fall_share'], '.0f')}%), in {s['cases_with_a_fall']} of {s['cases']} cases; "
+        f"rank correlation mean {_num(s['spearman_mean'], '+.2f')}, median "
+        f"{_num(s['spearman_median'], '+.2f')}, positive in {s['spearman_positive']} of "
+        f"{s['spearman_cases']} cases"
+    ]
+    if s["fell_before_switch"]:
+        lines.append(
+            f"fell before the switch (the steady gait, not the switch): {', '.join(s['fell_before_switch'])}"
+        )
+    timing = table["timing"]
+    lines.append(f"{timing['runs']} runs in {timing['wall_s']:.0f} s with {timing['workers']} workers")
+    return "\n".join(lines)
