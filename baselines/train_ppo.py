@@ -52,9 +52,17 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback,
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 from threadpoolctl import threadpool_limits
 
-from gait_env.config import ConfigError, check_range, from_dict, read_yaml, to_dict, write_resolved
+from gait_env.config import (
+    ConfigError,
+    check_range,
+    from_dict,
+    packaged_config,
+    read_yaml,
+    to_dict,
+    write_resolved,
+)
 
-DEFAULT_HYPERPARAMS_FILE = Path(__file__).resolve().parent.parent / "configs" / "ppo.yaml"
+DEFAULT_HYPERPARAMS_FILE = packaged_config("ppo.yaml")
 MODEL_FILE = "model.zip"  # baselines.evaluate.PPO_MODEL_FILES
 VECNORMALIZE_FILE = "vecnormalize.pkl"  # baselines.evaluate.VECNORMALIZE_FILE
 BEST_DIR = "best"

@@ -21,7 +21,17 @@ from gait_env.io import write_text_atomic
 
 T = TypeVar("T")
 
+# The package's default YAML files (package data; see packaged_config).
 PACKAGE_CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+
+def packaged_config(name: str) -> Path:
+    """The default YAML file ``name`` (e.g. ``"env.yaml"``) shipped with the package.
+
+    The one place that knows where the defaults live: ``gait_env/configs/`` beside this
+    module, in a wheel as in a checkout, whatever the working directory.
+    """
+    return PACKAGE_CONFIG_DIR / name
 
 
 class ConfigError(ValueError):

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_env.config import ConfigError, check_range, from_dict, read_yaml
+from gait_env.config import ConfigError, check_range, from_dict, packaged_config, read_yaml
 from gait_env.controller import LocomotionController
 from gait_env.footstep import plan_footholds
 from gait_env.gaits import Gait, get_gait
@@ -478,7 +478,7 @@ class TransitionSettings:
     schedule: SpeedGaitSchedule = field(default_factory=SpeedGaitSchedule)
 
 
-TRANSITIONS_FILE = Path(__file__).resolve().parent / "configs" / "transitions.yaml"
+TRANSITIONS_FILE = packaged_config("transitions.yaml")
 
 
 def load_transition_settings(path: str | Path | None = None) -> TransitionSettings:

@@ -11,10 +11,10 @@ import pytest
 import yaml
 
 from gait_env.cli import main
-from gait_env.config import PACKAGE_CONFIG_DIR, load
+from gait_env.config import load, packaged_config
 from gait_env.controller import ControllerConfig
 
-EXAMPLE_CONFIG = PACKAGE_CONFIG_DIR / "controller.yaml"
+EXAMPLE_CONFIG = packaged_config("controller.yaml")
 SUMMARY_KEYS = {
     "gait", "speed_cmd", "lateral_cmd", "yaw_rate_cmd", "duration_s", "fell", "mean_speed_error",
     "mean_height_m", "nominal_height_m", "max_tilt_deg", "mpc_solve_ms", "mpc_build_ms", "mpc_qp_ms",
