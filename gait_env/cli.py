@@ -4,16 +4,19 @@ Each command module defines ``add_arguments(parser)`` and ``run(args) -> int``; 
 one-line help is here in :data:`COMMANDS`. Modules are imported only when their command runs, so that
 ``gait-env run`` never pays for importing torch.
 
-Bad input (an unknown gait, a negative duration, a bad config file) ends with one
-line ``gait-env: error: ...`` on stderr and exit status 2.
+Bad input (an unknown gait, a negative duration, a number that is NaN or infinite, a bad
+config file) ends with one line ``gait-env: error: ...`` on stderr and exit status 2, before
+anything is written; argparse's own errors (a missing option, a bad number) end the same way.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from gait_env.config import ConfigError
 
@@ -35,13 +38,34 @@ class UsageError(ValueError):
     """Bad command-line input that argparse itself cannot catch."""
 
 
+def finite_float(text: str) -> float:
+    """The argparse ``type`` of every float option: a finite number (NaN and infinities are refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the CLI's one-line errors: ``gait-env: error: ...`` and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        command = self.prog.removeprefix("gait-env").strip()
+        if command:
+            message = f"{command}: {message} (see gait-env {command} --help)"
+        self.exit(2, f"gait-env: error: {message}\n")
+
+
 def _module(name: str):
     return importlib.import_module(f"gait_env.commands.{name}")
 
 
 def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The argument parser; ``commands`` limits which subcommands get their arguments."""
-    parser = argparse.ArgumentParser(prog="gait-env", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="gait-env", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, help_text in COMMANDS.items():
         command_parser = sub.add_parser(name, help=help_text, description=help_text)
@@ -55,7 +79,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     chosen = [a for a in argv if a in COMMANDS][:1]
     parser = build_parser(chosen or [])
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0), or a one-line error (2)
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return int(_module(args.command).run(args) or 0)
     except (ConfigError, UsageError) as exc:

@@ -2,13 +2,19 @@
 
 Every setting of the project lives in a frozen dataclass with a default. A YAML
 file overrides some of the fields; an unknown key, a value of the wrong type or
-a value out of range raises :class:`ConfigError` naming the key and the file.
+a value out of range (NaN and infinities included) raises :class:`ConfigError`
+naming the key and the file.
+
+The default YAML files ship inside the package, in ``gait_env/configs/`` (in a
+checkout a link to the repository's ``configs/``, the files' one source); every
+module finds them with :func:`packaged_config`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 import types
 import typing
 from collections.abc import Mapping
@@ -39,11 +45,20 @@ class ConfigError(ValueError):
 
 
 def check_range(name: str, value: float, low: float | None = None, high: float | None = None) -> None:
-    """Raise ConfigError unless ``low <= value <= high`` (either bound may be None)."""
-    if (low is not None and value < low) or (high is not None and value > high):
+    """Raise ConfigError unless ``value`` is finite and ``low <= value <= high`` (either bound may be None).
+
+    NaN and infinities are always out of range: every comparison with NaN is false, so a bare
+    ``value < low`` check would let it through.
+    """
+    try:
+        finite = math.isfinite(value)
+    except TypeError:  # not a number at all
+        finite = False
+    if not finite or (low is not None and value < low) or (high is not None and value > high):
         lo = "-inf" if low is None else f"{low:g}"
         hi = "inf" if high is None else f"{high:g}"
-        raise ConfigError(f"{name} = {value!r} is out of range [{lo}, {hi}]")
+        what = "is out of range" if finite else "is not a finite number in"
+        raise ConfigError(f"{name} = {value!r} {what} [{lo}, {hi}]")
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
@@ -95,6 +110,8 @@ def _convert(value: Any, annotation: Any, key: str) -> Any:
     if annotation is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{key}: expected a finite number, got {value!r}")
         return float(value)
     if annotation is int:
         if isinstance(value, bool) or not isinstance(value, int):

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gait_env.cli import UsageError
+from gait_env.cli import UsageError, finite_float
 from gait_env.config import ConfigError
 
 if TYPE_CHECKING:
@@ -36,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--gaits", metavar="LIST", help="comma-separated gaits to run (default: every gait)")
     parser.add_argument("--seeds", type=int, metavar="N", help="perturbed starts per point, seeds 1..N")
-    parser.add_argument("--duration", type=float, metavar="S", help="simulated time per run, s")
+    parser.add_argument("--duration", type=finite_float, metavar="S", help="simulated time per run, s")
     parser.add_argument(
         "--quick",
         action="store_true",

@@ -12,6 +12,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from gait_env.cli import finite_float
 from gait_env.config import ConfigError, load, write_resolved
 from gait_env.controller import ControllerConfig
 from gait_env.io import write_json
@@ -23,14 +24,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options."""
     parser.add_argument("--gait", required=True, help="gait name from configs/gaits.yaml (e.g. trot)")
     parser.add_argument(
-        "--speed", type=float, required=True, metavar="VX", help="forward speed, m/s (body frame)"
+        "--speed", type=finite_float, required=True, metavar="VX", help="forward speed, m/s (body frame)"
     )
     parser.add_argument(
-        "--lateral", type=float, default=0.0, metavar="VY", help="lateral speed, m/s (left +)"
+        "--lateral", type=finite_float, default=0.0, metavar="VY", help="lateral speed, m/s (left +)"
     )
-    parser.add_argument("--yaw-rate", type=float, default=0.0, metavar="WZ", help="yaw rate, rad/s (CCW +)")
     parser.add_argument(
-        "--duration", type=float, default=10.0, metavar="S", help="simulated time, s (default 10)"
+        "--yaw-rate", type=finite_float, default=0.0, metavar="WZ", help="yaw rate, rad/s (CCW +)"
+    )
+    parser.add_argument(
+        "--duration", type=finite_float, default=10.0, metavar="S", help="simulated time, s (default 10)"
     )
     parser.add_argument(
         "--seed", type=int, default=0, help="0: exact home start; else a perturbed start (default 0)"

@@ -14,6 +14,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+from gait_env.cli import finite_float
 from gait_env.config import ConfigError, load
 from gait_env.controller import ControllerConfig
 from gait_env.io import write_json
@@ -28,12 +29,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--to", dest="to_gait", required=True, metavar="GAIT", help="gait after the switch")
     parser.add_argument(
-        "--speed-from", type=float, required=True, metavar="V1", help="forward speed before, m/s"
+        "--speed-from", type=finite_float, required=True, metavar="V1", help="forward speed before, m/s"
     )
     parser.add_argument(
-        "--speed-to", type=float, required=True, metavar="V2", help="forward speed from the switch, m/s"
+        "--speed-to",
+        type=finite_float,
+        required=True,
+        metavar="V2",
+        help="forward speed from the switch, m/s",
     )
-    parser.add_argument("--at", type=float, required=True, metavar="T", help="switch time, s")
+    parser.add_argument("--at", type=finite_float, required=True, metavar="T", help="switch time, s")
     parser.add_argument(
         "--horizon", choices=[h.value for h in EvalHorizon], help="evaluation horizon (default full)"
     )
@@ -49,7 +54,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="candidate score: QP cost or closed-loop rollout (default qp)",
     )
     parser.add_argument(
-        "--duration", type=float, metavar="S", help="simulated time, s (default 2 x --at, >= --at + 1)"
+        "--duration",
+        type=finite_float,
+        metavar="S",
+        help="simulated time, s (default 2 x --at, and at least 1 s past the switch's MPC step)",
     )
     parser.add_argument("--seed", type=int, default=0, help="0: exact home start; else a perturbed start")
     parser.add_argument(

@@ -71,6 +71,7 @@ class RenderConfig:
         check_range("width", self.width, 16, 4096)
         check_range("height", self.height, 16, 4096)
         check_range("distance_m", self.distance_m, 0.1, 100.0)
+        check_range("azimuth_deg", self.azimuth_deg, -360.0, 360.0)
         check_range("elevation_deg", self.elevation_deg, -90.0, 90.0)
         check_range("fps", self.fps, 1.0, 500.0)
 
