@@ -3,9 +3,9 @@
 __version__ = "0.1.0"
 
 from gait_env.envs import register_envs
-from gait_env.rendering import use_headless_gl
+from gait_env.headless_gl import choose_backend
 
-# Before anything imports MuJoCo: offscreen rendering on a machine without a display needs
-# OSMesa (or EGL, if MUJOCO_GL says so); a machine with a display keeps MuJoCo's default.
-use_headless_gl()
+# Before anything imports MuJoCo (which reads MUJOCO_GL once): a headless backend whose
+# libraries load, or none; never one that would break the import (see gait_env.headless_gl).
+choose_backend()
 register_envs()

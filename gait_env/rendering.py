@@ -1,31 +1,16 @@
 """Frames and videos: text on rendered frames, and MP4/GIF writing.
 
-Offscreen MuJoCo rendering needs an OpenGL backend. Without a display,
-:func:`use_headless_gl` selects OSMesa (``MUJOCO_GL=osmesa``, Debian's ``libosmesa6``) unless
-``MUJOCO_GL`` is already set (e.g. to ``egl``); it must run before MuJoCo is imported.
+Which OpenGL backend renders the frames is :mod:`gait_env.headless_gl`'s job.
 """
 
 from __future__ import annotations
 
-import os
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
-
-
-def use_headless_gl() -> None:
-    """Pick OSMesa for MuJoCo's offscreen rendering when there is no display and no choice yet."""
-    if "mujoco" in sys.modules or os.environ.get("MUJOCO_GL"):
-        return
-    if sys.platform.startswith("linux") and not (
-        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
-        os.environ["MUJOCO_GL"] = "osmesa"
-        os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
 
 def annotate(frame: np.ndarray, lines: Sequence[str]) -> np.ndarray:

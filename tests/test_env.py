@@ -19,6 +19,7 @@ from gait_env.envs import ENV_IDS, register_envs
 from gait_env.envs.config import DEFAULT_ENV_CONFIG_FILE, EnvConfig, load_env_config
 from gait_env.envs.episodes import EpisodeConfig, generate_profile, speed_bands
 from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
+from gait_env.headless_gl import HEADLESS_BACKENDS, loadable_backends
 from gait_env.transition import CandidateMode, SpeedGaitSchedule, TransitionConfig
 
 TIMING_KEYS = ("mpc_ms_median", "step_wall_ms", "candidate_eval_ms")
@@ -236,11 +237,17 @@ def test_constructor_overrides():
     assert info["candidate_phases"].shape == (6,)
 
 
-def test_rgb_array_rendering_headless():
-    """Offscreen rendering with OSMesa, in a fresh interpreter (the GL backend is chosen at import)."""
+@pytest.mark.parametrize("backend", ["auto", *HEADLESS_BACKENDS])
+def test_rgb_array_rendering_headless(backend: str):
+    """Offscreen rendering in a fresh interpreter (MuJoCo reads MUJOCO_GL at import), with the
+    backend gait_env picks ("auto": MUJOCO_GL unset, no display) and with each one set by hand."""
+    loadable = loadable_backends()
+    if not (loadable if backend == "auto" else backend in loadable):
+        what = "headless backend" if backend == "auto" else backend
+        pytest.skip(f"no {what} loads here (without one: test_headless_gl)")
     code = textwrap.dedent(
         f"""
-        import sys
+        import os, sys
         sys.path.insert(0, {os.path.dirname(__file__)!r})
         from test_env import make_short
         env = make_short(render_mode="rgb_array")
@@ -253,15 +260,15 @@ def test_rgb_array_rendering_headless():
         assert frame.std() > 5, "blank frame"
         assert len(frames) > 3
         env.close(); env.close()
-        print("ok", len(frames))
+        print("ok", os.environ["MUJOCO_GL"], len(frames))
         """
     )
-    gl = {"MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
-    result = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env={**os.environ, **gl}
-    )
+    environ = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
+    if backend != "auto":
+        environ["MUJOCO_GL"] = backend
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=environ)
     assert result.returncode == 0, result.stderr[-2000:]
-    assert result.stdout.startswith("ok")
+    assert result.stdout.split()[:2] == ["ok", loadable[0] if backend == "auto" else backend]
 
 
 def test_a_fall_costs_its_penalty_plus_the_profile_time_left():

@@ -3,8 +3,10 @@
     gait-env video --policy argmin --out trot.mp4 --seed 3
     gait-env video --policy ppo:runs/ppo --env GaitTransitionBlind-v0 --out ppo.gif
 
-Frames are rendered offscreen (headless: OSMesa unless ``MUJOCO_GL`` says otherwise) from a
-camera that follows the trunk, at the env's ``render.fps`` frames per simulated second.
+Frames are rendered offscreen (headless: OSMesa or EGL, whichever loads, unless ``MUJOCO_GL``
+says otherwise; see :mod:`gait_env.headless_gl`) from a camera that follows the trunk, at the
+env's ``render.fps`` frames per simulated second. Where nothing can render, the command says
+so in one line (exit 2) before it simulates or writes anything.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gait_env.rendering import VIDEO_SUFFIXES, use_headless_gl
+    from gait_env.headless_gl import RenderingUnavailable, require_offscreen_rendering
+    from gait_env.rendering import VIDEO_SUFFIXES
 
     if args.out.suffix.lower() not in VIDEO_SUFFIXES:
         raise UsageError(f"--out must end in .mp4 or .gif, got {args.out}")
@@ -34,7 +37,10 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--seed must be non-negative, got {args.seed}")
     if not args.out.parent.is_dir():
         raise UsageError(f"directory of --out does not exist: {args.out.parent}")
-    use_headless_gl()
+    try:
+        require_offscreen_rendering()
+    except RenderingUnavailable as exc:
+        raise UsageError(str(exc)) from None
 
     import gymnasium
 

@@ -24,6 +24,12 @@ from gait_env.controller import LocomotionController
 from gait_env.envs.config import EnvConfig, load_env_config
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
 from gait_env.gaits import Gait, get_gait
+from gait_env.headless_gl import (
+    RenderingUnavailable,
+    active_backend,
+    require_offscreen_rendering,
+    unavailable_message,
+)
 from gait_env.mpc import GRAVITY_M_S2
 from gait_env.robot import MiniCheetah
 from gait_env.simulation import fall_reason
@@ -186,11 +192,13 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     and ``render_mode`` ("rgb_array" or "human").
 
     ## Rendering
-    "rgb_array": an offscreen MuJoCo render from a camera that follows the trunk (works
-    headless with ``MUJOCO_GL=egl`` or ``MUJOCO_GL=osmesa``). "human": MuJoCo's passive
-    viewer, synchronized at ``render.fps`` in simulated time (needs a display). Between
-    decisions, :meth:`set_frame_callback` receives the env at ``render.fps`` frames per
-    simulated second (``gait-env video`` uses it).
+    "rgb_array": an offscreen MuJoCo render from a camera that follows the trunk. Headless,
+    ``import gait_env`` picks OSMesa or EGL, whichever loads (a ``MUJOCO_GL`` you set is
+    kept; see :mod:`gait_env.headless_gl`); where neither loads, everything but rendering
+    works and `render` raises ``RenderingUnavailable`` naming the Debian packages to
+    install. "human": MuJoCo's passive viewer, synchronized at ``render.fps`` in simulated
+    time (needs a display). Between decisions, :meth:`set_frame_callback` receives the env
+    at ``render.fps`` frames per simulated second (``gait-env video`` uses it).
 
     ## Version History
     * v0: initial version.
@@ -678,7 +686,13 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     def _render_rgb(self) -> np.ndarray:
         cfg = self.config.render
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.robot.model, cfg.height, cfg.width)
+            require_offscreen_rendering()
+            try:
+                self._renderer = mujoco.Renderer(self.robot.model, cfg.height, cfg.width)
+            except (ImportError, OSError, RuntimeError, AttributeError, mujoco.FatalError) as exc:
+                # The backend's libraries load but give no context (e.g. EGL without a device).
+                why = f"MUJOCO_GL={active_backend() or 'unset'} gave no OpenGL context ({exc})"
+                raise RenderingUnavailable(unavailable_message(why)) from exc
             self._camera = mujoco.MjvCamera()
             self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
             self._camera.distance = cfg.distance_m
