@@ -12,6 +12,10 @@ episodes) of:
 - ``wall_ms_per_decision``: wall time of ``predict`` + ``step`` per decision, ms (the oracle's
   tries count).
 
+and the counts ``fall_count``, ``decisions``, ``mpc_failures`` (failed MPC solves in the loop)
+and ``candidate_failures`` (transition candidates whose QP the solver failed on; argmin and
+the cost observation treat them as the worst).
+
 Policies are named ``argmin``, ``oracle``, ``random``, ``fixed`` or ``ppo:PATH`` (a model saved
 by stable-baselines3's ``PPO.save``: a ``.zip`` file, or a directory holding ``best_model.zip``
 or ``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations).
@@ -166,6 +170,7 @@ class EpisodeResult:
     energy_j: float = 0.0
     distance_m: float = 0.0
     mpc_failures: int = 0
+    candidate_failures: int = 0
     wall_s: float = 0.0
     chosen_actions: list[int] = field(default_factory=list)
 
@@ -200,6 +205,7 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
         result.energy_j += info["energy_j"]
         result.distance_m += info["distance_m"]
         result.mpc_failures += info["mpc_failures"]
+        result.candidate_failures += info["candidate_failures"]
         result.fell = result.fell or bool(info["fell"])
         if decision:
             result.decisions += 1
@@ -223,6 +229,7 @@ def summarize(episodes: list[EpisodeResult], weight_n: float) -> dict[str, Any]:
     summary["episodes"] = len(episodes)
     summary["decisions"] = int(sum(e.decisions for e in episodes))
     summary["mpc_failures"] = int(sum(e.mpc_failures for e in episodes))
+    summary["candidate_failures"] = int(sum(e.candidate_failures for e in episodes))
     return summary
 
 
@@ -271,6 +278,7 @@ def evaluate(
                             "decisions": e.decisions,
                             "sim_time_s": e.sim_time_s,
                             "mpc_failures": e.mpc_failures,
+                            "candidate_failures": e.candidate_failures,
                             "actions": e.chosen_actions,
                         }
                         for e in runs

@@ -421,7 +421,13 @@ class ConvexMPC:
                 solver=self.config.solver,
                 **self._solver_options,
             )
-        except Exception:
+        except qpsolvers.SolverError:  # the solver's own failure
+            forces_flat = None
+        except qpsolvers.ProblemError as exc:
+            # quadprog ("P is not positive definite") and clarabel re-raise their own refusal of
+            # the problem chained to it; an unchained one is qpsolvers' argument check: a bug here.
+            if exc.__cause__ is None:
+                raise
             forces_flat = None
         solve_ms = 1e3 * (time.perf_counter() - start)
         if forces_flat is None or not np.all(np.isfinite(forces_flat)):

@@ -289,27 +289,21 @@ def _evaluate_qp(
     controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int
 ) -> list[CandidateResult]:
     start = time.perf_counter()
-    try:
-        mpc = evaluation_mpc(controller, steps)
-        x0 = controller.measured_state()
-        x_ref, ref_vel, ref_yaw_rate = coming_reference(controller, steps)
-        shared = SharedCondensation(mpc, x0, x_ref)
-        schedulers = [_switched(controller, target, phase) for phase in phases]
-        plans, feet = plan_candidates(controller, schedulers, steps, ref_vel, ref_yaw_rate)
-    except Exception:  # a failed evaluation is counted, never raised
-        ms = 1e3 * (time.perf_counter() - start) / max(len(phases), 1)
-        return [_failed(phase, ms) for phase in phases]
+    mpc = evaluation_mpc(controller, steps)
+    x0 = controller.measured_state()
+    x_ref, ref_vel, ref_yaw_rate = coming_reference(controller, steps)
+    shared = SharedCondensation(mpc, x0, x_ref)
+    schedulers = [_switched(controller, target, phase) for phase in phases]
+    plans, feet = plan_candidates(controller, schedulers, steps, ref_vel, ref_yaw_rate)
     shared_ms = 1e3 * (time.perf_counter() - start)
     results = []
     for i, phase in enumerate(phases):
         t0 = time.perf_counter()
-        try:
-            solution = mpc.solve_qp(shared.condense(feet[i], plans[i]))
-            cost = solution.cost if solution.ok else math.nan
-            ms = 1e3 * (time.perf_counter() - t0)
-            results.append(CandidateResult(float(phase), cost, cost / steps, ms, solution.status))
-        except Exception:  # a failed candidate is counted, never raised
-            results.append(_failed(phase, 1e3 * (time.perf_counter() - t0)))
+        # A solver failure comes back as status FAILED (ConvexMPC.solve_qp); anything else raises.
+        solution = mpc.solve_qp(shared.condense(feet[i], plans[i]))
+        cost = solution.cost if solution.ok else math.nan
+        ms = 1e3 * (time.perf_counter() - t0)
+        results.append(CandidateResult(float(phase), cost, cost / steps, ms, solution.status))
     share = shared_ms / max(len(results), 1)
     for result in results:
         result.eval_ms += share
@@ -343,31 +337,28 @@ def _evaluate_rollout(
     results = []
     for i, phase in enumerate(phases):
         t0 = time.perf_counter()
-        try:
-            plan = plans[i]
-            feet = rollout_feet(plan, feet_all[i], target.period_s, vel_world)
-            x = x_start
-            total = 0.0
-            status = SolveStatus.OPTIMAL
-            for k in range(length):
-                window = slice(k, k + steps)
-                solution = mpc.solve(x, x_ref_all[window], feet[window], plan[window])
-                if not solution.ok:
-                    status = SolveStatus.FAILED
-                    break
-                if solution.status is SolveStatus.NO_CONTACT and status is SolveStatus.OPTIMAL:
-                    status = SolveStatus.NO_CONTACT
-                x = solution.predicted_states[0]  # the MPC's own linear model is the plant
-                err = x - x_ref_all[k]
-                force = solution.forces[0]
-                total += float(err @ (q_diag * err)) + cfg.force_weight * float(np.sum(force * force))
-            ms = 1e3 * (time.perf_counter() - t0)
-            if status is SolveStatus.FAILED:
-                results.append(_failed(phase, ms))
-            else:
-                results.append(CandidateResult(float(phase), total, total / length, ms, status))
-        except Exception:  # a failed candidate is counted, never raised
-            results.append(_failed(phase, 1e3 * (time.perf_counter() - t0)))
+        plan = plans[i]
+        feet = rollout_feet(plan, feet_all[i], target.period_s, vel_world)
+        x = x_start
+        total = 0.0
+        status = SolveStatus.OPTIMAL
+        for k in range(length):
+            window = slice(k, k + steps)
+            solution = mpc.solve(x, x_ref_all[window], feet[window], plan[window])
+            if not solution.ok:  # the solver failed (ConvexMPC.solve_qp); anything else raises
+                status = SolveStatus.FAILED
+                break
+            if solution.status is SolveStatus.NO_CONTACT and status is SolveStatus.OPTIMAL:
+                status = SolveStatus.NO_CONTACT
+            x = solution.predicted_states[0]  # the MPC's own linear model is the plant
+            err = x - x_ref_all[k]
+            force = solution.forces[0]
+            total += float(err @ (q_diag * err)) + cfg.force_weight * float(np.sum(force * force))
+        ms = 1e3 * (time.perf_counter() - t0)
+        if status is SolveStatus.FAILED:
+            results.append(_failed(phase, ms))
+        else:
+            results.append(CandidateResult(float(phase), total, total / length, ms, status))
     return results
 
 
@@ -378,8 +369,9 @@ def evaluate_candidates(
 
     Every candidate uses the same reference (the controller's, as of its last MPC step)
     and its own contact plan: ``scheduler.copy()`` then ``switch(target, phase)``, over
-    the evaluation horizon. The controller is not changed. A failed evaluation gives
-    status FAILED and cost nan; it never raises.
+    the evaluation horizon. The controller is not changed. A candidate whose QP the solver
+    fails on gets status FAILED and cost nan (counted, see :func:`count_failures`); any
+    other exception (a bug, a bad argument) propagates.
 
     Returns:
         One result per phase, in the order of ``phases``.
@@ -389,6 +381,11 @@ def evaluate_candidates(
     if config.method is EvalMethod.ROLLOUT:
         return _evaluate_rollout(controller, target, phases, steps)
     return _evaluate_qp(controller, target, phases, steps)
+
+
+def count_failures(results: list[CandidateResult] | None) -> int:
+    """How many candidates' evaluations failed (0 for None: not evaluated)."""
+    return 0 if results is None else sum(r.status is SolveStatus.FAILED for r in results)
 
 
 def _finite_costs(results: list[CandidateResult]) -> np.ndarray:

@@ -88,6 +88,8 @@ def test_evaluator_smoke(tmp_path):
         summary = entry["summary"]
         assert summary["episodes"] == 1 and summary["decisions"] >= 1
         assert summary["return"]["mean"] < 0
+        # Failed candidate evaluations are counted, per episode and in all.
+        assert summary["candidate_failures"] == sum(e["candidate_failures"] for e in entry["episodes"]) == 0
     assert "argmin" in format_table(result)
     json_path, png_path = write_outputs(result, tmp_path / "eval")
     assert json.loads(json_path.read_text())["seeds"] == [100]

@@ -201,13 +201,18 @@ def test_no_foot_in_stance_is_no_contact(mpc: ConvexMPC, rng: np.random.Generato
     np.testing.assert_allclose(sol.predicted_states, free, atol=1e-12)
 
 
-@pytest.mark.parametrize("failure", ["none", "raise", "nan"])
+@pytest.mark.parametrize("failure", ["none", "solver_error", "refused", "nan"])
 def test_failing_solver_is_failed_status(
     mpc: ConvexMPC, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str
 ) -> None:
     def broken(*args, **kwargs):
-        if failure == "raise":
-            raise RuntimeError("solver crashed")
+        if failure == "solver_error":
+            raise qpsolvers.SolverError("solver crashed")
+        if failure == "refused":  # as quadprog's wrapper says "P is not positive definite"
+            try:
+                raise ValueError("matrix G is not positive definite")
+            except ValueError as exc:
+                raise qpsolvers.ProblemError("matrix P is not positive definite") from exc
         if failure == "nan":
             return np.full(len(args[1]), np.nan)
         return None
@@ -219,6 +224,23 @@ def test_failing_solver_is_failed_status(
     assert not sol.ok
     assert np.isnan(sol.cost)
     assert np.all(sol.forces == 0.0)
+
+
+@pytest.mark.parametrize(
+    "error",
+    [TypeError("a bug"), RuntimeError("not the solver's"), qpsolvers.ProblemError("inconsistent arguments")],
+    ids=["TypeError", "RuntimeError", "unchained ProblemError"],
+)
+def test_anything_but_a_solver_failure_propagates(
+    mpc: ConvexMPC, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, error: Exception
+) -> None:
+    def broken(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(qpsolvers, "solve_qp", broken)
+    p = random_problem(rng)
+    with pytest.raises(type(error)):
+        mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
 
 
 def test_every_supported_solver_finds_the_optimum(rng: np.random.Generator) -> None:

@@ -7,7 +7,10 @@ import math
 
 import numpy as np
 import pytest
+import qpsolvers
 
+import gait_env.mpc
+import gait_env.transition
 from gait_env.cli import main
 from gait_env.config import ConfigError, from_dict, read_yaml
 from gait_env.controller import LocomotionController
@@ -29,6 +32,7 @@ from gait_env.transition import (
     argmin_candidate,
     candidate_phases,
     coming_reference,
+    count_failures,
     evaluate_candidates,
     evaluation_mpc,
     horizon_steps,
@@ -239,14 +243,67 @@ def test_rollout_method_returns_finite_costs(trotting: LocomotionController) -> 
         assert r.mean_cost == pytest.approx(r.total_cost / 10)
 
 
-def test_a_failed_candidate_is_counted_not_raised(trotting: LocomotionController) -> None:
+@pytest.mark.parametrize("method", list(EvalMethod))
+def test_a_solver_failure_is_a_counted_failed_candidate(
+    trotting: LocomotionController, monkeypatch: pytest.MonkeyPatch, method: EvalMethod
+) -> None:
+    calls = {"n": 0}
+
+    def every_other_fails(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] % 2:
+            raise qpsolvers.SolverError("the solver gave up")
+        return None  # qpsolvers' "no solution"
+
+    monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", every_other_fails)
+    config = TransitionConfig(method=method, candidates=CandidateMode.OFFSETS)
+    target = get_gait("gallop")
+    results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
+    assert [r.status for r in results] == [SolveStatus.FAILED] * len(results)
+    assert all(math.isnan(r.total_cost) for r in results)
+    assert count_failures(results) == len(results) and count_failures(None) == 0
+
+
+class _Bug(TypeError):
+    pass
+
+
+def _raise_bug(*args, **kwargs):
+    raise _Bug("a programming error")
+
+
+@pytest.mark.parametrize(
+    ("method", "where"),
+    [
+        (EvalMethod.QP, "condense"),
+        (EvalMethod.QP, "plan_candidates"),
+        (EvalMethod.QP, "solve_qp"),
+        (EvalMethod.ROLLOUT, "rollout_feet"),
+        (EvalMethod.ROLLOUT, "solve_qp"),
+    ],
+)
+def test_a_programming_error_in_candidate_evaluation_raises(
+    trotting: LocomotionController, monkeypatch: pytest.MonkeyPatch, method: EvalMethod, where: str
+) -> None:
+    """Only a solver's own failure is a FAILED candidate; a bug must not become "cost inf"."""
+    if where == "condense":
+        monkeypatch.setattr(SharedCondensation, "condense", _raise_bug)
+    elif where == "solve_qp":
+        monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", _raise_bug)
+    else:
+        monkeypatch.setattr(gait_env.transition, where, _raise_bug)
+    config = TransitionConfig(method=method)
+    target = get_gait("gallop")
+    with pytest.raises(_Bug):
+        evaluate_candidates(trotting, target, candidate_phases(target, config), config)
+
+
+def test_a_bad_target_raises_rather_than_failing_every_candidate(trotting: LocomotionController) -> None:
     class Broken:
         period_s = 0.26
 
-    results = evaluate_candidates(trotting, Broken(), np.array([0.0, 0.5]), TransitionConfig())  # type: ignore[arg-type]
-    assert [r.status for r in results] == [SolveStatus.FAILED] * 2
-    assert all(math.isnan(r.total_cost) for r in results)
-    assert argmin_candidate(results) == 0
+    with pytest.raises((AttributeError, TypeError)):
+        evaluate_candidates(trotting, Broken(), np.array([0.0, 0.5]), TransitionConfig())  # type: ignore[arg-type]
 
 
 # --- the choice ------------------------------------------------------------------------------------

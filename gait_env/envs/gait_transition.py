@@ -38,6 +38,7 @@ from gait_env.transition import (
     EvalHorizon,
     EvalMethod,
     candidate_phases,
+    count_failures,
     evaluate_candidates,
 )
 
@@ -175,7 +176,9 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     inf if not evaluated or failed); ``interval_s``, ``mpc_steps``, ``energy_j`` (positive
     mechanical work of the joints), ``distance_m`` (trunk path length in the ground plane),
     ``cost_of_transport`` (energy / (m g distance)); ``mpc_failures``, ``mpc_solves`` (in the
-    interval); ``fell``, ``fall_reason`` ("" if none), ``profile_end``; and, from `step` and
+    interval); ``candidate_failures`` (candidates of the decision just taken whose QP the
+    solver failed on: their cost is inf; 0 if the candidates were not evaluated); ``fell``,
+    ``fall_reason`` ("" if none), ``profile_end``; and, from `step` and
     `reset`, the decision point the observation shows: ``time_s``, ``current_gait``,
     ``target_gait``, ``current_phase``, ``candidate_phases`` (K,), ``candidate_costs`` (K,
     predicted, inf where failed; absent in the `Blind` variant unless requested), and
@@ -366,6 +369,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
                 switched_from="",
                 switched_to="",
                 chosen_predicted_cost=math.inf,
+                candidate_failures=0,
             )
             info.update(self._decision_info())
             return self._observation(), 0.0, ended.fell, not ended.fell, info
@@ -388,6 +392,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             switched_from=decision.current.name,
             switched_to=decision.target.name,
             chosen_predicted_cost=predicted,
+            candidate_failures=count_failures(decision.results),
         )
         info.update(self._decision_info())
         if self.config.record_timing:
