@@ -7,8 +7,10 @@
 # The overrides were chosen by 20 s closed-loop runs of every gait at the speeds of the test
 # list: with the default weights the bound pitches up and the gallop falls; with the
 # weights that hold them the trot rides 2 cm high; the pronk falls with the swing legs'
-# inertial feed-forward, which the trot needs above 1.5 m/s, and its roll drifts off
-# unless the MPC weighs the angular velocity a little (it is in the air 60% of the time).
+# inertial feed-forward, which the trot needs above 1.5 m/s. The pronk keeps the default MPC
+# weights: the angular-rate and speed weights it once had, tuned before the MPC took its moment
+# arms about the measured position, made it pitch 10 to 17 degrees RMS and fall in 14 of 18
+# runs at up to 1.5 m/s and +-0.25 rad/s (8 s, seeds 2 and 3); with the defaults, 0 of 18.
 # The pace steps under its ab/ad joints (footstep_lateral_offset_m 0): with the stance points
 # of the other gaits, 0.11 m to the side, each lateral pair stands too far off the centre
 # of mass and the pace fell within a second at every command of an 8 s sweep. The gallop
@@ -50,7 +52,6 @@ pronk:
   tuning:
     swing_feedforward: false
     swing_apex_m: 0.04
-    mpc_state_weights: [0.25, 0.25, 10, 5, 5, 200, 0.05, 0.05, 0.3, 0.5, 0.5, 0.1]
 gallop:
   period_s: 0.26
   offsets: [0.0, 0.2, 0.7, 0.9]

@@ -58,6 +58,17 @@ REALIZED_WINDOW_S = 1.0
 PHASE_CHOICES = ("best", "worst")
 
 
+def switch_tick(switch_time_s: float, config: ControllerConfig) -> int:
+    """The leg-control tick of the switch: the first MPC step at or after ``switch_time_s``."""
+    every = config.mpc_every_ticks
+    return math.ceil(round(switch_time_s / config.leg_dt_s, 6) / every) * every
+
+
+def min_duration_s(switch_time_s: float, config: ControllerConfig) -> float:
+    """The shortest run whose realized-cost window (the second after the switch) is complete, s."""
+    return switch_tick(switch_time_s, config) * config.leg_dt_s + REALIZED_WINDOW_S
+
+
 def parse_phase_choice(choice: str | int) -> str | int:
     """``"best"``, ``"worst"`` or a candidate index (int >= 0); anything else is a ConfigError."""
     if isinstance(choice, (int, np.integer)) and not isinstance(choice, bool):
@@ -250,7 +261,7 @@ def run_transition(
     evaluation_mpc(controller, horizon_steps(target, ccfg.mpc.dt_s, config.horizon))
     every = ccfg.mpc_every_ticks
     n_ticks = round(spec.duration_s / ccfg.leg_dt_s)
-    switch_tick = math.ceil(round(spec.switch_time_s / ccfg.leg_dt_s, 6) / every) * every
+    switch_at = switch_tick(spec.switch_time_s, ccfg)
     weights = np.asarray(ccfg.mpc.state_weights, dtype=float)
     alpha = ccfg.mpc.force_weight
     rows: dict[str, list[np.ndarray | float]] = {name: [] for name in RunLog.__dataclass_fields__}
@@ -273,7 +284,7 @@ def run_transition(
                 if reason is not None:
                     fall_time = robot.time
                     break
-            if tick == switch_tick:
+            if tick == switch_at:
                 controller.set_command(Command(vx=spec.speed_to, yaw_rate=spec.yaw_rate))
                 t0 = time.perf_counter()
                 results = evaluate_candidates(controller, target, candidate_phases(target, config), config)
@@ -316,7 +327,7 @@ def run_transition(
                 fall_time = robot.time
     wall_s = time.perf_counter() - start
     log = RunLog(**{name: np.array(values) for name, values in rows.items()})
-    switch_time_s = switch_tick * ccfg.leg_dt_s
+    switch_time_s = switch_at * ccfg.leg_dt_s
     cost_arr = np.array(costs)
     n = min(len(log.time_s), len(cost_arr))
     window = (log.time_s[:n] >= switch_time_s - 1e-9) & (

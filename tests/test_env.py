@@ -8,6 +8,7 @@ import pickle
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -287,3 +288,73 @@ def test_a_fall_costs_its_penalty_plus_the_profile_time_left():
     assert info["reward_fall"] == pytest.approx(expected, abs=cfg.fall_penalty_per_s * 0.2)
     assert reward == pytest.approx(info["reward_tracking"] + info["reward_force"] + info["reward_fall"])
     env.close()
+
+
+def test_a_fall_before_the_first_decision_pays_the_fall_penalty(monkeypatch):
+    """An episode that ends in a fall before any decision must not score 0 (better than running on)."""
+    import gait_env.envs.gait_transition as module
+
+    monkeypatch.setattr(module, "fall_reason", lambda robot: "tilt")
+    env = make_short()
+    _obs, info = env.reset(seed=0)
+    assert info["decision"] is False
+    _, reward, terminated, truncated, info = env.step(0)
+    cfg = env.config.reward
+    expected = -(cfg.fall_penalty + cfg.fall_penalty_per_s * SHORT.episode.duration_s)
+    assert terminated and not truncated and info["fell"] and info["fall_reason"] == "tilt"
+    assert reward == pytest.approx(expected) and info["reward_fall"] == pytest.approx(expected)
+    assert reward == pytest.approx(info["reward_tracking"] + info["reward_force"] + info["reward_fall"])
+    assert info["candidate_failures"] == 0
+
+
+def test_unsupported_reset_options_raise_and_name_the_keys():
+    env = make_short()
+    with pytest.raises(ValueError, match="'start_speed'"):
+        env.reset(seed=0, options={"start_speed": 1.0})
+    env.reset(seed=0, options={})  # nothing asked: fine (SB3's VecEnv passes {})
+    env.reset(seed=0, options=None)
+
+
+@pytest.mark.parametrize("grid_size", [2.7, 4.0, "6", True])
+def test_a_non_integer_grid_size_raises(grid_size):
+    with pytest.raises(ConfigError, match="grid_size"):
+        GaitTransitionEnv(SHORT, grid_size=grid_size)
+    assert GaitTransitionEnv(SHORT, grid_size=np.int64(4)).action_space.n == 4
+
+
+def test_candidate_failures_are_counted_in_info(monkeypatch):
+    import gait_env.mpc
+
+    env = make_short()
+    env.reset(seed=1)
+    _, _, _, _, info = env.step(0)
+    assert info["candidate_failures"] == 0
+    # The blind env evaluates the candidates on request: ask once every QP fails.
+    env = make_short_blind()
+    _obs, info = env.reset(seed=1)
+    assert info["decision"]
+    monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", lambda *a, **k: None)
+    assert np.isinf(env.candidate_costs()).all()
+    _, _, _, _, info = env.step(0)
+    assert info["candidate_failures"] == env.num_candidates
+
+
+def test_a_bug_in_candidate_evaluation_raises_from_the_env(monkeypatch):
+    from gait_env.transition import SharedCondensation
+
+    def bug(*args, **kwargs):
+        raise TypeError("a programming error")
+
+    monkeypatch.setattr(SharedCondensation, "condense", bug)
+    with pytest.raises(TypeError, match="programming error"):
+        make_short().reset(seed=0)
+
+
+def test_the_readme_states_the_fall_penalty_the_code_charges():
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    cfg = EnvConfig().reward
+    stated = (
+        f"on a fall, minus {cfg.fall_penalty:g} plus {cfg.fall_penalty_per_s:g} for every second "
+        "of the command profile left"
+    )
+    assert stated in readme

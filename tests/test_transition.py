@@ -414,6 +414,27 @@ def test_transition_command_rejects_bad_input(tmp_path, capsys, extra: list[str]
     assert not out.exists()
 
 
+def test_default_duration_covers_the_second_after_the_switch(tmp_path) -> None:
+    """--at 1 falls between MPC steps: the switch is at 1.014 s, so the run must reach 2.014 s."""
+    out = tmp_path / "t"
+    args = ["transition", "--from", "trot", "--to", "pace", "--speed-from", "0.5", "--speed-to", "0.5"]
+    assert main([*args, "--at", "1", "--no-plot", "--out", str(out)]) == 0
+    data = json.loads((out / "transition.json").read_text())
+    assert data["switch_time_s"] == pytest.approx(39 * DT)
+    assert data["duration_s"] == pytest.approx(39 * DT + 1.0)
+    assert data["fell"] is False and data["realized_cost"] is not None
+    assert data["realized_steps"] == math.ceil(1.0 / DT)
+
+
+def test_a_duration_short_of_the_switch_window_is_refused_up_front(tmp_path, capsys) -> None:
+    out = tmp_path / "t"
+    args = ["transition", "--from", "trot", "--to", "pace", "--speed-from", "0.5", "--speed-to", "0.5"]
+    assert main([*args, "--at", "1", "--duration", "2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "at least 2.014 s" in err[0], err
+    assert not out.exists()
+
+
 def test_transition_command_writes_json_and_plots(tmp_path) -> None:
     out = tmp_path / "t"
     args = ["transition", "--from", "trot", "--to", "pace", "--speed-from", "0.5", "--speed-to", "0.5"]

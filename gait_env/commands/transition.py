@@ -19,7 +19,13 @@ from gait_env.config import ConfigError, load
 from gait_env.controller import ControllerConfig
 from gait_env.io import write_json
 from gait_env.transition import CandidateMode, EvalHorizon, load_transition_settings
-from gait_env.transition_run import TransitionSpec, parse_phase_choice, run_transition
+from gait_env.transition_run import (
+    REALIZED_WINDOW_S,
+    TransitionSpec,
+    min_duration_s,
+    parse_phase_choice,
+    run_transition,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,19 +74,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plot", action="store_true", help="skip the PNGs")
 
 
-def build_spec(args: argparse.Namespace) -> TransitionSpec:
-    """The run from the arguments (a ConfigError for any bad value)."""
+def build_spec(args: argparse.Namespace, controller_config: ControllerConfig) -> TransitionSpec:
+    """The run from the arguments (a ConfigError for any bad value).
+
+    The switch happens at the first MPC step at or after ``--at``; the run must go on for
+    the whole second after it (the realized cost's window). The default duration, twice
+    ``--at``, is lengthened to that; a ``--duration`` that falls short is an error.
+    """
     if args.at < 0:
         raise ConfigError(f"--at {args.at:g}: the switch time must be >= 0 s")
-    duration = 2.0 * args.at if args.duration is None else args.duration
-    duration = max(duration, args.at + 1.0) if args.duration is None else duration
-    if duration <= 0:
-        raise ConfigError(f"--duration {duration:g}: must be positive")
-    if duration < args.at + 1.0:
-        raise ConfigError(
-            f"--duration {duration:g} s must reach at least 1 s past --at {args.at:g} s "
-            "(the realized cost covers the second after the switch)"
-        )
+    needed = min_duration_s(args.at, controller_config)
+    if args.duration is None:
+        duration = max(2.0 * args.at, needed)
+    else:
+        duration = args.duration
+        if duration <= 0:
+            raise ConfigError(f"--duration {duration:g}: must be positive")
+        if duration < needed - 1e-9:
+            raise ConfigError(
+                f"--duration {duration:g} s must reach at least {REALIZED_WINDOW_S:g} s past the switch, "
+                f"which falls on the MPC step at {needed - REALIZED_WINDOW_S:.3f} s for --at {args.at:g}: "
+                f"give at least {needed:.3f} s (the realized cost covers the second after the switch)"
+            )
     return TransitionSpec(
         from_gait=args.from_gait,
         to_gait=args.to_gait,
@@ -108,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     }
     config = dataclasses.replace(config, **changes)
     controller_config = load(ControllerConfig, args.config)
-    spec = build_spec(args)
+    spec = build_spec(args, controller_config)
     spec.check_index(config)
     result = run_transition(spec, config, controller_config)
     out: Path = args.out

@@ -167,7 +167,9 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     - *Truncation*: the command profile ends (``episode.duration_s`` of simulated time,
       12 s by default), or the `TimeLimit` of the registration (64 decisions).
     If no decision point comes before the episode ends (a fall in the first gait), `reset`
-    returns the final observation and the first `step` ends the episode with reward 0.
+    returns the final observation and the first `step` (any valid action) ends the episode:
+    with reward *reward_fall* after a fall (the same penalty, so an early fall never pays),
+    with reward 0 at the profile's end.
 
     ## Info
     From `step`: ``reward_tracking``, ``reward_force``, ``reward_fall`` (the reward's terms);
@@ -204,7 +206,9 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     at ``render.fps`` frames per simulated second (``gait-env video`` uses it).
 
     ## Version History
-    * v0: initial version.
+    * v0: initial version. Amended without a new id (the edge cases only; every published
+      number is unchanged): a fall before the first decision pays *reward_fall* (it paid 0),
+      ``reset`` options and a non-integer ``grid_size`` raise (they were ignored or truncated).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
@@ -322,7 +326,13 @@ class GaitTransitionEnv(gym.Env, EzPickle):
 
     # ---- the Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Draw a command profile, start the robot, and simulate up to the first decision."""
+        """Draw a command profile, start the robot, and simulate up to the first decision.
+
+        The env takes no reset ``options``; any key raises ``ValueError`` naming it.
+        """
+        if options:
+            keys = ", ".join(sorted(map(repr, options)))
+            raise ValueError(f"reset options {keys} are not supported: GaitTransitionEnv.reset takes none")
         super().reset(seed=seed)
         rng = self.np_random
         cfg = self.config
@@ -357,12 +367,14 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         decision = self._pending
         info: dict[str, Any] = {}
         if decision is None:
-            # The episode ended before any decision point (see the env card): nothing to choose.
+            # The episode ended before any decision point (see the env card): nothing to choose,
+            # but a fall still costs its penalty, so that an early fall never pays.
             ended = self._end_interval
             self._episode_over = True
-            empty = _Interval(fell=ended.fell, fall_reason=ended.fall_reason, profile_end=ended.profile_end)
-            info.update(self._reward(_Interval())[1])
-            info.update(self._interval_info(empty))
+            outcome = _Interval(fell=ended.fell, fall_reason=ended.fall_reason, profile_end=ended.profile_end)
+            reward, terms = self._reward(outcome)
+            info.update(terms)
+            info.update(self._interval_info(outcome))
             info.update(
                 chosen_action=index,
                 chosen_phase=0.0,
@@ -372,7 +384,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
                 candidate_failures=0,
             )
             info.update(self._decision_info())
-            return self._observation(), 0.0, ended.fell, not ended.fell, info
+            return self._observation(), reward, ended.fell, not ended.fell, info
         predicted = math.inf
         if decision.results is not None:
             cost = decision.results[index].total_cost
@@ -761,7 +773,8 @@ def _override(config: EnvConfig, **values: Any) -> EnvConfig:
             schedule = replace(schedule, gaits=gaits, upper_speeds_m_s=thresholds, hysteresis_m_s=hysteresis)
         transition = config.transition
         if values["grid_size"] is not None:
-            transition = replace(transition, grid_size=int(values["grid_size"]))
+            # Passed as given: TransitionConfig takes integers only (2.7 is an error, not 2).
+            transition = replace(transition, grid_size=values["grid_size"])
         if values["eval_horizon"] is not None:
             transition = replace(transition, horizon=EvalHorizon(values["eval_horizon"]))
         if values["eval_method"] is not None:
