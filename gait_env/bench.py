@@ -82,32 +82,27 @@ class Recording:
     problems: dict[int, list[RecordedProblem]] = field(default_factory=dict)
 
 
-def _make_controller(config=None):
+def _trot_loop():
     """A robot at home and a trot controller commanded to the bench speed (imports MuJoCo)."""
-    from gait_env.controller import LocomotionController
-    from gait_env.gaits import get_gait
+    from gait_env.closed_loop import ClosedLoop
     from gait_env.reference import Command
-    from gait_env.robot import MiniCheetah
 
-    robot = MiniCheetah()
-    robot.reset_home()
-    controller = LocomotionController(robot, get_gait(BENCH_GAIT), config)
-    controller.set_command(Command(vx=BENCH_SPEED_M_S))
-    return robot, controller
+    return ClosedLoop(BENCH_GAIT, command=Command(vx=BENCH_SPEED_M_S))
 
 
 def record_trot(duration_s: float, horizons: Sequence[int] = (10, LONG_HORIZON)) -> Recording:
     """Run the trot for ``duration_s`` and record every MPC step's problem at ``horizons``.
 
-    The controller's own horizon is recorded as it solves it; the others are planned at
-    the same instant with ``plan_horizon`` and ``reference.trajectory``.
+    The controller's own horizon is recorded as it is posed (the controller's
+    ``problem_hook``); the others are planned at the same instant with ``plan_horizon`` and
+    ``reference.trajectory``.
     """
-    _robot, controller = _make_controller()
+    loop = _trot_loop()
+    controller = loop.controller
     cfg = controller.config.mpc
     recording = Recording(controller.mass_kg, controller.inertia_body.copy(), cfg, {h: [] for h in horizons})
-    solve = controller.mpc.solve
 
-    def recording_solve(x0, x_ref, feet, plan, state_weights=None):
+    def record(x0, x_ref, feet, plan):
         for h in horizons:
             if h == cfg.horizon_steps:
                 problem = RecordedProblem(x0.copy(), np.array(x_ref), np.array(feet), np.array(plan))
@@ -117,11 +112,10 @@ def record_trot(duration_s: float, horizons: Sequence[int] = (10, LONG_HORIZON))
                     x0.copy(), controller.reference.trajectory(h, cfg.dt_s), feet_h, plan_h
                 )
             recording.problems[h].append(problem)
-        return solve(x0, x_ref, feet, plan, state_weights)
 
-    controller.mpc.solve = recording_solve
-    for _ in range(round(duration_s / controller.config.leg_dt_s)):
-        controller.tick()
+    controller.problem_hook = record
+    for _ in range(round(duration_s / loop.leg_dt_s)):
+        loop.tick()
     return recording
 
 
@@ -366,14 +360,15 @@ def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
     duration, runs = ctx.closed_loop_s, ctx.closed_loop_runs
     factors, failures, speeds, heights, mpc_ms = [], 0, [], [], []
     for _ in range(runs):
-        robot, controller = _make_controller()
-        ticks = round(duration / controller.config.leg_dt_s)
+        loop = _trot_loop()
+        robot, controller = loop.robot, loop.controller
+        ticks = round(duration / loop.leg_dt_s)
         start_x = robot.base_pos_world()[0]
         start = time.perf_counter()
         for _ in range(ticks):
-            controller.tick()
+            loop.tick()
         wall = time.perf_counter() - start
-        factors.append(ticks * controller.config.leg_dt_s / wall)
+        factors.append(ticks * loop.leg_dt_s / wall)
         failures += controller.stats.mpc_failures
         speeds.append((robot.base_pos_world()[0] - start_x) / duration)
         heights.append(float(robot.base_pos_world()[2]))

@@ -13,15 +13,13 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING, Any
 
-import mujoco
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from gait_env.controller import ControllerConfig, LocomotionController
+from gait_env.closed_loop import ClosedLoop
+from gait_env.controller import LocomotionController
 from gait_env.gaits import get_gait
 from gait_env.reference import Command
-from gait_env.robot import MiniCheetah
-from gait_env.simulation import fall_reason
 from gait_env.transition import EvalHorizon, TransitionConfig, candidate_phases, evaluate_candidates
 
 if TYPE_CHECKING:
@@ -36,18 +34,13 @@ REPEATS, REPEATS_QUICK = 100, 20
 def trot_controller(speed_m_s: float, settle_s: float = SETTLE_S) -> tuple[LocomotionController, bool]:
     """A controller trotting at ``speed_m_s`` for ``settle_s`` (ended on an MPC step boundary),
     and whether the robot is still up."""
-    config = ControllerConfig()
-    robot = MiniCheetah(config.sim_dt_s)
-    robot.reset_home()
-    controller = LocomotionController(robot, get_gait(FROM_GAIT), config)
-    controller.set_command(Command(vx=speed_m_s))
-    every = config.mpc_every_ticks
-    ticks = int(np.ceil(settle_s / config.leg_dt_s / every)) * every
+    loop = ClosedLoop(FROM_GAIT, command=Command(vx=speed_m_s))
+    every = loop.mpc_every_ticks
+    ticks = int(np.ceil(settle_s / loop.leg_dt_s / every)) * every
     with threadpool_limits(1):
         for _ in range(ticks):
-            controller.tick()
-    mujoco.mj_forward(robot.model, robot.data)
-    return controller, fall_reason(robot) is None
+            loop.tick()
+    return loop.controller, loop.fall_check() is None
 
 
 def measure(controller: LocomotionController, horizon: EvalHorizon, repeats: int) -> tuple[float, int]:

@@ -17,6 +17,7 @@ one, else the body weight shared among the stance feet.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -130,6 +131,9 @@ class LocomotionController:
         self._swing_kd = np.asarray(cfg.legs.swing_kd)
         self.command = Command()
         self._footstep_configs: dict[float | None, FootstepConfig] = {}
+        # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
+        # records the problems with it); None: nothing.
+        self.problem_hook: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None
         self.reset(gait)
 
     # --- lifecycle ---------------------------------------------------------------
@@ -257,6 +261,8 @@ class LocomotionController:
         x0 = self.measured_state()
         x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
         plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
+        if self.problem_hook is not None:
+            self.problem_hook(x0, x_ref, feet, plan)
         solution = self.mpc.solve(x0, x_ref, feet, plan, self.scheduler.gait.tuning.mpc_state_weights)
         self._record(solution)
         return solution

@@ -395,26 +395,19 @@ def _fig6(runs: _Runs, out: Path) -> dict[str, Any]:
 
 def _run_period(gait: Gait, speed: float, duration_s: float, config: ControllerConfig) -> dict[str, Any]:
     """A trot at another period: the position error over time."""
-    import mujoco
     from threadpoolctl import threadpool_limits
 
-    from gait_env.controller import LocomotionController
+    from gait_env.closed_loop import ClosedLoop
     from gait_env.reference import Command
-    from gait_env.robot import MiniCheetah
-    from gait_env.simulation import fall_reason
 
-    robot = MiniCheetah(config.sim_dt_s)
-    robot.reset_home()
-    controller = LocomotionController(robot, gait, config)
-    controller.set_command(Command(vx=speed))
-    every = config.mpc_every_ticks
+    loop = ClosedLoop(gait, config, command=Command(vx=speed))
+    robot, controller = loop.robot, loop.controller
     times, errors, reason = [], [], None
     with threadpool_limits(1):
-        for tick in range(round(duration_s / config.leg_dt_s)):
-            controller.tick()
-            if (tick + 1) % every == 0:
-                mujoco.mj_forward(robot.model, robot.data)
-                reason = fall_reason(robot)
+        for _ in range(round(duration_s / config.leg_dt_s)):
+            loop.tick()
+            if loop.at_mpc_step:
+                reason = loop.fall_check()
                 if reason is not None:
                     break
                 ref = controller.reference

@@ -159,6 +159,25 @@ def rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def stage_cost_terms(
+    state: np.ndarray,
+    reference: np.ndarray,
+    forces: np.ndarray,
+    state_weights: np.ndarray,
+    force_weight: float,
+) -> tuple[float, float]:
+    """The MPC's stage cost in its two terms: (||x - x_ref||_Q^2, alpha ||f||^2).
+
+    ``state`` and ``reference`` are (13,) states (or longer rows); the first
+    ``len(state_weights)`` entries of their difference are weighted by the diagonal Q =
+    ``state_weights``; ``forces`` (4, 3) N are the foot forces, alpha = ``force_weight``.
+    The project's one definition: the realized cost of a run, the env's reward and the
+    rollout score of a candidate all use it.
+    """
+    err = (state - reference)[: len(state_weights)]
+    return float(err @ (state_weights * err)), force_weight * float(np.sum(forces * forces))
+
+
 def step_matrices(
     yaw: float, moment_arms: np.ndarray, mass_kg: float, inertia_body: np.ndarray, dt_s: float
 ) -> tuple[np.ndarray, np.ndarray]:

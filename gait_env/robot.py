@@ -137,6 +137,20 @@ class MiniCheetah:
         mujoco.mj_step(self.model, self.data, nstep=n)
         mujoco.mj_forward(self.model, self.data)
 
+    def forward(self) -> None:
+        """Recompute the derived data (kinematics, contacts) of the current state (mj_forward)."""
+        mujoco.mj_forward(self.model, self.data)
+
+    def snapshot(self) -> mujoco.MjData:
+        """A copy of all of the simulation's data, for :meth:`restore` (bit for bit)."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_copyData(data, self.model, self.data)
+        return data
+
+    def restore(self, snapshot: mujoco.MjData) -> None:
+        """Put the simulation back at ``snapshot`` (which stays usable for further restores)."""
+        mujoco.mj_copyData(self.data, self.model, snapshot)
+
     def begin_step(self) -> None:
         """First half of a control tick (mj_step1): kinematics, contacts and bias forces of the
         current state, so that a controller can read them and then set ``ctrl``.
@@ -283,6 +297,10 @@ class MiniCheetah:
     def trunk_touches_ground(self) -> bool:
         """Whether any robot geom other than a foot touches the ground (a fall)."""
         return bool(np.any(self._geom_foot_index[self._ground_contacts()] < 0))
+
+    def positive_joint_power_w(self) -> float:
+        """Positive mechanical power of the joints now, sum_j max(tau_j qdot_j, 0), W."""
+        return float(np.maximum(self.data.actuator_force * self.data.qvel[6:], 0.0).sum())
 
     # ---- mass properties ----
     def total_mass(self) -> float:

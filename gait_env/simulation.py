@@ -12,8 +12,7 @@ Logged quantities (n rows; world frame unless named ``body``):
     from the scheduler, actual foot contacts (n, 4) from MuJoCo, and the stance forces
     the MPC commanded (n, 4, 3) N (the ground's force on each foot).
 
-A fall ends the run: the body's up axis tilts more than 60 deg from vertical, the trunk
-drops below :data:`FALL_HEIGHT_M`, or any robot geom other than a foot touches the ground.
+A fall ends the run (see :mod:`gait_env.closed_loop`).
 """
 
 from __future__ import annotations
@@ -23,29 +22,22 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-import mujoco
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from gait_env.closed_loop import ClosedLoop
 from gait_env.config import ConfigError, check_range
-from gait_env.controller import ControllerConfig, LocomotionController
+from gait_env.controller import ControllerConfig
 from gait_env.gaits import get_gait
 from gait_env.io import json_ready
 from gait_env.legs import NUM_LEGS
 from gait_env.mpc import GRAVITY_M_S2
 from gait_env.reference import Command
-from gait_env.robot import MiniCheetah
 
 MAX_DURATION_S = 3600.0
 MAX_SPEED_X_M_S = 4.0
 MAX_SPEED_Y_M_S = 2.0
 MAX_YAW_RATE_RAD_S = 4.0
-# Seeded start: uniform perturbations of the home pose of at most these.
-INIT_JOINT_NOISE_RAD = 0.02
-INIT_BASE_VEL_NOISE_M_S = 0.05
-# Fall detection.
-FALL_UP_Z = 0.5  # z component of the body's up axis below this (tilt > 60 deg)
-FALL_HEIGHT_M = 0.12
 # Tracking statistics leave out the start (the reference ramps up, the gait settles).
 SETTLE_S = 1.0
 # Below this mean forward speed the cost of transport is not reported.
@@ -116,7 +108,7 @@ class RunLog:
         return dict(vars(self))
 
 
-class _Recorder:
+class Recorder:
     """Lists of log rows, turned into a :class:`RunLog` at the end."""
 
     def __init__(self) -> None:
@@ -125,6 +117,34 @@ class _Recorder:
     def add(self, **values: np.ndarray | float) -> None:
         for name, value in values.items():
             self.rows[name].append(value)
+
+    def add_state(self, loop: ClosedLoop) -> None:
+        """The measured half of a row (call at an MPC-step boundary, after the fall check)."""
+        robot, controller = loop.robot, loop.controller
+        rpy = robot.base_rpy()
+        rpy[2] = controller.reference.unwrap_yaw(rpy[2])
+        self.add(
+            time_s=robot.time,
+            rpy=rpy,
+            pos=robot.base_pos_world(),
+            ang_vel_world=robot.base_ang_vel_world(),
+            lin_vel_world=robot.base_lin_vel_world(),
+            lin_vel_body=robot.base_lin_vel_body(),
+            contacts_planned=controller.scheduler.contacts().copy(),
+            contacts_actual=robot.feet_in_contact(),
+        )
+
+    def add_reference(self, loop: ClosedLoop) -> None:
+        """The reference half of a row: the reference and forces of the MPC step just taken."""
+        controller = loop.controller
+        ref = controller.reference
+        self.add(
+            rpy_ref=np.array([0.0, 0.0, ref.yaw]),
+            pos_ref=np.array([ref.pos_xy[0], ref.pos_xy[1], controller.nominal_height_m]),
+            ang_vel_ref=np.array([0.0, 0.0, ref.yaw_rate]),
+            lin_vel_ref=ref.vel_world(),
+            stance_forces=controller.stance_forces.copy(),
+        )
 
     def finish(self) -> RunLog:
         n = min(len(v) for v in self.rows.values())
@@ -240,28 +260,6 @@ def _percentile(values: np.ndarray, q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else math.nan
 
 
-def perturb_initial_state(robot: MiniCheetah, seed: int) -> None:
-    """Perturb the robot's (home) state with ``default_rng(seed)``; seed 0 leaves it exact."""
-    if seed == 0:
-        return
-    rng = np.random.default_rng(seed)
-    qpos, qvel = robot.get_state()
-    qpos[7:] += rng.uniform(-INIT_JOINT_NOISE_RAD, INIT_JOINT_NOISE_RAD, size=qpos.size - 7)
-    qvel[0:3] += rng.uniform(-INIT_BASE_VEL_NOISE_M_S, INIT_BASE_VEL_NOISE_M_S, size=3)
-    robot.set_state(qpos, qvel)
-
-
-def fall_reason(robot: MiniCheetah) -> str | None:
-    """Why the robot counts as fallen now, or None (needs fresh derived data)."""
-    if robot.base_rot_world()[2, 2] < FALL_UP_Z:
-        return "tilt"
-    if robot.base_pos_world()[2] < FALL_HEIGHT_M:
-        return "height"
-    if robot.trunk_touches_ground():
-        return "trunk contact"
-    return None
-
-
 def run_closed_loop(
     spec: RunSpec,
     config: ControllerConfig | None = None,
@@ -283,17 +281,12 @@ def run_closed_loop(
     log_every = config.mpc_every_ticks if log_every_ticks is None else int(log_every_ticks)
     if log_every < 1:
         raise ConfigError(f"log_every_ticks = {log_every_ticks!r} must be at least 1")
-    gait = get_gait(spec.gait)
-    robot = MiniCheetah(config.sim_dt_s)
-    robot.reset_home()
-    perturb_initial_state(robot, spec.seed)
-    controller = LocomotionController(robot, gait, config)
-    controller.set_command(spec.command)
+    loop = ClosedLoop(spec.gait, config, spec.seed, spec.command)
+    controller, robot = loop.controller, loop.robot
     n_ticks = round(spec.duration_s / config.leg_dt_s)
-    recorder = _Recorder()
+    recorder = Recorder()
     reason = None
     energy_j = 0.0
-    ticks_done = 0
     bar = None
     if progress and spec.duration_s > PROGRESS_MIN_DURATION_S:
         from tqdm import tqdm
@@ -303,53 +296,26 @@ def run_closed_loop(
             unit="sim s",
             bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
         )
-    model, data = robot.model, robot.data
-    nominal = controller.nominal_height_m
     start = time.perf_counter()
     with threadpool_limits(1):
         for tick in range(n_ticks):
             logging = tick % log_every == 0
             if logging:
-                # The controller's split steps leave kinematics and contacts one step behind
-                # qpos; refresh them so that the row and the fall check describe one instant.
-                mujoco.mj_forward(model, data)
-                reason = fall_reason(robot)
+                # The row and the fall check describe one instant.
+                reason = loop.fall_check()
                 if reason is not None:
                     break
-                ref = controller.reference
-                rpy = robot.base_rpy()
-                rpy[2] = ref.unwrap_yaw(rpy[2])
-                recorder.add(
-                    time_s=robot.time,
-                    rpy=rpy,
-                    pos=robot.base_pos_world(),
-                    ang_vel_world=robot.base_ang_vel_world(),
-                    lin_vel_world=robot.base_lin_vel_world(),
-                    lin_vel_body=robot.base_lin_vel_body(),
-                    contacts_planned=controller.scheduler.contacts().copy(),
-                    contacts_actual=robot.feet_in_contact(),
-                )
-            controller.tick()
-            ticks_done += 1
-            # Power of this tick: the torques applied times the joint velocities they produced.
-            energy_j += float(np.maximum(data.actuator_force * data.qvel[6:], 0.0).sum()) * config.leg_dt_s
+                recorder.add_state(loop)
+            energy_j += loop.tick()
             if logging:
                 # The reference and the forces of the MPC step taken in this tick (at the row's time).
-                ref = controller.reference
-                recorder.add(
-                    rpy_ref=np.array([0.0, 0.0, ref.yaw]),
-                    pos_ref=np.array([ref.pos_xy[0], ref.pos_xy[1], nominal]),
-                    ang_vel_ref=np.array([0.0, 0.0, ref.yaw_rate]),
-                    lin_vel_ref=ref.vel_world(),
-                    stance_forces=controller.stance_forces.copy(),
-                )
+                recorder.add_reference(loop)
                 if bar is not None:
                     bar.update(robot.time - bar.n)
         if reason is None:
-            mujoco.mj_forward(model, data)
-            reason = fall_reason(robot)
+            reason = loop.fall_check()
     wall_s = time.perf_counter() - start
-    sim_time_s = ticks_done * config.leg_dt_s
+    sim_time_s = loop.ticks * config.leg_dt_s
     if bar is not None:
         bar.update(sim_time_s - bar.n)
         bar.close()
@@ -363,7 +329,7 @@ def run_closed_loop(
         sim_time_s=sim_time_s,
         wall_time_s=wall_s,
         mass_kg=controller.mass_kg,
-        nominal_height_m=nominal,
+        nominal_height_m=controller.nominal_height_m,
         mean_positive_power_w=energy_j / sim_time_s if sim_time_s > 0 else math.nan,
         mpc_ms=np.asarray(stats.mpc_ms),
         mpc_build_ms=np.asarray(stats.mpc_build_ms),

@@ -26,22 +26,20 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
-import mujoco
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from gait_env.closed_loop import ClosedLoop
 from gait_env.config import ConfigError, check_range
-from gait_env.controller import ControllerConfig, LocomotionController
+from gait_env.controller import ControllerConfig
 from gait_env.gaits import get_gait
 from gait_env.reference import Command
-from gait_env.robot import MiniCheetah
 from gait_env.simulation import (
     MAX_DURATION_S,
     MAX_SPEED_X_M_S,
     MAX_YAW_RATE_RAD_S,
+    Recorder,
     RunLog,
-    fall_reason,
-    perturb_initial_state,
 )
 from gait_env.transition import (
     CandidateResult,
@@ -230,18 +228,6 @@ def choose(results: list[CandidateResult], choice: str | int) -> int:
     return int(choice)
 
 
-def stage_cost(
-    state: np.ndarray,
-    reference: np.ndarray,
-    forces: np.ndarray,
-    state_weights: np.ndarray,
-    force_weight: float,
-) -> float:
-    """||x - x_ref||_Q^2 + alpha ||f||^2 for a (13,) state, its reference and (4, 3) forces."""
-    err = (state - reference)[:12]
-    return float(err @ (state_weights * err) + force_weight * np.sum(forces * forces))
-
-
 def run_transition(
     spec: TransitionSpec,
     config: TransitionConfig | None = None,
@@ -252,35 +238,24 @@ def run_transition(
     spec.check_index(config)
     ccfg = controller_config or ControllerConfig()
     target = get_gait(spec.to_gait)
-    robot = MiniCheetah(ccfg.sim_dt_s)
-    robot.reset_home()
-    perturb_initial_state(robot, spec.seed)
-    controller = LocomotionController(robot, get_gait(spec.from_gait), ccfg)
-    controller.set_command(Command(vx=spec.speed_from, yaw_rate=spec.yaw_rate))
+    loop = ClosedLoop(spec.from_gait, ccfg, spec.seed, Command(vx=spec.speed_from, yaw_rate=spec.yaw_rate))
+    robot, controller = loop.robot, loop.controller
     # Allocate the evaluation MPC now, as a real-time system would, not in the switch step.
     evaluation_mpc(controller, horizon_steps(target, ccfg.mpc.dt_s, config.horizon))
-    every = ccfg.mpc_every_ticks
     n_ticks = round(spec.duration_s / ccfg.leg_dt_s)
     switch_at = switch_tick(spec.switch_time_s, ccfg)
-    weights = np.asarray(ccfg.mpc.state_weights, dtype=float)
-    alpha = ccfg.mpc.force_weight
-    rows: dict[str, list[np.ndarray | float]] = {name: [] for name in RunLog.__dataclass_fields__}
+    recorder = Recorder()
     step_ms: list[float] = []
     costs: list[float] = []
     results: list[CandidateResult] = []
     chosen, eval_ms, reason, fall_time = -1, math.nan, None, None
-    model, data = robot.model, robot.data
-    nominal = controller.nominal_height_m
     start = time.perf_counter()
-    ticks_done = 0
     with threadpool_limits(1):
         for tick in range(n_ticks):
-            mpc_tick = tick % every == 0
+            mpc_tick = loop.at_mpc_step
             extra_ms = 0.0
             if mpc_tick:
-                # The split steps leave kinematics one step behind qpos: refresh them first.
-                mujoco.mj_forward(model, data)
-                reason = fall_reason(robot)
+                reason = loop.fall_check()
                 if reason is not None:
                     fall_time = robot.time
                     break
@@ -292,41 +267,23 @@ def run_transition(
                 controller.switch_gait(target, results[chosen].phase)
                 eval_ms = extra_ms = 1e3 * (time.perf_counter() - t0)
             if mpc_tick:
-                rpy = robot.base_rpy()
-                rpy[2] = controller.reference.unwrap_yaw(rpy[2])
+                recorder.add_state(loop)
                 state = controller.measured_state()
-                rows["time_s"].append(robot.time)
-                rows["rpy"].append(rpy)
-                rows["pos"].append(robot.base_pos_world())
-                rows["ang_vel_world"].append(robot.base_ang_vel_world())
-                rows["lin_vel_world"].append(robot.base_lin_vel_world())
-                rows["lin_vel_body"].append(robot.base_lin_vel_body())
-                rows["contacts_planned"].append(controller.scheduler.contacts().copy())
-                rows["contacts_actual"].append(robot.feet_in_contact())
             n_solves = controller.stats.mpc_solves
-            controller.tick()
-            ticks_done += 1
+            loop.tick()
             if mpc_tick:
-                ref = controller.reference
-                ref_state = np.zeros(13)
-                ref_state[2], ref_state[3:5], ref_state[5] = ref.yaw, ref.pos_xy, nominal
-                ref_state[8], ref_state[9:12] = ref.yaw_rate, ref.vel_world()
-                forces = controller.stance_forces.copy()
-                rows["rpy_ref"].append(np.array([0.0, 0.0, ref.yaw]))
-                rows["pos_ref"].append(ref_state[3:6].copy())
-                rows["ang_vel_ref"].append(np.array([0.0, 0.0, ref.yaw_rate]))
-                rows["lin_vel_ref"].append(ref.vel_world())
-                rows["stance_forces"].append(forces)
+                recorder.add_reference(loop)
                 solved = controller.stats.mpc_solves > n_solves
                 step_ms.append((controller.stats.mpc_ms[-1] if solved else 0.0) + extra_ms)
-                costs.append(stage_cost(state, ref_state, forces, weights, alpha))
+                tracking, force = loop.stage_cost(state, loop.reference_now())
+                costs.append(tracking + force)
         if reason is None:
-            mujoco.mj_forward(model, data)
-            reason = fall_reason(robot)
+            reason = loop.fall_check()
             if reason is not None:
                 fall_time = robot.time
     wall_s = time.perf_counter() - start
-    log = RunLog(**{name: np.array(values) for name, values in rows.items()})
+    log = recorder.finish()
+    ticks_done = loop.ticks
     switch_time_s = switch_at * ccfg.leg_dt_s
     cost_arr = np.array(costs)
     n = min(len(log.time_s), len(cost_arr))

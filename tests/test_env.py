@@ -292,7 +292,7 @@ def test_a_fall_costs_its_penalty_plus_the_profile_time_left():
 
 def test_a_fall_before_the_first_decision_pays_the_fall_penalty(monkeypatch):
     """An episode that ends in a fall before any decision must not score 0 (better than running on)."""
-    import gait_env.envs.gait_transition as module
+    import gait_env.closed_loop as module
 
     monkeypatch.setattr(module, "fall_reason", lambda robot: "tilt")
     env = make_short()

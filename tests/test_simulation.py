@@ -7,13 +7,14 @@ import json
 import numpy as np
 import pytest
 
+from gait_env.closed_loop import fall_reason
 from gait_env.config import ConfigError
 from gait_env.legs import NUM_LEGS
 from gait_env.mpc import GRAVITY_M_S2
 from gait_env.plotting import plot_contacts, plot_tracking
 from gait_env.reference import Command
 from gait_env.robot import MiniCheetah
-from gait_env.simulation import RunSpec, fall_reason, run_closed_loop
+from gait_env.simulation import RunSpec, run_closed_loop
 
 SUMMARY_KEYS = {
     "gait", "speed_cmd", "lateral_cmd", "yaw_rate_cmd", "duration_s", "fell", "mean_speed_error",
@@ -141,14 +142,14 @@ def test_fall_detection() -> None:
 
 
 def test_a_fall_ends_the_run(monkeypatch, tmp_path) -> None:
-    import gait_env.simulation as simulation
+    import gait_env.closed_loop as closed_loop
 
     def start_on_the_side(robot: MiniCheetah, seed: int) -> None:
         qpos, qvel = robot.get_state()
         qpos[3:7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0]
         robot.set_state(qpos, qvel)
 
-    monkeypatch.setattr(simulation, "perturb_initial_state", start_on_the_side)
+    monkeypatch.setattr(closed_loop, "perturb_initial_state", start_on_the_side)
     result = run_closed_loop(RunSpec("trot", Command(0.5), 2.0))
     assert result.fell and result.fall_reason == "tilt"
     assert result.sim_time_s == 0.0 and len(result.log) == 0

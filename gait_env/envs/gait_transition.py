@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
+from gait_env.closed_loop import ClosedLoop, LoopSnapshot
 from gait_env.config import ConfigError
 from gait_env.controller import LocomotionController
 from gait_env.envs.config import EnvConfig, load_env_config
@@ -32,7 +33,6 @@ from gait_env.headless_gl import (
 )
 from gait_env.mpc import GRAVITY_M_S2
 from gait_env.robot import MiniCheetah
-from gait_env.simulation import fall_reason
 from gait_env.transition import (
     CandidateResult,
     EvalHorizon,
@@ -73,9 +73,7 @@ class _Interval:
 class _Snapshot:
     """Everything needed to put the env back where it was (see :meth:`GaitTransitionEnv.snapshot`)."""
 
-    data: mujoco.MjData
-    controller: LocomotionController
-    tick: int
+    loop: LoopSnapshot
     last_switch_s: float
     prev_pos_xy: np.ndarray
     pending: _Decision | None
@@ -286,13 +284,9 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._bands = speed_bands(
             config.schedule.upper_speeds_m_s, config.schedule.hysteresis_m_s, config.episode
         )
-        self.robot = MiniCheetah(ctrl_cfg.sim_dt_s)
-        self.robot.reset_home()
-        self.controller = LocomotionController(self.robot, self.gaits[0], ctrl_cfg)
+        self.loop = ClosedLoop(self.gaits[0], ctrl_cfg)
         self._mpc_every = ctrl_cfg.mpc_every_ticks
         self._leg_dt = ctrl_cfg.leg_dt_s
-        self._q_diag = np.asarray(ctrl_cfg.mpc.state_weights, dtype=float)
-        self._alpha = ctrl_cfg.mpc.force_weight
         self._mass_g = self.robot.total_mass() * GRAVITY_M_S2
 
         num_gaits = len(self.gaits)
@@ -312,7 +306,6 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self.profile: CommandProfile | None = None
         self._pending: _Decision | None = None
         self._episode_over = True
-        self._tick = 0
         self._last_switch_s = 0.0
         self._prev_pos_xy = np.zeros(2)
         self._frame_callback: Callable[[GaitTransitionEnv], None] | None = None
@@ -339,14 +332,10 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self.profile = generate_profile(
             rng, self._bands, cfg.episode, cfg.controller.reference.max_accel_m_s2
         )
+        # The start: the home pose with the legs perturbed (the base at rest), then a random phase.
+        self.loop.reset_home(rng, cfg.init_joint_noise_rad, base_vel_noise_m_s=0.0)
+        self.loop.restart(self.gaits[0], float(rng.uniform()))
         robot = self.robot
-        robot.reset_home()
-        qpos, qvel = robot.get_state()
-        qpos[7:] += rng.uniform(-cfg.init_joint_noise_rad, cfg.init_joint_noise_rad, size=qpos.size - 7)
-        robot.set_state(qpos, qvel)
-        start_phase = float(rng.uniform())
-        self.controller.reset(self.gaits[0], start_phase)
-        self._tick = 0
         self._last_switch_s = -math.inf
         self._prev_pos_xy = robot.base_pos_world()[:2]
         self._pending = None
@@ -429,6 +418,16 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             self._viewer.close()
             self._viewer = None
 
+    @property
+    def robot(self) -> MiniCheetah:
+        """The simulated robot (the closed loop's)."""
+        return self.loop.robot
+
+    @property
+    def controller(self) -> LocomotionController:
+        """The locomotion controller (the closed loop's)."""
+        return self.loop.controller
+
     # ---- the decision point, for selectors ---------------------------------------------------
     @property
     def pending_decision(self) -> _Decision | None:
@@ -466,13 +465,8 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         """A copy of the whole simulation state: MuJoCo data (all of it, so that a restored run
         continues bit for bit), the controller (scheduler, reference, MPC, stats) and the
         episode's counters."""
-        data = mujoco.MjData(self.robot.model)
-        mujoco.mj_copyData(data, self.robot.model, self.robot.data)
-        controller = copy.deepcopy(self.controller, memo={id(self.robot): self.robot})
         return _Snapshot(
-            data,
-            controller,
-            self._tick,
+            self.loop.snapshot(),
             self._last_switch_s,
             self._prev_pos_xy.copy(),
             copy.deepcopy(self._pending),
@@ -480,9 +474,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
 
     def restore(self, snap: _Snapshot) -> None:
         """Put the env back at ``snap`` (which stays usable for further restores)."""
-        mujoco.mj_copyData(self.robot.data, self.robot.model, snap.data)
-        self.controller = copy.deepcopy(snap.controller, memo={id(self.robot): self.robot})
-        self._tick = snap.tick
+        self.loop.restore(snap.loop)
         self._last_switch_s = snap.last_switch_s
         self._prev_pos_xy = snap.prev_pos_xy.copy()
         self._pending = copy.deepcopy(snap.pending)
@@ -546,22 +538,16 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     def _simulate(self, interval: _Interval, max_ticks: int | None = None) -> None:
         """Tick on, one MPC step at a time, until a stop (decision, fall, profile end) or
         ``max_ticks``; the interval's sums accumulate in ``interval``."""
-        controller, robot = self.controller, self.robot
-        data = robot.data
-        leg_dt = self._leg_dt
+        controller, loop = self.controller, self.loop
         frames = self._frame_callback is not None and not self._in_rollout
         human = self.render_mode == "human" and not self._in_rollout
         ticks = 0
         failures_before = controller.stats.mpc_failures
         while True:
             for _ in range(self._mpc_every):
-                controller.tick()
-                self._tick += 1
+                interval.energy_j += loop.tick()
                 ticks += 1
-                interval.energy_j += (
-                    float(np.maximum(data.actuator_force * data.qvel[6:], 0.0).sum()) * leg_dt
-                )
-                if (frames or human) and self._tick % self._frame_every_ticks == 0:
+                if (frames or human) and loop.ticks % self._frame_every_ticks == 0:
                     if frames:
                         self._frame_callback(self)
                     if human:
@@ -576,22 +562,18 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     def _boundary(self, interval: _Interval, first: bool = False) -> None:
         """At an MPC-step boundary: account the step just done, check for the end, update the
         command, and open a decision point if the schedule asks for a new gait."""
-        robot, controller = self.robot, self.controller
-        # The controller's split steps leave kinematics and contacts one step behind qpos.
-        mujoco.mj_forward(robot.model, robot.data)
+        robot, controller, loop = self.robot, self.controller, self.loop
+        reason = loop.fall_check()
         now = robot.time
         if not first:
-            x = controller.measured_state()
-            x_ref = controller.reference.trajectory(1, self.config.controller.mpc.dt_s)[0]
-            error = x[:12] - x_ref[:12]
-            interval.cost_tracking += float(error @ (self._q_diag * error))
-            forces = controller.stance_forces
-            interval.cost_force += self._alpha * float(np.sum(forces * forces))
+            # The state now against the reference for now of the MPC step just done.
+            tracking, force = loop.stage_cost(controller.measured_state(), loop.reference_next())
+            interval.cost_tracking += tracking
+            interval.cost_force += force
             interval.mpc_steps += 1
             pos_xy = robot.base_pos_world()[:2]
             interval.distance_m += float(np.hypot(*(pos_xy - self._prev_pos_xy)))
             self._prev_pos_xy = pos_xy
-        reason = fall_reason(robot)
         if reason is not None:
             interval.fell, interval.fall_reason = True, reason
             return
