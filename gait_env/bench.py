@@ -41,8 +41,8 @@ import qpsolvers
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from gait_env.config import ConfigError
+from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCConfig
 from gait_env.io import write_json
-from gait_env.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCConfig
 
 BENCH_GAIT = "trot"
 BENCH_SPEED_M_S = 1.0
@@ -85,7 +85,7 @@ class Recording:
 def _trot_loop():
     """A robot at home and a trot controller commanded to the bench speed (imports MuJoCo)."""
     from gait_env.closed_loop import ClosedLoop
-    from gait_env.reference import Command
+    from gait_env.core.reference import Command
 
     return ClosedLoop(BENCH_GAIT, command=Command(vx=BENCH_SPEED_M_S))
 

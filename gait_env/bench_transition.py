@@ -16,11 +16,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from gait_env.candidate_eval import evaluate_candidates
 from gait_env.closed_loop import ClosedLoop
 from gait_env.controller import LocomotionController
-from gait_env.gaits import get_gait
-from gait_env.reference import Command
-from gait_env.transition import EvalHorizon, TransitionConfig, candidate_phases, evaluate_candidates
+from gait_env.core.candidates import EvalHorizon, TransitionConfig, candidate_phases
+from gait_env.core.gaits import get_gait
+from gait_env.core.reference import Command
 
 if TYPE_CHECKING:
     from gait_env.bench import BenchContext

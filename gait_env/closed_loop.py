@@ -20,10 +20,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from gait_env.controller import ControllerConfig, LocomotionController
-from gait_env.gaits import Gait, get_gait
-from gait_env.mpc import STATE_DIM, stage_cost_terms
-from gait_env.reference import Command
+from gait_env.controller import LocomotionController
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.gaits import Gait, get_gait
+from gait_env.core.mpc import STATE_DIM, stage_cost_terms
+from gait_env.core.reference import Command
 from gait_env.robot import MiniCheetah
 
 # Seeded start: uniform perturbations of the home pose of at most these.
@@ -173,7 +174,7 @@ class ClosedLoop:
 
     def stage_cost(self, state: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
         """(||x - x_ref||_Q^2, alpha ||f||^2) of ``state`` against ``reference`` with the forces
-        the MPC commands now, Q and alpha the MPC's (:func:`gait_env.mpc.stage_cost_terms`)."""
+        the MPC commands now, Q and alpha the MPC's (:func:`gait_env.core.mpc.stage_cost_terms`)."""
         return stage_cost_terms(
             state,
             reference,

@@ -30,9 +30,9 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from gait_env.config import ConfigError, check_range, from_dict, packaged_config, read_yaml, to_dict
-from gait_env.gaits import get_gait
+from gait_env.core.gaits import get_gait
+from gait_env.core.reference import Command
 from gait_env.io import json_ready
-from gait_env.reference import Command
 from gait_env.simulation import (
     MAX_DURATION_S,
     MAX_SPEED_X_M_S,
@@ -350,7 +350,7 @@ def run_envelope(
         grid point (its command, ``aggregate`` and ``runs`` by seed). Nothing in it depends on
         ``workers`` (the caller may add timings).
     """
-    from gait_env.controller import ControllerConfig
+    from gait_env.core.controller_config import ControllerConfig
 
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers = {workers!r} must be a positive integer")

@@ -27,13 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from gait_env.controller import ControllerConfig
-from gait_env.gaits import Gait, get_gait
+from gait_env.core.candidates import EvalHorizon, TransitionConfig, candidate_phases
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.gaits import Gait, get_gait
+from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 from gait_env.io import write_json
-from gait_env.legs import LEG_NAMES, NUM_LEGS
 from gait_env.plotting import plot_contacts, save_figure
 from gait_env.simulation import RunResult, RunSpec, run_closed_loop
-from gait_env.transition import EvalHorizon, TransitionConfig, candidate_phases
 from gait_env.transition_run import TransitionRunResult, TransitionSpec, run_transition
 
 FIGURE_IDS: tuple[int, ...] = tuple(range(1, 12))
@@ -398,7 +398,7 @@ def _run_period(gait: Gait, speed: float, duration_s: float, config: ControllerC
     from threadpoolctl import threadpool_limits
 
     from gait_env.closed_loop import ClosedLoop
-    from gait_env.reference import Command
+    from gait_env.core.reference import Command
 
     loop = ClosedLoop(gait, config, command=Command(vx=speed))
     robot, controller = loop.robot, loop.controller

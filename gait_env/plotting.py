@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from gait_env.legs import LEG_NAMES
+from gait_env.core.legs import LEG_NAMES
 
 if TYPE_CHECKING:
     from gait_env.simulation import RunResult

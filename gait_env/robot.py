@@ -2,7 +2,7 @@
 
 Conventions: world frame z up; trunk (body) frame x forward, y left, z up. Every
 per-leg array has shape (4, ...) in the project leg order FR, FL, HR, HL
-(:mod:`gait_env.legs`), and per-joint arrays are (4, 3) = (leg, [abad, hip, knee]).
+(:mod:`gait_env.core.legs`), and per-joint arrays are (4, 3) = (leg, [abad, hip, knee]).
 Units are SI (m, rad, s, kg, N, N m).
 
 After :meth:`MiniCheetah.step`, :meth:`MiniCheetah.reset_home` and
@@ -18,7 +18,7 @@ import pathlib
 import mujoco
 import numpy as np
 
-from gait_env.legs import LEG_NAMES, NUM_LEGS
+from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 
 ASSET_DIR: pathlib.Path = pathlib.Path(__file__).resolve().parent / "assets"
 SCENE_XML: pathlib.Path = ASSET_DIR / "scene.xml"

@@ -27,12 +27,12 @@ from threadpoolctl import threadpool_limits
 
 from gait_env.closed_loop import ClosedLoop
 from gait_env.config import ConfigError, check_range
-from gait_env.controller import ControllerConfig
-from gait_env.gaits import get_gait
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.gaits import get_gait
+from gait_env.core.legs import NUM_LEGS
+from gait_env.core.mpc import GRAVITY_M_S2
+from gait_env.core.reference import Command
 from gait_env.io import json_ready
-from gait_env.legs import NUM_LEGS
-from gait_env.mpc import GRAVITY_M_S2
-from gait_env.reference import Command
 
 MAX_DURATION_S = 3600.0
 MAX_SPEED_X_M_S = 4.0

@@ -12,7 +12,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
-from gait_env.reference import Command
+from gait_env.core.reference import Command
 from gait_env.simulation import RunSpec, run_closed_loop
 from gait_env.transition_run import TransitionSpec, run_transition
 

@@ -31,15 +31,10 @@ from typing import Any
 import numpy as np
 
 from gait_env.config import PACKAGE_CONFIG_DIR, ConfigError, check_range, from_dict, read_yaml, to_dict
-from gait_env.controller import ControllerConfig
-from gait_env.gaits import get_gait
+from gait_env.core.candidates import SpeedGaitSchedule, TransitionConfig, argmin_candidate, candidate_phases
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.gaits import get_gait
 from gait_env.simulation import MAX_SPEED_X_M_S, MAX_YAW_RATE_RAD_S
-from gait_env.transition import (
-    SpeedGaitSchedule,
-    TransitionConfig,
-    argmin_candidate,
-    candidate_phases,
-)
 from gait_env.transition_run import REALIZED_WINDOW_S, TransitionSpec, run_transition
 
 SWITCHES_FILE = PACKAGE_CONFIG_DIR / "switches.yaml"

@@ -2,7 +2,7 @@
 
 :func:`run_transition` starts the robot at home in ``from_gait`` at ``speed_from``. At
 the first MPC step at or after ``switch_time_s`` it commands ``speed_to``, scores every
-candidate entry phase of ``to_gait`` (:func:`gait_env.transition.evaluate_candidates`),
+candidate entry phase of ``to_gait`` (:func:`gait_env.candidate_eval.evaluate_candidates`),
 switches at the chosen one (``best`` = the argmin of eq. 16, ``worst`` = the argmax, or
 a candidate index) and runs to ``duration_s`` or a fall.
 
@@ -29,27 +29,26 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from gait_env.candidate_eval import evaluate_candidates, evaluation_mpc
 from gait_env.closed_loop import ClosedLoop
 from gait_env.config import ConfigError, check_range
-from gait_env.controller import ControllerConfig
-from gait_env.gaits import get_gait
-from gait_env.reference import Command
+from gait_env.core.candidates import (
+    CandidateResult,
+    TransitionConfig,
+    argmax_candidate,
+    argmin_candidate,
+    candidate_phases,
+    horizon_steps,
+)
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.gaits import get_gait
+from gait_env.core.reference import Command
 from gait_env.simulation import (
     MAX_DURATION_S,
     MAX_SPEED_X_M_S,
     MAX_YAW_RATE_RAD_S,
     Recorder,
     RunLog,
-)
-from gait_env.transition import (
-    CandidateResult,
-    TransitionConfig,
-    argmax_candidate,
-    argmin_candidate,
-    candidate_phases,
-    evaluate_candidates,
-    evaluation_mpc,
-    horizon_steps,
 )
 
 REALIZED_WINDOW_S = 1.0

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from gait_env.gaits import default_library
-from gait_env.mpc import GRAVITY_M_S2, STATE_DIM
+from gait_env.core.gaits import default_library
+from gait_env.core.mpc import GRAVITY_M_S2, STATE_DIM
 
 # A Mini Cheetah-like lumped body (about the model's values), kg and kg m^2, body frame.
 MASS_KG = 8.912

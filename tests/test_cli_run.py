@@ -12,7 +12,7 @@ import yaml
 
 from gait_env.cli import main
 from gait_env.config import load, packaged_config
-from gait_env.controller import ControllerConfig
+from gait_env.core.controller_config import ControllerConfig
 
 EXAMPLE_CONFIG = packaged_config("controller.yaml")
 SUMMARY_KEYS = {

@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
 from gait_env.config import ConfigError, from_dict, load, to_dict, write_resolved
-from gait_env.mpc import MPCConfig
+from gait_env.core.mpc import MPCConfig
 
 
 def _write(tmp_path: Path, body: str) -> Path:
@@ -21,19 +19,9 @@ def _write(tmp_path: Path, body: str) -> Path:
 
 
 def _controller_config():
-    # controller.py imports the MuJoCo wrapper; only these tests pay for it.
-    from gait_env.controller import ControllerConfig
+    from gait_env.core.controller_config import ControllerConfig
 
     return ControllerConfig
-
-
-def test_pure_core_does_not_import_mujoco() -> None:
-    code = (
-        "import sys; import gait_env.config, gait_env.gaits, gait_env.scheduler, gait_env.footstep, "
-        "gait_env.mpc, gait_env.reference, gait_env.swing, gait_env.legs; "
-        "sys.exit('mujoco' in sys.modules)"
-    )
-    assert subprocess.run([sys.executable, "-c", code], check=False).returncode == 0
 
 
 def test_defaults_without_a_file() -> None:

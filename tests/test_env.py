@@ -16,12 +16,12 @@ import pytest
 from short_env import SHORT
 
 from gait_env.config import ConfigError
+from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.envs import ENV_IDS, register_envs
 from gait_env.envs.config import DEFAULT_ENV_CONFIG_FILE, EnvConfig, load_env_config
 from gait_env.envs.episodes import EpisodeConfig, generate_profile, speed_bands
 from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
 from gait_env.headless_gl import HEADLESS_BACKENDS, loadable_backends
-from gait_env.transition import CandidateMode, SpeedGaitSchedule, TransitionConfig
 
 TIMING_KEYS = ("mpc_ms_median", "step_wall_ms", "candidate_eval_ms")
 
@@ -323,7 +323,7 @@ def test_a_non_integer_grid_size_raises(grid_size):
 
 
 def test_candidate_failures_are_counted_in_info(monkeypatch):
-    import gait_env.mpc
+    import gait_env.core.mpc
 
     env = make_short()
     env.reset(seed=1)
@@ -333,14 +333,14 @@ def test_candidate_failures_are_counted_in_info(monkeypatch):
     env = make_short_blind()
     _obs, info = env.reset(seed=1)
     assert info["decision"]
-    monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", lambda *a, **k: None)
+    monkeypatch.setattr(gait_env.core.mpc.qpsolvers, "solve_qp", lambda *a, **k: None)
     assert np.isinf(env.candidate_costs()).all()
     _, _, _, _, info = env.step(0)
     assert info["candidate_failures"] == env.num_candidates
 
 
 def test_a_bug_in_candidate_evaluation_raises_from_the_env(monkeypatch):
-    from gait_env.transition import SharedCondensation
+    from gait_env.core.candidates import SharedCondensation
 
     def bug(*args, **kwargs):
         raise TypeError("a programming error")

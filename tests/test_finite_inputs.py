@@ -20,13 +20,13 @@ import yaml
 from baselines.train_ppo import PPOHyperparams
 from gait_env.cli import build_parser, finite_float, main
 from gait_env.config import ConfigError, check_range, load
-from gait_env.controller import ControllerConfig
+from gait_env.core.candidates import TransitionSettings
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.gaits import Gait, GaitTuning
+from gait_env.core.reference import Command
 from gait_env.envs.config import EnvConfig
 from gait_env.envs.gait_transition import GaitTransitionEnv
-from gait_env.gaits import Gait, GaitTuning
-from gait_env.reference import Command
 from gait_env.simulation import RunSpec
-from gait_env.transition import TransitionSettings
 from gait_env.transition_run import TransitionSpec
 
 NON_FINITE = ("nan", "inf", "-inf", "NaN", "1e999")  # 1e999 overflows to inf

@@ -9,7 +9,7 @@ import pytest
 from conftest import HIP_POS_BODY, rot_z
 
 from gait_env.config import ConfigError, from_dict
-from gait_env.footstep import FootstepConfig, plan_footholds
+from gait_env.core.footstep import FootstepConfig, plan_footholds
 
 GROUND_Z = 0.02
 STANCE_S = np.full(4, 0.13)

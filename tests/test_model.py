@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from gait_env.legs import LEG_FRONT_SIGN, LEG_NAMES, LEG_SIDE_SIGN, NUM_LEGS
+from gait_env.core.legs import LEG_FRONT_SIGN, LEG_NAMES, LEG_SIDE_SIGN, NUM_LEGS
 from gait_env.robot import FOOT_GEOM, MiniCheetah
 
 GRAVITY = 9.81

@@ -10,7 +10,7 @@ import qpsolvers
 from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, standing_state
 
 from gait_env.config import ConfigError, from_dict
-from gait_env.mpc import (
+from gait_env.core.mpc import (
     GRAVITY_M_S2,
     STATE_DIM,
     ConvexMPC,

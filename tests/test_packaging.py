@@ -20,10 +20,10 @@ import pytest
 
 from baselines.train_ppo import DEFAULT_HYPERPARAMS_FILE
 from gait_env.config import PACKAGE_CONFIG_DIR, packaged_config
+from gait_env.core.candidates import TRANSITIONS_FILE
+from gait_env.core.gaits import GAIT_LIBRARY_FILE
 from gait_env.envs.config import DEFAULT_ENV_CONFIG_FILE
-from gait_env.gaits import GAIT_LIBRARY_FILE
 from gait_env.robot import ASSET_DIR
-from gait_env.transition import TRANSITIONS_FILE
 
 REPO = Path(__file__).resolve().parent.parent
 IN_CHECKOUT = (REPO / "pyproject.toml").is_file() and (REPO / "configs").is_dir()

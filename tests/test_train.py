@@ -22,9 +22,9 @@ from baselines.train_ppo import (
 )
 from gait_env.cli import main
 from gait_env.config import ConfigError, to_dict
+from gait_env.core.candidates import TransitionConfig
 from gait_env.envs import ENV_IDS
 from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
-from gait_env.transition import TransitionConfig
 
 
 @pytest.fixture()

@@ -9,16 +9,13 @@ import numpy as np
 import pytest
 import qpsolvers
 
-import gait_env.mpc
-import gait_env.transition
+import gait_env.candidate_eval
+import gait_env.core.mpc
+from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
 from gait_env.cli import main
 from gait_env.config import ConfigError, from_dict, read_yaml
 from gait_env.controller import LocomotionController
-from gait_env.gaits import get_gait
-from gait_env.mpc import SolveStatus
-from gait_env.reference import Command
-from gait_env.robot import MiniCheetah
-from gait_env.transition import (
+from gait_env.core.candidates import (
     TRANSITIONS_FILE,
     CandidateMode,
     CandidateResult,
@@ -31,13 +28,13 @@ from gait_env.transition import (
     argmax_candidate,
     argmin_candidate,
     candidate_phases,
-    coming_reference,
     count_failures,
-    evaluate_candidates,
-    evaluation_mpc,
     horizon_steps,
-    plan_candidates,
 )
+from gait_env.core.gaits import get_gait
+from gait_env.core.mpc import SolveStatus
+from gait_env.core.reference import Command
+from gait_env.robot import MiniCheetah
 
 DT = 0.026
 
@@ -102,7 +99,7 @@ def test_transitions_yaml_holds_the_defaults() -> None:
 def test_transitions_yaml_unknown_key_names_it(tmp_path) -> None:
     path = tmp_path / "t.yaml"
     path.write_text("transition:\n  grid: 4\n")
-    from gait_env.transition import load_transition_settings
+    from gait_env.core.candidates import load_transition_settings
 
     with pytest.raises(ConfigError, match="grid"):
         load_transition_settings(path)
@@ -255,7 +252,7 @@ def test_a_solver_failure_is_a_counted_failed_candidate(
             raise qpsolvers.SolverError("the solver gave up")
         return None  # qpsolvers' "no solution"
 
-    monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", every_other_fails)
+    monkeypatch.setattr(gait_env.core.mpc.qpsolvers, "solve_qp", every_other_fails)
     config = TransitionConfig(method=method, candidates=CandidateMode.OFFSETS)
     target = get_gait("gallop")
     results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
@@ -289,9 +286,9 @@ def test_a_programming_error_in_candidate_evaluation_raises(
     if where == "condense":
         monkeypatch.setattr(SharedCondensation, "condense", _raise_bug)
     elif where == "solve_qp":
-        monkeypatch.setattr(gait_env.mpc.qpsolvers, "solve_qp", _raise_bug)
+        monkeypatch.setattr(gait_env.core.mpc.qpsolvers, "solve_qp", _raise_bug)
     else:
-        monkeypatch.setattr(gait_env.transition, where, _raise_bug)
+        monkeypatch.setattr(gait_env.candidate_eval, where, _raise_bug)
     config = TransitionConfig(method=method)
     target = get_gait("gallop")
     with pytest.raises(_Bug):

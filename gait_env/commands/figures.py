@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from gait_env.config import load
-from gait_env.controller import ControllerConfig
+from gait_env.core.controller_config import ControllerConfig
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

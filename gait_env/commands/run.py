@@ -14,9 +14,9 @@ from typing import Any
 
 from gait_env.cli import finite_float
 from gait_env.config import ConfigError, load, write_resolved
-from gait_env.controller import ControllerConfig
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.reference import Command
 from gait_env.io import write_json
-from gait_env.reference import Command
 from gait_env.simulation import RunSpec, run_closed_loop
 
 

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gait_env.config import ConfigError, check_range, load, packaged_config
-from gait_env.controller import ControllerConfig
+from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
+from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.gaits import get_gait
 from gait_env.envs.episodes import EpisodeConfig, min_duration_s, speed_bands
-from gait_env.gaits import get_gait
-from gait_env.transition import CandidateMode, SpeedGaitSchedule, TransitionConfig
 
 DEFAULT_ENV_CONFIG_FILE = packaged_config("env.yaml")
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gait_env.config import ConfigError, check_range
-from gait_env.reference import Command
+from gait_env.core.reference import Command
 
 
 @dataclass(frozen=True)

@@ -19,28 +19,28 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
+from gait_env.candidate_eval import evaluate_candidates
 from gait_env.closed_loop import ClosedLoop, LoopSnapshot
 from gait_env.config import ConfigError
 from gait_env.controller import LocomotionController
+from gait_env.core.candidates import (
+    CandidateResult,
+    EvalHorizon,
+    EvalMethod,
+    candidate_phases,
+    count_failures,
+)
+from gait_env.core.gaits import Gait, get_gait
+from gait_env.core.mpc import GRAVITY_M_S2
 from gait_env.envs.config import EnvConfig, load_env_config
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
-from gait_env.gaits import Gait, get_gait
 from gait_env.headless_gl import (
     RenderingUnavailable,
     active_backend,
     require_offscreen_rendering,
     unavailable_message,
 )
-from gait_env.mpc import GRAVITY_M_S2
 from gait_env.robot import MiniCheetah
-from gait_env.transition import (
-    CandidateResult,
-    EvalHorizon,
-    EvalMethod,
-    candidate_phases,
-    count_failures,
-    evaluate_candidates,
-)
 
 # Below this travelled distance an interval's cost of transport is computed over this, m.
 MIN_COT_DISTANCE_M = 1e-3
@@ -134,7 +134,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     | 18+2G .. 17+2G+K | the K candidates' predicted costs, normalized            |            | [0, 1]    |
 
     The predicted cost of candidate k is the optimal value of the MPC's QP (eq. 14) over the
-    evaluation horizon with that candidate's contact plan (:func:`gait_env.transition.
+    evaluation horizon with that candidate's contact plan (:func:`gait_env.candidate_eval.
     evaluate_candidates`); normalized as (c_k - min c) / (max c - min c + 1e-9), so that 0 marks
     the argmin choice and 1 the worst; a failed evaluation counts as 1. At the end of an
     episode (no decision pending) the costs are 0.

@@ -44,7 +44,7 @@ import numpy as np
 import qpsolvers
 
 from gait_env.config import ConfigError, check_range
-from gait_env.legs import NUM_LEGS
+from gait_env.core.legs import NUM_LEGS
 
 STATE_DIM = 13
 GRAVITY_M_S2 = 9.81

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from gait_env.config import ConfigError, check_range, from_dict, packaged_config, read_yaml
-from gait_env.legs import LEG_NAMES, NUM_LEGS
+from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 
 GAIT_LIBRARY_FILE = packaged_config("gaits.yaml")
 
@@ -33,7 +33,7 @@ class GaitTuning:
         swing_feedforward: the swing legs' inverse-dynamics feed-forward on or off.
         swing_apex_m: swing-foot rise, m.
         footstep_lateral_offset_m: the footstep planner's stance points this far outward of
-            the ab/ad joints, m (see :class:`gait_env.footstep.FootstepConfig`).
+            the ab/ad joints, m (see :class:`gait_env.core.footstep.FootstepConfig`).
     """
 
     mpc_state_weights: tuple[float, ...] | None = None

@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gait_env.gaits import Gait
-from gait_env.legs import NUM_LEGS
+from gait_env.core.gaits import Gait
+from gait_env.core.legs import NUM_LEGS
 
 _NEVER = -np.inf
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gait_env.config import check_range
-from gait_env.mpc import GRAVITY_M_S2, STATE_DIM
+from gait_env.core.mpc import GRAVITY_M_S2, STATE_DIM
 
 
 @dataclass(frozen=True)

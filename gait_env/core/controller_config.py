@@ -1,0 +1,82 @@
+"""Settings of the locomotion controller: the whole stack's and the leg controllers'.
+
+Pure data (frozen, range-checked dataclasses): importing them loads no MuJoCo, so that an
+env config, a CLI option or a test can hold them without the simulator.
+``configs/controller.yaml`` overrides fields.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from gait_env.config import ConfigError, check_range
+from gait_env.core.footstep import FootstepConfig
+from gait_env.core.mpc import MPCConfig
+from gait_env.core.reference import ReferenceConfig
+
+
+@dataclass(frozen=True)
+class LegControlConfig:
+    """Gains of the leg controllers (Cheetah-Software's values by default).
+
+    Attributes:
+        swing_apex_m: swing-foot rise at mid-swing, m.
+        swing_kp: (3,) Cartesian stiffness in the body frame (x, y, z), N/m.
+        swing_kd: (3,) Cartesian damping in the body frame, N s/m.
+        swing_feedforward: add the inverse-dynamics torques of the swing trajectory's acceleration.
+    """
+
+    swing_apex_m: float = 0.06
+    swing_kp: tuple[float, float, float] = (700.0, 700.0, 400.0)
+    swing_kd: tuple[float, float, float] = (7.0, 7.0, 10.0)
+    swing_feedforward: bool = True
+
+    def __post_init__(self) -> None:
+        check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
+        for name in ("swing_kp", "swing_kd"):
+            for i, gain in enumerate(getattr(self, name)):
+                check_range(f"{name}[{i}]", gain, 0.0, 1e4)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Settings of the whole locomotion stack (``configs/controller.yaml`` overrides fields).
+
+    Attributes:
+        sim_dt_s: MuJoCo timestep, s.
+        leg_dt_s: leg-control period, s (a whole multiple of ``sim_dt_s``).
+        mpc: the MPC; ``mpc.dt_s`` must be a whole multiple of ``leg_dt_s``.
+        footstep: the footstep planner.
+        legs: the leg controllers.
+        reference: the body reference.
+        min_swing_fraction: at a gait switch, swings shorter than this fraction are skipped.
+    """
+
+    sim_dt_s: float = 0.002
+    leg_dt_s: float = 0.002
+    mpc: MPCConfig = field(default_factory=MPCConfig)
+    footstep: FootstepConfig = field(default_factory=FootstepConfig)
+    legs: LegControlConfig = field(default_factory=LegControlConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)
+    min_swing_fraction: float = 0.5
+
+    def __post_init__(self) -> None:
+        check_range("sim_dt_s", self.sim_dt_s, 1e-4, 0.01)
+        check_range("leg_dt_s", self.leg_dt_s, 1e-4, 0.01)
+        check_range("min_swing_fraction", self.min_swing_fraction, 0.0, 1.0)
+        for name, ratio in (
+            ("leg_dt_s / sim_dt_s", self.leg_dt_s / self.sim_dt_s),
+            ("mpc.dt_s / leg_dt_s", self.mpc.dt_s / self.leg_dt_s),
+        ):
+            if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+                raise ConfigError(f"{name} = {ratio:g} must be a whole number")
+
+    @property
+    def sim_substeps(self) -> int:
+        """MuJoCo steps per leg-control tick."""
+        return round(self.leg_dt_s / self.sim_dt_s)
+
+    @property
+    def mpc_every_ticks(self) -> int:
+        """Leg-control ticks per MPC step."""
+        return round(self.mpc.dt_s / self.leg_dt_s)
