@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 
 from baselines.selectors import Selector, SelectorName, selector
-from gait_env.cli import UsageError
 from gait_env.config import to_dict
+from gait_env.errors import UsageError
 from gait_env.io import json_ready
 
 METRICS: tuple[str, ...] = ("return", "tracking_cost", "falls", "cost_of_transport", "wall_ms_per_decision")
@@ -299,23 +299,6 @@ def evaluate(
             "env_config": to_dict(env.unwrapped.config),
         }
     )
-
-
-def format_table(evaluation: dict[str, Any]) -> str:
-    """A text table: one row per policy, mean +- std of each metric."""
-    header = ["policy", *METRICS]
-    rows = [header]
-    for label, result in evaluation["policies"].items():
-        row = [label]
-        for metric in METRICS:
-            cell = result["summary"][metric]
-            mean, std = cell["mean"], cell["std"]
-            row.append("n/a" if mean is None else f"{mean:.4g} ± {std:.2g}")
-        rows.append(row)
-    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
 
 
 def write_outputs(evaluation: dict[str, Any], out_dir: Path) -> tuple[Path, Path]:

@@ -3,7 +3,7 @@
 ::
 
     gait-env train --algo ppo --env GaitTransition-v0 --timesteps 8192 --seed 0 --out runs/ppo_v0
-    python -m baselines.train_ppo --env GaitTransitionBlind-v0 --out runs/ppo_blind
+    gait-env train --algo ppo --env GaitTransitionBlind-v0 --out runs/ppo_blind
 
 One env step is one gait-transition decision, so ``timesteps`` counts decisions. The steps:
 
@@ -34,7 +34,6 @@ One env step is one gait-transition decision, so ``timesteps`` counts decisions.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import enum
 import functools
@@ -52,15 +51,8 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback,
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 from threadpoolctl import threadpool_limits
 
-from gait_env.config import (
-    ConfigError,
-    check_range,
-    from_dict,
-    packaged_config,
-    read_yaml,
-    to_dict,
-    write_resolved,
-)
+from gait_env.config import check_range, from_dict, packaged_config, read_yaml, to_dict, write_resolved
+from gait_env.errors import ConfigError
 
 DEFAULT_HYPERPARAMS_FILE = packaged_config("ppo.yaml")
 MODEL_FILE = "model.zip"  # baselines.evaluate.PPO_MODEL_FILES
@@ -448,18 +440,3 @@ class SaveVecNormalize(BaseCallback):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         atomic_save(self.model.get_vec_normalize_env().save, self.path)
         return True
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m baselines.train_ppo``: the same arguments as ``gait-env train``."""
-    from gait_env.commands import train as command
-
-    parser = argparse.ArgumentParser(
-        prog="python -m baselines.train_ppo", description=__doc__.splitlines()[0]
-    )
-    command.add_arguments(parser)
-    return command.run(parser.parse_args(argv))
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

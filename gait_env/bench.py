@@ -40,8 +40,8 @@ import numpy as np
 import qpsolvers
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from gait_env.config import ConfigError
 from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCConfig
+from gait_env.errors import ConfigError
 from gait_env.io import write_json
 
 BENCH_GAIT = "trot"
@@ -461,68 +461,6 @@ def merge_results(existing: dict[str, Any], new: dict[str, Any]) -> dict[str, An
     return merged
 
 
-def _fmt(value: Any) -> str:
-    if isinstance(value, bool) or value is None:
-        return str(value)
-    if isinstance(value, float):
-        return f"{value:.3g}" if abs(value) < 1e-2 or abs(value) >= 1e4 else f"{value:.3f}"
-    return str(value)
-
-
-def _row_cells(row: dict[str, Any]) -> dict[str, Any]:
-    """One table row: scalars as they are, timing dicts as their median and p95."""
-    flat = {}
-    for name, cell in row.items():
-        if isinstance(cell, dict) and {"median", "p95"} <= set(cell):
-            flat[f"{name}.med"] = cell["median"]
-            flat[f"{name}.p95"] = cell["p95"]
-        elif isinstance(cell, (int, float, str, bool)):
-            flat[name] = cell
-    return flat
-
-
-def _matrix(title: str, rows: dict[str, dict[str, Any]]) -> list[str]:
-    columns = list(dict.fromkeys(c for row in rows.values() for c in row))
-    name_w = max(len(title), *(len(n) for n in rows))
-    cells = {n: [_fmt(r.get(c, "-")) for c in columns] for n, r in rows.items()}
-    widths = [max(len(c), *(len(cells[n][i]) for n in cells)) for i, c in enumerate(columns)]
-
-    def line(first: str, values: list[str]) -> str:
-        return f"{first:<{name_w}}  " + "  ".join(f"{v:>{w}}" for v, w in zip(values, widths, strict=True))
-
-    return [line(title, columns)] + [line(n, cells[n]) for n in rows]
-
-
-def format_table(results: dict[str, Any]) -> str:
-    """Plain aligned text: the scalar figures, then each section's details (rows of dicts as tables)."""
-    scalars = [(k, v) for k, v in results.items() if isinstance(v, (int, float)) and not isinstance(v, bool)]
-    lines = []
-    if scalars:
-        width = max(len(k) for k, _ in scalars)
-        lines += [f"{k:<{width}}  {_fmt(v):>10}" for k, v in scalars]
-    for key, value in results.items():
-        if not isinstance(value, dict) or key in ("threads", "sections"):
-            continue
-        rows = {
-            n: _row_cells(r)
-            for n, r in value.items()
-            if isinstance(r, dict) and not {"median", "p95"} <= set(r)
-        }
-        rows = {n: r for n, r in rows.items() if r}
-        plain = _row_cells(value)
-        lists = {n: v for n, v in value.items() if isinstance(v, list) and len(v) <= 10}
-        lines.append("")
-        if plain or lists:
-            lines.append(
-                f"{key}: "
-                + ", ".join(f"{n}={_fmt(v)}" for n, v in plain.items())
-                + "".join(f", {n}=[{', '.join(_fmt(x) for x in v)}]" for n, v in lists.items())
-            )
-        if rows:
-            lines += _matrix(key, rows)
-    return "\n".join(lines)
-
-
 def check_sections(names: Sequence[str] | None) -> list[str]:
     """The section names to run (all when None); an unknown one is a ConfigError."""
     if names is None:
@@ -538,9 +476,8 @@ def run_benchmark(
     quick: bool = False,
     sections: Sequence[str] | None = None,
     context: BenchContext | None = None,
-    echo: Callable[[str], None] | None = print,
 ) -> dict[str, Any]:
-    """Run the chosen sections on one BLAS thread, print the table, merge into the JSON file.
+    """Run the chosen sections on one BLAS thread and merge their figures into the JSON file.
 
     Returns the figures of this run (the file may hold more keys from earlier runs).
     """
@@ -570,7 +507,4 @@ def run_benchmark(
     results["sections"] = record
     out_path.parent.mkdir(parents=True, exist_ok=True)
     write_json(merge_results(existing, results), out_path)
-    if echo is not None:
-        echo(format_table(results))
-        echo(f"\nwrote {out_path}")
     return results

@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import math
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from gait_env.config import ConfigError
+from gait_env.errors import ConfigError, UsageError
 
 COMMANDS: dict[str, str] = {
     "run": "Run one gait at a commanded velocity in MuJoCo; write summary.json and tracking.png.",
@@ -32,21 +31,6 @@ COMMANDS: dict[str, str] = {
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
     "video": "Record a video of one episode under a policy.",
 }
-
-
-class UsageError(ValueError):
-    """Bad command-line input that argparse itself cannot catch."""
-
-
-def finite_float(text: str) -> float:
-    """The argparse ``type`` of every float option: a finite number (NaN and infinities are refused)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
 
 
 class _Parser(argparse.ArgumentParser):

@@ -23,6 +23,7 @@ from typing import Any, TypeVar
 
 import yaml
 
+from gait_env.errors import ConfigError
 from gait_env.io import write_text_atomic
 
 T = TypeVar("T")
@@ -38,10 +39,6 @@ def packaged_config(name: str) -> Path:
     module, in a wheel as in a checkout, whatever the working directory.
     """
     return PACKAGE_CONFIG_DIR / name
-
-
-class ConfigError(ValueError):
-    """A configuration value is unknown, of the wrong type or out of range."""
 
 
 def check_range(name: str, value: float, low: float | None = None, high: float | None = None) -> None:

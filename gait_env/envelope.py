@@ -29,9 +29,10 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from gait_env.config import ConfigError, check_range, from_dict, packaged_config, read_yaml, to_dict
+from gait_env.config import check_range, from_dict, packaged_config, read_yaml, to_dict
 from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
+from gait_env.errors import ConfigError
 from gait_env.io import json_ready
 from gait_env.simulation import (
     MAX_DURATION_S,

@@ -26,12 +26,13 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from gait_env.closed_loop import ClosedLoop
-from gait_env.config import ConfigError, check_range
+from gait_env.config import check_range
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import GRAVITY_M_S2
 from gait_env.core.reference import Command
+from gait_env.errors import ConfigError
 from gait_env.io import json_ready
 
 MAX_DURATION_S = 3600.0

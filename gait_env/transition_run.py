@@ -31,7 +31,7 @@ from threadpoolctl import threadpool_limits
 
 from gait_env.candidate_eval import evaluate_candidates, evaluation_mpc
 from gait_env.closed_loop import ClosedLoop
-from gait_env.config import ConfigError, check_range
+from gait_env.config import check_range
 from gait_env.core.candidates import (
     CandidateResult,
     TransitionConfig,
@@ -43,6 +43,7 @@ from gait_env.core.candidates import (
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
+from gait_env.errors import ConfigError
 from gait_env.simulation import (
     MAX_DURATION_S,
     MAX_SPEED_X_M_S,

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 from test_env import SHORT, make_short, make_short_blind
 
-from baselines.evaluate import evaluate, format_table, parse_policies, write_outputs
+from baselines.evaluate import evaluate, parse_policies, write_outputs
 from baselines.selectors import SelectorName, selector
-from gait_env.cli import UsageError, main
+from gait_env.cli import main
+from gait_env.commands.evaluate import format_table
+from gait_env.errors import UsageError
 
 
 @pytest.mark.parametrize("name", [s.value for s in SelectorName])

@@ -10,6 +10,7 @@ import pytest
 
 from gait_env import bench
 from gait_env.cli import main
+from gait_env.commands.bench import format_table
 
 REQUIRED_KEYS = (
     "mpc_h10_ms",
@@ -33,7 +34,7 @@ def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     path.write_text(json.dumps({"transition_full_ms": 12.5, "sections": {"transition": {"quick": True}}}))
     ctx = bench.BenchContext(quick=True, record_s=0.3, repeats=1, closed_loop_s=0.3, closed_loop_runs=1)
     # The locomotion sections only: the file already holds a transition figure that must survive.
-    results = bench.run_benchmark(path, context=ctx, sections=["mpc", "solvers", "closed_loop"], echo=None)
+    results = bench.run_benchmark(path, context=ctx, sections=["mpc", "solvers", "closed_loop"])
     return path, results
 
 
@@ -101,7 +102,7 @@ def test_unknown_section_and_broken_file_are_errors(tmp_path: Path, capsys: pyte
 
 
 def test_format_table_is_aligned() -> None:
-    table = bench.format_table(
+    table = format_table(
         {
             "mpc_h10_ms": 0.5,
             "solvers": {

@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from short_env import SHORT
 
-from gait_env.config import ConfigError
 from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.envs import ENV_IDS, register_envs
 from gait_env.envs.config import DEFAULT_ENV_CONFIG_FILE, EnvConfig, load_env_config
 from gait_env.envs.episodes import EpisodeConfig, generate_profile, speed_bands
 from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
+from gait_env.errors import ConfigError
 from gait_env.headless_gl import HEADLESS_BACKENDS, loadable_backends
 
 TIMING_KEYS = ("mpc_ms_median", "step_wall_ms", "candidate_eval_ms")

@@ -18,21 +18,23 @@ import pytest
 import yaml
 
 from baselines.train_ppo import PPOHyperparams
-from gait_env.cli import build_parser, finite_float, main
-from gait_env.config import ConfigError, check_range, load
+from gait_env.cli import build_parser, main
+from gait_env.commands.options import finite_float
+from gait_env.config import check_range, load
 from gait_env.core.candidates import TransitionSettings
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import Gait, GaitTuning
 from gait_env.core.reference import Command
 from gait_env.envs.config import EnvConfig
 from gait_env.envs.gait_transition import GaitTransitionEnv
+from gait_env.errors import ConfigError
 from gait_env.simulation import RunSpec
 from gait_env.transition_run import TransitionSpec
 
 NON_FINITE = ("nan", "inf", "-inf", "NaN", "1e999")  # 1e999 overflows to inf
 
 # Every float option of every command, with the smallest valid command line it belongs to.
-# A new float option must use gait_env.cli.finite_float and get a row here.
+# A new float option must use gait_env.commands.options.finite_float and get a row here.
 VALID_ARGV: dict[str, list[str]] = {
     "run": ["run", "--gait", "trot", "--speed", "1.0"],
     "envelope": ["envelope", "--quick"],
@@ -62,8 +64,8 @@ def cli_float_options() -> list[tuple[str, str]]:
     for name, command_parser in commands.choices.items():
         for action in command_parser._actions:
             assert action.type is not float, (
-                f"gait-env {name} {action.option_strings[0]}: use type=gait_env.cli.finite_float, "
-                "which refuses NaN and infinities"
+                f"gait-env {name} {action.option_strings[0]}: use "
+                "type=gait_env.commands.options.finite_float, which refuses NaN and infinities"
             )
             if action.type is finite_float:
                 found.append((name, action.option_strings[0]))

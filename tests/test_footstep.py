@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from conftest import HIP_POS_BODY, rot_z
 
-from gait_env.config import ConfigError, from_dict
+from gait_env.config import from_dict
 from gait_env.core.footstep import FootstepConfig, plan_footholds
+from gait_env.errors import ConfigError
 
 GROUND_Z = 0.02
 STANCE_S = np.full(4, 0.13)

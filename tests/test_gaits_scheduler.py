@@ -8,10 +8,10 @@ import re
 import numpy as np
 import pytest
 
-from gait_env.config import ConfigError
 from gait_env.core.gaits import Gait, default_library, get_gait, load_gait_library
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.scheduler import GaitScheduler
+from gait_env.errors import ConfigError
 
 LIBRARY = default_library()
 GAIT_NAMES = sorted(LIBRARY)

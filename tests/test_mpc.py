@@ -9,7 +9,7 @@ import pytest
 import qpsolvers
 from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, standing_state
 
-from gait_env.config import ConfigError, from_dict
+from gait_env.config import from_dict
 from gait_env.core.mpc import (
     GRAVITY_M_S2,
     STATE_DIM,
@@ -18,6 +18,7 @@ from gait_env.core.mpc import (
     SolveStatus,
     rollout,
 )
+from gait_env.errors import ConfigError
 
 CONFIG = MPCConfig()
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from gait_env.closed_loop import fall_reason
-from gait_env.config import ConfigError
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import GRAVITY_M_S2
 from gait_env.core.reference import Command
+from gait_env.errors import ConfigError
 from gait_env.plotting import plot_contacts, plot_tracking
 from gait_env.robot import MiniCheetah
 from gait_env.simulation import RunSpec, run_closed_loop

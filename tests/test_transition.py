@@ -13,7 +13,7 @@ import gait_env.candidate_eval
 import gait_env.core.mpc
 from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
 from gait_env.cli import main
-from gait_env.config import ConfigError, from_dict, read_yaml
+from gait_env.config import from_dict, read_yaml
 from gait_env.controller import LocomotionController
 from gait_env.core.candidates import (
     TRANSITIONS_FILE,
@@ -34,6 +34,7 @@ from gait_env.core.candidates import (
 from gait_env.core.gaits import get_gait
 from gait_env.core.mpc import SolveStatus
 from gait_env.core.reference import Command
+from gait_env.errors import ConfigError
 from gait_env.robot import MiniCheetah
 
 DT = 0.026

@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gait_env.cli import UsageError, finite_float
-from gait_env.config import ConfigError
+from gait_env.commands.options import finite_float
+from gait_env.errors import ConfigError, UsageError
 
 if TYPE_CHECKING:
     from gait_env.envelope import EnvelopeConfig

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
-from gait_env.cli import UsageError
+from gait_env.errors import UsageError
 
 DEFAULT_POLICIES = "argmin,oracle,random,fixed"
 
@@ -37,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import gymnasium
 
-    from baselines.evaluate import evaluate, format_table, parse_policies, write_outputs
+    from baselines.evaluate import evaluate, parse_policies, write_outputs
     from gait_env.envs import register_envs
     from gait_env.envs.config import load_env_config
 
@@ -62,3 +63,22 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(evaluation))
     print(f"wrote {json_path} and {png_path}")
     return 0
+
+
+def format_table(evaluation: dict[str, Any]) -> str:
+    """A text table: one row per policy, mean +- std of each metric."""
+    from baselines.evaluate import METRICS
+
+    header = ["policy", *METRICS]
+    rows = [header]
+    for label, result in evaluation["policies"].items():
+        row = [label]
+        for metric in METRICS:
+            cell = result["summary"][metric]
+            mean, std = cell["mean"], cell["std"]
+            row.append("n/a" if mean is None else f"{mean:.4g} ± {std:.2g}")
+        rows.append(row)
+    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(lines)

@@ -12,10 +12,11 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from gait_env.cli import finite_float
-from gait_env.config import ConfigError, load, write_resolved
+from gait_env.commands.options import finite_float
+from gait_env.config import load, write_resolved
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.reference import Command
+from gait_env.errors import ConfigError
 from gait_env.io import write_json
 from gait_env.simulation import RunSpec, run_closed_loop
 

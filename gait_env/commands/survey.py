@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from gait_env.cli import UsageError
+from gait_env.errors import UsageError
 from gait_env.io import write_json, write_text_atomic
 
 

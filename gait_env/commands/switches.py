@@ -15,8 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from gait_env.cli import UsageError
-from gait_env.config import ConfigError
+from gait_env.errors import ConfigError, UsageError
 from gait_env.io import write_json
 
 

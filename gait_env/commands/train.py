@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gait_env.cli import UsageError
+from gait_env.errors import UsageError
 
 ALGOS: tuple[str, ...] = ("ppo",)
 

@@ -14,10 +14,11 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from gait_env.cli import finite_float
-from gait_env.config import ConfigError, load
+from gait_env.commands.options import finite_float
+from gait_env.config import load
 from gait_env.core.candidates import CandidateMode, EvalHorizon, load_transition_settings
 from gait_env.core.controller_config import ControllerConfig
+from gait_env.errors import ConfigError
 from gait_env.io import write_json
 from gait_env.transition_run import (
     REALIZED_WINDOW_S,

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from gait_env.cli import UsageError
+from gait_env.errors import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

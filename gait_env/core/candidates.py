@@ -40,10 +40,11 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_env.config import ConfigError, check_range, from_dict, packaged_config, read_yaml
+from gait_env.config import check_range, from_dict, packaged_config, read_yaml
 from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import STATE_DIM, CondensedQP, ConvexMPC, SolveStatus, linearization_positions
+from gait_env.errors import ConfigError
 
 # Guards the rounding of period / dt when the period is a whole number of MPC steps.
 _STEP_ROUNDING = 1e-9

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from gait_env.config import ConfigError, check_range
+from gait_env.config import check_range
 from gait_env.core.footstep import FootstepConfig
 from gait_env.core.mpc import MPCConfig
 from gait_env.core.reference import ReferenceConfig
+from gait_env.errors import ConfigError
 
 
 @dataclass(frozen=True)

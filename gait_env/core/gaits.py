@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_env.config import ConfigError, check_range, from_dict, packaged_config, read_yaml
+from gait_env.config import check_range, from_dict, packaged_config, read_yaml
 from gait_env.core.legs import LEG_NAMES, NUM_LEGS
+from gait_env.errors import ConfigError
 
 GAIT_LIBRARY_FILE = packaged_config("gaits.yaml")
 

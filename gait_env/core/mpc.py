@@ -43,8 +43,9 @@ from dataclasses import dataclass
 import numpy as np
 import qpsolvers
 
-from gait_env.config import ConfigError, check_range
+from gait_env.config import check_range
 from gait_env.core.legs import NUM_LEGS
+from gait_env.errors import ConfigError
 
 STATE_DIM = 13
 GRAVITY_M_S2 = 9.81

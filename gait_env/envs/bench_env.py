@@ -74,9 +74,3 @@ def env_bench(
         finally:
             vec.close()
     return result
-
-
-if __name__ == "__main__":
-    import json
-
-    print(json.dumps(env_bench(), indent=2))

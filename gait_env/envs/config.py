@@ -5,7 +5,7 @@
     config = load_env_config("configs/env.yaml")    # defaults overridden by the file
     env = gymnasium.make("GaitTransition-v0", config=config)
 
-An unknown key or a value out of range is a :class:`~gait_env.config.ConfigError` that names
+An unknown key or a value out of range is a :class:`~gait_env.errors.ConfigError` that names
 the key and the file.
 """
 
@@ -15,11 +15,12 @@ import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gait_env.config import ConfigError, check_range, load, packaged_config
+from gait_env.config import check_range, load, packaged_config
 from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.envs.episodes import EpisodeConfig, min_duration_s, speed_bands
+from gait_env.errors import ConfigError
 
 DEFAULT_ENV_CONFIG_FILE = packaged_config("env.yaml")
 

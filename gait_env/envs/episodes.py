@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.config import ConfigError, check_range
+from gait_env.config import check_range
 from gait_env.core.reference import Command
+from gait_env.errors import ConfigError
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,6 @@ from gymnasium.utils import EzPickle
 
 from gait_env.candidate_eval import evaluate_candidates
 from gait_env.closed_loop import ClosedLoop, LoopSnapshot
-from gait_env.config import ConfigError
 from gait_env.controller import LocomotionController
 from gait_env.core.candidates import (
     CandidateResult,
@@ -34,6 +33,7 @@ from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.mpc import GRAVITY_M_S2
 from gait_env.envs.config import EnvConfig, load_env_config
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
+from gait_env.errors import ConfigError
 from gait_env.headless_gl import (
     RenderingUnavailable,
     active_backend,
