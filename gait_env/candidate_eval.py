@@ -88,6 +88,11 @@ def plan_candidates(
         left = scheduler.time_left_in_mode_s()
         to_touchdown[i] = np.where(scheduler.contacts(), left + scheduler.gait.swing_duration_s, left)
         stance_s[i] = scheduler.next_stance_duration_s()
+    # Every candidate enters the same gait, so one set of footstep settings (the gait's) serves all.
+    offsets = {scheduler.gait.tuning.footstep_lateral_offset_m for scheduler in schedulers}
+    if len(offsets) > 1:
+        raise ValueError("plan_candidates needs candidates that share their footstep settings")
+    footstep = controller.footstep_config(schedulers[0].gait)
     footholds = plan_footholds(
         np.tile(controller.hip_pos_body, (k, 1)),
         robot.base_pos_world(),
@@ -98,7 +103,7 @@ def plan_candidates(
         to_touchdown.reshape(-1),
         stance_s.reshape(-1),
         controller.ground_foot_z,
-        cfg.footstep,
+        footstep,
     ).reshape(k, 1, NUM_LEGS, 3)
     lifted_before = np.logical_or.accumulate(~plans, axis=1)
     feet = np.where(lifted_before[..., None], footholds, robot.feet_pos_world()[None, None])

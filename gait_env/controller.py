@@ -173,10 +173,10 @@ class LocomotionController:
             to_touchdown,
             scheduler.next_stance_duration_s(),
             self.ground_foot_z,
-            self._footstep_config(scheduler.gait),
+            self.footstep_config(scheduler.gait),
         )
 
-    def _footstep_config(self, gait: Gait) -> FootstepConfig:
+    def footstep_config(self, gait: Gait) -> FootstepConfig:
         """The footstep settings with ``gait``'s overrides (cached by override)."""
         offset = gait.tuning.footstep_lateral_offset_m
         config = self._footstep_configs.get(offset)
