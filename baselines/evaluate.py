@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from baselines.selectors import Selector, SelectorName, selector
-from gait_env.config import to_dict
+from gait_env.config_loader import to_dict
 from gait_env.errors import UsageError
 from gait_env.io import json_ready
 

@@ -51,7 +51,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback,
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 from threadpoolctl import threadpool_limits
 
-from gait_env.config import check_range, from_dict, packaged_config, read_yaml, to_dict, write_resolved
+from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml, to_dict, write_resolved
 from gait_env.errors import ConfigError
 
 DEFAULT_HYPERPARAMS_FILE = packaged_config("ppo.yaml")
@@ -209,7 +209,7 @@ class TrainArgs:
     hyperparams_file: Path | None = None
     """YAML of hyperparameters keyed by env id (None: configs/ppo.yaml)."""
     env_config: Path | None = None
-    """YAML of env settings (gait_env.envs.config.EnvConfig; None: the defaults)."""
+    """YAML of env settings (gait_env.envs.env_config.EnvConfig; None: the defaults)."""
     total_timesteps: int | None = None
     """training budget in decisions (None: n_timesteps of the hyperparameters)."""
     n_envs: int | None = None
@@ -234,7 +234,7 @@ def validate(args: TrainArgs) -> tuple[PPOHyperparams, Any]:
     Nothing is written. A probe env is made, so a bad env id or env setting fails here.
     """
     from gait_env.envs import ENV_IDS, register_envs
-    from gait_env.envs.config import load_env_config
+    from gait_env.envs.env_config import load_env_config
 
     register_envs()
     if args.env_id not in ENV_IDS:

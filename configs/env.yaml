@@ -1,4 +1,4 @@
-# Settings of the GaitTransition envs (gait_env.envs.config.EnvConfig).
+# Settings of the GaitTransition envs (gait_env.envs.env_config.EnvConfig).
 #
 #   gait-env evaluate --config configs/env.yaml --out eval
 #   gymnasium.make("GaitTransition-v0", config="configs/env.yaml")

@@ -26,9 +26,10 @@ from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.footstep import FootstepConfig, plan_footholds
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.mpc import GRAVITY_M_S2, STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
+from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
 from gait_env.core.reference import BodyReference, Command
 from gait_env.core.scheduler import GaitScheduler
+from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.core.swing import swing_reference
 from gait_env.robot import MiniCheetah
 

@@ -8,7 +8,7 @@ pool. :func:`run_envelope` returns JSON-ready data (the settings, every run, and
 the falls and the means over its runs); it prints nothing. Results are ordered by gait, grid point
 and seed, so they do not depend on the number of workers.
 
-Per run, after the first :data:`~gait_env.simulation.SETTLE_S` s (see :func:`run_metrics`): the
+Per run, after the first :data:`~gait_env.gait_run.SETTLE_S` s (see :func:`run_metrics`): the
 mean |vx error|, the mean body-frame lateral drift (body vy minus the commanded vy, signed), the
 mean |roll|, RMS roll and pitch, peak |pitch| (deg, about level: the reference's roll and pitch
 are 0) and the mean |yaw-rate error| (world z).
@@ -29,12 +29,11 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from gait_env.config import check_range, from_dict, packaged_config, read_yaml, to_dict
+from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml, to_dict
 from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
-from gait_env.io import json_ready
-from gait_env.simulation import (
+from gait_env.gait_run import (
     MAX_DURATION_S,
     MAX_SPEED_X_M_S,
     MAX_SPEED_Y_M_S,
@@ -44,6 +43,7 @@ from gait_env.simulation import (
     RunSpec,
     run_closed_loop,
 )
+from gait_env.io import json_ready
 
 ENVELOPE_FILE = packaged_config("envelope.yaml")
 MAX_SEEDS = 1000

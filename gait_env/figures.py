@@ -18,7 +18,6 @@ Figures (legs labelled FR, FL, HR, HL; time in s):
 
 from __future__ import annotations
 
-import itertools
 import math
 import os
 from dataclasses import dataclass
@@ -30,15 +29,22 @@ import numpy as np
 from gait_env.core.candidates import EvalHorizon, TransitionConfig, candidate_phases
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import Gait, get_gait
-from gait_env.core.legs import LEG_NAMES, NUM_LEGS
+from gait_env.core.legs import LEG_NAMES
+from gait_env.figures_report import FIGURE_IDS, build_report
+from gait_env.gait_run import RunResult, RunSpec, run_closed_loop
 from gait_env.io import write_json
-from gait_env.plotting import plot_contacts, save_figure
-from gait_env.simulation import RunResult, RunSpec, run_closed_loop
+from gait_env.plotting import (
+    AROUND_SWITCH_S,
+    fell_note,
+    plot_contacts,
+    plot_transition_contacts,
+    plot_transition_forces,
+    save_figure,
+    time_window,
+)
 from gait_env.transition_run import TransitionRunResult, TransitionSpec, run_transition
 
-FIGURE_IDS: tuple[int, ...] = tuple(range(1, 12))
 CONTACT_WINDOW_S = 1.0  # span of the contact diagrams, s
-AROUND_SWITCH_S = (0.5, 1.0)  # before and after the switch, s
 
 
 @dataclass(frozen=True)
@@ -84,79 +90,6 @@ def _plt():
     return plt
 
 
-# --- plots of one transition run (also used by ``gait-env transition``) ----------------------------
-
-
-def _window(t: np.ndarray, start: float, end: float) -> np.ndarray:
-    return (t >= start - 1e-9) & (t <= end + 1e-9)
-
-
-def _fell_note(result: TransitionRunResult | RunResult) -> str:
-    if not result.fell:
-        return ""
-    when = getattr(result, "fall_time_s", None) or getattr(result, "sim_time_s", math.nan)
-    return f" - FELL at {when:.2f} s ({result.fall_reason})"
-
-
-def plot_transition_contacts(
-    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
-) -> Path:
-    """Planned (top) and measured (bottom) contacts around the switch, dotted at the switch."""
-    plt = _plt()
-    before, after = window_s or AROUND_SWITCH_S
-    t = result.log.time_s
-    w = _window(t, result.switch_time_s - before, result.switch_time_s + after)
-    fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.0), sharex=True, layout="constrained")
-    s = result.spec
-    label = f"switch, phase {result.chosen_phase:.2f}" if result.chosen >= 0 else "switch"
-    if w.any():
-        plot_contacts(
-            t[w],
-            result.log.contacts_planned[w],
-            ax=axes[0],
-            title="planned",
-            markers=[(result.switch_time_s, label)],
-        )
-        plot_contacts(
-            t[w],
-            result.log.contacts_actual[w],
-            ax=axes[1],
-            title="measured (MuJoCo)",
-            markers=[(result.switch_time_s, "")],
-        )
-    fig.suptitle(f"{s.from_gait} to {s.to_gait}, {s.speed_from:g} -> {s.speed_to:g} m/s{_fell_note(result)}")
-    return save_figure(fig, path)
-
-
-def plot_transition_forces(
-    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
-) -> Path:
-    """The MPC's normal force of each foot around the switch, N."""
-    plt = _plt()
-    before, after = window_s or AROUND_SWITCH_S
-    t = result.log.time_s
-    w = _window(t, result.switch_time_s - before, result.switch_time_s + after)
-    fig, axes = plt.subplots(NUM_LEGS, 1, figsize=(9.0, 7.0), sharex=True, layout="constrained")
-    for leg, ax in enumerate(axes):
-        if w.any():
-            ax.step(
-                t[w], result.log.stance_forces[w, leg, 2], where="post", color="tab:blue", lw=1.2, label="f_z"
-            )
-            ax.step(
-                t[w], result.log.stance_forces[w, leg, 0], where="post", color="tab:red", lw=0.8, label="f_x"
-            )
-        ax.axvline(result.switch_time_s, color="tab:red", ls=":", lw=1.5)
-        ax.set_ylabel(f"{LEG_NAMES[leg]} (N)")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    s = result.spec
-    fig.suptitle(
-        f"MPC foot forces, {s.from_gait} to {s.to_gait} (phase {result.chosen_phase:.2f}){_fell_note(result)}"
-    )
-    return save_figure(fig, path)
-
-
 # --- the figures -----------------------------------------------------------------------------------
 
 
@@ -193,6 +126,12 @@ class _Runs:
             )
             self._cache[key] = run_transition(spec, TransitionConfig(horizon=horizon), self.controller_config)
         return self._cache[key]
+
+
+def _around_switch(result: TransitionRunResult) -> np.ndarray:
+    """(n,) bool: the log rows from AROUND_SWITCH_S[0] before the switch to [1] after it."""
+    t, switch = result.log.time_s, result.switch_time_s
+    return time_window(t, switch - AROUND_SWITCH_S[0], switch + AROUND_SWITCH_S[1])
 
 
 def _last_window(result: RunResult) -> np.ndarray:
@@ -287,7 +226,7 @@ def _fig3(runs: _Runs, out: Path) -> dict[str, Any]:
 def _transition_record(result: TransitionRunResult) -> dict[str, Any]:
     summary = result.summary()
     t = result.log.time_s
-    w = _window(t, result.switch_time_s - AROUND_SWITCH_S[0], result.switch_time_s + AROUND_SWITCH_S[1])
+    w = _around_switch(result)
     summary.update(_flight_stats(result))
     summary["time_s"] = t[w]
     summary["contacts_planned"] = result.log.contacts_planned[w].astype(int)
@@ -328,9 +267,11 @@ def _fig4(runs: _Runs, out: Path) -> dict[str, Any]:
     data = {}
     for ax, (name, result) in zip(axes, (("lowest cost", best), ("highest cost", worst)), strict=True):
         t = result.log.time_s
-        w = _window(t, result.switch_time_s - AROUND_SWITCH_S[0], result.switch_time_s + AROUND_SWITCH_S[1])
+        w = time_window(
+            t, result.switch_time_s - AROUND_SWITCH_S[0], result.switch_time_s + AROUND_SWITCH_S[1]
+        )
         cost = result.candidates[result.chosen].total_cost if result.chosen >= 0 else math.nan
-        title = f"{name}: phase {result.chosen_phase:.2f}, MPC cost {cost:.3g}{_fell_note(result)}"
+        title = f"{name}: phase {result.chosen_phase:.2f}, MPC cost {cost:.3g}{fell_note(result)}"
         if w.any():
             plot_contacts(
                 t[w],
@@ -349,7 +290,7 @@ def _fig5(runs: _Runs, out: Path) -> dict[str, Any]:
     plt = _plt()
     result = runs.transition("bound", "best")
     t = result.log.time_s
-    w = _window(t, result.switch_time_s - 2 * AROUND_SWITCH_S[0], result.switch_time_s - 1e-6)
+    w = time_window(t, result.switch_time_s - 2 * AROUND_SWITCH_S[0], result.switch_time_s - 1e-6)
     fig, ax = plt.subplots(figsize=(9.0, 3.0), layout="constrained")
     if w.any():
         plot_contacts(
@@ -357,7 +298,7 @@ def _fig5(runs: _Runs, out: Path) -> dict[str, Any]:
         )
         ax.set_xlim(t[w][0], result.switch_time_s + 0.05)
     ax.set_title(
-        f"Fig. 5: trot schedule up to the transition at {result.switch_time_s:.3f} s{_fell_note(result)}"
+        f"Fig. 5: trot schedule up to the transition at {result.switch_time_s:.3f} s{fell_note(result)}"
     )
     save_figure(fig, out / "fig5.png")
     return {
@@ -481,7 +422,7 @@ def _fig9(runs: _Runs, out: Path) -> dict[str, Any]:
     result = runs.transition("bound", "best")
     plot_transition_forces(result, out / "fig9.png")
     t = result.log.time_s
-    w = _window(t, result.switch_time_s - AROUND_SWITCH_S[0], result.switch_time_s + AROUND_SWITCH_S[1])
+    w = _around_switch(result)
     before = w & (t < result.switch_time_s)
     after = (t >= result.switch_time_s) & (t < result.switch_time_s + 0.3)
     fz = result.log.stance_forces[..., 2]
@@ -511,7 +452,7 @@ def _fig_timing(runs: _Runs, out: Path, number: int, horizon: EvalHorizon) -> di
     ax.set_title(
         f"Fig. {number}: trot to gallop, {horizon.value} horizon "
         f"({result.eval_horizon_steps} steps, {k} candidates): "
-        f"spike {result.eval_ms:.1f} ms{_fell_note(result)}"
+        f"spike {result.eval_ms:.1f} ms{fell_note(result)}"
     )
     save_figure(fig, out / f"fig{number}.png")
     at = np.flatnonzero(np.abs(t - result.switch_time_s) < 1e-9)
@@ -527,145 +468,6 @@ def _fig_timing(runs: _Runs, out: Path, number: int, horizon: EvalHorizon) -> di
         "time_s": t,
         "step_ms": ms,
     }
-
-
-# --- report ----------------------------------------------------------------------------------------
-
-
-def _fmt(value: Any, digits: int = 3) -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "n/a"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
-
-
-def _outcome(record: dict[str, Any]) -> str:
-    if record.get("fell"):
-        return f"**fell** at {_fmt(record.get('fall_time_s'))} s ({record.get('fall_reason')})"
-    return "no fall"
-
-
-def build_report(data: dict[int, dict[str, Any]], config: FiguresConfig, quick: bool) -> str:
-    """REPORT.md: each claim of the seed paper beside what the simulation shows."""
-    f3, f4, f7, f10, f11 = data[3], data[4], data[7], data[10], data[11]
-    best_g, worst_g = f4["lowest_cost"], f4["highest_cost"]
-    best_b, worst_b = data[8], data.get("bound_worst", {})
-    lines = [
-        "# The seed paper's claims against the simulation",
-        "",
-        f"Generated by `gait-env figures{' --quick' if quick else ''}` from closed-loop MuJoCo runs "
-        f"({'short runs: indicative only' if quick else 'full-length runs'}). Single-gait runs "
-        f"{config.single_duration_s:g} s; transitions from trot at {config.transition_speed_from_m_s:g} m/s, "
-        f"switch at {config.switch_time_s:g} s of {config.transition_duration_s:g} s, target speed "
-        f"{config.transition_speed_to_m_s:g} m/s. A fall is reported as such, never left out.",
-        "",
-        "| claim (seed paper) | what the simulation shows | figure |",
-        "|---|---|---|",
-    ]
-
-    def kept(rec: dict[str, Any]) -> str:
-        return (
-            f"{_fmt(rec.get('stance_legs_kept'))} of {_fmt(rec.get('stance_legs_before'))} "
-            f"stance feet kept down, planned flight {_fmt(rec.get('flight_planned_s'))} s, "
-            f"measured flight {_fmt(rec.get('flight_measured_s'))} s"
-        )
-
-    lines.append(
-        "| The cheapest transition keeps the stance feet on the ground; "
-        "the costliest throws the robot into the air "
-        f"| trot to gallop: cheapest (phase {_fmt(best_g['chosen_phase'])}): "
-        f"{kept(best_g)}, {_outcome(best_g)}; "
-        f"costliest (phase {_fmt(worst_g['chosen_phase'])}): {kept(worst_g)}, {_outcome(worst_g)} | 4 |"
-    )
-    runs7 = f7["runs"]
-    errs = [r["pos_err_rms_m"] for r in runs7]
-    finite = [e for e in errs if e is not None and math.isfinite(e)]
-    grows = len(finite) == len(errs) and all(b > a for a, b in itertools.pairwise(finite))
-    sweep = ", ".join(
-        f"T {r['period_s']:g} s: {_fmt(r['pos_err_rms_m'])} m" + (" (fell)" if r["fell"] else "")
-        for r in runs7
-    )
-    lines.append(
-        f"| Tracking error grows with the gait period | RMS position error {sweep}: "
-        f"{'grows monotonically' if grows else 'does not grow monotonically'} | 7 |"
-    )
-    trot, bound = f3["trot"], f3["bound"]
-    worse = (
-        bound["height_err_rms_m"] is not None
-        and trot["height_err_rms_m"] is not None
-        and bound["height_err_rms_m"] > trot["height_err_rms_m"]
-    )
-    bound_note = f" (the bound **fell** at {_fmt(bound['simulated_s'])} s)" if bound["fell"] else ""
-    trot_note = f" (the trot **fell** at {_fmt(trot['simulated_s'])} s)" if trot["fell"] else ""
-    lines.append(
-        "| Bound tracks height worse than trot | RMS height error "
-        f"trot {_fmt(trot['height_err_rms_m'])} m{trot_note}, "
-        f"bound {_fmt(bound['height_err_rms_m'])} m{bound_note}: {'yes' if worse else 'no'} | 3 |"
-    )
-    spike_full, spike_half = f10["step_ms_at_switch"], f11["step_ms_at_switch"]
-    reduces = "reduces" if (spike_half or 0) < (spike_full or 0) else "does not reduce"
-    above = (spike_half or 0) > 2 * (f10["step_ms_median"] or 0)
-    stays = "it stays above the ordinary step time" if above else "it is within the ordinary step time"
-    lines.append(
-        "| The half-period horizon removes the time spike at the switch | step time at the switch: full "
-        f"{_fmt(spike_full)} ms ({f10['candidates']} candidates, {f10['eval_horizon_steps']} steps), "
-        f"half {_fmt(spike_half)} ms ({f11['eval_horizon_steps']} steps); "
-        f"median step {_fmt(f10['step_ms_median'])} ms. "
-        f"The half horizon {reduces} the spike; {stays} | 10, 11 |"
-    )
-
-    def realized(rec: dict[str, Any]) -> str:
-        return f"{_fmt(rec.get('realized_cost'))} ({_outcome(rec)})"
-
-    verdicts = []
-    for name, b, w in (("trot to gallop", best_g, worst_g), ("trot to bound", best_b, worst_b)):
-        rb, rw = b.get("realized_cost"), w.get("realized_cost")
-        if b.get("fell") and not w.get("fell"):
-            verdict = "no: the cheapest fell, the costliest did not"
-        elif w.get("fell") and not b.get("fell"):
-            verdict = "yes: the costliest fell, the cheapest did not"
-        elif rb is None or rw is None:
-            verdict = "undecided: both fell"
-        else:
-            verdict = "yes" if rb < rw else "no"
-        verdicts.append(
-            f"{name}: realized cost of the cheapest {realized(b)} "
-            f"against the costliest {realized(w)}: {verdict}"
-        )
-    lines.append(
-        "| The predicted-cheapest candidate also does best in the full simulation | "
-        + "; ".join(verdicts)
-        + " | 4, 8 |"
-    )
-    lines += [
-        "",
-        "Realized cost: the MPC's stage cost ||x - x_ref||_Q^2 + alpha ||f||^2 on the measured state, summed "
-        "over the MPC steps of the second after the switch (n/a when the robot fell within that second).",
-        "",
-        "## Runs",
-        "",
-        "| run | fell | realized cost | evaluation ms |",
-        "|---|---|---|---|",
-    ]
-    for name, rec in (
-        ("trot to gallop, cheapest", best_g),
-        ("trot to gallop, costliest", worst_g),
-        ("trot to bound, cheapest", best_b),
-        ("trot to bound, costliest", worst_b),
-    ):
-        lines.append(
-            f"| {name} | {_outcome(rec)} | {_fmt(rec.get('realized_cost'))} | {_fmt(rec.get('eval_ms'))} |"
-        )
-    for gait in ("trot", "bound"):
-        rec = f3[gait]
-        fell = f"**fell** at {_fmt(rec['simulated_s'])} s" if rec["fell"] else "no fall"
-        lines.append(f"| {gait} alone | {fell} | - | - |")
-    lines.append("")
-    lines += [f"![Fig. {n}](fig{n}.png)" for n in FIGURE_IDS]
-    return "\n".join(lines) + "\n"
 
 
 def make_figures(

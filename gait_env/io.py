@@ -44,3 +44,15 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
 def write_json(data: Any, path: str | Path) -> Path:
     """Write ``data`` as indented JSON (see :func:`json_ready`), atomically."""
     return write_text_atomic(path, json.dumps(json_ready(data), indent=2) + "\n")
+
+
+def format_value(value: Any, spec: str = ".3f", missing: str = "-", finite_only: bool = False) -> str:
+    """A value as text for a table or a report: ``missing`` for None (and, with ``finite_only``,
+    for NaN and infinities), yes/no for a bool, ``format(value, spec)`` for a float, else str."""
+    if value is None or (finite_only and isinstance(value, float) and not math.isfinite(value)):
+        return missing
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return format(value, spec)
+    return str(value)

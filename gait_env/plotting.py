@@ -1,4 +1,5 @@
-"""Figures of closed-loop runs: the tracking plot and the gait (contact) diagram.
+"""Figures of closed-loop runs: the tracking plot, the gait (contact) diagram, and the contacts
+and foot forces around a transition.
 
 Matplotlib runs on the Agg backend (no display needed). Every figure is written to
 a temporary file and renamed, so a PNG on disk is never half-written.
@@ -6,6 +7,7 @@ a temporary file and renamed, so a PNG on disk is never half-written.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,13 +21,15 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from gait_env.core.legs import LEG_NAMES
+from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 
 if TYPE_CHECKING:
-    from gait_env.simulation import RunResult
+    from gait_env.gait_run import RunResult
+    from gait_env.transition_run import TransitionRunResult
 
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 STANCE_COLOR = "0.25"
+AROUND_SWITCH_S = (0.5, 1.0)  # plotted before and after a switch, s
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
@@ -155,3 +159,76 @@ def plot_contacts(
     if path is not None:
         save_figure(fig, path)
     return ax
+
+
+# --- plots of one transition run (``gait-env transition`` and the figures) ---------------------------
+
+
+def time_window(t: np.ndarray, start: float, end: float) -> np.ndarray:
+    """(n,) bool: the times ``t`` in [start, end], s (1e-9 s of slack each side)."""
+    return (t >= start - 1e-9) & (t <= end + 1e-9)
+
+
+def fell_note(result: TransitionRunResult | RunResult) -> str:
+    """ " - FELL at t s (reason)" for a run that fell, else ""."""
+    if not result.fell:
+        return ""
+    when = getattr(result, "fall_time_s", None) or getattr(result, "sim_time_s", math.nan)
+    return f" - FELL at {when:.2f} s ({result.fall_reason})"
+
+
+def plot_transition_contacts(
+    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
+) -> Path:
+    """Planned (top) and measured (bottom) contacts around the switch, dotted at the switch."""
+    before, after = window_s or AROUND_SWITCH_S
+    t = result.log.time_s
+    w = time_window(t, result.switch_time_s - before, result.switch_time_s + after)
+    fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.0), sharex=True, layout="constrained")
+    s = result.spec
+    label = f"switch, phase {result.chosen_phase:.2f}" if result.chosen >= 0 else "switch"
+    if w.any():
+        plot_contacts(
+            t[w],
+            result.log.contacts_planned[w],
+            ax=axes[0],
+            title="planned",
+            markers=[(result.switch_time_s, label)],
+        )
+        plot_contacts(
+            t[w],
+            result.log.contacts_actual[w],
+            ax=axes[1],
+            title="measured (MuJoCo)",
+            markers=[(result.switch_time_s, "")],
+        )
+    fig.suptitle(f"{s.from_gait} to {s.to_gait}, {s.speed_from:g} -> {s.speed_to:g} m/s{fell_note(result)}")
+    return save_figure(fig, path)
+
+
+def plot_transition_forces(
+    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
+) -> Path:
+    """The MPC's normal force of each foot around the switch, N."""
+    before, after = window_s or AROUND_SWITCH_S
+    t = result.log.time_s
+    w = time_window(t, result.switch_time_s - before, result.switch_time_s + after)
+    fig, axes = plt.subplots(NUM_LEGS, 1, figsize=(9.0, 7.0), sharex=True, layout="constrained")
+    for leg, ax in enumerate(axes):
+        if w.any():
+            ax.step(
+                t[w], result.log.stance_forces[w, leg, 2], where="post", color="tab:blue", lw=1.2, label="f_z"
+            )
+            ax.step(
+                t[w], result.log.stance_forces[w, leg, 0], where="post", color="tab:red", lw=0.8, label="f_x"
+            )
+        ax.axvline(result.switch_time_s, color="tab:red", ls=":", lw=1.5)
+        ax.set_ylabel(f"{LEG_NAMES[leg]} (N)")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    s = result.spec
+    fig.suptitle(
+        f"MPC foot forces, {s.from_gait} to {s.to_gait} (phase {result.chosen_phase:.2f}){fell_note(result)}"
+    )
+    return save_figure(fig, path)

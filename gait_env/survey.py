@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from gait_env.core.reference import Command
-from gait_env.simulation import RunSpec, run_closed_loop
+from gait_env.gait_run import RunSpec, run_closed_loop
 from gait_env.transition_run import TransitionSpec, run_transition
 
 DURATION_S = 20.0

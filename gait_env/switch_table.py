@@ -30,12 +30,12 @@ from typing import Any
 
 import numpy as np
 
-from gait_env.config import PACKAGE_CONFIG_DIR, check_range, from_dict, read_yaml, to_dict
+from gait_env.config_loader import PACKAGE_CONFIG_DIR, check_range, from_dict, read_yaml, to_dict
 from gait_env.core.candidates import SpeedGaitSchedule, TransitionConfig, argmin_candidate, candidate_phases
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.errors import ConfigError
-from gait_env.simulation import MAX_SPEED_X_M_S, MAX_YAW_RATE_RAD_S
+from gait_env.gait_run import MAX_SPEED_X_M_S, MAX_YAW_RATE_RAD_S
 from gait_env.transition_run import REALIZED_WINDOW_S, TransitionSpec, run_transition
 
 SWITCHES_FILE = PACKAGE_CONFIG_DIR / "switches.yaml"

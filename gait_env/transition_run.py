@@ -6,7 +6,7 @@ candidate entry phase of ``to_gait`` (:func:`gait_env.candidate_eval.evaluate_ca
 switches at the chosen one (``best`` = the argmin of eq. 16, ``worst`` = the argmax, or
 a candidate index) and runs to ``duration_s`` or a fall.
 
-Logs (one row per MPC step, world frame; see :mod:`gait_env.simulation`): the body
+Logs (one row per MPC step, world frame; see :mod:`gait_env.gait_run`): the body
 state and its reference, planned and actual contacts, the MPC's stance forces, and the
 MPC time of the step (build + solve, plus the candidate evaluation at the switch step).
 
@@ -31,7 +31,7 @@ from threadpoolctl import threadpool_limits
 
 from gait_env.candidate_eval import evaluate_candidates, evaluation_mpc
 from gait_env.closed_loop import ClosedLoop
-from gait_env.config import check_range
+from gait_env.config_loader import check_range, check_seed
 from gait_env.core.candidates import (
     CandidateResult,
     TransitionConfig,
@@ -44,7 +44,7 @@ from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
-from gait_env.simulation import (
+from gait_env.gait_run import (
     MAX_DURATION_S,
     MAX_SPEED_X_M_S,
     MAX_YAW_RATE_RAD_S,
@@ -122,8 +122,7 @@ class TransitionSpec:
                 f"{self.switch_time_s!r} s"
             )
         check_range("duration_s", self.duration_s, 0.0, MAX_DURATION_S)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ConfigError(f"seed = {self.seed!r} must be a non-negative integer")
+        check_seed("seed", self.seed)
 
     def check_index(self, config: TransitionConfig) -> None:
         """A candidate index must exist among the candidates of ``config``."""
@@ -147,7 +146,7 @@ class TransitionRunResult:
         switch_time_s: time of the switch, s (an MPC step boundary).
         eval_ms: wall time of the whole candidate evaluation, ms.
         eval_horizon_steps: MPC steps of the evaluation horizon.
-        log: per-MPC-step logs (:class:`gait_env.simulation.RunLog`).
+        log: per-MPC-step logs (:class:`gait_env.gait_run.RunLog`).
         step_ms: (n,) MPC time of each logged step, ms, the candidate evaluation included.
         stage_cost: (n,) realized stage cost of each logged step.
         fell, fall_reason, fall_time_s: whether, why and when it fell (None if it did not).

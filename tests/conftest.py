@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from gait_env.core.gaits import default_library
-from gait_env.core.mpc import GRAVITY_M_S2, STATE_DIM
+from gait_env.core.mpc import STATE_DIM
+from gait_env.core.spatial import GRAVITY_M_S2
 
 # A Mini Cheetah-like lumped body (about the model's values), kg and kg m^2, body frame.
 MASS_KG = 8.912

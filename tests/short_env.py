@@ -1,7 +1,7 @@
 """The short-episode env settings the env and training tests share (not a test module)."""
 
 from gait_env.core.candidates import SpeedGaitSchedule
-from gait_env.envs.config import EnvConfig
+from gait_env.envs.env_config import EnvConfig
 from gait_env.envs.episodes import EpisodeConfig
 
 # Three simulated seconds, two gaits that hold at these speeds: every episode has decisions.

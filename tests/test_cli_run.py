@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from gait_env.cli import main
-from gait_env.config import load, packaged_config
+from gait_env.config_loader import load, packaged_config
 from gait_env.core.controller_config import ControllerConfig
 
 EXAMPLE_CONFIG = packaged_config("controller.yaml")

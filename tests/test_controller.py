@@ -9,8 +9,8 @@ from threadpoolctl import threadpool_limits
 import gait_env.core.mpc
 from gait_env.controller import LocomotionController
 from gait_env.core.gaits import get_gait
-from gait_env.core.mpc import GRAVITY_M_S2
 from gait_env.core.reference import Command
+from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.robot import MiniCheetah
 
 

@@ -13,7 +13,7 @@ import pytest
 from gait_env.cli import main
 from gait_env.envelope import METRICS, GaitGrid, load_envelope_config, run_envelope
 from gait_env.errors import ConfigError
-from gait_env.simulation import RunSpec, run_closed_loop
+from gait_env.gait_run import RunSpec, run_closed_loop
 
 # Two gaits, a lateral axis for one of them; --quick keeps every value (ends and nearest zero).
 TINY_ENVELOPE = """
@@ -69,6 +69,19 @@ def test_grid_points_are_sorted_and_checked() -> None:
     ]:
         with pytest.raises(ConfigError, match=named.replace("[", r"\[")):
             GaitGrid(**{"vx_m_s": (0.5,), "yaw_rate_rad_s": (1.0,), **bad})
+
+
+def _assert_close(got: dict, expected: dict) -> None:
+    """Equal keys; numbers to 1e-12 relative, anything else (None, booleans) exactly.
+
+    pytest.approx refuses None inside a mapping in newer pytest releases, so compare per key.
+    """
+    assert got.keys() == expected.keys()
+    for key, value in expected.items():
+        if isinstance(value, float):
+            assert got[key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+        else:
+            assert got[key] == value, key
 
 
 def _recomputed(runs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -129,7 +142,7 @@ def test_quick_envelope_outputs_aggregates_and_worker_independence(
                     point["vy_m_s"],
                     point["yaw_rate_rad_s"],
                 )
-            assert point["aggregate"] == pytest.approx(_recomputed(runs), rel=1e-12, abs=1e-15)
+            _assert_close(point["aggregate"], _recomputed(runs))
             all_runs += runs
         assert entry["runs"] == 2 * len(entry["points"])
         assert entry["falls"] == sum(p["aggregate"]["falls"] for p in entry["points"])

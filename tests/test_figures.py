@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from gait_env.cli import main
-from gait_env.figures import FIGURE_IDS, build_report, make_figures
+from gait_env.figures import make_figures
+from gait_env.figures_report import FIGURE_IDS, build_report
 
 CLAIMS = (
     "keeps the stance feet on the ground",

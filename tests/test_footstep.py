@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import HIP_POS_BODY, rot_z
 
-from gait_env.config import from_dict
+from gait_env.config_loader import from_dict
 from gait_env.core.footstep import FootstepConfig, plan_footholds
 from gait_env.errors import ConfigError
 

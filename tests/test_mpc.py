@@ -9,15 +9,9 @@ import pytest
 import qpsolvers
 from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, standing_state
 
-from gait_env.config import from_dict
-from gait_env.core.mpc import (
-    GRAVITY_M_S2,
-    STATE_DIM,
-    ConvexMPC,
-    MPCConfig,
-    SolveStatus,
-    rollout,
-)
+from gait_env.config_loader import from_dict
+from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCConfig, SolveStatus, rollout
+from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
 
 CONFIG = MPCConfig()

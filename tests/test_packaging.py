@@ -19,10 +19,10 @@ from pathlib import Path
 import pytest
 
 from baselines.train_ppo import DEFAULT_HYPERPARAMS_FILE
-from gait_env.config import PACKAGE_CONFIG_DIR, packaged_config
+from gait_env.config_loader import PACKAGE_CONFIG_DIR, packaged_config
 from gait_env.core.candidates import TRANSITIONS_FILE
 from gait_env.core.gaits import GAIT_LIBRARY_FILE
-from gait_env.envs.config import DEFAULT_ENV_CONFIG_FILE
+from gait_env.envs.env_config import DEFAULT_ENV_CONFIG_FILE
 from gait_env.robot import ASSET_DIR
 
 REPO = Path(__file__).resolve().parent.parent
@@ -45,15 +45,15 @@ def test_every_default_config_is_found_by_the_one_function() -> None:
 
 
 def test_no_module_finds_the_configs_its_own_way() -> None:
-    """Paths to the configs are built in gait_env.config only (others call packaged_config)."""
+    """Paths to the configs are built in gait_env.config_loader only (others call packaged_config)."""
     by_hand = re.compile(r"""(/\s*["']configs["'])|(["']configs["']\s*/)|(parent\s*/\s*["']configs)""")
     offenders = []
     for root in (REPO / "gait_env", REPO / "baselines"):
         for path in root.rglob("*.py"):
-            if path.name != "config.py" or path.parent.name != "gait_env":
+            if path.name != "config_loader.py" or path.parent.name != "gait_env":
                 if by_hand.search(path.read_text()):
                     offenders.append(str(path.relative_to(REPO)))
-    assert not offenders, f"build config paths with gait_env.config.packaged_config: {offenders}"
+    assert not offenders, f"build config paths with gait_env.config_loader.packaged_config: {offenders}"
 
 
 @needs_checkout

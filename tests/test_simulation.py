@@ -9,12 +9,12 @@ import pytest
 
 from gait_env.closed_loop import fall_reason
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.mpc import GRAVITY_M_S2
 from gait_env.core.reference import Command
+from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
+from gait_env.gait_run import RunSpec, run_closed_loop
 from gait_env.plotting import plot_contacts, plot_tracking
 from gait_env.robot import MiniCheetah
-from gait_env.simulation import RunSpec, run_closed_loop
 
 SUMMARY_KEYS = {
     "gait", "speed_cmd", "lateral_cmd", "yaw_rate_cmd", "duration_s", "fell", "mean_speed_error",

@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from gait_env.cli import main
-from gait_env.envs.config import EnvConfig
+from gait_env.envs.env_config import EnvConfig
 from gait_env.errors import ConfigError
 from gait_env.switch_table import (
     SWITCHES_FILE,

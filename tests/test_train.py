@@ -21,7 +21,7 @@ from baselines.train_ppo import (
     load_hyperparams,
 )
 from gait_env.cli import main
-from gait_env.config import to_dict
+from gait_env.config_loader import to_dict
 from gait_env.core.candidates import TransitionConfig
 from gait_env.envs import ENV_IDS
 from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs

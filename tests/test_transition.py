@@ -13,7 +13,7 @@ import gait_env.candidate_eval
 import gait_env.core.mpc
 from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
 from gait_env.cli import main
-from gait_env.config import from_dict, read_yaml
+from gait_env.config_loader import from_dict, read_yaml
 from gait_env.controller import LocomotionController
 from gait_env.core.candidates import (
     TRANSITIONS_FILE,

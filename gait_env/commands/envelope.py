@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 from gait_env.commands.options import finite_float
 from gait_env.errors import ConfigError, UsageError
+from gait_env.io import format_value as fmt
 
 if TYPE_CHECKING:
     from gait_env.envelope import EnvelopeConfig
@@ -52,10 +53,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _fmt(value: Any, spec: str) -> str:
-    return "-" if value is None else format(value, spec)
-
-
 def gait_table(gait: str, entry: dict[str, Any]) -> str:
     """A Markdown table of one gait's grid points (means over each point's runs)."""
     lines = [
@@ -69,10 +66,10 @@ def gait_table(gait: str, entry: dict[str, Any]) -> str:
         falls = f"**{a['falls']}** of {a['runs']}" if a["falls"] else f"0 of {a['runs']}"
         lines.append(
             f"| {p['vx_m_s']:g} | {p['vy_m_s']:g} | {p['yaw_rate_rad_s']:g} | {falls} "
-            f"| {_fmt(a['mean_abs_vx_error_m_s'], '.3f')} | {_fmt(a['mean_lateral_drift_m_s'], '+.3f')} "
-            f"| {_fmt(a['mean_abs_roll_deg'], '.1f')} | {_fmt(a['rms_roll_deg'], '.1f')} "
-            f"| {_fmt(a['rms_pitch_deg'], '.1f')} | {_fmt(a['peak_abs_pitch_deg'], '.1f')} "
-            f"| {_fmt(a['mean_abs_yaw_rate_error_rad_s'], '.3f')} |"
+            f"| {fmt(a['mean_abs_vx_error_m_s'], '.3f')} | {fmt(a['mean_lateral_drift_m_s'], '+.3f')} "
+            f"| {fmt(a['mean_abs_roll_deg'], '.1f')} | {fmt(a['rms_roll_deg'], '.1f')} "
+            f"| {fmt(a['rms_pitch_deg'], '.1f')} | {fmt(a['peak_abs_pitch_deg'], '.1f')} "
+            f"| {fmt(a['mean_abs_yaw_rate_error_rad_s'], '.3f')} |"
         )
     return "\n".join(lines)
 

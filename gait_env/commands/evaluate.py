@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
     from baselines.evaluate import evaluate, parse_policies, write_outputs
     from gait_env.envs import register_envs
-    from gait_env.envs.config import load_env_config
+    from gait_env.envs.env_config import load_env_config
 
     register_envs()
     specs = parse_policies(args.policies)

@@ -11,7 +11,7 @@ import argparse
 import time
 from pathlib import Path
 
-from gait_env.config import load
+from gait_env.config_loader import load
 from gait_env.core.controller_config import ControllerConfig
 
 

@@ -13,12 +13,13 @@ from pathlib import Path
 from typing import Any
 
 from gait_env.commands.options import finite_float
-from gait_env.config import load, write_resolved
+from gait_env.config_loader import load, write_resolved
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
+from gait_env.gait_run import RunSpec, run_closed_loop
+from gait_env.io import format_value as fmt
 from gait_env.io import write_json
-from gait_env.simulation import RunSpec, run_closed_loop
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,16 +59,6 @@ def resolve_config(config_path: Path | None, solver: str | None) -> ControllerCo
     return config
 
 
-def _fmt(value: Any, digits: int = 3) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:.{digits}f}"
-    return str(value)
-
-
 def format_summary(summary: dict[str, Any]) -> str:
     """A compact, aligned plain-text table of a run's summary."""
     mpc = summary["mpc_solve_ms"]
@@ -80,33 +71,34 @@ def format_summary(summary: dict[str, Any]) -> str:
         ),
         (
             "simulated",
-            f"{_fmt(summary['duration_s'], 2)} s of {summary['duration_cmd_s']:g} s, seed {summary['seed']}",
+            f"{fmt(summary['duration_s'], '.2f')} s of {summary['duration_cmd_s']:g} s, "
+            f"seed {summary['seed']}",
         ),
-        ("fell", _fmt(summary["fell"]) + (f" ({summary['fall_reason']})" if summary["fell"] else "")),
+        ("fell", fmt(summary["fell"]) + (f" ({summary['fall_reason']})" if summary["fell"] else "")),
         (
             "mean speed",
-            f"{_fmt(summary['mean_speed'])} m/s (|error| {_fmt(summary['mean_speed_error'])} m/s)",
+            f"{fmt(summary['mean_speed'])} m/s (|error| {fmt(summary['mean_speed_error'])} m/s)",
         ),
-        ("lateral |error|", f"{_fmt(summary['mean_lateral_error'])} m/s"),
-        ("yaw rate |error|", f"{_fmt(summary['mean_yaw_rate_error'])} rad/s"),
+        ("lateral |error|", f"{fmt(summary['mean_lateral_error'])} m/s"),
+        ("yaw rate |error|", f"{fmt(summary['mean_yaw_rate_error'])} rad/s"),
         (
             "mean height",
-            f"{_fmt(summary['mean_height_m'])} m (nominal {_fmt(summary['nominal_height_m'])} m)",
+            f"{fmt(summary['mean_height_m'])} m (nominal {fmt(summary['nominal_height_m'])} m)",
         ),
-        ("max tilt", f"{_fmt(summary['max_tilt_deg'], 1)} deg"),
+        ("max tilt", f"{fmt(summary['max_tilt_deg'], '.1f')} deg"),
         (
             "cost of transport",
-            f"{_fmt(summary['cost_of_transport'], 2)} ({_fmt(summary['mean_positive_power_w'], 1)} W)",
+            f"{fmt(summary['cost_of_transport'], '.2f')} ({fmt(summary['mean_positive_power_w'], '.1f')} W)",
         ),
         (
             f"MPC ({summary['solver']})",
-            f"{_fmt(mpc['median'], 2)} ms median, {_fmt(mpc['p95'], 2)} ms p95 "
-            f"(build {_fmt(summary['mpc_build_ms'], 2)}, QP {_fmt(summary['mpc_qp_ms'], 2)}); "
+            f"{fmt(mpc['median'], '.2f')} ms median, {fmt(mpc['p95'], '.2f')} ms p95 "
+            f"(build {fmt(summary['mpc_build_ms'], '.2f')}, QP {fmt(summary['mpc_qp_ms'], '.2f')}); "
             f"{summary['mpc_failures']} failed of {summary['mpc_solves']}",
         ),
         (
             "real-time factor",
-            f"{_fmt(summary['real_time_factor'], 1)} x ({_fmt(summary['wall_time_s'], 1)} s wall)",
+            f"{fmt(summary['real_time_factor'], '.1f')} x ({fmt(summary['wall_time_s'], '.1f')} s wall)",
         ),
     ]
     width = max(len(name) for name, _ in rows)

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from gait_env.errors import UsageError
+from gait_env.io import format_value as fmt
 from gait_env.io import write_json, write_text_atomic
 
 
@@ -18,10 +19,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/survey"), help="output directory")
     parser.add_argument("--jobs", type=int, default=2, help="processes to run the cases in (default 2)")
     parser.add_argument("--only", choices=("gaits", "transitions"), help="run one of the two case lists")
-
-
-def _fmt(value: Any, spec: str) -> str:
-    return "-" if value is None else format(value, spec)
 
 
 def gait_table(rows: list[dict[str, Any]]) -> str:
@@ -35,9 +32,9 @@ def gait_table(rows: list[dict[str, Any]]) -> str:
         fell = f"**fell** at {r['duration_s']:.1f} s" if r["fell"] else "no"
         lines.append(
             f"| {r['gait']} | {command} | {fell} "
-            f"| {_fmt(r['mean_speed_error'], '.3f')} | {_fmt(r['mean_lateral_error'], '.3f')} "
-            f"| {_fmt(r['mean_height_m'], '.3f')} | {_fmt(r['max_tilt_deg'], '.1f')} "
-            f"| {_fmt(r['cost_of_transport'], '.2f')} |"
+            f"| {fmt(r['mean_speed_error'], '.3f')} | {fmt(r['mean_lateral_error'], '.3f')} "
+            f"| {fmt(r['mean_height_m'], '.3f')} | {fmt(r['max_tilt_deg'], '.1f')} "
+            f"| {fmt(r['cost_of_transport'], '.2f')} |"
         )
     return "\n".join(lines)
 
@@ -51,7 +48,7 @@ def transition_table(rows: list[dict[str, Any]]) -> str:
         fell = f"**fell** at {r['fall_time_s']:.1f} s" if r["fell"] else "no"
         lines.append(
             f"| {r['from']} to {r['to']} | {r['speed_from']:g} to {r['speed_to']:g} "
-            f"| {r['chosen_phase']:.1f} | {fell} | {_fmt(r['realized_cost'], '.1f')} |"
+            f"| {r['chosen_phase']:.1f} | {fell} | {fmt(r['realized_cost'], '.1f')} |"
         )
     return "\n".join(lines)
 

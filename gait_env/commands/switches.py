@@ -61,7 +61,7 @@ def _patterns(text: str | None) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, run every case and phase, write the outputs; 0 on success (falls are results)."""
-    from gait_env.envs.config import load_env_config
+    from gait_env.envs.env_config import load_env_config
     from gait_env.switch_plot import plot_table
     from gait_env.switch_table import SWITCHES_FILE, load_switch_config, plan_table, run_table
 

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from gait_env.headless_gl import RenderingUnavailable, require_offscreen_rendering
-    from gait_env.rendering import VIDEO_SUFFIXES
+    from gait_env.video_frames import VIDEO_SUFFIXES
 
     if args.out.suffix.lower() not in VIDEO_SUFFIXES:
         raise UsageError(f"--out must end in .mp4 or .gif, got {args.out}")
@@ -46,8 +46,8 @@ def run(args: argparse.Namespace) -> int:
 
     from baselines.evaluate import make_policy, parse_policies
     from gait_env.envs import register_envs
-    from gait_env.envs.config import load_env_config
-    from gait_env.rendering import annotate, write_video
+    from gait_env.envs.env_config import load_env_config
+    from gait_env.video_frames import annotate, write_video
 
     register_envs()
     specs = parse_policies(args.policy)

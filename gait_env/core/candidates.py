@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_env.config import check_range, from_dict, packaged_config, read_yaml
+from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml
 from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import STATE_DIM, CondensedQP, ConvexMPC, SolveStatus, linearization_positions

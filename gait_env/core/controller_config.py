@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from gait_env.config import check_range
+from gait_env.config_loader import check_range
 from gait_env.core.footstep import FootstepConfig
 from gait_env.core.mpc import MPCConfig
 from gait_env.core.reference import ReferenceConfig

@@ -27,9 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.config import check_range
-
-GRAVITY_M_S2 = 9.81
+from gait_env.config_loader import check_range
+from gait_env.core.spatial import GRAVITY_M_S2
 
 
 @dataclass(frozen=True)
@@ -53,12 +52,6 @@ class FootstepConfig:
         check_range("raibert_gain", self.raibert_gain, 0.0, 1.0)
         check_range("max_offset_m", self.max_offset_m, 0.0, 0.4)
         check_range("lateral_offset_m", self.lateral_offset_m, 0.0, 0.2)
-
-
-def rot_z(yaw: float) -> np.ndarray:
-    """(3, 3) rotation about z by ``yaw`` rad (body to world for a yawed body)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def plan_footholds(

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_env.config import check_range, from_dict, packaged_config, read_yaml
+from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml
 from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 from gait_env.errors import ConfigError
 

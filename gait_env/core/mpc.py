@@ -43,12 +43,12 @@ from dataclasses import dataclass
 import numpy as np
 import qpsolvers
 
-from gait_env.config import check_range
+from gait_env.config_loader import check_range
 from gait_env.core.legs import NUM_LEGS
+from gait_env.core.spatial import rot_z, skew
 from gait_env.errors import ConfigError
 
 STATE_DIM = 13
-GRAVITY_M_S2 = 9.81
 
 # MIT Cheetah-Software weights, order (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz).
 CHEETAH_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 2.0, 50.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1)
@@ -148,16 +148,6 @@ class MPCSolution:
     def first_forces(self) -> np.ndarray:
         """(4, 3) forces to apply now, N, world frame."""
         return self.forces[0]
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """(3, 3) cross-product matrix [v]_x."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def rot_z(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def stage_cost_terms(

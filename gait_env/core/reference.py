@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.config import check_range
-from gait_env.core.mpc import GRAVITY_M_S2, STATE_DIM
+from gait_env.config_loader import check_range
+from gait_env.core.mpc import STATE_DIM
+from gait_env.core.spatial import GRAVITY_M_S2
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,6 @@ import copy
 import dataclasses
 import math
 import os
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -14,7 +13,6 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
@@ -30,16 +28,11 @@ from gait_env.core.candidates import (
     count_failures,
 )
 from gait_env.core.gaits import Gait, get_gait
-from gait_env.core.mpc import GRAVITY_M_S2
-from gait_env.envs.config import EnvConfig, load_env_config
+from gait_env.core.spatial import GRAVITY_M_S2
+from gait_env.envs.env_config import EnvConfig, load_env_config
+from gait_env.envs.env_rendering import EnvRenderer, has_display
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
 from gait_env.errors import ConfigError
-from gait_env.headless_gl import (
-    RenderingUnavailable,
-    active_backend,
-    require_offscreen_rendering,
-    unavailable_message,
-)
 from gait_env.robot import MiniCheetah
 
 # Below this travelled distance an interval's cost of transport is computed over this, m.
@@ -187,12 +180,25 @@ class GaitTransitionEnv(gym.Env, EzPickle):
 
     ## Arguments
     `gymnasium.make("GaitTransition-v0", config=..., grid_size=..., ...)`: ``config`` is an
-    :class:`~gait_env.envs.config.EnvConfig` or the path of a YAML file of its fields
-    (``configs/env.yaml``); the keyword arguments override single fields: ``gaits``,
-    ``upper_speeds_m_s``, ``hysteresis_m_s``, ``grid_size``, ``eval_horizon`` ("full" or
-    "half"), ``eval_method`` ("qp" or "rollout"), ``episode_s``, ``speed_range_m_s``,
-    ``lateral_speed_max_m_s``, ``yaw_rate_max_rad_s``, ``observe_costs``, ``record_timing``;
-    and ``render_mode`` ("rgb_array" or "human").
+    :class:`~gait_env.envs.env_config.EnvConfig` or the path of a YAML file of its fields
+    (``configs/env.yaml``); each keyword below overrides one setting (None keeps it;
+    :data:`ENV_KWARGS` is the mapping):
+
+    | Keyword                 | EnvConfig field                               | Type               |
+    |-------------------------|-----------------------------------------------|--------------------|
+    | `gaits`                 | `schedule.gaits`                              | tuple of str       |
+    | `upper_speeds_m_s`      | `schedule.upper_speeds_m_s`                   | tuple of float     |
+    | `hysteresis_m_s`        | `schedule.hysteresis_m_s`                     | float              |
+    | `grid_size`             | `transition.grid_size`                        | int                |
+    | `eval_horizon`          | `transition.horizon`                          | "full" or "half"   |
+    | `eval_method`           | `transition.method`                           | "qp" or "rollout"  |
+    | `episode_s`             | `episode.duration_s`                          | float              |
+    | `speed_range_m_s`       | `episode.speed_min_m_s`, `speed_max_m_s`      | (float, float)     |
+    | `lateral_speed_max_m_s` | `episode.lateral_speed_max_m_s`               | float              |
+    | `yaw_rate_max_rad_s`    | `episode.yaw_rate_max_rad_s`                  | float              |
+    | `observe_costs`         | `observe_costs`                               | bool               |
+    | `record_timing`         | `record_timing`                               | bool               |
+    | `render_mode`           | (not a setting)                               | "rgb_array", "human" |
 
     ## Rendering
     "rgb_array": an offscreen MuJoCo render from a camera that follows the trunk. Headless,
@@ -229,47 +235,18 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         record_timing: bool | None = None,
         render_mode: str | None = None,
     ) -> None:
-        EzPickle.__init__(
-            self,
-            config,
-            gaits=gaits,
-            upper_speeds_m_s=upper_speeds_m_s,
-            hysteresis_m_s=hysteresis_m_s,
-            grid_size=grid_size,
-            eval_horizon=eval_horizon,
-            eval_method=eval_method,
-            episode_s=episode_s,
-            speed_range_m_s=speed_range_m_s,
-            lateral_speed_max_m_s=lateral_speed_max_m_s,
-            yaw_rate_max_rad_s=yaw_rate_max_rad_s,
-            observe_costs=observe_costs,
-            record_timing=record_timing,
-            render_mode=render_mode,
-        )
+        overrides = {name: value for name, value in locals().items() if name in ENV_KWARGS}
+        EzPickle.__init__(self, config, render_mode=render_mode, **overrides)
         if config is None or isinstance(config, (str, os.PathLike)):
             config = load_env_config(None if config is None else Path(config))
         elif not isinstance(config, EnvConfig):
             raise ConfigError(f"config must be an EnvConfig or a YAML path, got {type(config).__name__}")
-        config = _override(
-            config,
-            gaits=gaits,
-            upper_speeds_m_s=upper_speeds_m_s,
-            hysteresis_m_s=hysteresis_m_s,
-            grid_size=grid_size,
-            eval_horizon=eval_horizon,
-            eval_method=eval_method,
-            episode_s=episode_s,
-            speed_range_m_s=speed_range_m_s,
-            lateral_speed_max_m_s=lateral_speed_max_m_s,
-            yaw_rate_max_rad_s=yaw_rate_max_rad_s,
-            observe_costs=observe_costs,
-            record_timing=record_timing,
-        )
+        config = _override(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode {render_mode!r} is not supported; choose one of {self.metadata['render_modes']}"
             )
-        if render_mode == "human" and not _has_display():
+        if render_mode == "human" and not has_display():
             raise RuntimeError(
                 "render_mode='human' needs a display (DISPLAY or WAYLAND_DISPLAY is not set); "
                 "use render_mode='rgb_array' (with MUJOCO_GL=egl or osmesa) to render headless"
@@ -312,10 +289,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._frame_every_ticks = max(1, round(1.0 / (config.render.fps * self._leg_dt)))
         self._in_rollout = False
         self._end_interval = _Interval()
-        self._renderer: mujoco.Renderer | None = None
-        self._camera: mujoco.MjvCamera | None = None
-        self._viewer: Any = None
-        self._viewer_wall_s = 0.0
+        self._renderer = EnvRenderer(config.render)
 
     # ---- the Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -404,19 +378,14 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     def render(self) -> np.ndarray | None:
         """An RGB frame (H, W, 3) uint8 in "rgb_array" mode; a viewer sync in "human" mode."""
         if self.render_mode == "rgb_array":
-            return self._render_rgb()
+            return self._renderer.rgb(self.robot)
         if self.render_mode == "human":
-            self._render_human()
+            self._renderer.human(self.robot)
         return None
 
     def close(self) -> None:
         """Release the renderer and the viewer (safe to call twice)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._renderer.close()
 
     @property
     def robot(self) -> MiniCheetah:
@@ -551,7 +520,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
                     if frames:
                         self._frame_callback(self)
                     if human:
-                        self._render_human()
+                        self._renderer.human(self.robot)
             if controller.stats.mpc_ms:
                 interval.mpc_ms.append(controller.stats.mpc_ms[-1])
             self._boundary(interval)
@@ -681,42 +650,6 @@ class GaitTransitionEnv(gym.Env, EzPickle):
                 info["candidate_eval_ms"] = decision.eval_ms
         return info
 
-    # ---- rendering -------------------------------------------------------------------------------
-    def _render_rgb(self) -> np.ndarray:
-        cfg = self.config.render
-        if self._renderer is None:
-            require_offscreen_rendering()
-            try:
-                self._renderer = mujoco.Renderer(self.robot.model, cfg.height, cfg.width)
-            except (ImportError, OSError, RuntimeError, AttributeError, mujoco.FatalError) as exc:
-                # The backend's libraries load but give no context (e.g. EGL without a device).
-                why = f"MUJOCO_GL={active_backend() or 'unset'} gave no OpenGL context ({exc})"
-                raise RenderingUnavailable(unavailable_message(why)) from exc
-            self._camera = mujoco.MjvCamera()
-            self._camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-            self._camera.distance = cfg.distance_m
-            self._camera.azimuth = cfg.azimuth_deg
-            self._camera.elevation = cfg.elevation_deg
-        self._camera.lookat[:] = self.robot.base_pos_world()
-        self._renderer.update_scene(self.robot.data, self._camera)
-        return self._renderer.render().copy()
-
-    def _render_human(self) -> None:
-        if self._viewer is None:
-            import mujoco.viewer
-
-            self._viewer = mujoco.viewer.launch_passive(self.robot.model, self.robot.data)
-            self._viewer.cam.distance = self.config.render.distance_m
-            self._viewer_wall_s = time.perf_counter()
-        self._viewer.cam.lookat[:] = self.robot.base_pos_world()
-        self._viewer.sync()
-        # Keep the picture at about real time.
-        frame_s = 1.0 / self.config.render.fps
-        wait = self._viewer_wall_s + frame_s - time.perf_counter()
-        if wait > 0:
-            time.sleep(wait)
-        self._viewer_wall_s = time.perf_counter()
-
 
 def normalized_costs(costs: np.ndarray) -> np.ndarray:
     """(K,) costs mapped to [0, 1]: (c - min) / (max - min + 1e-9) over the finite ones; non-finite -> 1."""
@@ -729,49 +662,45 @@ def normalized_costs(costs: np.ndarray) -> np.ndarray:
     return out
 
 
-def _has_display() -> bool:
-    if sys.platform in ("darwin", "win32"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+def _floats(values: Any) -> tuple[float, ...]:
+    return tuple(float(v) for v in values)
 
 
-def _override(config: EnvConfig, **values: Any) -> EnvConfig:
-    """``config`` with the constructor's keyword overrides applied (None keeps a field)."""
-    replace = dataclasses.replace
+# The constructor's keyword overrides: keyword -> (EnvConfig section or None for a top-level
+# field, and a function of the value giving that section's fields). The one table behind the
+# signature, the pickled arguments and the overrides (the env card's Arguments lists them).
+ENV_KWARGS: dict[str, tuple[str | None, Callable[[Any], dict[str, Any]]]] = {
+    "gaits": ("schedule", lambda v: {"gaits": tuple(v)}),
+    "upper_speeds_m_s": ("schedule", lambda v: {"upper_speeds_m_s": _floats(v)}),
+    "hysteresis_m_s": ("schedule", lambda v: {"hysteresis_m_s": float(v)}),
+    # Passed as given: TransitionConfig takes integers only (2.7 is an error, not 2).
+    "grid_size": ("transition", lambda v: {"grid_size": v}),
+    "eval_horizon": ("transition", lambda v: {"horizon": EvalHorizon(v)}),
+    "eval_method": ("transition", lambda v: {"method": EvalMethod(v)}),
+    "episode_s": ("episode", lambda v: {"duration_s": float(v)}),
+    "speed_range_m_s": (
+        "episode",
+        lambda v: dict(zip(("speed_min_m_s", "speed_max_m_s"), _floats(v), strict=True)),
+    ),
+    "lateral_speed_max_m_s": ("episode", lambda v: {"lateral_speed_max_m_s": float(v)}),
+    "yaw_rate_max_rad_s": ("episode", lambda v: {"yaw_rate_max_rad_s": float(v)}),
+    "observe_costs": (None, lambda v: {"observe_costs": bool(v)}),
+    "record_timing": (None, lambda v: {"record_timing": bool(v)}),
+}
+
+
+def _override(config: EnvConfig, values: dict[str, Any]) -> EnvConfig:
+    """``config`` with the constructor's keyword overrides (:data:`ENV_KWARGS`) applied; None
+    keeps a field."""
+    sections: dict[str | None, dict[str, Any]] = {}
     try:
-        schedule = config.schedule
-        gaits = schedule.gaits if values["gaits"] is None else tuple(values["gaits"])
-        thresholds = schedule.upper_speeds_m_s
-        if values["upper_speeds_m_s"] is not None:
-            thresholds = tuple(float(v) for v in values["upper_speeds_m_s"])
-        hysteresis = (
-            schedule.hysteresis_m_s if values["hysteresis_m_s"] is None else float(values["hysteresis_m_s"])
-        )
-        if (gaits, thresholds, hysteresis) != (
-            schedule.gaits,
-            schedule.upper_speeds_m_s,
-            schedule.hysteresis_m_s,
-        ):
-            schedule = replace(schedule, gaits=gaits, upper_speeds_m_s=thresholds, hysteresis_m_s=hysteresis)
-        transition = config.transition
-        if values["grid_size"] is not None:
-            # Passed as given: TransitionConfig takes integers only (2.7 is an error, not 2).
-            transition = replace(transition, grid_size=values["grid_size"])
-        if values["eval_horizon"] is not None:
-            transition = replace(transition, horizon=EvalHorizon(values["eval_horizon"]))
-        if values["eval_method"] is not None:
-            transition = replace(transition, method=EvalMethod(values["eval_method"]))
-        episode = config.episode
-        if values["episode_s"] is not None:
-            episode = replace(episode, duration_s=float(values["episode_s"]))
-        if values["speed_range_m_s"] is not None:
-            low, high = values["speed_range_m_s"]
-            episode = replace(episode, speed_min_m_s=float(low), speed_max_m_s=float(high))
-        if values["lateral_speed_max_m_s"] is not None:
-            episode = replace(episode, lateral_speed_max_m_s=float(values["lateral_speed_max_m_s"]))
-        if values["yaw_rate_max_rad_s"] is not None:
-            episode = replace(episode, yaw_rate_max_rad_s=float(values["yaw_rate_max_rad_s"]))
-        flags = {k: bool(values[k]) for k in ("observe_costs", "record_timing") if values[k] is not None}
-        return replace(config, schedule=schedule, transition=transition, episode=episode, **flags)
+        for name, value in values.items():
+            if value is not None:
+                section, fields = ENV_KWARGS[name]
+                sections.setdefault(section, {}).update(fields(value))
+        top = sections.pop(None, {})
+        for section, fields in sections.items():
+            top[section] = dataclasses.replace(getattr(config, section), **fields)
+        return dataclasses.replace(config, **top)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None

@@ -11,14 +11,12 @@ the key and the file.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gait_env.config import check_range, load, packaged_config
+from gait_env.config_loader import check_range, load, packaged_config
 from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import get_gait
 from gait_env.envs.episodes import EpisodeConfig, min_duration_s, speed_bands
 from gait_env.errors import ConfigError
 
@@ -118,16 +116,8 @@ class EnvConfig:
             raise ConfigError(f"schedule.gaits needs at least two gaits, got {list(gaits)}")
         if len(set(gaits)) != len(gaits):
             raise ConfigError(f"schedule.gaits has duplicates: {list(gaits)}")
-        for name in gaits:
-            get_gait(name)
+        # The gait names, the thresholds' count and order are SpeedGaitSchedule's checks.
         thresholds = self.schedule.upper_speeds_m_s
-        if len(thresholds) != len(gaits) - 1:
-            raise ConfigError(
-                f"schedule.upper_speeds_m_s needs {len(gaits) - 1} values (one between each two "
-                f"gaits), got {len(thresholds)}"
-            )
-        if any(b <= a for a, b in itertools.pairwise(thresholds)):
-            raise ConfigError(f"schedule.upper_speeds_m_s must increase, got {list(thresholds)}")
         if self.transition.candidates is not CandidateMode.GRID:
             raise ConfigError(
                 "transition.candidates must be 'grid' in the env (the action space is Discrete(grid_size))"

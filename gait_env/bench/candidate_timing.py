@@ -24,7 +24,7 @@ from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 
 if TYPE_CHECKING:
-    from gait_env.bench import BenchContext
+    from gait_env.bench.recording import BenchContext
 
 BENCH_SPEEDS_M_S: tuple[float, ...] = (2.0, 1.5, 1.0)
 FROM_GAIT, TO_GAIT = "trot", "gallop"

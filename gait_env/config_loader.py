@@ -21,6 +21,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 import yaml
 
 from gait_env.errors import ConfigError
@@ -56,6 +57,12 @@ def check_range(name: str, value: float, low: float | None = None, high: float |
         hi = "inf" if high is None else f"{high:g}"
         what = "is out of range" if finite else "is not a finite number in"
         raise ConfigError(f"{name} = {value!r} {what} [{lo}, {hi}]")
+
+
+def check_seed(name: str, value: object) -> None:
+    """Raise ConfigError unless ``value`` is a non-negative integer (a bool is not one)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ConfigError(f"{name} = {value!r} must be a non-negative integer")
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:

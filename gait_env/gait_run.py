@@ -26,12 +26,12 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from gait_env.closed_loop import ClosedLoop
-from gait_env.config import check_range
+from gait_env.config_loader import check_range, check_seed
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.mpc import GRAVITY_M_S2
 from gait_env.core.reference import Command
+from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
 from gait_env.io import json_ready
 
@@ -79,8 +79,7 @@ class RunSpec:
         check_range("speed (vx)", self.command.vx, -MAX_SPEED_X_M_S, MAX_SPEED_X_M_S)
         check_range("lateral speed (vy)", self.command.vy, -MAX_SPEED_Y_M_S, MAX_SPEED_Y_M_S)
         check_range("yaw_rate", self.command.yaw_rate, -MAX_YAW_RATE_RAD_S, MAX_YAW_RATE_RAD_S)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise ConfigError(f"seed = {self.seed!r} must be a non-negative integer")
+        check_seed("seed", self.seed)
 
 
 @dataclass

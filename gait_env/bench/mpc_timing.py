@@ -1,0 +1,224 @@
+"""Bench sections ``mpc`` and ``solvers``: the MPC's build and solve times on recorded QPs, and
+the same QPs through every installed solver (see :mod:`gait_env.bench`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import qpsolvers
+from threadpoolctl import threadpool_limits
+
+from gait_env.bench.recording import (
+    BENCH_GAIT,
+    BENCH_SPEED_M_S,
+    BenchContext,
+    RecordedProblem,
+    Recording,
+    stats_ms,
+    timed,
+)
+from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC
+
+# qpsolvers names compared in the solvers section (those installed are used).
+COMPARED_SOLVERS: tuple[str, ...] = ("piqp", "daqp", "proxqp", "clarabel", "quadprog")
+PINNED_SOLVERS: tuple[str, ...] = ("piqp", "quadprog")
+# The reference optimum: clarabel at a tolerance tighter than the controller's.
+CLARABEL_TIGHT: dict[str, float] = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
+
+
+def _violation(
+    qp_forces: np.ndarray, g: np.ndarray, h_vec: np.ndarray, lb: np.ndarray, ub: np.ndarray
+) -> float:
+    """Largest violation of G f <= h and lb <= f <= ub, N (0 if all hold)."""
+    return float(max(0.0, (g @ qp_forces - h_vec).max(), (lb - qp_forces).max(), (qp_forces - ub).max()))
+
+
+def _mpc_for(recording: Recording, horizon: int, solver: str | None = None) -> ConvexMPC:
+    config = dataclasses.replace(recording.mpc_config, horizon_steps=horizon)
+    if solver is not None:
+        config = dataclasses.replace(config, solver=solver)
+    return ConvexMPC(recording.mass_kg, recording.inertia_body, config)
+
+
+def _time_build_solve(mpc: ConvexMPC, problems: list[RecordedProblem], repeats: int):
+    build_s, solve_s, total_s, failures = [], [], [], 0
+    for _ in range(repeats):
+        for p in problems:
+            qp, t_build = timed(lambda p=p: mpc.build(p.x0, p.x_ref, p.feet, p.plan))
+            sol, t_solve = timed(lambda qp=qp: mpc.solve_qp(qp))
+            failures += not sol.ok
+            build_s.append(t_build)
+            solve_s.append(t_solve)
+            total_s.append(t_build + t_solve)
+    return stats_ms(build_s), stats_ms(solve_s), stats_ms(total_s), failures
+
+
+def section_mpc(ctx: BenchContext) -> dict[str, Any]:
+    """Build and solve time of the MPC per iteration at horizons 10 and 16 (ms)."""
+    rec = ctx.recording
+    out: dict[str, Any] = {}
+    details: dict[str, Any] = {}
+    for horizon in sorted(rec.problems):
+        problems = rec.problems[horizon]
+        mpc = _mpc_for(rec, horizon)
+        build, solve, total, failures = _time_build_solve(mpc, problems, ctx.repeats)
+        key = f"mpc_h{horizon}"
+        out[f"{key}_ms"] = total["median"]
+        out[f"{key}_build_ms"] = build["median"]
+        out[f"{key}_solve_ms"] = solve["median"]
+        out[f"{key}_p95_ms"] = total["p95"]
+        details[f"h{horizon}"] = {
+            "problems": len(problems),
+            "mean_stance_forces": float(np.mean([p.plan.sum() for p in problems])),
+            "build_ms": build,
+            "solve_ms": solve,
+            "total_ms": total,
+            "failures": failures,
+        }
+    if 10 in rec.problems:
+        mpc = _mpc_for(rec, 10)
+        problems = rec.problems[10]
+        with threadpool_limits(2):
+            build2, _, total2, _ = _time_build_solve(mpc, problems, ctx.repeats)
+        out["mpc_h10_build_ms_2threads"] = build2["median"]
+        details["h10"]["build_ms_2threads"] = build2
+        details["h10"]["total_ms_2threads"] = total2
+    out["mpc"] = {
+        "solver": rec.mpc_config.solver,
+        "gait": BENCH_GAIT,
+        "speed_m_s": BENCH_SPEED_M_S,
+        **details,
+    }
+    return out
+
+
+def _solve_with(solver: str, qp: CondensedQP, constraints, options: dict[str, Any]):
+    g, h_vec, lb, ub = constraints
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return qpsolvers.solve_qp(
+                qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver=solver, **options
+            )
+    except Exception:  # a solver error is a counted failure
+        return None
+
+
+def _piqp_direct(qp: CondensedQP, constraints, options: dict[str, Any]) -> np.ndarray | None:
+    """piqp's dense solver without qpsolvers (the same settings as the controller)."""
+    import piqp
+
+    g, h_vec, lb, ub = constraints
+    solver = piqp.DenseSolver()
+    for key, value in options.items():
+        if key != "backend":
+            setattr(solver.settings, key, value)
+    solver.setup(qp.hessian, qp.gradient, None, None, g, None, h_vec, lb, ub)
+    status = solver.solve()
+    return solver.result.x.copy() if status == piqp.PIQP_SOLVED else None
+
+
+def _compare(
+    solve: Callable[[CondensedQP, tuple], np.ndarray | None],
+    qps: list[tuple[CondensedQP, tuple]],
+    references: list[tuple[np.ndarray, float]],
+    repeats: int,
+    to_reference: Callable[[np.ndarray, CondensedQP], np.ndarray] | None = None,
+) -> dict[str, Any]:
+    times, violations, cost_diffs, force_diffs, failures = [], [], [], [], 0
+    for rep in range(repeats):
+        for (qp, constraints), (ref_forces, ref_cost) in zip(qps, references, strict=True):
+            forces, elapsed = timed(lambda qp=qp, c=constraints: solve(qp, c))
+            times.append(elapsed)
+            if rep:
+                continue
+            if forces is None or not np.all(np.isfinite(forces)):
+                failures += 1
+                continue
+            violations.append(_violation(forces, *constraints))
+            cost = qp.cost(forces)
+            cost_diffs.append(abs(cost - ref_cost) / max(abs(ref_cost), 1.0))
+            mine = forces if to_reference is None else to_reference(forces, qp)
+            force_diffs.append(float(np.abs(mine - ref_forces).max()))
+    result: dict[str, Any] = {
+        "solve_ms": stats_ms(times),
+        "failures": failures,
+        "problems": len(qps),
+    }
+    if violations:
+        result["max_violation_n"] = max(violations)
+        result["max_objective_rel_diff"] = max(cost_diffs)
+        result["max_force_diff_n"] = max(force_diffs)
+    return result
+
+
+def section_solvers(ctx: BenchContext) -> dict[str, Any]:
+    """piqp against the other solvers of qpsolvers, and the dropped against the pinned form."""
+    rec = ctx.recording
+    problems = rec.problems[rec.mpc_config.horizon_steps]
+    mpc = _mpc_for(rec, rec.mpc_config.horizon_steps)
+    qps = []
+    for p in problems:
+        qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
+        if qp.num_forces:
+            qps.append((qp, mpc.constraints(qp.num_forces)))
+    references = []
+    for qp, constraints in qps:
+        forces = _solve_with("clarabel", qp, constraints, CLARABEL_TIGHT)
+        if forces is None:
+            raise RuntimeError("clarabel found no reference solution for a recorded QP")
+        references.append((forces, qp.cost(forces)))
+    available = set(qpsolvers.available_solvers)
+    results: dict[str, Any] = {}
+    for name in COMPARED_SOLVERS:
+        if name not in available:
+            results[name] = {"available": False}
+            continue
+        options = SOLVER_OPTIONS[name]
+        results[name] = _compare(
+            lambda qp, c, n=name, o=options: _solve_with(n, qp, c, o), qps, references, ctx.repeats
+        )
+    if "piqp" in available:
+        results["piqp_direct"] = _compare(
+            lambda qp, c: _piqp_direct(qp, c, SOLVER_OPTIONS["piqp"]), qps, references, ctx.repeats
+        )
+
+    # The pinned form: every (step, foot) owns a force; swing forces are bounded to zero.
+    h = rec.mpc_config.horizon_steps
+    pinned_qps, build_s = [], []
+    for p in problems:
+        qp, elapsed = timed(lambda p=p: mpc.build(p.x0, p.x_ref, p.feet, np.ones((h, 4), dtype=bool)))
+        build_s.append(elapsed)
+        g, h_vec, lb, ub = mpc.constraints(4 * h)
+        swing = np.repeat(~p.plan.reshape(-1), 3)
+        lb, ub = lb.copy(), ub.copy()
+        lb[swing] = 0.0
+        ub[swing] = 0.0
+        pinned_qps.append((qp, (g, h_vec, lb, ub), p.plan))
+    kept = [(qp, c) for qp, c, plan in pinned_qps if plan.any()]
+    plans = [plan for _, _, plan in pinned_qps if plan.any()]
+    dropped_of = {id(qp): plan for (qp, _), plan in zip(kept, plans, strict=True)}
+
+    def pinned_to_dropped(forces: np.ndarray, qp: CondensedQP) -> np.ndarray:
+        return forces.reshape(h, 4, 3)[dropped_of[id(qp)]].reshape(-1)
+
+    for name in PINNED_SOLVERS:
+        if name not in available:
+            continue
+        options = SOLVER_OPTIONS[name]
+        results[f"{name}_pinned"] = _compare(
+            lambda qp, c, n=name, o=options: _solve_with(n, qp, c, o),
+            kept,
+            references,  # the same problems: both lists skip those with no foot in stance
+            ctx.repeats,
+            to_reference=pinned_to_dropped,
+        )
+        results[f"{name}_pinned"]["variables"] = 12 * h
+        results[f"{name}_pinned"]["build_ms"] = stats_ms(build_s)
+    results["dropped_mean_variables"] = float(np.mean([3 * qp.num_forces for qp, _ in qps]))
+    results["reference"] = "clarabel " + ", ".join(f"{k}={v:g}" for k, v in CLARABEL_TIGHT.items())
+    return {"solvers": results}
