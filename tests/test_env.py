@@ -18,8 +18,9 @@ from short_env import SHORT
 from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.envs import ENV_IDS, register_envs
 from gait_env.envs.env_config import DEFAULT_ENV_CONFIG_FILE, EnvConfig, load_env_config
+from gait_env.envs.env_spaces import normalized_costs
 from gait_env.envs.episodes import EpisodeConfig, generate_profile, speed_bands
-from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
+from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.errors import ConfigError
 from gait_env.headless_gl import HEADLESS_BACKENDS, loadable_backends
 

@@ -24,7 +24,8 @@ from gait_env.cli import main
 from gait_env.config_loader import to_dict
 from gait_env.core.candidates import TransitionConfig
 from gait_env.envs import ENV_IDS
-from gait_env.envs.gait_transition import GaitTransitionEnv, normalized_costs
+from gait_env.envs.env_spaces import normalized_costs
+from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.errors import ConfigError
 
 

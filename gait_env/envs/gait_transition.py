@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import copy
-import dataclasses
 import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -18,69 +16,19 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from gait_env.candidate_eval import evaluate_candidates
-from gait_env.closed_loop import ClosedLoop, LoopSnapshot
+from gait_env.closed_loop import ClosedLoop
 from gait_env.controller import LocomotionController
-from gait_env.core.candidates import (
-    CandidateResult,
-    EvalHorizon,
-    EvalMethod,
-    candidate_phases,
-    count_failures,
-)
+from gait_env.core.candidates import candidate_phases, count_failures
 from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.envs.env_config import EnvConfig, load_env_config
+from gait_env.envs.env_interval import Decision, EnvSnapshot, Interval, interval_info, reward_terms
+from gait_env.envs.env_kwargs import ENV_KWARGS, apply_overrides
 from gait_env.envs.env_rendering import EnvRenderer, has_display
+from gait_env.envs.env_spaces import check_action, observation_space, observe
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
 from gait_env.errors import ConfigError
 from gait_env.robot import MiniCheetah
-
-# Below this travelled distance an interval's cost of transport is computed over this, m.
-MIN_COT_DISTANCE_M = 1e-3
-# Observation bounds (the observation is clipped to them; only a robot in a wild fall reaches them).
-_ANGLE_BOUND = np.pi
-HEIGHT_BOUND_M = 2.0
-LIN_VEL_BOUND_M_S = 20.0
-ANG_VEL_BOUND_RAD_S = 50.0
-COMMAND_BOUND = 10.0
-
-
-@dataclass
-class _Interval:
-    """What happened between two stops of the simulation (sums over MPC steps and ticks)."""
-
-    cost_tracking: float = 0.0
-    cost_force: float = 0.0
-    mpc_steps: int = 0
-    energy_j: float = 0.0
-    distance_m: float = 0.0
-    fell: bool = False
-    fall_reason: str | None = None
-    profile_end: bool = False
-    decision: bool = False
-    mpc_failures: int = 0
-    mpc_ms: list[float] = field(default_factory=list)
-
-
-@dataclass
-class _Snapshot:
-    """Everything needed to put the env back where it was (see :meth:`GaitTransitionEnv.snapshot`)."""
-
-    loop: LoopSnapshot
-    last_switch_s: float
-    prev_pos_xy: np.ndarray
-    pending: _Decision | None
-
-
-@dataclass
-class _Decision:
-    """A decision point: switch from ``current`` to ``target`` at one of the candidate phases."""
-
-    current: Gait
-    target: Gait
-    phases: np.ndarray
-    results: list[CandidateResult] | None = None
-    eval_ms: float = 0.0
 
 
 class GaitTransitionEnv(gym.Env, EzPickle):
@@ -182,7 +130,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     `gymnasium.make("GaitTransition-v0", config=..., grid_size=..., ...)`: ``config`` is an
     :class:`~gait_env.envs.env_config.EnvConfig` or the path of a YAML file of its fields
     (``configs/env.yaml``); each keyword below overrides one setting (None keeps it;
-    :data:`ENV_KWARGS` is the mapping):
+    :data:`gait_env.envs.env_kwargs.ENV_KWARGS` is the mapping):
 
     | Keyword                 | EnvConfig field                               | Type               |
     |-------------------------|-----------------------------------------------|--------------------|
@@ -241,7 +189,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             config = load_env_config(None if config is None else Path(config))
         elif not isinstance(config, EnvConfig):
             raise ConfigError(f"config must be an EnvConfig or a YAML path, got {type(config).__name__}")
-        config = _override(config, overrides)
+        config = apply_overrides(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode {render_mode!r} is not supported; choose one of {self.metadata['render_modes']}"
@@ -266,29 +214,18 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._leg_dt = ctrl_cfg.leg_dt_s
         self._mass_g = self.robot.total_mass() * GRAVITY_M_S2
 
-        num_gaits = len(self.gaits)
-        h, a, v, w, c = HEIGHT_BOUND_M, _ANGLE_BOUND, LIN_VEL_BOUND_M_S, ANG_VEL_BOUND_RAD_S, COMMAND_BOUND
-        low = (
-            [-h, -a, -a] + [-v] * 3 + [-w] * 3 + [-c] * 3 + [0.0] * (2 * num_gaits) + [-1.0, -1.0] + [0.0] * 4
-        )
-        high = [h, a, a] + [v] * 3 + [w] * 3 + [c] * 3 + [1.0] * (2 * num_gaits) + [1.0, 1.0] + [1.0] * 4
-        if config.observe_costs:
-            low += [0.0] * self.num_candidates
-            high += [1.0] * self.num_candidates
-        self.observation_space = spaces.Box(
-            np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32
-        )
+        self.observation_space = observation_space(len(self.gaits), self.num_candidates, config.observe_costs)
         self.action_space = spaces.Discrete(self.num_candidates)
 
         self.profile: CommandProfile | None = None
-        self._pending: _Decision | None = None
+        self._pending: Decision | None = None
         self._episode_over = True
         self._last_switch_s = 0.0
         self._prev_pos_xy = np.zeros(2)
         self._frame_callback: Callable[[GaitTransitionEnv], None] | None = None
         self._frame_every_ticks = max(1, round(1.0 / (config.render.fps * self._leg_dt)))
         self._in_rollout = False
-        self._end_interval = _Interval()
+        self._end_interval = Interval()
         self._renderer = EnvRenderer(config.render)
 
     # ---- the Gymnasium API -----------------------------------------------------------------
@@ -314,7 +251,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._prev_pos_xy = robot.base_pos_world()[:2]
         self._pending = None
         self._episode_over = False
-        interval = _Interval()
+        interval = Interval()
         self._boundary(interval, first=True)
         if not self._stopped(interval):
             self._simulate(interval)
@@ -325,7 +262,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         """Switch at the chosen candidate phase and simulate up to the next decision (or the end)."""
         if self.profile is None or self._episode_over:
             raise RuntimeError("the episode is over (or was never started): call reset() first")
-        index = self._check_action(action)
+        index = check_action(action, self.num_candidates)
         start = time.perf_counter()
         decision = self._pending
         info: dict[str, Any] = {}
@@ -334,7 +271,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             # but a fall still costs its penalty, so that an early fall never pays.
             ended = self._end_interval
             self._episode_over = True
-            outcome = _Interval(fell=ended.fell, fall_reason=ended.fall_reason, profile_end=ended.profile_end)
+            outcome = Interval(fell=ended.fell, fall_reason=ended.fall_reason, profile_end=ended.profile_end)
             reward, terms = self._reward(outcome)
             info.update(terms)
             info.update(self._interval_info(outcome))
@@ -353,7 +290,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             cost = decision.results[index].total_cost
             predicted = float(cost) if np.isfinite(cost) else math.inf
         self._switch(decision, index)
-        interval = _Interval()
+        interval = Interval()
         self._simulate(interval)
         reward, terms = self._reward(interval)
         terminated = interval.fell
@@ -399,7 +336,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
 
     # ---- the decision point, for selectors ---------------------------------------------------
     @property
-    def pending_decision(self) -> _Decision | None:
+    def pending_decision(self) -> Decision | None:
         """The decision point the last observation shows, or None at the episode's end."""
         return self._pending
 
@@ -430,18 +367,18 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._evaluate(decision)
         return np.array([r.total_cost if np.isfinite(r.total_cost) else np.inf for r in decision.results])
 
-    def snapshot(self) -> _Snapshot:
+    def snapshot(self) -> EnvSnapshot:
         """A copy of the whole simulation state: MuJoCo data (all of it, so that a restored run
         continues bit for bit), the controller (scheduler, reference, MPC, stats) and the
         episode's counters."""
-        return _Snapshot(
+        return EnvSnapshot(
             self.loop.snapshot(),
             self._last_switch_s,
             self._prev_pos_xy.copy(),
             copy.deepcopy(self._pending),
         )
 
-    def restore(self, snap: _Snapshot) -> None:
+    def restore(self, snap: EnvSnapshot) -> None:
         """Put the env back at ``snap`` (which stays usable for further restores)."""
         self.loop.restore(snap.loop)
         self._last_switch_s = snap.last_switch_s
@@ -458,12 +395,12 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         decision = self._pending
         if decision is None:
             return 0.0
-        index = self._check_action(action)
+        index = check_action(action, self.num_candidates)
         snap = self.snapshot()
         self._in_rollout = True
         try:
             self._switch(decision, index)
-            interval = _Interval()
+            interval = Interval()
             max_ticks = None if window_s is None else max(1, round(window_s / self._leg_dt))
             self._simulate(interval, max_ticks)
             reward, _ = self._reward(interval)
@@ -483,28 +420,12 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         return self.profile.value_at(self.robot.time)
 
     # ---- simulation ----------------------------------------------------------------------------
-    def _check_action(self, action: Any) -> int:
-        value = action
-        if isinstance(value, np.ndarray) and value.size == 1 and np.issubdtype(value.dtype, np.integer):
-            value = value.reshape(()).item()
-        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-            raise ValueError(
-                f"invalid action {action!r}: expected an integer in [0, {self.num_candidates - 1}] "
-                f"(Discrete({self.num_candidates}))"
-            )
-        if not 0 <= int(value) < self.num_candidates:
-            raise ValueError(
-                f"invalid action {int(value)}: expected an integer in [0, {self.num_candidates - 1}] "
-                f"(Discrete({self.num_candidates}))"
-            )
-        return int(value)
-
-    def _switch(self, decision: _Decision, index: int) -> None:
+    def _switch(self, decision: Decision, index: int) -> None:
         self.controller.switch_gait(decision.target, float(decision.phases[index]))
         self._last_switch_s = self.robot.time
         self._pending = None
 
-    def _simulate(self, interval: _Interval, max_ticks: int | None = None) -> None:
+    def _simulate(self, interval: Interval, max_ticks: int | None = None) -> None:
         """Tick on, one MPC step at a time, until a stop (decision, fall, profile end) or
         ``max_ticks``; the interval's sums accumulate in ``interval``."""
         controller, loop = self.controller, self.loop
@@ -528,7 +449,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
                 interval.mpc_failures += controller.stats.mpc_failures - failures_before
                 return
 
-    def _boundary(self, interval: _Interval, first: bool = False) -> None:
+    def _boundary(self, interval: Interval, first: bool = False) -> None:
         """At an MPC-step boundary: account the step just done, check for the end, update the
         command, and open a decision point if the schedule asks for a new gait."""
         robot, controller, loop = self.robot, self.controller, self.loop
@@ -560,15 +481,15 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             target = self.gaits[self._gait_index[desired]]
             if not self._in_rollout:
                 phases = np.asarray(candidate_phases(target, self.config.transition), dtype=float)
-                self._pending = _Decision(current, target, phases)
+                self._pending = Decision(current, target, phases)
                 if self.config.observe_costs:
                     self._evaluate(self._pending)
 
     @staticmethod
-    def _stopped(interval: _Interval) -> bool:
+    def _stopped(interval: Interval) -> bool:
         return interval.fell or interval.profile_end or interval.decision
 
-    def _evaluate(self, decision: _Decision) -> None:
+    def _evaluate(self, decision: Decision) -> None:
         if decision.results is not None:
             return
         start = time.perf_counter()
@@ -579,59 +500,30 @@ class GaitTransitionEnv(gym.Env, EzPickle):
 
     # ---- observation, reward, info ---------------------------------------------------------
     def _observation(self) -> np.ndarray:
-        robot, controller = self.robot, self.controller
-        num_gaits = len(self.gaits)
-        obs = np.zeros(self.observation_space.shape, dtype=np.float32)
-        obs[0] = robot.base_pos_world()[2]
-        obs[1:3] = robot.base_rpy()[:2]
-        obs[3:6] = robot.base_lin_vel_body()
-        obs[6:9] = robot.base_ang_vel_body()
-        obs[9:12] = self.command_now()
-        current = controller.scheduler.gait
         decision = self._pending
+        current = self.controller.scheduler.gait
         target = current if decision is None else decision.target
-        obs[12 + self._gait_index[current.name]] = 1.0
-        obs[12 + num_gaits + self._gait_index[target.name]] = 1.0
-        angle = 2.0 * np.pi * controller.scheduler.phase
-        i = 12 + 2 * num_gaits
-        obs[i : i + 2] = np.sin(angle), np.cos(angle)
-        obs[i + 2 : i + 6] = robot.feet_in_contact()
-        if self.config.observe_costs and decision is not None:
-            obs[i + 6 :] = normalized_costs(self.candidate_costs())
-        # Bounded entries stay in the space even in a wild fall.
-        return np.clip(obs, self.observation_space.low, self.observation_space.high)
+        costs = self.candidate_costs if self.config.observe_costs and decision is not None else None
+        return observe(
+            self.observation_space,
+            self.robot,
+            self.controller.scheduler,
+            self.command_now(),
+            self._gait_index[current.name],
+            self._gait_index[target.name],
+            len(self.gaits),
+            costs,
+        )
 
     def _time_left_s(self) -> float:
         """Simulated time left in the command profile, s."""
         return max(self.profile.duration_s - self.robot.time, 0.0)
 
-    def _reward(self, interval: _Interval) -> tuple[float, dict[str, float]]:
-        cfg = self.config.reward
-        terms = {
-            "reward_tracking": -cfg.tracking_weight * interval.cost_tracking,
-            "reward_force": -cfg.force_weight * interval.cost_force,
-            "reward_fall": -(cfg.fall_penalty + cfg.fall_penalty_per_s * self._time_left_s())
-            if interval.fell
-            else 0.0,
-        }
-        return float(sum(terms.values())), terms
+    def _reward(self, interval: Interval) -> tuple[float, dict[str, float]]:
+        return reward_terms(interval, self.config.reward, self._time_left_s())
 
-    def _interval_info(self, interval: _Interval) -> dict[str, Any]:
-        return {
-            "cost_tracking": interval.cost_tracking,
-            "cost_force": interval.cost_force,
-            "interval_s": interval.mpc_steps * self.config.controller.mpc.dt_s,
-            "mpc_steps": interval.mpc_steps,
-            "energy_j": interval.energy_j,
-            "distance_m": interval.distance_m,
-            "cost_of_transport": interval.energy_j
-            / (self._mass_g * max(interval.distance_m, MIN_COT_DISTANCE_M)),
-            "mpc_failures": interval.mpc_failures,
-            "mpc_solves": len(interval.mpc_ms),
-            "fell": interval.fell,
-            "fall_reason": interval.fall_reason or "",
-            "profile_end": interval.profile_end,
-        }
+    def _interval_info(self, interval: Interval) -> dict[str, Any]:
+        return interval_info(interval, self.config.controller.mpc.dt_s, self._mass_g)
 
     def _decision_info(self) -> dict[str, Any]:
         decision = self._pending
@@ -649,58 +541,3 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             if self.config.record_timing:
                 info["candidate_eval_ms"] = decision.eval_ms
         return info
-
-
-def normalized_costs(costs: np.ndarray) -> np.ndarray:
-    """(K,) costs mapped to [0, 1]: (c - min) / (max - min + 1e-9) over the finite ones; non-finite -> 1."""
-    costs = np.asarray(costs, dtype=float)
-    finite = np.isfinite(costs)
-    out = np.ones_like(costs)
-    if finite.any():
-        low, high = costs[finite].min(), costs[finite].max()
-        out[finite] = (costs[finite] - low) / (high - low + 1e-9)
-    return out
-
-
-def _floats(values: Any) -> tuple[float, ...]:
-    return tuple(float(v) for v in values)
-
-
-# The constructor's keyword overrides: keyword -> (EnvConfig section or None for a top-level
-# field, and a function of the value giving that section's fields). The one table behind the
-# signature, the pickled arguments and the overrides (the env card's Arguments lists them).
-ENV_KWARGS: dict[str, tuple[str | None, Callable[[Any], dict[str, Any]]]] = {
-    "gaits": ("schedule", lambda v: {"gaits": tuple(v)}),
-    "upper_speeds_m_s": ("schedule", lambda v: {"upper_speeds_m_s": _floats(v)}),
-    "hysteresis_m_s": ("schedule", lambda v: {"hysteresis_m_s": float(v)}),
-    # Passed as given: TransitionConfig takes integers only (2.7 is an error, not 2).
-    "grid_size": ("transition", lambda v: {"grid_size": v}),
-    "eval_horizon": ("transition", lambda v: {"horizon": EvalHorizon(v)}),
-    "eval_method": ("transition", lambda v: {"method": EvalMethod(v)}),
-    "episode_s": ("episode", lambda v: {"duration_s": float(v)}),
-    "speed_range_m_s": (
-        "episode",
-        lambda v: dict(zip(("speed_min_m_s", "speed_max_m_s"), _floats(v), strict=True)),
-    ),
-    "lateral_speed_max_m_s": ("episode", lambda v: {"lateral_speed_max_m_s": float(v)}),
-    "yaw_rate_max_rad_s": ("episode", lambda v: {"yaw_rate_max_rad_s": float(v)}),
-    "observe_costs": (None, lambda v: {"observe_costs": bool(v)}),
-    "record_timing": (None, lambda v: {"record_timing": bool(v)}),
-}
-
-
-def _override(config: EnvConfig, values: dict[str, Any]) -> EnvConfig:
-    """``config`` with the constructor's keyword overrides (:data:`ENV_KWARGS`) applied; None
-    keeps a field."""
-    sections: dict[str | None, dict[str, Any]] = {}
-    try:
-        for name, value in values.items():
-            if value is not None:
-                section, fields = ENV_KWARGS[name]
-                sections.setdefault(section, {}).update(fields(value))
-        top = sections.pop(None, {})
-        for section, fields in sections.items():
-            top[section] = dataclasses.replace(getattr(config, section), **fields)
-        return dataclasses.replace(config, **top)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
