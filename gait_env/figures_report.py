@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 from gait_env.io import format_value
 
 if TYPE_CHECKING:
-    from gait_env.figures import FiguresConfig
+    from gait_env.figure_scenarios import FiguresConfig
 
 FIGURE_IDS: tuple[int, ...] = tuple(range(1, 12))
 
