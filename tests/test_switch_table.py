@@ -20,19 +20,15 @@ import yaml
 from gait_env.cli import main
 from gait_env.envs.env_config import EnvConfig
 from gait_env.errors import ConfigError
-from gait_env.switch_table import (
+from gait_env.switch_cases import (
     SWITCHES_FILE,
     SwitchCase,
-    average_ranks,
     check_schedule,
     expand_cases,
     load_switch_config,
-    plan_table,
     select_cases,
-    spearman,
-    summarize_case,
-    summarize_table,
 )
+from gait_env.switch_table import average_ranks, plan_table, spearman, summarize_case, summarize_table
 
 ENV_GAITS = ("trot", "bound", "gallop")
 CASE_KEYS = {

@@ -62,8 +62,9 @@ def _patterns(text: str | None) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Validate, run every case and phase, write the outputs; 0 on success (falls are results)."""
     from gait_env.envs.env_config import load_env_config
+    from gait_env.switch_cases import SWITCHES_FILE, load_switch_config
     from gait_env.switch_plot import plot_table
-    from gait_env.switch_table import SWITCHES_FILE, load_switch_config, plan_table, run_table
+    from gait_env.switch_table import plan_table, run_table
 
     workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     if workers < 1:
