@@ -1,4 +1,4 @@
-# Example override of the locomotion controller's settings (gait_env.controller.ControllerConfig).
+# Example override of the locomotion controller's settings (gait_env.core.controller_config.ControllerConfig).
 #
 #   gait-env run --gait trot --speed 1.0 --config configs/controller.yaml
 #

@@ -3,7 +3,7 @@
 # Offsets and duties are MIT Cheetah-Software's tables (10 segments a period, divided by 10),
 # so their period is 10 MPC steps of 0.026 s = 0.26 s. A duty may be one number for all legs.
 #
-# `tuning` overrides controller settings while the gait is in force (gait_env.gaits.GaitTuning).
+# `tuning` overrides controller settings while the gait is in force (gait_env.core.gaits.GaitTuning).
 # The overrides were chosen by 20 s closed-loop runs of every gait at the speeds of the test
 # list: with the default weights the bound pitches up and the gallop falls; with the
 # weights that hold them the trot rides 2 cm high; the pronk falls with the swing legs'
