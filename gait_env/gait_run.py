@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,8 +44,6 @@ MAX_YAW_RATE_RAD_S = 4.0
 SETTLE_S = 1.0
 # Below this mean forward speed the cost of transport is not reported.
 MIN_COT_SPEED_M_S = 0.05
-# Progress bars only for runs longer than this.
-PROGRESS_MIN_DURATION_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -263,7 +262,7 @@ def _percentile(values: np.ndarray, q: float) -> float:
 def run_closed_loop(
     spec: RunSpec,
     config: ControllerConfig | None = None,
-    progress: bool = False,
+    progress: Callable[[float], None] | None = None,
     log_every_ticks: int | None = None,
 ) -> RunResult:
     """Run ``spec`` under the locomotion controller and log it.
@@ -271,7 +270,8 @@ def run_closed_loop(
     Args:
         spec: gait, command, duration and seed.
         config: controller settings (defaults if None).
-        progress: show a tqdm bar over simulated time (for runs longer than 5 s).
+        progress: called with the simulated time so far, s, at every logged row and once at the
+            end (the command draws a bar with it; the library prints nothing).
         log_every_ticks: log every this many leg-control ticks (default: every MPC step).
 
     Returns:
@@ -287,15 +287,6 @@ def run_closed_loop(
     recorder = Recorder()
     reason = None
     energy_j = 0.0
-    bar = None
-    if progress and spec.duration_s > PROGRESS_MIN_DURATION_S:
-        from tqdm import tqdm
-
-        bar = tqdm(
-            total=spec.duration_s,
-            unit="sim s",
-            bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
-        )
     start = time.perf_counter()
     with threadpool_limits(1):
         for tick in range(n_ticks):
@@ -310,15 +301,14 @@ def run_closed_loop(
             if logging:
                 # The reference and the forces of the MPC step taken in this tick (at the row's time).
                 recorder.add_reference(loop)
-                if bar is not None:
-                    bar.update(robot.time - bar.n)
+                if progress is not None:
+                    progress(robot.time)
         if reason is None:
             reason = loop.fall_check()
     wall_s = time.perf_counter() - start
     sim_time_s = loop.ticks * config.leg_dt_s
-    if bar is not None:
-        bar.update(sim_time_s - bar.n)
-        bar.close()
+    if progress is not None:
+        progress(sim_time_s)
     stats = controller.stats
     return RunResult(
         spec=spec,

@@ -8,7 +8,9 @@ checked before the directory is created.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +22,8 @@ from gait_env.errors import ConfigError
 from gait_env.gait_run import RunSpec, run_closed_loop
 from gait_env.io import format_value as fmt
 from gait_env.io import write_json
+
+PROGRESS_MIN_DURATION_S = 5.0  # shorter runs get no progress bar, s
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -105,6 +109,25 @@ def format_summary(summary: dict[str, Any]) -> str:
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
 
 
+@contextlib.contextmanager
+def _sim_time_bar(duration_s: float) -> Iterator[Callable[[float], None] | None]:
+    """A tqdm bar over simulated time, as a progress callback; None for runs too short to need it."""
+    if duration_s <= PROGRESS_MIN_DURATION_S:
+        yield None
+        return
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=duration_s,
+        unit="sim s",
+        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
+    )
+    try:
+        yield lambda sim_time_s: bar.update(sim_time_s - bar.n)
+    finally:
+        bar.close()
+
+
 def run(args: argparse.Namespace) -> int:
     """Validate, simulate, write the outputs, print the summary."""
     config = resolve_config(args.config, args.solver)
@@ -113,7 +136,8 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out} exists and is not a directory")
 
-    result = run_closed_loop(spec, config, progress=True)
+    with _sim_time_bar(spec.duration_s) as progress:
+        result = run_closed_loop(spec, config, progress=progress)
     summary = result.summary()
     out.mkdir(parents=True, exist_ok=True)
     write_resolved(config, out / "config.yaml")
