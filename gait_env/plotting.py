@@ -177,13 +177,21 @@ def fell_note(result: TransitionRunResult | RunResult) -> str:
     return f" - FELL at {when:.2f} s ({result.fall_reason})"
 
 
+def _switch_window(
+    result: TransitionRunResult, window_s: tuple[float, float] | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The log's (n,) times and the (n,) bool rows from ``window_s`` = (before, after) s around
+    the switch (default :data:`AROUND_SWITCH_S`)."""
+    before, after = window_s or AROUND_SWITCH_S
+    t = result.log.time_s
+    return t, time_window(t, result.switch_time_s - before, result.switch_time_s + after)
+
+
 def plot_transition_contacts(
     result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
 ) -> Path:
     """Planned (top) and measured (bottom) contacts around the switch, dotted at the switch."""
-    before, after = window_s or AROUND_SWITCH_S
-    t = result.log.time_s
-    w = time_window(t, result.switch_time_s - before, result.switch_time_s + after)
+    t, w = _switch_window(result, window_s)
     fig, axes = plt.subplots(2, 1, figsize=(9.0, 5.0), sharex=True, layout="constrained")
     s = result.spec
     label = f"switch, phase {result.chosen_phase:.2f}" if result.chosen >= 0 else "switch"
@@ -210,9 +218,7 @@ def plot_transition_forces(
     result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
 ) -> Path:
     """The MPC's normal force of each foot around the switch, N."""
-    before, after = window_s or AROUND_SWITCH_S
-    t = result.log.time_s
-    w = time_window(t, result.switch_time_s - before, result.switch_time_s + after)
+    t, w = _switch_window(result, window_s)
     fig, axes = plt.subplots(NUM_LEGS, 1, figsize=(9.0, 7.0), sharex=True, layout="constrained")
     for leg, ax in enumerate(axes):
         if w.any():
