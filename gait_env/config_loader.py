@@ -59,6 +59,15 @@ def check_range(name: str, value: float, low: float | None = None, high: float |
         raise ConfigError(f"{name} = {value!r} {what} [{lo}, {hi}]")
 
 
+def check_fields(obj: object, **bounds: tuple[float | None, float | None]) -> None:
+    """:func:`check_range` on each named field of ``obj``, in the order given: ``name=(low, high)``.
+
+    For a dataclass's ``__post_init__``: each field is named once, and the error names it.
+    """
+    for name, (low, high) in bounds.items():
+        check_range(name, getattr(obj, name), low, high)
+
+
 def check_seed(name: str, value: object) -> None:
     """Raise ConfigError unless ``value`` is a non-negative integer (a bool is not one)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.config_loader import check_range
+from gait_env.config_loader import check_fields
 from gait_env.core.mpc import STATE_DIM
 from gait_env.core.spatial import GRAVITY_M_S2
 
@@ -48,9 +48,12 @@ class ReferenceConfig:
     max_position_error_m: float = 0.1
 
     def __post_init__(self) -> None:
-        check_range("max_accel_m_s2", self.max_accel_m_s2, 0.01, 100.0)
-        check_range("max_yaw_accel_rad_s2", self.max_yaw_accel_rad_s2, 0.01, 100.0)
-        check_range("max_position_error_m", self.max_position_error_m, 0.0, 10.0)
+        check_fields(
+            self,
+            max_accel_m_s2=(0.01, 100.0),
+            max_yaw_accel_rad_s2=(0.01, 100.0),
+            max_position_error_m=(0.0, 10.0),
+        )
 
 
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:

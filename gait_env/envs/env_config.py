@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gait_env.config_loader import check_range, load, packaged_config
+from gait_env.config_loader import check_fields, load, packaged_config
 from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.envs.episodes import EpisodeConfig, min_duration_s, speed_bands
@@ -42,10 +42,13 @@ class RewardConfig:
     fall_penalty_per_s: float = 40.0
 
     def __post_init__(self) -> None:
-        check_range("tracking_weight", self.tracking_weight, 0.0, 1e6)
-        check_range("force_weight", self.force_weight, 0.0, 1e6)
-        check_range("fall_penalty", self.fall_penalty, 0.0, 1e9)
-        check_range("fall_penalty_per_s", self.fall_penalty_per_s, 0.0, 1e9)
+        check_fields(
+            self,
+            tracking_weight=(0.0, 1e6),
+            force_weight=(0.0, 1e6),
+            fall_penalty=(0.0, 1e9),
+            fall_penalty_per_s=(0.0, 1e9),
+        )
 
 
 @dataclass(frozen=True)
@@ -67,12 +70,15 @@ class RenderConfig:
     fps: float = 30.0
 
     def __post_init__(self) -> None:
-        check_range("width", self.width, 16, 4096)
-        check_range("height", self.height, 16, 4096)
-        check_range("distance_m", self.distance_m, 0.1, 100.0)
-        check_range("azimuth_deg", self.azimuth_deg, -360.0, 360.0)
-        check_range("elevation_deg", self.elevation_deg, -90.0, 90.0)
-        check_range("fps", self.fps, 1.0, 500.0)
+        check_fields(
+            self,
+            width=(16, 4096),
+            height=(16, 4096),
+            distance_m=(0.1, 100.0),
+            azimuth_deg=(-360.0, 360.0),
+            elevation_deg=(-90.0, 90.0),
+            fps=(1.0, 500.0),
+        )
 
 
 @dataclass(frozen=True)
@@ -109,8 +115,7 @@ class EnvConfig:
     record_timing: bool = False
 
     def __post_init__(self) -> None:
-        check_range("min_dwell_s", self.min_dwell_s, 0.0, 60.0)
-        check_range("init_joint_noise_rad", self.init_joint_noise_rad, 0.0, 0.3)
+        check_fields(self, min_dwell_s=(0.0, 60.0), init_joint_noise_rad=(0.0, 0.3))
         gaits = self.schedule.gaits
         if len(gaits) < 2:
             raise ConfigError(f"schedule.gaits needs at least two gaits, got {list(gaits)}")

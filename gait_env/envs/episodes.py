@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.config_loader import check_range
+from gait_env.config_loader import check_fields, check_range
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
 
@@ -54,18 +54,20 @@ class EpisodeConfig:
     yaw_probability: float = 0.3
 
     def __post_init__(self) -> None:
-        check_range("duration_s", self.duration_s, 0.5, 3600.0)
-        check_range("speed_min_m_s", self.speed_min_m_s, 0.0, 4.0)
-        check_range("speed_max_m_s", self.speed_max_m_s, self.speed_min_m_s, 4.0)
-        check_range("band_margin_m_s", self.band_margin_m_s, 0.0, 2.0)
+        check_fields(
+            self,
+            duration_s=(0.5, 3600.0),
+            speed_min_m_s=(0.0, 4.0),
+            speed_max_m_s=(self.speed_min_m_s, 4.0),
+            band_margin_m_s=(0.0, 2.0),
+        )
         for name in ("hold_s", "ramp_s"):
             low, high = getattr(self, name)
             check_range(f"{name}[0]", low, 0.0, 60.0)
             check_range(f"{name}[1]", high, low, 60.0)
         for name in ("step_probability", "lateral_probability", "yaw_probability"):
             check_range(name, getattr(self, name), 0.0, 1.0)
-        check_range("lateral_speed_max_m_s", self.lateral_speed_max_m_s, 0.0, 2.0)
-        check_range("yaw_rate_max_rad_s", self.yaw_rate_max_rad_s, 0.0, 4.0)
+        check_fields(self, lateral_speed_max_m_s=(0.0, 2.0), yaw_rate_max_rad_s=(0.0, 4.0))
 
 
 def speed_bands(
