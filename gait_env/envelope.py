@@ -19,9 +19,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import multiprocessing
 from collections.abc import Callable, Mapping
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,6 +42,7 @@ from gait_env.gait_run import (
     run_closed_loop,
 )
 from gait_env.io import json_ready
+from gait_env.process_pool import run_in_order
 
 ENVELOPE_FILE = packaged_config("envelope.yaml")
 MAX_SEEDS = 1000
@@ -304,33 +303,6 @@ def aggregate(runs: list[dict[str, Any]]) -> dict[str, Any]:
 ProgressCallback = Callable[[dict[str, Any]], None]
 
 
-def _run_all(todo: list[EnvelopeJob], workers: int, on_done: ProgressCallback | None) -> list[dict[str, Any]]:
-    """Records of ``todo``, in its order: in this process for one worker, else in a spawned pool."""
-    records: list[dict[str, Any] | None] = [None] * len(todo)
-    if workers == 1 or len(todo) <= 1:
-        for i, job in enumerate(todo):
-            records[i] = run_job(job)
-            if on_done is not None:
-                on_done(records[i])
-        return records  # type: ignore[return-value]
-    # spawn: a forked child would inherit the parent's threads (BLAS, a progress bar) mid-state.
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=context) as pool:
-        futures = {pool.submit(run_job, job): i for i, job in enumerate(todo)}
-        pending = set(futures)
-        try:
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    records[futures[future]] = future.result()
-                    if on_done is not None:
-                        on_done(records[futures[future]])
-        except BaseException:
-            pool.shutdown(wait=True, cancel_futures=True)
-            raise
-    return records  # type: ignore[return-value]
-
-
 def run_envelope(
     config: EnvelopeConfig,
     workers: int = 1,
@@ -356,7 +328,7 @@ def run_envelope(
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ConfigError(f"workers = {workers!r} must be a positive integer")
     todo = jobs(config)
-    records = _run_all(todo, workers, on_done)
+    records = run_in_order(run_job, todo, workers, on_done)
     gaits: dict[str, Any] = {}
     for gait, grid in config.gaits.items():
         mine = [(job, r) for job, r in zip(todo, records, strict=True) if job.gait == gait]

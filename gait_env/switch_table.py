@@ -18,10 +18,8 @@ switches`` (:mod:`gait_env.commands.switches`) prints and plots.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,6 +30,7 @@ from gait_env.core.candidates import SpeedGaitSchedule, TransitionConfig, argmin
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.errors import ConfigError
+from gait_env.process_pool import run_in_order
 from gait_env.switch_cases import SwitchCase, SwitchTableConfig, check_schedule, expand_cases, select_cases
 from gait_env.transition_run import REALIZED_WINDOW_S, TransitionSpec, run_transition
 
@@ -280,21 +279,7 @@ def run_tasks(
     """
     if workers < 1:
         raise ConfigError(f"workers must be >= 1, got {workers}")
-    records: list[dict[str, Any] | None] = [None] * len(tasks)
-    if workers == 1 or len(tasks) <= 1:
-        for i, task in enumerate(tasks):
-            records[i] = run_task(task)
-            if progress is not None:
-                progress(records[i])
-    else:
-        context = multiprocessing.get_context("spawn")  # no fork of a process holding MuJoCo and BLAS
-        with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context) as pool:
-            futures = {pool.submit(run_task, task): i for i, task in enumerate(tasks)}
-            for future in as_completed(futures):
-                records[futures[future]] = future.result()
-                if progress is not None:
-                    progress(records[futures[future]])
-    return [r for r in records if r is not None]
+    return run_in_order(run_task, tasks, workers, progress)
 
 
 def run_table(
