@@ -10,7 +10,7 @@ episodes) of:
 - ``falls``: the fraction of episodes that ended in a fall (and ``fall_count``);
 - ``cost_of_transport``: the episode's positive joint work / (m g distance);
 - ``wall_ms_per_decision``: wall time of ``predict`` + ``step`` per decision, ms (the oracle's
-  tries count).
+  tries count). A timing: it is listed in the JSON's ``timing_keys``.
 
 and the counts ``fall_count``, ``decisions``, ``mpc_failures`` (failed MPC solves in the loop)
 and ``candidate_failures`` (transition candidates whose QP the solver failed on; argmin and
@@ -19,14 +19,23 @@ the cost observation treat them as the worst).
 Policies are named ``argmin``, ``oracle``, ``random``, ``fixed`` or ``ppo:PATH`` (a model saved
 by stable-baselines3's ``PPO.save``: a ``.zip`` file, or a directory holding ``best_model.zip``
 or ``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations).
+
+With ``workers`` > 1 the episodes run in a pool of spawned processes, each holding its own env
+and policies (a PPO model is loaded in each) with BLAS at one thread. Every episode depends only
+on its seed, so the results are those of one worker, seed for seed and ordered by seed, whatever
+the completion order; only the timings differ: the metrics named in ``timing_keys`` and the
+``timing`` block (workers, wall time). :func:`without_timings` drops both, for comparisons.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import pickle
 import time
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -39,6 +48,8 @@ from gait_env.errors import UsageError
 from gait_env.io import json_ready
 
 METRICS: tuple[str, ...] = ("return", "tracking_cost", "falls", "cost_of_transport", "wall_ms_per_decision")
+# The keys of METRICS (in each summary and each episode) that are wall-clock timings.
+TIMING_KEYS: tuple[str, ...] = ("wall_ms_per_decision",)
 PPO_PREFIX = "ppo:"
 PPO_MODEL_FILES: tuple[str, ...] = ("best_model.zip", "model.zip")
 VECNORMALIZE_FILE = "vecnormalize.pkl"
@@ -233,6 +244,92 @@ def summarize(episodes: list[EpisodeResult], weight_n: float) -> dict[str, Any]:
     return summary
 
 
+def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
+    """One episode's entry of the JSON."""
+    return {
+        "seed": e.seed,
+        **e.metrics(weight_n),
+        "force_cost": e.force_cost,
+        "decisions": e.decisions,
+        "sim_time_s": e.sim_time_s,
+        "mpc_failures": e.mpc_failures,
+        "candidate_failures": e.candidate_failures,
+        "actions": e.chosen_actions,
+    }
+
+
+# One spawned worker's env and policies, built once by _init_worker and kept for its episodes.
+_WORKER: dict[str, Any] = {}
+
+
+def _build(env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec]) -> tuple[Any, list[Any]]:
+    import gymnasium
+
+    from gait_env.envs import register_envs
+
+    register_envs()
+    env = gymnasium.make(env_id, **env_kwargs)
+    return env, [make_policy(spec, env) for spec in specs]
+
+
+def _init_worker(env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec]) -> None:
+    """A pool worker's start: BLAS at one thread for the process's life, its own env and policies."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)  # not as a context: the limit holds for every episode this worker runs
+    _WORKER["env"], _WORKER["policies"] = _build(env_id, env_kwargs, specs)
+
+
+def _worker_episode(policy_index: int, seed: int) -> EpisodeResult:
+    """One episode in a pool worker (top level, so that spawned processes can import it)."""
+    return run_episode(_WORKER["env"], _WORKER["policies"][policy_index], seed)
+
+
+Job = tuple[int, int]  # (policy index, seed)
+JobDone = Callable[[Job, EpisodeResult], None]  # called as each episode completes
+
+
+def _run_jobs(
+    jobs: list[Job],
+    env: Any,
+    policies: list[Any],
+    init_args: tuple[str, dict[str, Any], list[PolicySpec]],
+    workers: int,
+    on_done: JobDone,
+) -> dict[Job, EpisodeResult]:
+    """Every job's episode: here for one worker, else in a pool of ``workers`` spawned processes."""
+    from threadpoolctl import threadpool_limits
+
+    results: dict[Job, EpisodeResult] = {}
+    if workers == 1 or len(jobs) <= 1:
+        with threadpool_limits(1):
+            for job in jobs:
+                results[job] = run_episode(env, policies[job[0]], job[1])
+                on_done(job, results[job])
+        return results
+    # spawn: a forked child would inherit the parent's threads (BLAS, the progress bar) mid-state.
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(jobs)),
+        mp_context=context,
+        initializer=_init_worker,
+        initargs=init_args,
+    ) as pool:
+        futures = {pool.submit(_worker_episode, *job): job for job in jobs}
+        pending = set(futures)
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in done:
+                    job = futures[future]
+                    results[job] = future.result()
+                    on_done(job, results[job])
+        except BaseException:
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+    return results
+
+
 def evaluate(
     specs: list[PolicySpec],
     env_id: str = "GaitTransition-v0",
@@ -240,65 +337,75 @@ def evaluate(
     seed: int = 1000,
     env_kwargs: dict[str, Any] | None = None,
     progress: bool = True,
+    workers: int = 1,
 ) -> dict[str, Any]:
-    """Run every policy on episodes ``seed .. seed + episodes - 1`` of ``env_id``; JSON-ready results."""
-    import gymnasium
-    from threadpoolctl import threadpool_limits
+    """Run every policy on episodes ``seed .. seed + episodes - 1`` of ``env_id``; JSON-ready results.
 
-    from gait_env.envs import register_envs
-
-    register_envs()
+    ``workers``: processes (1: every episode here, one after another). The results do not
+    depend on it, apart from the keys of ``timing_keys`` and the ``timing`` block.
+    """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise UsageError(f"--workers must be an integer of at least 1, got {workers!r}")
     seeds = list(range(seed, seed + episodes))
-    env = gymnasium.make(env_id, **(env_kwargs or {}))
-    policies = [(spec, make_policy(spec, env)) for spec in specs]  # load (and check) every model first
+    kwargs = dict(env_kwargs or {})
+    env, policies = _build(env_id, kwargs, specs)  # load (and check) every model before any episode
     weight_n = env.unwrapped.weight_n
+    env_config = to_dict(env.unwrapped.config)
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(specs) * episodes, unit="episode", desc="evaluate")
-    results: dict[str, Any] = {}
+
+    def on_done(job: Job, _result: EpisodeResult) -> None:
+        if bar is not None:
+            bar.set_postfix_str(f"{specs[job[0]].label} seed {job[1]}")
+            bar.update()
+
+    jobs = [(i, s) for i in range(len(specs)) for s in seeds]
+    start = time.perf_counter()
     try:
-        with threadpool_limits(1):
-            for spec, policy in policies:
-                runs = []
-                for s in seeds:
-                    if bar is not None:
-                        bar.set_postfix_str(f"{spec.label} seed {s}")
-                    runs.append(run_episode(env, policy, s))
-                    if bar is not None:
-                        bar.update()
-                results[spec.label] = {
-                    "summary": summarize(runs, weight_n),
-                    "episodes": [
-                        {
-                            "seed": e.seed,
-                            **e.metrics(weight_n),
-                            "force_cost": e.force_cost,
-                            "decisions": e.decisions,
-                            "sim_time_s": e.sim_time_s,
-                            "mpc_failures": e.mpc_failures,
-                            "candidate_failures": e.candidate_failures,
-                            "actions": e.chosen_actions,
-                        }
-                        for e in runs
-                    ],
-                }
+        done = _run_jobs(jobs, env, policies, (env_id, kwargs, list(specs)), workers, on_done)
     finally:
         if bar is not None:
             bar.close()
         env.close()
+    wall_s = time.perf_counter() - start
+    results: dict[str, Any] = {}
+    for i, spec in enumerate(specs):
+        runs = [done[(i, s)] for s in seeds]  # by seed, whatever the completion order
+        results[spec.label] = {
+            "summary": summarize(runs, weight_n),
+            "episodes": [episode_record(e, weight_n) for e in runs],
+        }
     return json_ready(
         {
             "env_id": env_id,
-            "env_kwargs": {k: to_dict(v) for k, v in (env_kwargs or {}).items()},
+            "env_kwargs": {k: to_dict(v) for k, v in kwargs.items()},
             "episodes": episodes,
             "seeds": seeds,
             "metrics": list(METRICS),
+            "timing_keys": list(TIMING_KEYS),
             "policies": results,
-            "env_config": to_dict(env.unwrapped.config),
+            "env_config": env_config,
+            "timing": {"workers": workers, "wall_time_s": wall_s},
         }
     )
+
+
+def without_timings(evaluation: dict[str, Any]) -> dict[str, Any]:
+    """``evaluation`` less its timings (the ``timing`` block, the ``timing_keys`` of every summary
+    and episode): what must not depend on the number of workers."""
+    keys = set(evaluation.get("timing_keys", TIMING_KEYS))
+    out = {k: v for k, v in evaluation.items() if k != "timing"}
+    out["policies"] = {
+        label: {
+            "summary": {k: v for k, v in entry["summary"].items() if k not in keys},
+            "episodes": [{k: v for k, v in e.items() if k not in keys} for e in entry["episodes"]],
+        }
+        for label, entry in evaluation["policies"].items()
+    }
+    return out
 
 
 def write_outputs(evaluation: dict[str, Any], out_dir: Path) -> tuple[Path, Path]:

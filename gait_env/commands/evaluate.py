@@ -4,7 +4,9 @@
 
 writes ``eval/evaluation.json`` and ``eval/evaluation.png`` and prints the table (mean ± std
 over the episodes of return, realized tracking cost, falls, cost of transport and wall time
-per decision). Bad input (an unknown policy, a missing model, a bad env id or config) ends
+per decision). ``--workers N`` runs the episodes in N spawned processes: the same JSON as one
+worker, seed for seed, apart from the timings (the keys listed in its ``timing_keys``, and
+``timing``). Bad input (an unknown policy, a missing model, a bad env id or config) ends
 with one error line and exit status 2, before anything is written.
 """
 
@@ -32,6 +34,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
     parser.add_argument("--config", type=Path, default=None, help="env settings YAML (e.g. configs/env.yaml)")
     parser.add_argument("--out", type=Path, required=True, help="output directory")
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="processes running the episodes (default 1; results do not depend on it, timings aside)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -46,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
     specs = parse_policies(args.policies)
     if args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
     if args.seed < 0:
         raise UsageError(f"--seed must be non-negative, got {args.seed}")
     if args.env not in gymnasium.registry:
@@ -55,7 +66,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {args.out} exists and is not a directory")
     env_kwargs = {} if args.config is None else {"config": load_env_config(args.config)}
     evaluation = evaluate(
-        specs, args.env, args.episodes, args.seed, env_kwargs, progress=not args.no_progress
+        specs,
+        args.env,
+        args.episodes,
+        args.seed,
+        env_kwargs,
+        progress=not args.no_progress,
+        workers=args.workers,
     )
     if args.config is not None:
         evaluation["env_kwargs"] = {"config": str(args.config)}
