@@ -24,7 +24,12 @@ With ``workers`` > 1 the episodes run in a pool of spawned processes, each holdi
 and policies (a PPO model is loaded in each) with BLAS at one thread. Every episode depends only
 on its seed, so the results are those of one worker, seed for seed and ordered by seed, whatever
 the completion order; only the timings differ: the metrics named in ``timing_keys`` and the
-``timing`` block (workers, wall time). :func:`without_timings` drops both, for comparisons.
+``timing`` block (backend, workers, wall time). :func:`without_timings` drops both, for comparisons.
+
+``backend="ray"`` spreads the episodes over a Ray cluster instead (``pip install gait_env[ray]``):
+one actor per worker, each holding its env and policies; ``address`` names the cluster (None:
+start a local one with ``workers`` CPUs). Every node needs gait_env installed, and a ``ppo:PATH``
+model at the same path.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from gait_env.config_loader import to_dict
 from gait_env.errors import UsageError
 from gait_env.io import json_ready
 
+BACKENDS: tuple[str, ...] = ("process", "ray")
 METRICS: tuple[str, ...] = ("return", "tracking_cost", "falls", "cost_of_transport", "wall_ms_per_decision")
 # The keys of METRICS (in each summary and each episode) that are wall-clock timings.
 TIMING_KEYS: tuple[str, ...] = ("wall_ms_per_decision",)
@@ -330,6 +336,49 @@ def _run_jobs(
     return results
 
 
+class _EpisodeRunner:
+    """A Ray actor's body: its env and policies built once, then one episode per call."""
+
+    def __init__(self, env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec]) -> None:
+        _init_worker(env_id, env_kwargs, specs)
+
+    def run(self, policy_index: int, seed: int) -> tuple[Job, EpisodeResult]:
+        return (policy_index, seed), _worker_episode(policy_index, seed)
+
+
+def _run_jobs_ray(
+    jobs: list[Job],
+    init_args: tuple[str, dict[str, Any], list[PolicySpec]],
+    workers: int | None,
+    address: str | None,
+    on_done: JobDone,
+) -> dict[Job, EpisodeResult]:
+    """Every job's episode on a Ray cluster (``address``; None: a local one), ``workers`` actors
+    (None: one per CPU of the cluster)."""
+    try:
+        import ray
+        from ray.util import ActorPool
+    except ImportError:
+        raise UsageError("--backend ray needs ray: pip install gait_env[ray]") from None
+    started = not ray.is_initialized()
+    if started:
+        local = {} if address is not None or workers is None else {"num_cpus": workers}
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, **local)
+    try:
+        actors_n = workers if workers is not None else max(1, int(ray.cluster_resources().get("CPU", 1)))
+        runner = ray.remote(num_cpus=1)(_EpisodeRunner)
+        actors = [runner.remote(*init_args) for _ in range(min(actors_n, len(jobs)))]
+        results: dict[Job, EpisodeResult] = {}
+        pool = ActorPool(actors)
+        for job, result in pool.map_unordered(lambda actor, job: actor.run.remote(*job), jobs):
+            results[tuple(job)] = result
+            on_done(tuple(job), result)
+        return results
+    finally:
+        if started:
+            ray.shutdown()
+
+
 def evaluate(
     specs: list[PolicySpec],
     env_id: str = "GaitTransition-v0",
@@ -337,14 +386,24 @@ def evaluate(
     seed: int = 1000,
     env_kwargs: dict[str, Any] | None = None,
     progress: bool = True,
-    workers: int = 1,
+    workers: int | None = 1,
+    backend: str = "process",
+    address: str | None = None,
 ) -> dict[str, Any]:
     """Run every policy on episodes ``seed .. seed + episodes - 1`` of ``env_id``; JSON-ready results.
 
-    ``workers``: processes (1: every episode here, one after another). The results do not
-    depend on it, apart from the keys of ``timing_keys`` and the ``timing`` block.
+    ``workers``: processes (1: every episode here, one after another; None: 1, or with Ray one
+    per CPU of the cluster). ``backend``: ``"process"`` (a local pool) or ``"ray"`` (``address``:
+    the cluster; None: a local one). The results depend on neither, apart from the keys of
+    ``timing_keys`` and the ``timing`` block.
     """
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+    if backend not in BACKENDS:
+        raise UsageError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise UsageError("--address is for --backend ray")
+    if workers is None and backend == "process":
+        workers = 1
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise UsageError(f"--workers must be an integer of at least 1, got {workers!r}")
     seeds = list(range(seed, seed + episodes))
     kwargs = dict(env_kwargs or {})
@@ -365,7 +424,11 @@ def evaluate(
     jobs = [(i, s) for i in range(len(specs)) for s in seeds]
     start = time.perf_counter()
     try:
-        done = _run_jobs(jobs, env, policies, (env_id, kwargs, list(specs)), workers, on_done)
+        init_args = (env_id, kwargs, list(specs))
+        if backend == "ray":
+            done = _run_jobs_ray(jobs, init_args, workers, address, on_done)
+        else:
+            done = _run_jobs(jobs, env, policies, init_args, workers, on_done)
     finally:
         if bar is not None:
             bar.close()
@@ -388,7 +451,7 @@ def evaluate(
             "timing_keys": list(TIMING_KEYS),
             "policies": results,
             "env_config": env_config,
-            "timing": {"workers": workers, "wall_time_s": wall_s},
+            "timing": {"backend": backend, "workers": workers, "wall_time_s": wall_s},
         }
     )
 

@@ -87,3 +87,34 @@ def test_a_ppo_policy_loads_in_every_worker(tmp_path) -> None:
     )  # two jobs (argmin and ppo, one seed): two workers, each loading the model
     assert without_timings(one) == without_timings(two)
     assert one["policies"][specs[1].label]["summary"]["decisions"] >= 1
+
+
+def test_address_needs_the_ray_backend(tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    assert main(["evaluate", "--policies", "argmin", "--address", "ray://x:1", "--out", str(out)]) == 2
+    assert "--address is for --backend ray" in capsys.readouterr().err
+    assert main(["evaluate", "--policies", "argmin", "--backend", "dask", "--out", str(out)]) == 2
+    assert "invalid choice" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_a_local_ray_with_two_cpus_gives_the_serial_results(one_and_two) -> None:
+    pytest.importorskip("ray")
+    one, _ = one_and_two
+    specs = parse_policies("argmin,random")
+    on_ray = evaluate(
+        specs, episodes=2, seed=100, env_kwargs={"config": SHORT}, progress=False, workers=2, backend="ray"
+    )
+    assert on_ray["timing"]["backend"] == "ray" and on_ray["timing"]["workers"] == 2
+    assert without_timings(on_ray) == without_timings(one)
+
+
+def test_the_ray_backend_without_ray_is_a_usage_error(tmp_path, capsys) -> None:
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is not None:
+        pytest.skip("ray is installed")
+    out = tmp_path / "out"
+    assert main(["evaluate", "--policies", "argmin", "--backend", "ray", "--out", str(out)]) == 2
+    assert "pip install gait_env[ray]" in capsys.readouterr().err
+    assert not out.exists()

@@ -6,8 +6,10 @@ writes ``eval/evaluation.json`` and ``eval/evaluation.png`` and prints the table
 over the episodes of return, realized tracking cost, falls, cost of transport and wall time
 per decision). ``--workers N`` runs the episodes in N spawned processes: the same JSON as one
 worker, seed for seed, apart from the timings (the keys listed in its ``timing_keys``, and
-``timing``). Bad input (an unknown policy, a missing model, a bad env id or config) ends
-with one error line and exit status 2, before anything is written.
+``timing``). ``--backend ray [--address ADDR]`` spreads them over a Ray cluster (with no
+address, a local one; ``pip install gait_env[ray]``). Bad input (an unknown policy, a missing
+model, a bad env id or config) ends with one error line and exit status 2, before anything is
+written.
 """
 
 from __future__ import annotations
@@ -37,9 +39,22 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--workers",
         type=int,
-        default=1,
+        default=None,
         metavar="N",
-        help="processes running the episodes (default 1; results do not depend on it, timings aside)",
+        help="processes running the episodes (default 1; with Ray, one per CPU of the cluster); "
+        "results do not depend on it, timings aside",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=("process", "ray"),
+        default="process",
+        help="process: a local process pool (default); ray: a Ray cluster (pip install gait_env[ray])",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="with --backend ray: the cluster's address, e.g. HEAD:6379 (default: start a local Ray)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -55,8 +70,15 @@ def run(args: argparse.Namespace) -> int:
     specs = parse_policies(args.policies)
     if args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
-    if args.workers < 1:
+    if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if args.address is not None and args.backend != "ray":
+        raise UsageError("--address is for --backend ray")
+    if args.backend == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise UsageError("--backend ray needs ray: pip install gait_env[ray]")
     if args.seed < 0:
         raise UsageError(f"--seed must be non-negative, got {args.seed}")
     if args.env not in gymnasium.registry:
@@ -73,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
         env_kwargs,
         progress=not args.no_progress,
         workers=args.workers,
+        backend=args.backend,
+        address=args.address,
     )
     if args.config is not None:
         evaluation["env_kwargs"] = {"config": str(args.config)}
