@@ -27,6 +27,9 @@ legs:
   swing_kp: [700.0, 700.0, 400.0]   # swing Cartesian stiffness, body x y z, N/m
   swing_kd: [7.0, 7.0, 10.0]        # swing Cartesian damping, body x y z, N s/m
   swing_feedforward: true  # add the swing legs' inverse-dynamics torques M J^-1 a_des
+  late_touchdown: false    # on: a foot late to touch down carries no MPC force and reaches down
+  reach_down_m: 0.03       # how far below the ground a late foot reaches, m
+  late_touchdown_window: 0.5  # a late foot is waited for up to this fraction of its stance
 
 reference:
   max_accel_m_s2: 2.0      # ramp of the reference speed toward the command, m/s^2

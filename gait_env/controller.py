@@ -92,6 +92,7 @@ class LocomotionController:
         self.footholds = robot.feet_pos_world().copy()
         self.liftoff_pos = robot.feet_pos_world().copy()
         self._stance = self.scheduler.contacts()
+        self._awaiting_touchdown = np.zeros(NUM_LEGS, dtype=bool)
         self._solution_age = 0
         self._tick = 0
         self._update_swing_timing()
@@ -130,8 +131,12 @@ class LocomotionController:
         if changed.any():
             lifted = changed & ~stance
             self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
+            self._awaiting_touchdown |= changed & stance
+            self._awaiting_touchdown &= stance
             self._stance = stance
             self._update_swing_timing()
+        if self.config.legs.late_touchdown and self._awaiting_touchdown.any():
+            self._update_touchdowns()
         if self._tick % self.config.mpc_every_ticks == 0:
             self.mpc_step()
             self._update_swing_timing()
@@ -141,6 +146,19 @@ class LocomotionController:
             robot.step(self.config.sim_substeps - 1)
         self.scheduler.advance(self.config.leg_dt_s)
         self._tick += 1
+
+    def _update_touchdowns(self) -> None:
+        """End the wait of each foot that touched down or has waited its window out."""
+        sched = self.scheduler
+        stance_s = np.maximum(self._swing_end_s - self._swing_start_s, 1e-9)
+        waited = sched.time_s - self._swing_start_s >= self.config.legs.late_touchdown_window * stance_s
+        self._awaiting_touchdown &= ~(self.robot.feet_in_contact() | waited)
+
+    def late_feet(self) -> np.ndarray:
+        """(4,) bool: feet in a planned stance that have not touched the ground yet."""
+        if not self.config.legs.late_touchdown:
+            return np.zeros(NUM_LEGS, dtype=bool)
+        return self._awaiting_touchdown.copy()
 
     def plan_horizon(
         self, scheduler: GaitScheduler, horizon: int
@@ -195,6 +213,8 @@ class LocomotionController:
         x0 = self.measured_state()
         x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
         plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
+        # A foot late to touch down cannot push in this step: plan it without force.
+        plan[0] &= ~self.late_feet()
         if self.problem_hook is not None:
             self.problem_hook(x0, x_ref, feet, plan)
         solution = self.mpc.solve(x0, x_ref, feet, plan, self.scheduler.gait.tuning.mpc_state_weights)
@@ -242,11 +262,21 @@ class LocomotionController:
         feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
         # Foot force to command, world frame: minus the ground's force on a stance foot.
         force = -self.stance_forces
+        late = self.late_feet()
         swing = np.flatnonzero(~stance)
-        if swing.size == 0:
+        if swing.size == 0 and not late.any():
             return robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
         rot = robot.base_rot_world()
         force = force.copy()
+        if late.any():
+            # Reach straight down, below the ground, under the swing PD until the foot touches.
+            target = feet_pos[late].copy()
+            target[:, 2] = self.ground_foot_z - cfg.reach_down_m
+            pos_err = (target - feet_pos[late]) @ rot
+            vel_err = -feet_vel[late] @ rot
+            force[late] = (pos_err * self._swing_kp + vel_err * self._swing_kd) @ rot.T
+        if swing.size == 0:
+            return robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
         start = self._swing_start_s[swing]
         duration = self._swing_end_s[swing] - start
         progress = (self.scheduler.time_s - start) / np.maximum(duration, 1e-9)

@@ -83,3 +83,30 @@ def test_the_mpc_starts_from_the_measured_state() -> None:
     # ... and not from the reference, which runs ahead of the robot while it speeds up.
     gaps = [np.abs(x0[9] - ref[9]) for x0, ref, _ in seen]
     assert max(gaps) > 0.05
+
+
+def test_late_touchdown_gives_a_late_foot_no_force_and_reaches_down() -> None:
+    """With the rule on, a foot whose stance has begun in the air gets no MPC force and is
+    pushed down; with it off (the default) nothing changes."""
+    from dataclasses import replace
+
+    from gait_env.core.controller_config import ControllerConfig, LegControlConfig
+
+    config = ControllerConfig(legs=replace(LegControlConfig(), late_touchdown=True))
+    robot = MiniCheetah()
+    robot.reset_home()
+    controller = LocomotionController(robot, get_gait("trot"), config)
+    controller.set_command(Command(0.5))
+    _run(controller, 0.5)
+    stance = controller.scheduler.contacts()
+    leg = int(np.flatnonzero(stance)[0])
+    controller._awaiting_touchdown[leg] = True  # as if this foot had not touched down yet
+    controller.mpc_step()
+    assert np.all(controller.stance_forces[leg] == 0.0)
+    assert controller.late_feet()[leg]
+    robot.begin_step()
+    tau_late = controller.leg_torques(stance)
+    controller._awaiting_touchdown[leg] = False
+    tau_down = controller.leg_torques(stance)
+    assert not np.allclose(tau_late[leg], tau_down[leg])
+    assert not LocomotionController(robot, get_gait("trot")).late_feet().any()

@@ -25,15 +25,28 @@ class LegControlConfig:
         swing_kp: (3,) Cartesian stiffness in the body frame (x, y, z), N/m.
         swing_kd: (3,) Cartesian damping in the body frame, N s/m.
         swing_feedforward: add the inverse-dynamics torques of the swing trajectory's acceleration.
+        late_touchdown: a foot whose planned stance has begun before it touched the ground
+            carries no MPC force and reaches straight down until it does (or its wait ends).
+            Off by default. On, the envelope's worst trot and bound points (2.5 m/s turning at
+            0.75 rad/s, 3 seeds of 10 s) fell in 1 run of 18 instead of 16, but argmin on 100
+            env episodes (seed 10000) fell in 67 instead of 51: the gallop does worse with it.
+        reach_down_m: how far below the ground a late foot reaches, m.
+        late_touchdown_window: a late foot is waited for up to this fraction of its stance;
+            after that it is taken as down, contact or not.
     """
 
     swing_apex_m: float = 0.06
     swing_kp: tuple[float, float, float] = (700.0, 700.0, 400.0)
     swing_kd: tuple[float, float, float] = (7.0, 7.0, 10.0)
     swing_feedforward: bool = True
+    late_touchdown: bool = False
+    reach_down_m: float = 0.03
+    late_touchdown_window: float = 0.5
 
     def __post_init__(self) -> None:
         check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
+        check_range("reach_down_m", self.reach_down_m, 0.0, 0.1)
+        check_range("late_touchdown_window", self.late_touchdown_window, 0.0, 1.0)
         for name in ("swing_kp", "swing_kd"):
             for i, gain in enumerate(getattr(self, name)):
                 check_range(f"{name}[{i}]", gain, 0.0, 1e4)
