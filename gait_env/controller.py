@@ -131,8 +131,9 @@ class LocomotionController:
         if changed.any():
             lifted = changed & ~stance
             self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
-            self._awaiting_touchdown |= changed & stance
-            self._awaiting_touchdown &= stance
+            if self.config.legs.late_touchdown:
+                self._awaiting_touchdown |= changed & stance
+                self._awaiting_touchdown &= stance
             self._stance = stance
             self._update_swing_timing()
         if self.config.legs.late_touchdown and self._awaiting_touchdown.any():
@@ -155,10 +156,9 @@ class LocomotionController:
         self._awaiting_touchdown &= ~(self.robot.feet_in_contact() | waited)
 
     def late_feet(self) -> np.ndarray:
-        """(4,) bool: feet in a planned stance that have not touched the ground yet."""
-        if not self.config.legs.late_touchdown:
-            return np.zeros(NUM_LEGS, dtype=bool)
-        return self._awaiting_touchdown.copy()
+        """(4,) bool, read-only view: feet in a planned stance that have not touched the ground
+        yet (all False while ``legs.late_touchdown`` is off; nothing is allocated per tick)."""
+        return self._awaiting_touchdown
 
     def plan_horizon(
         self, scheduler: GaitScheduler, horizon: int

@@ -109,4 +109,8 @@ def test_late_touchdown_gives_a_late_foot_no_force_and_reaches_down() -> None:
     controller._awaiting_touchdown[leg] = False
     tau_down = controller.leg_torques(stance)
     assert not np.allclose(tau_late[leg], tau_down[leg])
-    assert not LocomotionController(robot, get_gait("trot")).late_feet().any()
+    robot.end_step()
+    default = LocomotionController(robot, get_gait("trot"))
+    default.set_command(Command(0.5))
+    _run(default, 0.5)  # off by default: no foot is ever waited for, whatever the contacts
+    assert not default.late_feet().any()
