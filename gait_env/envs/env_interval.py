@@ -32,6 +32,11 @@ class Interval:
     mpc_failures: int = 0
     mpc_ms: list[float] = field(default_factory=list)
 
+    @property
+    def stopped(self) -> bool:
+        """Whether the simulation stopped here: a fall, the profile's end or a decision point."""
+        return self.fell or self.profile_end or self.decision
+
 
 @dataclass
 class EnvSnapshot:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import math
 import os
 import time
@@ -15,16 +14,16 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from gait_env.candidate_eval import evaluate_candidates
 from gait_env.closed_loop import ClosedLoop
 from gait_env.controller import LocomotionController
-from gait_env.core.candidates import candidate_phases, count_failures
+from gait_env.core.candidates import count_failures
 from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.envs.env_config import EnvConfig, load_env_config
 from gait_env.envs.env_interval import Decision, EnvSnapshot, Interval, interval_info, reward_terms
 from gait_env.envs.env_kwargs import ENV_KWARGS, apply_overrides
 from gait_env.envs.env_rendering import EnvRenderer, has_display
+from gait_env.envs.env_simulator import IntervalSimulator
 from gait_env.envs.env_spaces import check_action, observation_space, observe
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
 from gait_env.errors import ConfigError
@@ -202,31 +201,23 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self.config = config
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": config.render.fps}
-        ctrl_cfg = config.controller
         self.gaits: tuple[Gait, ...] = tuple(get_gait(name) for name in config.schedule.gaits)
         self._gait_index = {g.name: i for i, g in enumerate(self.gaits)}
         self.num_candidates = config.num_candidates
         self._bands = speed_bands(
             config.schedule.upper_speeds_m_s, config.schedule.hysteresis_m_s, config.episode
         )
-        self.loop = ClosedLoop(self.gaits[0], ctrl_cfg)
-        self._mpc_every = ctrl_cfg.mpc_every_ticks
-        self._leg_dt = ctrl_cfg.leg_dt_s
+        self._sim = IntervalSimulator(config, self.gaits)
         self._mass_g = self.robot.total_mass() * GRAVITY_M_S2
 
         self.observation_space = observation_space(len(self.gaits), self.num_candidates, config.observe_costs)
         self.action_space = spaces.Discrete(self.num_candidates)
 
-        self.profile: CommandProfile | None = None
-        self._pending: Decision | None = None
         self._episode_over = True
-        self._last_switch_s = 0.0
-        self._prev_pos_xy = np.zeros(2)
         self._frame_callback: Callable[[GaitTransitionEnv], None] | None = None
-        self._frame_every_ticks = max(1, round(1.0 / (config.render.fps * self._leg_dt)))
-        self._in_rollout = False
         self._end_interval = Interval()
         self._renderer = EnvRenderer(config.render)
+        self._hook_frames()
 
     # ---- the Gymnasium API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -240,22 +231,9 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         super().reset(seed=seed)
         rng = self.np_random
         cfg = self.config
-        self.profile = generate_profile(
-            rng, self._bands, cfg.episode, cfg.controller.reference.max_accel_m_s2
-        )
-        # The start: the home pose with the legs perturbed (the base at rest), then a random phase.
-        self.loop.reset_home(rng, cfg.init_joint_noise_rad, base_vel_noise_m_s=0.0)
-        self.loop.restart(self.gaits[0], float(rng.uniform()))
-        robot = self.robot
-        self._last_switch_s = -math.inf
-        self._prev_pos_xy = robot.base_pos_world()[:2]
-        self._pending = None
+        profile = generate_profile(rng, self._bands, cfg.episode, cfg.controller.reference.max_accel_m_s2)
         self._episode_over = False
-        interval = Interval()
-        self._boundary(interval, first=True)
-        if not self._stopped(interval):
-            self._simulate(interval)
-        self._end_interval = interval
+        self._end_interval = self._sim.start(profile, rng, cfg.init_joint_noise_rad)
         return self._observation(), self._decision_info()
 
     def step(self, action: Any):
@@ -264,7 +242,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             raise RuntimeError("the episode is over (or was never started): call reset() first")
         index = check_action(action, self.num_candidates)
         start = time.perf_counter()
-        decision = self._pending
+        decision = self._sim.pending
         info: dict[str, Any] = {}
         if decision is None:
             # The episode ended before any decision point (see the env card): nothing to choose,
@@ -289,9 +267,8 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         if decision.results is not None:
             cost = decision.results[index].total_cost
             predicted = float(cost) if np.isfinite(cost) else math.inf
-        self._switch(decision, index)
-        interval = Interval()
-        self._simulate(interval)
+        self._sim.switch(index)
+        interval = self._sim.simulate()
         reward, terms = self._reward(interval)
         terminated = interval.fell
         truncated = interval.profile_end and not terminated
@@ -325,6 +302,11 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._renderer.close()
 
     @property
+    def loop(self) -> ClosedLoop:
+        """The closed loop: the robot and its controller."""
+        return self._sim.loop
+
+    @property
     def robot(self) -> MiniCheetah:
         """The simulated robot (the closed loop's)."""
         return self.loop.robot
@@ -334,11 +316,16 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         """The locomotion controller (the closed loop's)."""
         return self.loop.controller
 
+    @property
+    def profile(self) -> CommandProfile | None:
+        """The episode's command profile (None before the first reset)."""
+        return self._sim.profile
+
     # ---- the decision point, for selectors ---------------------------------------------------
     @property
     def pending_decision(self) -> Decision | None:
         """The decision point the last observation shows, or None at the episode's end."""
-        return self._pending
+        return self._sim.pending
 
     @property
     def weight_n(self) -> float:
@@ -352,38 +339,30 @@ class GaitTransitionEnv(gym.Env, EzPickle):
 
     def candidate_phases(self) -> np.ndarray:
         """(K,) entry phases of the pending decision's candidates (the action's meaning)."""
-        if self._pending is None:
+        if self._sim.pending is None:
             return np.arange(self.num_candidates) / self.num_candidates
-        return self._pending.phases.copy()
+        return self._sim.pending.phases.copy()
 
     def candidate_costs(self) -> np.ndarray:
         """(K,) predicted MPC costs of the pending decision's candidates, inf where failed.
 
         Evaluates them now if the env has not (the ``Blind`` variant); all inf at the end.
         """
-        decision = self._pending
+        decision = self._sim.pending
         if decision is None:
             return np.full(self.num_candidates, np.inf)
-        self._evaluate(decision)
+        self._sim.evaluate(decision)
         return np.array([r.total_cost if np.isfinite(r.total_cost) else np.inf for r in decision.results])
 
     def snapshot(self) -> EnvSnapshot:
         """A copy of the whole simulation state: MuJoCo data (all of it, so that a restored run
         continues bit for bit), the controller (scheduler, reference, MPC, stats) and the
         episode's counters."""
-        return EnvSnapshot(
-            self.loop.snapshot(),
-            self._last_switch_s,
-            self._prev_pos_xy.copy(),
-            copy.deepcopy(self._pending),
-        )
+        return self._sim.snapshot()
 
     def restore(self, snap: EnvSnapshot) -> None:
         """Put the env back at ``snap`` (which stays usable for further restores)."""
-        self.loop.restore(snap.loop)
-        self._last_switch_s = snap.last_switch_s
-        self._prev_pos_xy = snap.prev_pos_xy.copy()
-        self._pending = copy.deepcopy(snap.pending)
+        self._sim.restore(snap)
 
     def rollout_cost(self, action: int, window_s: float | None = None) -> float:
         """Realized cost (minus the reward) of ``action`` at the pending decision, tried in a copy.
@@ -392,26 +371,16 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         the profile's end, or ``window_s`` of simulated time (if given), then restores the env
         exactly. The oracle selector calls this for every candidate.
         """
-        decision = self._pending
-        if decision is None:
+        if self._sim.pending is None:
             return 0.0
-        index = check_action(action, self.num_candidates)
-        snap = self.snapshot()
-        self._in_rollout = True
-        try:
-            self._switch(decision, index)
-            interval = Interval()
-            max_ticks = None if window_s is None else max(1, round(window_s / self._leg_dt))
-            self._simulate(interval, max_ticks)
-            reward, _ = self._reward(interval)
-        finally:
-            self._in_rollout = False
-            self.restore(snap)
+        interval, time_left_s = self._sim.rollout(check_action(action, self.num_candidates), window_s)
+        reward, _ = reward_terms(interval, self.config.reward, time_left_s)
         return -reward
 
     def set_frame_callback(self, callback: Callable[[GaitTransitionEnv], None] | None) -> None:
         """Call ``callback(env)`` every 1 / ``render.fps`` simulated s while simulating (None: stop)."""
         self._frame_callback = callback
+        self._hook_frames()
 
     def command_now(self) -> np.ndarray:
         """(3,) the command now: forward speed m/s, lateral speed m/s, yaw rate rad/s."""
@@ -419,88 +388,21 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             return np.zeros(3)
         return self.profile.value_at(self.robot.time)
 
-    # ---- simulation ----------------------------------------------------------------------------
-    def _switch(self, decision: Decision, index: int) -> None:
-        self.controller.switch_gait(decision.target, float(decision.phases[index]))
-        self._last_switch_s = self.robot.time
-        self._pending = None
+    # ---- frames while simulating ------------------------------------------------------------
+    def _hook_frames(self) -> None:
+        """Have the simulator call :meth:`_on_frame` only if a frame has somewhere to go."""
+        wanted = self._frame_callback is not None or self.render_mode == "human"
+        self._sim.on_frame = self._on_frame if wanted else None
 
-    def _simulate(self, interval: Interval, max_ticks: int | None = None) -> None:
-        """Tick on, one MPC step at a time, until a stop (decision, fall, profile end) or
-        ``max_ticks``; the interval's sums accumulate in ``interval``."""
-        controller, loop = self.controller, self.loop
-        frames = self._frame_callback is not None and not self._in_rollout
-        human = self.render_mode == "human" and not self._in_rollout
-        ticks = 0
-        failures_before = controller.stats.mpc_failures
-        while True:
-            for _ in range(self._mpc_every):
-                interval.energy_j += loop.tick()
-                ticks += 1
-                if (frames or human) and loop.ticks % self._frame_every_ticks == 0:
-                    if frames:
-                        self._frame_callback(self)
-                    if human:
-                        self._renderer.human(self.robot)
-            if controller.stats.mpc_ms:
-                interval.mpc_ms.append(controller.stats.mpc_ms[-1])
-            self._boundary(interval)
-            if self._stopped(interval) or (max_ticks is not None and ticks >= max_ticks):
-                interval.mpc_failures += controller.stats.mpc_failures - failures_before
-                return
-
-    def _boundary(self, interval: Interval, first: bool = False) -> None:
-        """At an MPC-step boundary: account the step just done, check for the end, update the
-        command, and open a decision point if the schedule asks for a new gait."""
-        robot, controller, loop = self.robot, self.controller, self.loop
-        reason = loop.fall_check()
-        now = robot.time
-        if not first:
-            # The state now against the reference for now of the MPC step just done.
-            tracking, force = loop.stage_cost(controller.measured_state(), loop.reference_next())
-            interval.cost_tracking += tracking
-            interval.cost_force += force
-            interval.mpc_steps += 1
-            pos_xy = robot.base_pos_world()[:2]
-            interval.distance_m += float(np.hypot(*(pos_xy - self._prev_pos_xy)))
-            self._prev_pos_xy = pos_xy
-        if reason is not None:
-            interval.fell, interval.fall_reason = True, reason
-            return
-        if now >= self.profile.duration_s - 1e-9:
-            interval.profile_end = True
-            return
-        controller.set_command(self.profile.command_at(now))
-        current = controller.scheduler.gait
-        if now - self._last_switch_s < self.config.min_dwell_s:
-            return
-        speed = float(controller.reference.vel_body[0])
-        desired = self.config.schedule.desired_gait(speed, current.name)
-        if desired != current.name:
-            interval.decision = True
-            target = self.gaits[self._gait_index[desired]]
-            if not self._in_rollout:
-                phases = np.asarray(candidate_phases(target, self.config.transition), dtype=float)
-                self._pending = Decision(current, target, phases)
-                if self.config.observe_costs:
-                    self._evaluate(self._pending)
-
-    @staticmethod
-    def _stopped(interval: Interval) -> bool:
-        return interval.fell or interval.profile_end or interval.decision
-
-    def _evaluate(self, decision: Decision) -> None:
-        if decision.results is not None:
-            return
-        start = time.perf_counter()
-        decision.results = evaluate_candidates(
-            self.controller, decision.target, decision.phases, self.config.transition
-        )
-        decision.eval_ms = 1e3 * (time.perf_counter() - start)
+    def _on_frame(self) -> None:
+        if self._frame_callback is not None:
+            self._frame_callback(self)
+        if self.render_mode == "human":
+            self._renderer.human(self.robot)
 
     # ---- observation, reward, info ---------------------------------------------------------
     def _observation(self) -> np.ndarray:
-        decision = self._pending
+        decision = self._sim.pending
         current = self.controller.scheduler.gait
         target = current if decision is None else decision.target
         costs = self.candidate_costs if self.config.observe_costs and decision is not None else None
@@ -515,18 +417,14 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             costs,
         )
 
-    def _time_left_s(self) -> float:
-        """Simulated time left in the command profile, s."""
-        return max(self.profile.duration_s - self.robot.time, 0.0)
-
     def _reward(self, interval: Interval) -> tuple[float, dict[str, float]]:
-        return reward_terms(interval, self.config.reward, self._time_left_s())
+        return reward_terms(interval, self.config.reward, self._sim.time_left_s())
 
     def _interval_info(self, interval: Interval) -> dict[str, Any]:
         return interval_info(interval, self.config.controller.mpc.dt_s, self._mass_g)
 
     def _decision_info(self) -> dict[str, Any]:
-        decision = self._pending
+        decision = self._sim.pending
         scheduler = self.controller.scheduler
         info: dict[str, Any] = {
             "time_s": self.robot.time,
