@@ -55,8 +55,8 @@ from gait_env.config_loader import check_range, from_dict, packaged_config, read
 from gait_env.errors import ConfigError
 
 DEFAULT_HYPERPARAMS_FILE = packaged_config("ppo.yaml")
-MODEL_FILE = "model.zip"  # baselines.evaluate.PPO_MODEL_FILES
-VECNORMALIZE_FILE = "vecnormalize.pkl"  # baselines.evaluate.VECNORMALIZE_FILE
+MODEL_FILE = "model.zip"  # baselines.policies.PPO_MODEL_FILES
+VECNORMALIZE_FILE = "vecnormalize.pkl"  # baselines.policies.VECNORMALIZE_FILE
 BEST_DIR = "best"
 BEST_MODEL_FILE = "best_model.zip"  # the name SB3's EvalCallback gives it
 # Seeds of the evaluation callback's episodes: far from the training seeds (seed .. seed + n_envs - 1,

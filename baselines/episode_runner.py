@@ -1,0 +1,57 @@
+"""One episode of one policy in one env, and what ``evaluate`` keeps of it."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class EpisodeResult:
+    """One episode under one policy: sums over its steps (the env's ``info``), and the actions."""
+
+    seed: int
+    ret: float = 0.0
+    tracking_cost: float = 0.0
+    force_cost: float = 0.0
+    fell: bool = False
+    decisions: int = 0
+    sim_time_s: float = 0.0
+    energy_j: float = 0.0
+    distance_m: float = 0.0
+    mpc_failures: int = 0
+    candidate_failures: int = 0
+    wall_s: float = 0.0  # predict + step over the decisions, s
+    chosen_actions: list[int] = field(default_factory=list)
+
+
+def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
+    """One episode of ``policy`` in ``env`` from ``reset(seed=seed)``."""
+    result = EpisodeResult(seed)
+    policy.reset(seed)
+    obs, info = env.reset(seed=seed)
+    done = False
+    while not done:
+        decision = bool(info.get("decision", True))
+        start = time.perf_counter()
+        action, _ = policy.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        elapsed = time.perf_counter() - start
+        done = terminated or truncated
+        result.ret += float(reward)
+        result.tracking_cost += info["cost_tracking"]
+        result.force_cost += info["cost_force"]
+        result.energy_j += info["energy_j"]
+        result.distance_m += info["distance_m"]
+        result.mpc_failures += info["mpc_failures"]
+        result.candidate_failures += info["candidate_failures"]
+        result.fell = result.fell or bool(info["fell"])
+        if decision:
+            result.decisions += 1
+            result.wall_s += elapsed
+            result.chosen_actions.append(int(np.asarray(action).reshape(-1)[0]))
+    result.sim_time_s = float(info["time_s"])
+    return result

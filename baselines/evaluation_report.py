@@ -1,0 +1,115 @@
+"""What ``evaluate`` reports of the episodes: per-episode metrics, their summary, the JSON and chart.
+
+The metrics (:data:`METRICS`) of one episode, from :func:`episode_metrics`:
+
+- ``return``: the sum of the env's rewards;
+- ``tracking_cost``: the realized tracking cost, sum over MPC steps of e^T Q e;
+- ``falls``: 1 if the episode ended in a fall, else 0;
+- ``cost_of_transport``: the episode's positive joint work / (m g distance);
+- ``wall_ms_per_decision``: wall time of ``predict`` + ``step`` per decision, ms. A timing: it
+  is listed in :data:`TIMING_KEYS`, which :func:`without_timings` drops.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.episode_runner import EpisodeResult
+
+METRICS: tuple[str, ...] = ("return", "tracking_cost", "falls", "cost_of_transport", "wall_ms_per_decision")
+# The keys of METRICS (in each summary and each episode) that are wall-clock timings.
+TIMING_KEYS: tuple[str, ...] = ("wall_ms_per_decision",)
+
+
+def episode_metrics(e: EpisodeResult, weight_n: float) -> dict[str, float]:
+    """The :data:`METRICS` of one episode (nan where undefined); ``weight_n`` is m g, N."""
+    return {
+        "return": e.ret,
+        "tracking_cost": e.tracking_cost,
+        "falls": float(e.fell),
+        "cost_of_transport": e.energy_j / (weight_n * e.distance_m) if e.distance_m > 0 else math.nan,
+        "wall_ms_per_decision": 1e3 * e.wall_s / e.decisions if e.decisions else math.nan,
+    }
+
+
+def summarize(episodes: list[EpisodeResult], weight_n: float) -> dict[str, Any]:
+    """Mean and standard deviation of each metric over the episodes (nan-aware), and counts."""
+    table = {m: np.array([episode_metrics(e, weight_n)[m] for e in episodes], dtype=float) for m in METRICS}
+    summary: dict[str, Any] = {}
+    for name, values in table.items():
+        finite = values[np.isfinite(values)]
+        summary[name] = {
+            "mean": float(np.mean(finite)) if finite.size else math.nan,
+            "std": float(np.std(finite)) if finite.size else math.nan,
+        }
+    summary["fall_count"] = int(sum(e.fell for e in episodes))
+    summary["episodes"] = len(episodes)
+    summary["decisions"] = int(sum(e.decisions for e in episodes))
+    summary["mpc_failures"] = int(sum(e.mpc_failures for e in episodes))
+    summary["candidate_failures"] = int(sum(e.candidate_failures for e in episodes))
+    return summary
+
+
+def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
+    """One episode's entry of the JSON."""
+    return {
+        "seed": e.seed,
+        **episode_metrics(e, weight_n),
+        "force_cost": e.force_cost,
+        "decisions": e.decisions,
+        "sim_time_s": e.sim_time_s,
+        "mpc_failures": e.mpc_failures,
+        "candidate_failures": e.candidate_failures,
+        "actions": e.chosen_actions,
+    }
+
+
+def without_timings(evaluation: dict[str, Any]) -> dict[str, Any]:
+    """``evaluation`` less its timings (the ``timing`` block, the ``timing_keys`` of every summary
+    and episode): what must not depend on the number of workers."""
+    keys = set(evaluation.get("timing_keys", TIMING_KEYS))
+    out = {k: v for k, v in evaluation.items() if k != "timing"}
+    out["policies"] = {
+        label: {
+            "summary": {k: v for k, v in entry["summary"].items() if k not in keys},
+            "episodes": [{k: v for k, v in e.items() if k not in keys} for e in entry["episodes"]],
+        }
+        for label, entry in evaluation["policies"].items()
+    }
+    return out
+
+
+def write_outputs(evaluation: dict[str, Any], out_dir: Path) -> tuple[Path, Path]:
+    """Write ``evaluation.json`` and ``evaluation.png`` (a bar chart, error bars = std) to ``out_dir``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    json_path, png_path = out_dir / "evaluation.json", out_dir / "evaluation.png"
+    tmp = json_path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(evaluation, indent=2))
+    tmp.replace(json_path)
+
+    labels = list(evaluation["policies"])
+    fig, axes = plt.subplots(1, len(METRICS), figsize=(3.2 * len(METRICS), 3.4))
+    for ax, metric in zip(axes, METRICS, strict=True):
+        cells = [evaluation["policies"][p]["summary"][metric] for p in labels]
+        means = [np.nan if c["mean"] is None else c["mean"] for c in cells]
+        stds = [0.0 if c["std"] is None else c["std"] for c in cells]
+        ax.bar(range(len(labels)), means, yerr=stds, capsize=3, color=[f"C{i}" for i in range(len(labels))])
+        ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right")
+        ax.set_title(metric.replace("_", " "))
+    fig.suptitle(f"{evaluation['env_id']}: {evaluation['episodes']} episodes (mean ± std)")
+    fig.tight_layout()
+    tmp_png = png_path.with_suffix(".tmp.png")
+    fig.savefig(tmp_png, dpi=110)
+    plt.close(fig)
+    tmp_png.replace(png_path)
+    return json_path, png_path

@@ -1,0 +1,135 @@
+"""The policies ``evaluate`` runs: parsed from their names, and built to act in an env.
+
+A policy is named ``argmin``, ``oracle``, ``random``, ``fixed`` (the analytic selectors of
+:mod:`baselines.selectors`) or ``ppo:PATH``: a model saved by stable-baselines3's ``PPO.save``,
+a ``.zip`` file or a directory holding ``best_model.zip`` or ``model.zip``; a
+``vecnormalize.pkl`` next to it normalizes the observations.
+"""
+
+from __future__ import annotations
+
+import pickle
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.selectors import Selector, SelectorName, selector
+from gait_env.errors import UsageError
+
+PPO_PREFIX = "ppo:"
+PPO_MODEL_FILES: tuple[str, ...] = ("best_model.zip", "model.zip")
+VECNORMALIZE_FILE = "vecnormalize.pkl"
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A policy to evaluate: a selector name, or a PPO model file (``path``)."""
+
+    label: str
+    selector: SelectorName | None = None
+    path: Path | None = None
+
+
+def ppo_label(path: str) -> str:
+    """A short name for a PPO policy: its run directory (and ``/best`` for the best model)."""
+    run = Path(path)
+    if run.suffix == ".zip":
+        run = run.parent if run.stem in ("model", "best_model") else run.with_suffix("")
+    return f"{PPO_PREFIX}{run.parent.name}/best" if run.name == "best" else f"{PPO_PREFIX}{run.name}"
+
+
+def parse_policies(text: str) -> list[PolicySpec]:
+    """``"argmin,oracle,ppo:runs/x"`` -> specs; an unknown name or a missing model is a UsageError."""
+    specs: list[PolicySpec] = []
+    for item in (part.strip() for part in text.split(",")):
+        if not item:
+            continue
+        if item.startswith(PPO_PREFIX):
+            specs.append(
+                PolicySpec(
+                    ppo_label(item[len(PPO_PREFIX) :]), path=resolve_model_path(item[len(PPO_PREFIX) :])
+                )
+            )
+            continue
+        try:
+            specs.append(PolicySpec(item, selector=SelectorName(item)))
+        except ValueError:
+            known = ", ".join([s.value for s in SelectorName] + ["ppo:PATH"])
+            raise UsageError(f"unknown policy {item!r}; known policies: {known}") from None
+    if not specs:
+        raise UsageError("no policy given")
+    labels = [s.label for s in specs]
+    if len(set(labels)) != len(labels):
+        raise UsageError(f"a policy is given twice: {', '.join(labels)}")
+    return specs
+
+
+def resolve_model_path(text: str) -> Path:
+    """The model file of ``ppo:PATH``: PATH, PATH.zip, or PATH/best_model.zip or PATH/model.zip."""
+    if not text:
+        raise UsageError("ppo: needs a path, e.g. ppo:runs/ppo/best_model.zip")
+    path = Path(text)
+    candidates = (
+        [path, path.with_name(path.name + ".zip")]
+        if not path.is_dir()
+        else [path / f for f in PPO_MODEL_FILES]
+    )
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise UsageError(f"PPO model not found: {text} (looked for {', '.join(map(str, candidates))})")
+
+
+class SB3Policy:
+    """A saved SB3 model with the observation normalization it was trained with (if saved)."""
+
+    def __init__(self, path: Path, env: Any) -> None:
+        try:
+            from stable_baselines3 import PPO
+        except ImportError:
+            raise UsageError("ppo: policies need stable-baselines3 (pip install gait_env[rl])") from None
+        try:
+            self.model = PPO.load(str(path), device="cpu")
+        except Exception as exc:
+            raise UsageError(f"cannot load the PPO model {path}: {exc}") from None
+        expected, got = self.model.observation_space.shape, env.observation_space.shape
+        if expected != got:
+            raise UsageError(
+                f"the PPO model {path} expects observations of shape {expected}, the env gives {got}: "
+                "evaluate it on the env it was trained on (--env)"
+            )
+        if self.model.action_space != env.action_space:
+            raise UsageError(
+                f"the PPO model {path} acts in {self.model.action_space}, the env in {env.action_space}"
+            )
+        self.normalizer = None
+        stats = path.parent / VECNORMALIZE_FILE
+        if stats.is_file():
+            with stats.open("rb") as stream:
+                self.normalizer = pickle.load(stream)
+            self.normalizer.training = False
+
+    def reset(self, seed: int | None = None) -> None:
+        pass
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ):
+        if self.normalizer is not None:
+            observation = self.normalizer.normalize_obs(observation)
+        return self.model.predict(
+            observation, state=state, episode_start=episode_start, deterministic=deterministic
+        )
+
+
+def make_policy(spec: PolicySpec, env: Any) -> Selector | SB3Policy:
+    """The policy of ``spec``, acting in ``env``."""
+    if spec.path is not None:
+        return SB3Policy(spec.path, env)
+    return selector(spec.selector, env)
