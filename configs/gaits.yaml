@@ -15,6 +15,12 @@
 # of the other gaits, 0.11 m to the side, each lateral pair stands too far off the centre
 # of mass and the pace fell within a second at every command of an 8 s sweep. The gallop
 # too: with the wide stance it fell in 6 of 9 commands of that sweep, without in 3.
+# The bound, the pronk and the gallop map the MPC's forces through the whole robot's dynamics
+# (whole_body, gait_env.whole_body): the legs are 60 % of the mass, and their motion spoils the
+# lumped model. In 8 s runs from 2 seeds over the envelope's grids, with it against the 10 s
+# envelope without: gallop (1.5 to 3.5 m/s, -0.75 to 0.75 rad/s) 9 falls of 50 against 62 of 125;
+# pronk (0 to 1.5 m/s, -0.5 to 0.5 rad/s) 0 of 40 against 39 of 100; bound at 2 to 3 m/s turning
+# 1 of 24 against 35 of 60. The trot keeps it off: with it the trot fell at 2 m/s.
 stand:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]
@@ -44,12 +50,14 @@ bound:
   offsets: [0.5, 0.5, 0.0, 0.0]
   duty: 0.4
   tuning:
+    whole_body: true
     mpc_state_weights: [1, 1, 10, 5, 5, 200, 0, 0, 0.3, 0.2, 0.2, 0.1]
 pronk:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]
   duty: 0.4
   tuning:
+    whole_body: true
     swing_feedforward: false
     swing_apex_m: 0.04
 gallop:
@@ -57,5 +65,6 @@ gallop:
   offsets: [0.0, 0.2, 0.7, 0.9]
   duty: 0.4
   tuning:
+    whole_body: true
     footstep_lateral_offset_m: 0.0
     mpc_state_weights: [1, 1, 10, 2, 2, 200, 0, 0, 0.3, 1, 1, 0.1]

@@ -8,7 +8,9 @@ Composed like Cheetah-Software's ConvexMPCLocomotion. Each leg-control tick
 2. stance legs apply the MPC force of step 0 through the foot Jacobian,
    tau = -J^T f + bias (f is the ground's force on the foot, world frame);
 3. swing legs follow a Bezier from lift-off to the foothold under Cartesian PD,
-   gains in the body frame, plus the leg's gravity and Coriolis torques (bias).
+   gains in the body frame, plus the leg's gravity and Coriolis torques (bias);
+4. where the gait asks for it (``whole_body``), the stance torques of step 2 are replaced by
+   those of :mod:`gait_env.whole_body`, which account for the legs' own dynamics.
 
 The simulator's state serves as the state estimate. A failed QP is counted and
 the controller holds a safe command: the previous plan's next forces if there is
@@ -32,6 +34,7 @@ from gait_env.core.scheduler import GaitScheduler
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.core.swing import swing_reference
 from gait_env.robot import MiniCheetah
+from gait_env.whole_body import WholeBodyStance
 
 
 @dataclass
@@ -64,6 +67,7 @@ class LocomotionController:
         self._swing_kp = np.asarray(cfg.legs.swing_kp)
         self._swing_kd = np.asarray(cfg.legs.swing_kd)
         self.command = Command()
+        self._whole_body: WholeBodyStance | None = None
         self._footstep_configs: dict[float | None, FootstepConfig] = {}
         # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
         # records the problems with it); None: nothing.
@@ -80,6 +84,9 @@ class LocomotionController:
         # The lumped inertia is the whole robot's, at the current (standing) pose, from the MJCF.
         self.inertia_body = robot.lumped_inertia_body()
         self.mpc = ConvexMPC(self.mass_kg, self.inertia_body, cfg.mpc)
+        self._whole_body = WholeBodyStance(
+            robot, self.mass_kg, self.inertia_body, cfg.legs.whole_body_accel_weight, cfg.mpc.mu
+        )
         self.scheduler.reset(gait, phase)
         self.reference = BodyReference(self.nominal_height_m, cfg.reference)
         rpy = robot.base_rpy()
@@ -257,6 +264,16 @@ class LocomotionController:
 
     def leg_torques(self, stance: np.ndarray) -> np.ndarray:
         """(4, 3) joint torques, N m: MPC forces for stance legs, swing PD for the others."""
+        tau = self._leg_torques(stance)
+        tuning = self.scheduler.gait.tuning
+        if self.config.legs.whole_body if tuning.whole_body is None else tuning.whole_body:
+            # A late foot is not in contact: the map treats it as a swing leg.
+            contact = stance & ~self.late_feet()
+            if contact.any():
+                tau = self._whole_body.stance_torques(contact, self.stance_forces, tau)
+        return tau
+
+    def _leg_torques(self, stance: np.ndarray) -> np.ndarray:
         robot, cfg = self.robot, self.config.legs
         tuning = self.scheduler.gait.tuning
         feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()

@@ -254,6 +254,17 @@ class MiniCheetah:
         mujoco.mj_fullM(self.model, self.data, self._full_mass)
         return self._full_mass[self._leg_mass_index]
 
+    def full_mass_matrix(self) -> np.ndarray:
+        """(nv, nv) joint-space mass matrix of the current pose (armature included), kg, kg m,
+        kg m^2; a buffer refilled at each call."""
+        mujoco.mj_fullM(self.model, self.data, self._full_mass)
+        return self._full_mass
+
+    def foot_jacobians_full(self) -> np.ndarray:
+        """(4, 3, nv) the feet's full translational Jacobians of the last :meth:`leg_kinematics`
+        call, world frame (no new evaluation; a buffer, not a copy)."""
+        return self._jacp
+
     def hip_pos_body(self) -> np.ndarray:
         """Ab/ad joint anchors in the trunk frame, (4, 3) m, read from the model."""
         return self._hip_pos_body.copy()

@@ -33,6 +33,14 @@ class LegControlConfig:
         reach_down_m: how far below the ground a late foot reaches, m.
         late_touchdown_window: a late foot is waited for up to this fraction of its stance;
             after that it is taken as down, contact or not.
+        whole_body: map the MPC's forces to stance torques through the whole robot's dynamics
+            (:mod:`gait_env.whole_body`), so that the trunk gets the acceleration the MPC
+            predicted although the legs, 60 % of the mass, move. Off by default; the bound,
+            gallop and pronk turn it on in ``configs/gaits.yaml`` (it makes the trot fall at
+            2 m/s). It doubles the cost of a leg tick.
+        whole_body_accel_weight: in that map, the weight of a trunk-acceleration error against
+            a force change, accelerations scaled by mass and inertia to forces (1: alike;
+            0.1 and 10 held fewer gallop and pronk runs).
     """
 
     swing_apex_m: float = 0.06
@@ -42,11 +50,14 @@ class LegControlConfig:
     late_touchdown: bool = False
     reach_down_m: float = 0.03
     late_touchdown_window: float = 0.5
+    whole_body: bool = False
+    whole_body_accel_weight: float = 1.0
 
     def __post_init__(self) -> None:
         check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
         check_range("reach_down_m", self.reach_down_m, 0.0, 0.1)
         check_range("late_touchdown_window", self.late_touchdown_window, 0.0, 1.0)
+        check_range("whole_body_accel_weight", self.whole_body_accel_weight, 1e-6, 1e6)
         for name in ("swing_kp", "swing_kd"):
             for i, gain in enumerate(getattr(self, name)):
                 check_range(f"{name}[{i}]", gain, 0.0, 1e4)

@@ -35,12 +35,15 @@ class GaitTuning:
         swing_apex_m: swing-foot rise, m.
         footstep_lateral_offset_m: the footstep planner's stance points this far outward of
             the ab/ad joints, m (see :class:`gait_env.core.footstep.FootstepConfig`).
+        whole_body: stance torques through the whole robot's dynamics on or off (see
+            :class:`gait_env.core.controller_config.LegControlConfig`).
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
     swing_feedforward: bool | None = None
     swing_apex_m: float | None = None
     footstep_lateral_offset_m: float | None = None
+    whole_body: bool | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
