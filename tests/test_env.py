@@ -324,7 +324,7 @@ def test_a_non_integer_grid_size_raises(grid_size):
 
 
 def test_candidate_failures_are_counted_in_info(monkeypatch):
-    import gait_env.core.mpc
+    from gait_env.core.mpc_dense import PiqpDense
 
     env = make_short()
     env.reset(seed=1)
@@ -334,7 +334,7 @@ def test_candidate_failures_are_counted_in_info(monkeypatch):
     env = make_short_blind()
     _obs, info = env.reset(seed=1)
     assert info["decision"]
-    monkeypatch.setattr(gait_env.core.mpc.qpsolvers, "solve_qp", lambda *a, **k: None)
+    monkeypatch.setattr(PiqpDense, "solve", lambda *a, **k: None)  # piqp, the default solver, fails
     assert np.isinf(env.candidate_costs()).all()
     _, _, _, _, info = env.step(0)
     assert info["candidate_failures"] == env.num_candidates

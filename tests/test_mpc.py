@@ -11,6 +11,7 @@ from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, sta
 
 from gait_env.config_loader import from_dict
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCConfig, SolveStatus, rollout
+from gait_env.core.mpc_dense import PiqpDense
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
 
@@ -125,8 +126,9 @@ def test_optimum_agrees_with_clarabel(mpc: ConvexMPC, rng: np.random.Generator) 
     """piqp reaches clarabel's optimum; its forces match to a few hundredths of a newton.
 
     The Hessian's smallest eigenvalue is only 2 alpha = 8e-5, so an objective within delta of
-    the optimum leaves forces up to sqrt(2 delta / 8e-5) off along the flattest directions:
-    piqp's stopping tolerance leaves up to ~0.03 N while the objective agrees to 1e-7. The
+    the optimum leaves forces up to sqrt(delta / alpha) off along the flattest directions:
+    piqp's dense path stops at a gap of 1e-7, which bounds them by 0.05 N
+    (tests/test_mpc_dense.py holds it to that), while the objective agrees to 1e-7. The
     active-set solver daqp, exact at its solution, agrees with clarabel to 1e-3 N: the gap is
     the interior-point tolerance, not the formulation.
     """
@@ -198,8 +200,10 @@ def test_no_foot_in_stance_is_no_contact(mpc: ConvexMPC, rng: np.random.Generato
 
 @pytest.mark.parametrize("failure", ["none", "solver_error", "refused", "nan"])
 def test_failing_solver_is_failed_status(
-    mpc: ConvexMPC, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str
+    rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str
 ) -> None:
+    """Through qpsolvers (piqp without its dense path, or any other solver)."""
+
     def broken(*args, **kwargs):
         if failure == "solver_error":
             raise qpsolvers.SolverError("solver crashed")
@@ -213,6 +217,7 @@ def test_failing_solver_is_failed_status(
         return None
 
     monkeypatch.setattr(qpsolvers, "solve_qp", broken)
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=False)
     p = random_problem(rng)
     sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
     assert sol.status is SolveStatus.FAILED
@@ -221,18 +226,44 @@ def test_failing_solver_is_failed_status(
     assert np.all(sol.forces == 0.0)
 
 
+@pytest.mark.parametrize("failure", ["none", "nan"])
+@pytest.mark.parametrize("entry", ["solve", "solve_qp"])
+def test_failing_dense_piqp_is_failed_status(
+    mpc: ConvexMPC, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str, entry: str
+) -> None:
+    """piqp's dense path: no solution (piqp's status not solved) or a non-finite one."""
+    assert mpc.piqp_dense
+
+    def broken(self, hessian, gradient):
+        return None if failure == "none" else np.full(len(gradient), np.nan)
+
+    monkeypatch.setattr(PiqpDense, "solve", broken)
+    p = random_problem(rng)
+    if entry == "solve":
+        sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    else:
+        sol = mpc.solve_qp(mpc.build(p.x0, p.x_ref, p.feet, p.plan))
+    assert sol.status is SolveStatus.FAILED and not sol.ok
+    assert np.isnan(sol.cost) and np.all(sol.forces == 0.0)
+
+
 @pytest.mark.parametrize(
     "error",
     [TypeError("a bug"), RuntimeError("not the solver's"), qpsolvers.ProblemError("inconsistent arguments")],
     ids=["TypeError", "RuntimeError", "unchained ProblemError"],
 )
+@pytest.mark.parametrize("dense", [True, False], ids=["dense", "qpsolvers"])
 def test_anything_but_a_solver_failure_propagates(
-    mpc: ConvexMPC, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, error: Exception
+    rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, error: Exception, dense: bool
 ) -> None:
     def broken(*args, **kwargs):
         raise error
 
-    monkeypatch.setattr(qpsolvers, "solve_qp", broken)
+    if dense:
+        monkeypatch.setattr(PiqpDense, "solve", broken)
+    else:
+        monkeypatch.setattr(qpsolvers, "solve_qp", broken)
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=dense)
     p = random_problem(rng)
     with pytest.raises(type(error)):
         mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
@@ -248,6 +279,8 @@ def test_every_supported_solver_finds_the_optimum(rng: np.random.Generator) -> N
         sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
         assert sol.status is SolveStatus.OPTIMAL, solver
         costs[solver] = sol.cost
+    through_qpsolvers = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=False)
+    costs["qpsolvers piqp"] = through_qpsolvers.solve(p.x0, p.x_ref, p.feet, p.plan).cost
     assert "piqp" in costs
     assert max(costs.values()) - min(costs.values()) <= 1e-5 * max(abs(c) for c in costs.values())
 

@@ -7,10 +7,8 @@ import math
 
 import numpy as np
 import pytest
-import qpsolvers
 
 import gait_env.candidate_eval
-import gait_env.core.mpc
 from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
 from gait_env.cli import main
 from gait_env.config_loader import from_dict, read_yaml
@@ -33,6 +31,7 @@ from gait_env.core.candidates import (
 )
 from gait_env.core.gaits import get_gait
 from gait_env.core.mpc import SolveStatus
+from gait_env.core.mpc_dense import PiqpDense
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
 from gait_env.robot import MiniCheetah
@@ -245,15 +244,8 @@ def test_rollout_method_returns_finite_costs(trotting: LocomotionController) -> 
 def test_a_solver_failure_is_a_counted_failed_candidate(
     trotting: LocomotionController, monkeypatch: pytest.MonkeyPatch, method: EvalMethod
 ) -> None:
-    calls = {"n": 0}
-
-    def every_other_fails(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] % 2:
-            raise qpsolvers.SolverError("the solver gave up")
-        return None  # qpsolvers' "no solution"
-
-    monkeypatch.setattr(gait_env.core.mpc.qpsolvers, "solve_qp", every_other_fails)
+    # piqp, the default solver, reports no solution (the qpsolvers path: tests/test_mpc.py).
+    monkeypatch.setattr(PiqpDense, "solve", lambda *a, **k: None)
     config = TransitionConfig(method=method, candidates=CandidateMode.OFFSETS)
     target = get_gait("gallop")
     results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
@@ -275,9 +267,9 @@ def _raise_bug(*args, **kwargs):
     [
         (EvalMethod.QP, "condense"),
         (EvalMethod.QP, "plan_candidates"),
-        (EvalMethod.QP, "solve_qp"),
+        (EvalMethod.QP, "piqp"),
         (EvalMethod.ROLLOUT, "rollout_feet"),
-        (EvalMethod.ROLLOUT, "solve_qp"),
+        (EvalMethod.ROLLOUT, "piqp"),
     ],
 )
 def test_a_programming_error_in_candidate_evaluation_raises(
@@ -286,8 +278,8 @@ def test_a_programming_error_in_candidate_evaluation_raises(
     """Only a solver's own failure is a FAILED candidate; a bug must not become "cost inf"."""
     if where == "condense":
         monkeypatch.setattr(SharedCondensation, "condense", _raise_bug)
-    elif where == "solve_qp":
-        monkeypatch.setattr(gait_env.core.mpc.qpsolvers, "solve_qp", _raise_bug)
+    elif where == "piqp":
+        monkeypatch.setattr(PiqpDense, "solve", _raise_bug)
     else:
         monkeypatch.setattr(gait_env.candidate_eval, where, _raise_bug)
     config = TransitionConfig(method=method)

@@ -31,7 +31,13 @@ s.t. friction pyramid (eq. 15) |f_x| <= mu f_z, |f_y| <= mu f_z, and
      0 <= f_z <= f_max.
 Feet in swing carry no force: their variables are not in the QP at all (F holds
 only stance feet), which makes it several times smaller than the pinned form.
-The solver is named explicitly (qpsolvers); every solve returns a status.
+The solver is named explicitly; every solve returns a status. The default, ``piqp``,
+takes a fast path (:mod:`gait_env.core.mpc_dense`): the same QP written in friction
+coordinates, condensed from tables kept per horizon, and solved by piqp's dense
+solver set up once per problem size and updated each step. Its tolerance leaves the
+forces within 0.05 N of the optimum (``mpc_dense.FORCE_BOUND_N``; measured against
+clarabel on a recorded trot: at most 0.006 N). Every other solver, and piqp with
+``piqp_dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ import qpsolvers
 
 from gait_env.config_loader import check_range
 from gait_env.core.legs import NUM_LEGS
+from gait_env.core.mpc_dense import HorizonTables, PiqpDense, condense, friction_transform
 from gait_env.core.spatial import rot_z, skew
 from gait_env.errors import ConfigError
 
@@ -58,7 +65,8 @@ CHEETAH_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 2.0, 50.0, 0.0, 0.0, 0.3, 0.2, 0
 # rolls 22 degrees (10 s at 1 m/s), with 5 it holds within 6 degrees.
 DEFAULT_STATE_WEIGHTS = (0.25, 0.25, 10.0, 5.0, 5.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1)
 
-# Solver options: tight enough for the friction pyramid to hold to 1e-6 N.
+# Solver options through qpsolvers: tight enough for the friction pyramid to hold to 1e-6 N.
+# (piqp's own dense path sets its tolerance in gait_env.core.mpc_dense.)
 SOLVER_OPTIONS: dict[str, dict[str, object]] = {
     "piqp": {"backend": "dense", "eps_abs": 1e-7, "eps_rel": 1e-7},
     "daqp": {},
@@ -283,12 +291,22 @@ class ConvexMPC:
         mass_kg: lumped mass, kg (read from the robot model).
         inertia_body: (3, 3) lumped rotational inertia about the COM, body frame, kg m^2.
         config: MPC settings.
+        piqp_dense: with solver ``piqp``, solve through piqp's dense interface
+            (:mod:`gait_env.core.mpc_dense`); False: through qpsolvers like every other
+            solver (the bench's baseline).
     """
 
-    def __init__(self, mass_kg: float, inertia_body: np.ndarray, config: MPCConfig) -> None:
+    def __init__(
+        self, mass_kg: float, inertia_body: np.ndarray, config: MPCConfig, *, piqp_dense: bool = True
+    ) -> None:
         self.mass_kg = float(mass_kg)
         self.inertia_body = np.asarray(inertia_body, dtype=float)
         self.config = config
+        self.piqp_dense = piqp_dense and config.solver == "piqp"
+        if self.piqp_dense:
+            self._transform = friction_transform(config.mu)
+            self._piqp = PiqpDense(config.mu, config.fz_max_n)
+            self._tables: dict[tuple[int, tuple[float, ...]], HorizonTables] = {}
         h = config.horizon_steps
         self._q_diag = np.tile(np.append(np.asarray(config.state_weights, dtype=float), 0.0), h)
         mu = config.mu
@@ -418,6 +436,8 @@ class ConvexMPC:
                 0.0,
                 qp.predict(zero),
             )
+        if self.piqp_dense:
+            return self._solve_qp_dense(qp, build_ms)
         g, h_vec, lb, ub = self.constraints(n)
         start = time.perf_counter()
         try:
@@ -441,14 +461,7 @@ class ConvexMPC:
             forces_flat = None
         solve_ms = 1e3 * (time.perf_counter() - start)
         if forces_flat is None or not np.all(np.isfinite(forces_flat)):
-            return MPCSolution(
-                np.zeros((h, NUM_LEGS, 3)),
-                float("nan"),
-                SolveStatus.FAILED,
-                build_ms,
-                solve_ms,
-                np.full((h, STATE_DIM), np.nan),
-            )
+            return self._failed(h, build_ms, solve_ms)
         return MPCSolution(
             qp.unflatten(forces_flat),
             qp.cost(forces_flat),
@@ -457,6 +470,79 @@ class ConvexMPC:
             solve_ms,
             qp.predict(forces_flat),
         )
+
+    def _failed(self, horizon: int, build_ms: float, solve_ms: float) -> MPCSolution:
+        return MPCSolution(
+            np.zeros((horizon, NUM_LEGS, 3)),
+            float("nan"),
+            SolveStatus.FAILED,
+            build_ms,
+            solve_ms,
+            np.full((horizon, STATE_DIM), np.nan),
+        )
+
+    def _solve_qp_dense(self, qp: CondensedQP, build_ms: float) -> MPCSolution:
+        """A built QP through piqp's dense solver, in friction coordinates (H_y = T^T H T)."""
+        start = time.perf_counter()
+        n = qp.num_forces
+        t = self._transform
+        h_t = (qp.hessian.reshape(3 * n, n, 3) @ t).reshape(3 * n, 3 * n)  # H T, T block-diagonal
+        hessian = (t.T @ h_t.reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
+        y = self._piqp.solve(hessian, (qp.gradient.reshape(n, 3) @ t).reshape(-1))
+        h = len(qp.x_ref)
+        if y is None or not np.all(np.isfinite(y)):
+            return self._failed(h, build_ms, 1e3 * (time.perf_counter() - start))
+        forces_flat = (y.reshape(n, 3) @ t.T).reshape(-1)
+        forces, cost, predicted = qp.unflatten(forces_flat), qp.cost(forces_flat), qp.predict(forces_flat)
+        solve_ms = 1e3 * (time.perf_counter() - start)
+        return MPCSolution(forces, cost, SolveStatus.OPTIMAL, build_ms, solve_ms, predicted)
+
+    def horizon_tables(self, horizon: int, state_weights: tuple[float, ...] | None = None) -> HorizonTables:
+        """The dense path's fixed part of the QP for a horizon and weight set (made once, kept)."""
+        weights = tuple(self.config.state_weights if state_weights is None else state_weights)
+        tables = self._tables.get((horizon, weights))
+        if tables is None:
+            cfg = self.config
+            tables = HorizonTables(
+                horizon, weights, cfg.dt_s, self.mass_kg, self._inertia_inv, cfg.force_weight, self._transform
+            )
+            self._tables[(horizon, weights)] = tables
+        return tables
+
+    def _solve_dense(
+        self,
+        x0: np.ndarray,
+        x_ref: np.ndarray,
+        feet_world: np.ndarray,
+        contact_plan: np.ndarray,
+        state_weights: tuple[float, ...] | None,
+    ) -> MPCSolution:
+        """Build in friction coordinates and solve with piqp's dense solver (mpc_dense)."""
+        start = time.perf_counter()
+        x_ref = np.asarray(x_ref, dtype=float)
+        h = len(x_ref)
+        problem = condense(
+            self.horizon_tables(h, state_weights),
+            np.asarray(x0, dtype=float),
+            x_ref,
+            np.asarray(feet_world, dtype=float),
+            contact_plan,
+        )
+        solved = time.perf_counter()
+        build_ms = 1e3 * (solved - start)
+        if problem.num_forces == 0:
+            zero = np.zeros((h, NUM_LEGS, 3))
+            return MPCSolution(zero, problem.constant, SolveStatus.NO_CONTACT, build_ms, 0.0, problem.free)
+        y = self._piqp.solve(problem.hessian, problem.gradient)
+        if y is None or not np.all(np.isfinite(y)):
+            return self._failed(h, build_ms, 1e3 * (time.perf_counter() - solved))
+        stance = problem.forces(y)
+        forces = np.zeros((h, NUM_LEGS, 3))
+        forces[problem.active] = stance
+        predicted = problem.predict(y, stance)
+        cost = problem.cost(y)
+        solve_ms = 1e3 * (time.perf_counter() - solved)
+        return MPCSolution(forces, cost, SolveStatus.OPTIMAL, build_ms, solve_ms, predicted)
 
     def solve(
         self,
@@ -467,6 +553,8 @@ class ConvexMPC:
         state_weights: tuple[float, ...] | None = None,
     ) -> MPCSolution:
         """Build and solve; see :meth:`build` for the arguments."""
+        if self.piqp_dense:
+            return self._solve_dense(x0, x_ref, feet_world, contact_plan, state_weights)
         start = time.perf_counter()
         qp = self.build(x0, x_ref, feet_world, contact_plan, state_weights)
         build_ms = 1e3 * (time.perf_counter() - start)

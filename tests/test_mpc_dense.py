@@ -1,0 +1,161 @@
+"""piqp's dense path: the same QP as ConvexMPC.build, forces within the stated bound of clarabel's."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import qpsolvers
+from conftest import INERTIA_BODY, MASS_KG, random_problem, standing_state
+
+from gait_env.core import mpc_dense
+from gait_env.core.gaits import default_library
+from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus
+from gait_env.core.mpc_dense import FORCE_BOUND_N, PiqpDense, condense
+
+CONFIG = MPCConfig()
+CLARABEL_TIGHT = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
+needs_clarabel = pytest.mark.skipif(
+    "clarabel" not in qpsolvers.available_solvers,
+    reason="qpsolvers lacks clarabel (pip install -e .[solvers])",
+)
+
+
+@pytest.fixture()
+def mpc() -> ConvexMPC:
+    return ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG)
+
+
+def _weights_of_every_gait() -> list[tuple[float, ...] | None]:
+    tuned = [g.tuning.mpc_state_weights for g in default_library().values()]
+    return [None, *sorted({w for w in tuned if w is not None})]
+
+
+def _to_y(mpc: ConvexMPC, matrix: np.ndarray) -> np.ndarray:
+    """(3n, 3n) T^T H T or (3n,) T^T q: the original QP in friction coordinates."""
+    n = matrix.shape[0] // 3
+    t_big = np.kron(np.eye(n), mpc_dense.friction_transform(mpc.config.mu))
+    return t_big.T @ matrix @ t_big if matrix.ndim == 2 else t_big.T @ matrix
+
+
+@pytest.mark.parametrize("horizon", [6, 10, 16])
+def test_condensation_equals_the_build(mpc: ConvexMPC, rng: np.random.Generator, horizon: int) -> None:
+    """H, q, the constant and the prediction equal ConvexMPC.build's, written in y, to rounding."""
+    for weights in _weights_of_every_gait():
+        for _ in range(5):
+            p = random_problem(rng, horizon=horizon)
+            qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan, weights)
+            dense = condense(mpc.horizon_tables(horizon, weights), p.x0, p.x_ref, p.feet, p.plan)
+            h_y = _to_y(mpc, qp.hessian)
+            np.testing.assert_allclose(dense.hessian, h_y, rtol=0, atol=1e-12 * np.abs(h_y).max())
+            q_y = _to_y(mpc, qp.gradient)
+            np.testing.assert_allclose(dense.gradient, q_y, rtol=0, atol=1e-12 * np.abs(q_y).max())
+            assert dense.constant == pytest.approx(qp.constant, rel=1e-12)
+            y = rng.normal(0.0, 1.0, 3 * qp.num_forces)
+            forces = dense.forces(y)
+            np.testing.assert_allclose(dense.predict(y, forces), qp.predict(forces.reshape(-1)), atol=1e-9)
+            assert dense.cost(y) == pytest.approx(qp.cost(forces.reshape(-1)), rel=1e-9)
+
+
+def test_feet_given_once_for_the_horizon(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    p = random_problem(rng)
+    qp = mpc.build(p.x0, p.x_ref, p.feet[0], p.plan)
+    dense = condense(mpc.horizon_tables(10), p.x0, p.x_ref, p.feet[0], p.plan)
+    np.testing.assert_allclose(dense.hessian, _to_y(mpc, qp.hessian), rtol=1e-12, atol=1e-12)
+
+
+@needs_clarabel
+@pytest.mark.parametrize("horizon", [10, 16])
+def test_forces_within_the_stated_bound_of_clarabel(
+    mpc: ConvexMPC, rng: np.random.Generator, horizon: int
+) -> None:
+    """The dense path's forces lie within FORCE_BOUND_N (2-norm) of clarabel's at 1e-12; the
+    pyramid and the bounds hold to 1e-6 N; the cost agrees to 1e-7."""
+    mu, fz_max = CONFIG.mu, CONFIG.fz_max_n
+    for _ in range(25):
+        p = random_problem(rng, horizon=horizon)
+        sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+        assert sol.status is SolveStatus.OPTIMAL
+        qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
+        g, h_vec, lb, ub = mpc.constraints(qp.num_forces)
+        reference = qpsolvers.solve_qp(
+            qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver="clarabel", **CLARABEL_TIGHT
+        )
+        mine = sol.forces[p.plan].reshape(-1)
+        assert np.linalg.norm(mine - reference) <= FORCE_BOUND_N
+        assert sol.cost == pytest.approx(qp.cost(reference), rel=1e-7, abs=1e-9)
+        f = sol.forces
+        assert np.all(np.abs(f[..., :2]) <= mu * f[..., 2:] + 1e-6)
+        assert np.all((f[..., 2] >= -1e-6) & (f[..., 2] <= fz_max + 1e-6))
+        np.testing.assert_allclose(sol.predicted_states, qp.predict(mine), atol=1e-9)
+
+
+@needs_clarabel
+def test_a_binding_dropped_face_is_solved_again_with_its_rows(mpc: ConvexMPC) -> None:
+    """Braking hard (reference at rest, body at 1.5 m/s) presses f_x = -mu f_z, a face the
+    relaxed solve drops: the second solve with the rows gives clarabel's optimum."""
+    x0 = standing_state()
+    x0[9] = 1.5
+    h = CONFIG.horizon_steps
+    x_ref = np.tile(standing_state(), (h, 1))
+    feet = x0[3:6] + np.array(
+        [[0.19, -0.11, -0.29], [0.19, 0.11, -0.29], [-0.19, -0.11, -0.29], [-0.19, 0.11, -0.29]]
+    )
+    feet[:, 2] = 0.0
+    plan = np.ones((h, 4), dtype=bool)
+    before = mpc._piqp.second_solves
+    sol = mpc.solve(x0, x_ref, feet, plan)
+    assert mpc._piqp.second_solves == before + 1
+    f = sol.forces
+    assert np.isclose(f[..., 0], -CONFIG.mu * f[..., 2], atol=1e-4).any()  # the face binds
+    assert np.all(np.abs(f[..., 0]) <= CONFIG.mu * f[..., 2] + 1e-6)
+    qp = mpc.build(x0, x_ref, feet, plan)
+    g, h_vec, lb, ub = mpc.constraints(qp.num_forces)
+    reference = qpsolvers.solve_qp(
+        qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver="clarabel", **CLARABEL_TIGHT
+    )
+    assert np.linalg.norm(f[plan].reshape(-1) - reference) <= FORCE_BOUND_N
+
+
+def test_one_solver_per_problem_size_is_set_up_once(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    """piqp is set up once per number of stance forces and updated after (no new solver per step)."""
+    p = random_problem(rng)
+    for _ in range(3):
+        mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    assert set(mpc._piqp._relaxed) == {3 * int(p.plan.sum())}
+    first = mpc._piqp._relaxed[3 * int(p.plan.sum())]
+    mpc.solve(p.x0 + 0.01, p.x_ref, p.feet, p.plan)
+    assert mpc._piqp._relaxed[3 * int(p.plan.sum())] is first
+
+
+def test_solve_qp_of_a_built_qp_matches_solve(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    """A CondensedQP (the candidates' shared condensation) goes through the same dense solver."""
+    for _ in range(5):
+        p = random_problem(rng)
+        a = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+        b = mpc.solve_qp(mpc.build(p.x0, p.x_ref, p.feet, p.plan))
+        assert b.status is SolveStatus.OPTIMAL
+        assert b.cost == pytest.approx(a.cost, rel=1e-7)
+        assert np.linalg.norm((a.forces - b.forces).reshape(-1)) <= 2 * FORCE_BOUND_N
+
+
+def test_the_qpsolvers_path_stays_available(rng: np.random.Generator) -> None:
+    through = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=False)
+    assert not through.piqp_dense
+    other = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver="daqp"))
+    assert not other.piqp_dense  # only piqp has the dense path
+    p = random_problem(rng)
+    assert through.solve(p.x0, p.x_ref, p.feet, p.plan).status is SolveStatus.OPTIMAL
+
+
+def test_piqp_dense_alone_keeps_the_pyramid() -> None:
+    """PiqpDense on a tiny QP: one foot pushed sideways hard ends on the face f_y = mu f_z."""
+    solver = PiqpDense(mu=0.4, fz_max_n=100.0)
+    t = mpc_dense.friction_transform(0.4)
+    hessian_f = np.eye(3)
+    gradient_f = -np.array([0.0, 80.0, 50.0])  # unconstrained optimum f = (0, 80, 50)
+    y = solver.solve(t.T @ hessian_f @ t, t.T @ gradient_f)
+    f = t @ y
+    assert f[1] == pytest.approx(0.4 * f[2], abs=1e-6)
+    assert solver.second_solves == 1
