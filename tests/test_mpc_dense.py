@@ -104,9 +104,9 @@ def test_a_binding_dropped_face_is_solved_again_with_its_rows(mpc: ConvexMPC) ->
     )
     feet[:, 2] = 0.0
     plan = np.ones((h, 4), dtype=bool)
-    before = mpc._piqp.second_solves
+    before = mpc.dense_solver.second_solves
     sol = mpc.solve(x0, x_ref, feet, plan)
-    assert mpc._piqp.second_solves == before + 1
+    assert mpc.dense_solver.second_solves == before + 1
     f = sol.forces
     assert np.isclose(f[..., 0], -CONFIG.mu * f[..., 2], atol=1e-4).any()  # the face binds
     assert np.all(np.abs(f[..., 0]) <= CONFIG.mu * f[..., 2] + 1e-6)
@@ -123,10 +123,10 @@ def test_one_solver_per_problem_size_is_set_up_once(mpc: ConvexMPC, rng: np.rand
     p = random_problem(rng)
     for _ in range(3):
         mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
-    assert set(mpc._piqp._relaxed) == {3 * int(p.plan.sum())}
-    first = mpc._piqp._relaxed[3 * int(p.plan.sum())]
+    assert set(mpc.dense_solver._relaxed) == {3 * int(p.plan.sum())}
+    first = mpc.dense_solver._relaxed[3 * int(p.plan.sum())]
     mpc.solve(p.x0 + 0.01, p.x_ref, p.feet, p.plan)
-    assert mpc._piqp._relaxed[3 * int(p.plan.sum())] is first
+    assert mpc.dense_solver._relaxed[3 * int(p.plan.sum())] is first
 
 
 def test_solve_qp_of_a_built_qp_matches_solve(mpc: ConvexMPC, rng: np.random.Generator) -> None:

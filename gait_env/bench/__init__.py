@@ -7,12 +7,16 @@ same instant planned further ahead by the scheduler and the reference). The
 problems are then replayed:
 
 - ``mpc``: build and solve time of :class:`ConvexMPC` per iteration, ms (median, p95),
-  at horizons 10 and 16; plus the build time with 2 BLAS threads, once, to show why
-  every loop runs on one.
+  at horizons 10 and 16, on the controller's path (piqp's dense interface,
+  :mod:`gait_env.core.mpc_dense`) and on qpsolvers+piqp from ``ConvexMPC.build`` (the
+  baseline), the two alternating problem by problem in the same run, with the ratio
+  (``mpc_h*_speedup``); the dense path's forces against clarabel at 1e-12 (``*_accuracy``);
+  plus the build time with 2 BLAS threads, once, to show why every loop runs on one.
 - ``solvers``: the same horizon-10 QPs through qpsolvers with piqp, daqp, proxqp,
   clarabel and quadprog (time per solve, largest friction-pyramid or bound violation,
   largest objective difference from clarabel at a tight tolerance, failures); piqp's
-  dense solver called directly (no qpsolvers conversions); and the "pinned" form (all
+  dense solver called directly (no qpsolvers conversions, set up per QP); the
+  controller's dense path on the same built QPs (``piqp_dense_path``); and the "pinned" form (all
   4 feet as variables at every step, swing forces bounded to zero: 120 variables).
 - ``closed_loop``: real-time factor of a 1.0 m/s trot (simulated time / wall time).
 

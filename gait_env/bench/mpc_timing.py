@@ -22,6 +22,7 @@ from gait_env.bench.recording import (
     timed,
 )
 from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC
+from gait_env.core.mpc_dense import FORCE_BOUND_N
 
 # qpsolvers names compared in the solvers section (those installed are used).
 COMPARED_SOLVERS: tuple[str, ...] = ("piqp", "daqp", "proxqp", "clarabel", "quadprog")
@@ -37,58 +38,111 @@ def _violation(
     return float(max(0.0, (g @ qp_forces - h_vec).max(), (lb - qp_forces).max(), (qp_forces - ub).max()))
 
 
-def _mpc_for(recording: Recording, horizon: int, solver: str | None = None) -> ConvexMPC:
+def _mpc_for(
+    recording: Recording, horizon: int, solver: str | None = None, piqp_dense: bool = True
+) -> ConvexMPC:
     config = dataclasses.replace(recording.mpc_config, horizon_steps=horizon)
     if solver is not None:
         config = dataclasses.replace(config, solver=solver)
-    return ConvexMPC(recording.mass_kg, recording.inertia_body, config)
+    return ConvexMPC(recording.mass_kg, recording.inertia_body, config, piqp_dense=piqp_dense)
 
 
-def _time_build_solve(mpc: ConvexMPC, problems: list[RecordedProblem], repeats: int):
-    build_s, solve_s, total_s, failures = [], [], [], 0
+def _time_both(fast: ConvexMPC, baseline: ConvexMPC, problems: list[RecordedProblem], repeats: int):
+    """The dense path (``solve``, timed from outside; its own build/solve split) and the
+    qpsolvers+piqp baseline, alternating problem by problem so both see the same machine."""
+    total, build, solve, base_build, base_solve, base_total = [], [], [], [], [], []
+    failures = base_failures = 0
     for _ in range(repeats):
         for p in problems:
-            qp, t_build = timed(lambda p=p: mpc.build(p.x0, p.x_ref, p.feet, p.plan))
-            sol, t_solve = timed(lambda qp=qp: mpc.solve_qp(qp))
+            sol, elapsed = timed(lambda p=p: fast.solve(p.x0, p.x_ref, p.feet, p.plan))
             failures += not sol.ok
-            build_s.append(t_build)
-            solve_s.append(t_solve)
-            total_s.append(t_build + t_solve)
-    return stats_ms(build_s), stats_ms(solve_s), stats_ms(total_s), failures
+            total.append(elapsed)
+            build.append(1e-3 * sol.build_ms)
+            solve.append(1e-3 * sol.solve_ms)
+            qp, t_build = timed(lambda p=p: baseline.build(p.x0, p.x_ref, p.feet, p.plan))
+            base, t_solve = timed(lambda qp=qp: baseline.solve_qp(qp))
+            base_failures += not base.ok
+            base_build.append(t_build)
+            base_solve.append(t_solve)
+            base_total.append(t_build + t_solve)
+    fast_stats = {"build_ms": stats_ms(build), "solve_ms": stats_ms(solve), "total_ms": stats_ms(total)}
+    base_stats = {
+        "build_ms": stats_ms(base_build),
+        "solve_ms": stats_ms(base_solve),
+        "total_ms": stats_ms(base_total),
+    }
+    return fast_stats, failures, base_stats, base_failures
+
+
+def _force_accuracy(mpc: ConvexMPC, problems: list[RecordedProblem]) -> dict[str, Any]:
+    """The dense path's forces against clarabel at 1e-12: largest entry and 2-norm differences, N."""
+    if "clarabel" not in qpsolvers.available_solvers:
+        return {"available": False}
+    entry, norm = [], []
+    for p in problems:
+        if not p.plan.any():
+            continue
+        qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
+        reference = _solve_with("clarabel", qp, mpc.constraints(qp.num_forces), CLARABEL_TIGHT)
+        if reference is None:
+            raise RuntimeError("clarabel found no reference solution for a recorded QP")
+        mine = mpc.solve(p.x0, p.x_ref, p.feet, p.plan).forces[p.plan].reshape(-1)
+        entry.append(float(np.abs(mine - reference).max()))
+        norm.append(float(np.linalg.norm(mine - reference)))
+    return {
+        "max_force_diff_n": max(entry),
+        "max_force_diff_2norm_n": max(norm),
+        "stated_bound_2norm_n": FORCE_BOUND_N,
+        "problems": len(entry),
+    }
 
 
 def section_mpc(ctx: BenchContext) -> dict[str, Any]:
-    """Build and solve time of the MPC per iteration at horizons 10 and 16 (ms)."""
+    """Build and solve time of the MPC per iteration at horizons 10 and 16 (ms): piqp's dense
+    path (the controller's) and qpsolvers+piqp from :meth:`ConvexMPC.build`, measured
+    alternately in the same run, with the ratio; the dense path's force accuracy."""
     rec = ctx.recording
     out: dict[str, Any] = {}
     details: dict[str, Any] = {}
     for horizon in sorted(rec.problems):
         problems = rec.problems[horizon]
         mpc = _mpc_for(rec, horizon)
-        build, solve, total, failures = _time_build_solve(mpc, problems, ctx.repeats)
+        baseline = _mpc_for(rec, horizon, piqp_dense=False)
+        fast, failures, base, base_failures = _time_both(mpc, baseline, problems, ctx.repeats)
         key = f"mpc_h{horizon}"
-        out[f"{key}_ms"] = total["median"]
-        out[f"{key}_build_ms"] = build["median"]
-        out[f"{key}_solve_ms"] = solve["median"]
-        out[f"{key}_p95_ms"] = total["p95"]
+        out[f"{key}_ms"] = fast["total_ms"]["median"]
+        out[f"{key}_build_ms"] = fast["build_ms"]["median"]
+        out[f"{key}_solve_ms"] = fast["solve_ms"]["median"]
+        out[f"{key}_p95_ms"] = fast["total_ms"]["p95"]
+        out[f"{key}_qpsolvers_ms"] = base["total_ms"]["median"]
+        out[f"{key}_speedup"] = base["total_ms"]["median"] / fast["total_ms"]["median"]
         details[f"h{horizon}"] = {
             "problems": len(problems),
             "mean_stance_forces": float(np.mean([p.plan.sum() for p in problems])),
-            "build_ms": build,
-            "solve_ms": solve,
-            "total_ms": total,
+            **fast,
             "failures": failures,
         }
+        if mpc.dense_solver is not None:  # a fresh MPC: its counts are this timing's
+            share = mpc.dense_solver.second_solves / max(mpc.dense_solver.solves, 1)
+            details[f"h{horizon}"]["second_solve_share"] = share
+        details[f"h{horizon}_qpsolvers_piqp"] = {**base, "failures": base_failures}
+        details[f"h{horizon}_accuracy"] = _force_accuracy(mpc, problems)
     if 10 in rec.problems:
         mpc = _mpc_for(rec, 10)
-        problems = rec.problems[10]
+        builds, totals = [], []
         with threadpool_limits(2):
-            build2, _, total2, _ = _time_build_solve(mpc, problems, ctx.repeats)
-        out["mpc_h10_build_ms_2threads"] = build2["median"]
-        details["h10"]["build_ms_2threads"] = build2
-        details["h10"]["total_ms_2threads"] = total2
+            for _ in range(ctx.repeats):
+                for p in rec.problems[10]:
+                    sol, elapsed = timed(lambda p=p: mpc.solve(p.x0, p.x_ref, p.feet, p.plan))
+                    builds.append(1e-3 * sol.build_ms)
+                    totals.append(elapsed)
+        out["mpc_h10_build_ms_2threads"] = stats_ms(builds)["median"]
+        details["h10"]["build_ms_2threads"] = stats_ms(builds)
+        details["h10"]["total_ms_2threads"] = stats_ms(totals)
     out["mpc"] = {
         "solver": rec.mpc_config.solver,
+        "path": "piqp dense (gait_env.core.mpc_dense)" if _mpc_for(rec, 10).piqp_dense else "qpsolvers",
+        "baseline": "qpsolvers + piqp from ConvexMPC.build, alternating with the dense path",
         "gait": BENCH_GAIT,
         "speed_m_s": BENCH_SPEED_M_S,
         **details,
@@ -160,7 +214,7 @@ def section_solvers(ctx: BenchContext) -> dict[str, Any]:
     """piqp against the other solvers of qpsolvers, and the dropped against the pinned form."""
     rec = ctx.recording
     problems = rec.problems[rec.mpc_config.horizon_steps]
-    mpc = _mpc_for(rec, rec.mpc_config.horizon_steps)
+    mpc = _mpc_for(rec, rec.mpc_config.horizon_steps, piqp_dense=False)
     qps = []
     for p in problems:
         qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
@@ -185,6 +239,11 @@ def section_solvers(ctx: BenchContext) -> dict[str, Any]:
     if "piqp" in available:
         results["piqp_direct"] = _compare(
             lambda qp, c: _piqp_direct(qp, c, SOLVER_OPTIONS["piqp"]), qps, references, ctx.repeats
+        )
+        # The controller's path on the same built QPs: friction coordinates, one solver updated.
+        dense = _mpc_for(rec, rec.mpc_config.horizon_steps, solver="piqp")
+        results["piqp_dense_path"] = _compare(
+            lambda qp, c: dense.solve_qp(qp).forces[qp.active].reshape(-1), qps, references, ctx.repeats
         )
 
     # The pinned form: every (step, foot) owns a force; swing forces are bounded to zero.

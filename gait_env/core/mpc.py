@@ -36,7 +36,7 @@ takes a fast path (:mod:`gait_env.core.mpc_dense`): the same QP written in frict
 coordinates, condensed from tables kept per horizon, and solved by piqp's dense
 solver set up once per problem size and updated each step. Its tolerance leaves the
 forces within 0.05 N of the optimum (``mpc_dense.FORCE_BOUND_N``; measured against
-clarabel on a recorded trot: at most 0.006 N). Every other solver, and piqp with
+clarabel on a recorded trot: at most 0.014 N). Every other solver, and piqp with
 ``piqp_dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
 """
 
@@ -303,9 +303,10 @@ class ConvexMPC:
         self.inertia_body = np.asarray(inertia_body, dtype=float)
         self.config = config
         self.piqp_dense = piqp_dense and config.solver == "piqp"
+        self.dense_solver: PiqpDense | None = None  # piqp's solvers, with their solve counts
         if self.piqp_dense:
             self._transform = friction_transform(config.mu)
-            self._piqp = PiqpDense(config.mu, config.fz_max_n)
+            self.dense_solver = PiqpDense(config.mu, config.fz_max_n)
             self._tables: dict[tuple[int, tuple[float, ...]], HorizonTables] = {}
         h = config.horizon_steps
         self._q_diag = np.tile(np.append(np.asarray(config.state_weights, dtype=float), 0.0), h)
@@ -488,7 +489,7 @@ class ConvexMPC:
         t = self._transform
         h_t = (qp.hessian.reshape(3 * n, n, 3) @ t).reshape(3 * n, 3 * n)  # H T, T block-diagonal
         hessian = (t.T @ h_t.reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
-        y = self._piqp.solve(hessian, (qp.gradient.reshape(n, 3) @ t).reshape(-1))
+        y = self.dense_solver.solve(hessian, (qp.gradient.reshape(n, 3) @ t).reshape(-1))
         h = len(qp.x_ref)
         if y is None or not np.all(np.isfinite(y)):
             return self._failed(h, build_ms, 1e3 * (time.perf_counter() - start))
@@ -533,7 +534,7 @@ class ConvexMPC:
         if problem.num_forces == 0:
             zero = np.zeros((h, NUM_LEGS, 3))
             return MPCSolution(zero, problem.constant, SolveStatus.NO_CONTACT, build_ms, 0.0, problem.free)
-        y = self._piqp.solve(problem.hessian, problem.gradient)
+        y = self.dense_solver.solve(problem.hessian, problem.gradient)
         if y is None or not np.all(np.isfinite(y)):
             return self._failed(h, build_ms, 1e3 * (time.perf_counter() - solved))
         stance = problem.forces(y)

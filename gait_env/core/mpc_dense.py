@@ -50,9 +50,10 @@ released), so nothing of the last plan is passed on.
 term) and absolute residuals of :data:`PIQP_RESIDUAL_ABS`. The Hessian is at least
 2 alpha I, so an objective within delta of the optimum leaves the forces at most
 sqrt(delta / alpha) from it (2-norm): with delta = 1e-7 and alpha = 4e-5, 0.05 N. Measured
-against clarabel at 1e-12 on the bench's recorded trot (116 QPs at horizon 10 and 16): at
-most 0.001 N at horizon 10 and 0.006 N at horizon 16 (largest entry); with a gap of 1e-6,
-0.009 and 0.044 N for one iteration fewer. ``tests/test_mpc_dense.py`` holds every
+against clarabel at 1e-12 on the bench's recorded 1 m/s trot (116 QPs per horizon, the
+``mpc`` section's ``*_accuracy`` rows): at most 0.0008 N (largest entry; 0.0009 N 2-norm) at
+horizon 10 and 0.014 N (0.019 N 2-norm) at horizon 16. A gap of 1e-6 saves about one
+iteration in nine and measured 0.009 and 0.044 N. ``tests/test_mpc_dense.py`` holds every
 generated problem to the stated 0.05 N.
 """
 
