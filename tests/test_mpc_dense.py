@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -118,15 +120,23 @@ def test_a_binding_dropped_face_is_solved_again_with_its_rows(mpc: ConvexMPC) ->
     assert np.linalg.norm(f[plan].reshape(-1) - reference) <= FORCE_BOUND_N
 
 
-def test_one_solver_per_problem_size_is_set_up_once(mpc: ConvexMPC, rng: np.random.Generator) -> None:
-    """piqp is set up once per number of stance forces and updated after (no new solver per step)."""
+def test_one_solver_per_problem_size_and_no_history(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    """piqp's solver objects are kept per number of stance forces, and a solve depends on its
+    QP only: the same problem after others, or on a copy of the MPC, gives the same bits."""
     p = random_problem(rng)
+    first = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    size = 3 * int(p.plan.sum())
+    solver = mpc.dense_solver._relaxed[size][0]
     for _ in range(3):
-        mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
-    assert set(mpc.dense_solver._relaxed) == {3 * int(p.plan.sum())}
-    first = mpc.dense_solver._relaxed[3 * int(p.plan.sum())]
-    mpc.solve(p.x0 + 0.01, p.x_ref, p.feet, p.plan)
-    assert mpc.dense_solver._relaxed[3 * int(p.plan.sum())] is first
+        other = random_problem(rng)
+        mpc.solve(other.x0, other.x_ref, other.feet, other.plan)
+    again = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    assert mpc.dense_solver._relaxed[size][0] is solver
+    np.testing.assert_array_equal(again.forces, first.forces)
+    copied = copy.deepcopy(mpc)
+    np.testing.assert_array_equal(copied.solve(p.x0, p.x_ref, p.feet, p.plan).forces, first.forces)
+    restored = pickle.loads(pickle.dumps(mpc))
+    np.testing.assert_array_equal(restored.solve(p.x0, p.x_ref, p.feet, p.plan).forces, first.forces)
 
 
 def test_solve_qp_of_a_built_qp_matches_solve(mpc: ConvexMPC, rng: np.random.Generator) -> None:

@@ -41,10 +41,10 @@ from M's (s_j, s_l) blocks. Only the contact plan (which blocks), the feet (Phi)
 :meth:`ConvexMPC.build` to rounding.
 
 **The solver.** :class:`PiqpDense` keeps one ``piqp.DenseSolver`` per number of stance
-forces (the trot's plans all hold the same number): set up once with the constant rows and
-bounds, then updated each MPC step with P and c only. piqp 0.7 has no warm start (an
-interior point method starts from its own point; upstream's warm-start work is not
-released), so nothing of the last plan is passed on.
+forces (the trot's plans all hold the same number) with its constant rows and bounds, and
+sets it up with each step's P and c (not ``update``: see the class for why; it costs the
+same). piqp 0.7 has no warm start (an interior point method starts from its own point;
+upstream's warm-start work is not released), so nothing of the last plan is passed on.
 
 **Tolerance.** piqp stops on an absolute duality gap of :data:`PIQP_GAP_ABS` (no relative
 term) and absolute residuals of :data:`PIQP_RESIDUAL_ABS`. The Hessian is at least
@@ -325,11 +325,19 @@ def condense(
 
 
 class PiqpDense:
-    """piqp's dense solver, set up once per number of stance forces and then updated.
+    """piqp's dense solver, one per number of stance forces, set up with each step's P and c.
 
     Each solve first drops the two rows per foot (the relaxation keeps the three faces
     that are bounds); if its optimum keeps to the dropped faces as well it is the QP's
     optimum, else the QP is solved again with the rows (see the module docstring).
+
+    Why ``setup`` and not ``update`` each step: piqp's update carries the solver's
+    regularization from the last solve into the next, so the forces would depend on the
+    solver's history (by 1e-14 N here), and an env's same-seed episodes, or a controller
+    restored from a snapshot (a copy of this object has no solvers), would no longer replay
+    bit for bit. Set up again, a solve depends on its QP only, and it costs the same: on the
+    bench's recorded trot 0.31 ms either way at horizon 10, 0.80 against 0.81 ms at 16. The
+    constant parts (G, h, the bounds) are made once per size and passed again.
 
     Args:
         mu, fz_max_n: the friction pyramid (see :func:`friction_constraints`).
@@ -337,33 +345,35 @@ class PiqpDense:
 
     def __init__(self, mu: float, fz_max_n: float) -> None:
         self.mu, self.fz_max_n = mu, fz_max_n
-        self._relaxed: dict[int, piqp.DenseSolver] = {}
-        self._full: dict[int, piqp.DenseSolver] = {}
+        self._relaxed: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
+        self._full: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
         self.solves = 0  # QPs asked for
         self.second_solves = 0  # of those, how many needed the rows
 
-    def _setup(self, hessian: np.ndarray, gradient: np.ndarray, rows: bool) -> piqp.DenseSolver:
-        solver = piqp.DenseSolver()
-        settings = solver.settings
-        settings.eps_abs = PIQP_RESIDUAL_ABS
-        settings.eps_rel = 0.0
-        settings.eps_duality_gap_abs = PIQP_GAP_ABS
-        settings.eps_duality_gap_rel = 0.0
-        g, h_u, lower, upper = friction_constraints(len(gradient) // 3, self.mu, self.fz_max_n)
-        if not rows:
-            g = h_u = None
-        solver.setup(hessian.T, gradient, None, None, g, None, h_u, lower, upper)
-        return solver
+    def __getstate__(self) -> dict:
+        # piqp's solvers cannot be pickled or copied; they hold nothing a solve depends on.
+        state = dict(self.__dict__)
+        state["_relaxed"], state["_full"] = {}, {}
+        return state
 
-    def _run(
-        self, solvers: dict[int, piqp.DenseSolver], hessian: np.ndarray, gradient: np.ndarray, rows: bool
-    ) -> np.ndarray | None:
-        n3 = len(gradient)
-        solver = solvers.get(n3)
-        if solver is None:
-            solver = solvers[n3] = self._setup(hessian, gradient, rows)
-        else:
-            solver.update(P=hessian.T, c=gradient)
+    def _solver(self, n3: int, rows: bool) -> tuple[piqp.DenseSolver, tuple]:
+        solvers = self._full if rows else self._relaxed
+        entry = solvers.get(n3)
+        if entry is None:
+            solver = piqp.DenseSolver()
+            settings = solver.settings
+            settings.eps_abs = PIQP_RESIDUAL_ABS
+            settings.eps_rel = 0.0
+            settings.eps_duality_gap_abs = PIQP_GAP_ABS
+            settings.eps_duality_gap_rel = 0.0
+            g, h_u, lower, upper = friction_constraints(n3 // 3, self.mu, self.fz_max_n)
+            constant = (None, None, g, None, h_u, lower, upper) if rows else (None,) * 5 + (lower, upper)
+            entry = solvers[n3] = (solver, constant)
+        return entry
+
+    def _run(self, hessian: np.ndarray, gradient: np.ndarray, rows: bool) -> np.ndarray | None:
+        solver, constant = self._solver(len(gradient), rows)
+        solver.setup(hessian.T, gradient, *constant)
         if solver.solve() != piqp.PIQP_SOLVED:
             return None
         return solver.result.x.copy()
@@ -374,10 +384,10 @@ class PiqpDense:
         ``hessian`` (3n, 3n) symmetric, C-ordered (its transpose is passed, F-ordered, no copy).
         """
         self.solves += 1
-        y = self._run(self._relaxed, hessian, gradient, rows=False)
+        y = self._run(hessian, gradient, rows=False)
         if y is not None:
             per_foot = y.reshape(-1, 3)
             if np.all(per_foot[:, 1:] - per_foot[:, :1] <= RELAXED_SLACK):
                 return y
         self.second_solves += 1
-        return self._run(self._full, hessian, gradient, rows=True)
+        return self._run(hessian, gradient, rows=True)
