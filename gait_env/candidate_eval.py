@@ -130,8 +130,8 @@ def _evaluate_qp(
     results = []
     for i, phase in enumerate(phases):
         t0 = time.perf_counter()
-        # A solver failure comes back as status FAILED (ConvexMPC.solve_qp); anything else raises.
-        solution = mpc.solve_qp(shared.condense(feet[i], plans[i]))
+        # A solver failure comes back as status FAILED (SharedCondensation.solve); anything else raises.
+        solution = shared.solve(feet[i], plans[i])
         cost = solution.cost if solution.ok else math.nan
         ms = 1e3 * (time.perf_counter() - t0)
         results.append(CandidateResult(float(phase), cost, cost / steps, ms, solution.status))

@@ -7,8 +7,10 @@ import math
 
 import numpy as np
 import pytest
+import qpsolvers
 
 import gait_env.candidate_eval
+import gait_env.core.mpc_dense
 from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
 from gait_env.cli import main
 from gait_env.config_loader import from_dict, read_yaml
@@ -207,6 +209,33 @@ def test_evaluate_costs_equal_from_scratch_costs(trotting: LocomotionController)
         assert result.eval_ms > 0
 
 
+@pytest.mark.skipif("clarabel" not in qpsolvers.available_solvers, reason="qpsolvers lacks clarabel")
+@pytest.mark.parametrize("target", ["gallop", "bound"])
+def test_candidate_costs_equal_clarabels_optimum_of_each_fresh_qp(
+    trotting: LocomotionController, target: str
+) -> None:
+    """The candidates' costs (piqp's dense path, shared condensation) equal the optimum of each
+    candidate's QP built from scratch and solved by clarabel at 1e-13, to 1e-9 relative."""
+    gait = get_gait(target)
+    config = TransitionConfig()
+    results = evaluate_candidates(trotting, gait, candidate_phases(gait, config), config)
+    steps = horizon_steps(gait, DT, EvalHorizon.FULL)
+    mpc = evaluation_mpc(trotting, steps)
+    x0 = trotting.measured_state()
+    x_ref, vel, yaw_rate = coming_reference(trotting, steps)
+    tight = {"tol_gap_abs": 1e-13, "tol_gap_rel": 1e-13, "tol_feas": 1e-13}
+    for result in results:
+        (plan,), (feet,) = plan_candidates(
+            trotting, [_candidate(trotting, target, result.phase, steps)], steps, vel, yaw_rate
+        )
+        qp = mpc.build(x0, x_ref, feet, plan)
+        g, h_vec, lb, ub = mpc.constraints(qp.num_forces)
+        forces = qpsolvers.solve_qp(
+            qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver="clarabel", **tight
+        )
+        assert result.total_cost == pytest.approx(qp.cost(forces), rel=1e-9)
+
+
 def test_evaluation_does_not_change_the_controller(trotting: LocomotionController) -> None:
     before = (
         trotting.scheduler.contact_plan(20, DT),
@@ -276,8 +305,8 @@ def test_a_programming_error_in_candidate_evaluation_raises(
     trotting: LocomotionController, monkeypatch: pytest.MonkeyPatch, method: EvalMethod, where: str
 ) -> None:
     """Only a solver's own failure is a FAILED candidate; a bug must not become "cost inf"."""
-    if where == "condense":
-        monkeypatch.setattr(SharedCondensation, "condense", _raise_bug)
+    if where == "condense":  # the per-plan condensation of piqp's dense path, the default
+        monkeypatch.setattr(gait_env.core.mpc_dense, "plan_problem", _raise_bug)
     elif where == "piqp":
         monkeypatch.setattr(PiqpDense, "solve", _raise_bug)
     else:

@@ -21,7 +21,7 @@ from gait_env.bench.recording import (
     stats_ms,
     timed,
 )
-from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC
+from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCSolution
 from gait_env.core.mpc_dense import FORCE_BOUND_N
 
 # qpsolvers names compared in the solvers section (those installed are used).
@@ -47,14 +47,22 @@ def _mpc_for(
     return ConvexMPC(recording.mass_kg, recording.inertia_body, config, piqp_dense=piqp_dense)
 
 
+def _with_prediction(solution: MPCSolution) -> MPCSolution:
+    solution.predicted_states  # noqa: B018 (made on first access: time it)
+    return solution
+
+
 def _time_both(fast: ConvexMPC, baseline: ConvexMPC, problems: list[RecordedProblem], repeats: int):
     """The dense path (``solve``, timed from outside; its own build/solve split) and the
-    qpsolvers+piqp baseline, alternating problem by problem so both see the same machine."""
+    qpsolvers+piqp baseline, alternating problem by problem so both see the same machine.
+
+    Both include the predicted states (the dense path makes them on first access, outside
+    its solve_ms), so that the two do the same work."""
     total, build, solve, base_build, base_solve, base_total = [], [], [], [], [], []
     failures = base_failures = 0
     for _ in range(repeats):
         for p in problems:
-            sol, elapsed = timed(lambda p=p: fast.solve(p.x0, p.x_ref, p.feet, p.plan))
+            sol, elapsed = timed(lambda p=p: _with_prediction(fast.solve(p.x0, p.x_ref, p.feet, p.plan)))
             failures += not sol.ok
             total.append(elapsed)
             build.append(1e-3 * sol.build_ms)

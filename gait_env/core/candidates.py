@@ -28,22 +28,33 @@ own contact plan and foot positions (which do differ: a leg that lifts earlier l
 its foothold earlier, and the footholds depend on the time to touchdown), the gather of
 its columns, H = 2 (B^T Q B + alpha I), q = 2 B^T Q (A_qp x0 - X_ref), and one solve. This
 is exact up to rounding (the tests compare it with a from-scratch build of each
-candidate to 1e-9); nothing is approximated.
+candidate to 1e-9); nothing is approximated. With piqp's dense path (the default) the
+same sharing is done in its friction coordinates (:class:`SharedCondensation`), and the
+costs agree with clarabel's optimum of each from-scratch QP to 1e-9 relative.
 """
 
 from __future__ import annotations
 
 import enum
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml
+from gait_env.core import mpc_dense
 from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.mpc import STATE_DIM, CondensedQP, ConvexMPC, SolveStatus, linearization_positions
+from gait_env.core.mpc import (
+    STATE_DIM,
+    CondensedQP,
+    ConvexMPC,
+    MPCSolution,
+    SolveStatus,
+    linearization_positions,
+)
 from gait_env.errors import ConfigError
 
 # Guards the rounding of period / dt when the period is a whole number of MPC steps.
@@ -151,6 +162,13 @@ class CandidateResult:
 class SharedCondensation:
     """The condensed QP of every contact plan over one horizon from one state (see module docstring).
 
+    With piqp's dense path (the default) each candidate is scored by :meth:`solve`: the part of
+    the QP set by the state, the reference and the yaw (:func:`mpc_dense.step_terms`) is made
+    once, each plan adds its forces' blocks (:func:`mpc_dense.plan_problem`), and piqp solves
+    with the tolerance set for the cost (:data:`mpc_dense.COST_GAP_ABS`). :meth:`condense`
+    gives a plan's QP in the force variables, as :meth:`ConvexMPC.build` does, from the
+    unit-feet basis (made on first use).
+
     Args:
         mpc: the MPC (its horizon must hold ``len(x_ref)`` steps).
         x0: (13,) measured state.
@@ -161,6 +179,27 @@ class SharedCondensation:
         self.mpc = mpc
         self.x0 = np.asarray(x0, dtype=float)
         self.x_ref = np.asarray(x_ref, dtype=float)
+        self._terms = None
+        if mpc.piqp_dense:
+            tables = mpc.horizon_tables(len(self.x_ref))
+            self._terms = mpc_dense.step_terms(tables, self.x0, self.x_ref)
+        self._basis_made = False
+
+    def solve(self, feet_world: np.ndarray, contact_plan: np.ndarray) -> MPCSolution:
+        """Score one contact plan (h, 4) with stance feet (h, 4, 3), world, m: the QP's optimum.
+
+        Equals ``mpc.solve(x0, x_ref, feet_world, contact_plan)`` up to the solver's tolerance
+        (tighter here, for the cost); a solver failure is status FAILED.
+        """
+        if self._terms is None:
+            return self.mpc.solve_qp(self.condense(feet_world, contact_plan))
+        start = time.perf_counter()
+        problem = mpc_dense.plan_problem(self._terms, np.asarray(feet_world, dtype=float), contact_plan)
+        build_ms = 1e3 * (time.perf_counter() - start)
+        return self.mpc.solve_problem(problem, build_ms, self.mpc.cost_solver)
+
+    def _make_basis(self) -> None:
+        mpc = self.mpc
         h = len(self.x_ref)
         # Moment arms are taken about the measured position moved on by the reference velocity.
         self.arm_origin = linearization_positions(self.x0, self.x_ref, mpc.config.dt_s)  # (h, 3)
@@ -177,12 +216,15 @@ class SharedCondensation:
         self._q_diag = mpc._q_diag[: STATE_DIM * h]
         self._q_residual = self._q_diag * self._residual
         self.constant = basis.constant
+        self._basis_made = True
 
     def condense(self, feet_world: np.ndarray, contact_plan: np.ndarray) -> CondensedQP:
         """The condensed QP of one contact plan (h, 4) with stance feet (h, 4, 3), world, m.
 
         Equals ``mpc.build(x0, x_ref, feet_world, contact_plan)`` up to rounding.
         """
+        if not self._basis_made:
+            self._make_basis()
         active = np.asarray(contact_plan, dtype=bool)
         h = len(self.x_ref)
         feet_world = np.broadcast_to(feet_world, (h, NUM_LEGS, 3))

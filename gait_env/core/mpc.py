@@ -44,14 +44,22 @@ from __future__ import annotations
 
 import enum
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import qpsolvers
 
 from gait_env.config_loader import check_range
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.mpc_dense import HorizonTables, PiqpDense, condense, friction_transform
+from gait_env.core.mpc_dense import (
+    COST_GAP_ABS,
+    DenseProblem,
+    HorizonTables,
+    PiqpDense,
+    condense,
+    friction_transform,
+)
 from gait_env.core.spatial import rot_z, skew
 from gait_env.errors import ConfigError
 
@@ -138,7 +146,8 @@ class MPCSolution:
         status: the solve's outcome.
         build_ms: time to build the condensed QP, ms.
         solve_ms: time spent in the solver, ms.
-        predicted_states: (h, 13) predicted x_1 .. x_h.
+        predicted_states: (h, 13) predicted x_1 .. x_h. The dense path computes them on first
+            access (the controller and the candidates' costs never read them).
     """
 
     forces: np.ndarray
@@ -146,7 +155,13 @@ class MPCSolution:
     status: SolveStatus
     build_ms: float
     solve_ms: float
-    predicted_states: np.ndarray
+    _predicted: np.ndarray | Callable[[], np.ndarray] = field(repr=False)
+
+    @property
+    def predicted_states(self) -> np.ndarray:
+        if callable(self._predicted):
+            self._predicted = self._predicted()
+        return self._predicted
 
     @property
     def ok(self) -> bool:
@@ -304,9 +319,11 @@ class ConvexMPC:
         self.config = config
         self.piqp_dense = piqp_dense and config.solver == "piqp"
         self.dense_solver: PiqpDense | None = None  # piqp's solvers, with their solve counts
+        self.cost_solver: PiqpDense | None = None  # the same, where the cost is the result
         if self.piqp_dense:
             self._transform = friction_transform(config.mu)
             self.dense_solver = PiqpDense(config.mu, config.fz_max_n)
+            self.cost_solver = PiqpDense(config.mu, config.fz_max_n, gap_abs=COST_GAP_ABS, relax_first=False)
             self._tables: dict[tuple[int, tuple[float, ...]], HorizonTables] = {}
         h = config.horizon_steps
         self._q_diag = np.tile(np.append(np.asarray(config.state_weights, dtype=float), 0.0), h)
@@ -529,21 +546,35 @@ class ConvexMPC:
             np.asarray(feet_world, dtype=float),
             contact_plan,
         )
-        solved = time.perf_counter()
-        build_ms = 1e3 * (solved - start)
+        return self.solve_problem(problem, 1e3 * (time.perf_counter() - start))
+
+    def solve_problem(
+        self, problem: DenseProblem, build_ms: float = 0.0, solver: PiqpDense | None = None
+    ) -> MPCSolution:
+        """Solve a QP built in friction coordinates (:mod:`gait_env.core.mpc_dense`).
+
+        ``solver``: the piqp solvers to use (default :attr:`dense_solver`; the candidates
+        score with :attr:`cost_solver`, whose tolerance is set for the cost).
+        """
+        solver = self.dense_solver if solver is None else solver
+        if solver is None:
+            raise ValueError("solve_problem needs the piqp dense path (solver piqp, piqp_dense=True)")
+        start = time.perf_counter()
+        h = len(problem.free)
         if problem.num_forces == 0:
             zero = np.zeros((h, NUM_LEGS, 3))
             return MPCSolution(zero, problem.constant, SolveStatus.NO_CONTACT, build_ms, 0.0, problem.free)
-        y = self.dense_solver.solve(problem.hessian, problem.gradient)
+        y = solver.solve(problem.hessian, problem.gradient)
         if y is None or not np.all(np.isfinite(y)):
-            return self._failed(h, build_ms, 1e3 * (time.perf_counter() - solved))
+            return self._failed(h, build_ms, 1e3 * (time.perf_counter() - start))
         stance = problem.forces(y)
         forces = np.zeros((h, NUM_LEGS, 3))
         forces[problem.active] = stance
-        predicted = problem.predict(y, stance)
         cost = problem.cost(y)
-        solve_ms = 1e3 * (time.perf_counter() - solved)
-        return MPCSolution(forces, cost, SolveStatus.OPTIMAL, build_ms, solve_ms, predicted)
+        solve_ms = 1e3 * (time.perf_counter() - start)
+        return MPCSolution(
+            forces, cost, SolveStatus.OPTIMAL, build_ms, solve_ms, lambda: problem.predict(y, stance)
+        )
 
     def solve(
         self,

@@ -73,6 +73,10 @@ FORCE_SCALE_N = 22.0
 PIQP_GAP_ABS = 1e-7
 PIQP_RESIDUAL_ABS = 1e-7
 FORCE_BOUND_N = 0.05  # sqrt(PIQP_GAP_ABS / alpha) at alpha = 4e-5, the default force weight
+# Where the optimal cost is itself the result (scoring transition candidates, eq. 16), the
+# gap is the cost's error: candidate costs are 1.4 to 3.8 (trot at 1 and 2 m/s into gallop or
+# bound), and 1e-10 keeps them within 3e-11 relative of clarabel's at 1e-13 (1e-9: 2e-10).
+COST_GAP_ABS = 1e-10
 # A relaxed optimum that leaves a dropped face by at most this (y units; sigma times it in N)
 # counts as inside: well below the 1e-6 N the pyramid is held to.
 RELAXED_SLACK = 1e-9
@@ -271,10 +275,32 @@ class DenseProblem:
         return states
 
 
-def condense(
-    tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray, feet_world: np.ndarray, contact_plan: np.ndarray
-) -> DenseProblem:
-    """The QP of one MPC step in y (arguments as :meth:`ConvexMPC.build`)."""
+@dataclass
+class StepTerms:
+    """What one MPC step's QP needs beyond the contact plan and the feet (x0, x_ref, yaw).
+
+    Attributes:
+        free: (h, 13) x_1 .. x_h with no force; constant: the cost at zero force.
+        origins: (h, 3) moment arms' origin per step, world, m.
+        inertia_inv: (h, 3, 3) I_w(psi_k)^-1, world frame.
+        theta_gain: (3h, 3h) Theta_{k+1} per dw_s (see :class:`DenseProblem`).
+        weighted_ang: (3h, 3h) 2 M per angular velocity change; grad_ang: (3h,) its gradient.
+        grad_lin_y: (h, 3) (sigma T)^T times the linear part of the gradient per step.
+    """
+
+    free: np.ndarray
+    constant: float
+    origins: np.ndarray
+    inertia_inv: np.ndarray
+    theta_gain: np.ndarray
+    weighted_ang: np.ndarray
+    grad_ang: np.ndarray
+    grad_lin_y: np.ndarray
+    tables: HorizonTables
+
+
+def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
+    """The part of the QP set by the state, the reference and the yaw: shared by every contact plan."""
     tb = tables
     h = tb.horizon
     # Yaw of each step's linearization: the measured one, then the reference's.
@@ -283,7 +309,7 @@ def condense(
     cs1[1:, 0] = np.cos(x_ref[:-1, 2])
     cs1[1:, 1] = np.sin(x_ref[:-1, 2])
     cum_rot_t = ((tb.lower @ cs1) @ tb.rot_t_basis).reshape(h, 3, 3)  # C_k
-    inertia_inv = (cs1[:, :, None] * cs1[:, None, :]).reshape(h, 9) @ tb.inertia_basis  # I_w^-1 rows
+    inertia_inv = ((cs1[:, :, None] * cs1[:, None, :]).reshape(h, 9) @ tb.inertia_basis).reshape(h, 3, 3)
 
     buf = tb.in_buffer
     buf[:_STATE] = x0
@@ -304,24 +330,40 @@ def condense(
     theta = theta.reshape(3 * h, 3 * h)
     weighted_ang = theta.T @ (tb.q2_theta * theta) + tb.omega_weighted  # 2 M per dw, (3h, 3h)
     grad_ang = theta.T @ res_q2[:, 0:3].reshape(-1) + grad_omega
+    free = residual + x_ref
+    return StepTerms(free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y, tb)
 
+
+def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
+    """The QP in y of one contact plan (h, 4) and its feet ((h, 4, 3) or (4, 3), world, m)."""
+    tb = terms.tables
+    h = tb.horizon
     active = np.asarray(contact_plan, dtype=bool)
     step_of, leg_of = np.nonzero(active)
     n = len(step_of)
     feet = feet_world[leg_of] if feet_world.ndim == 2 else feet_world[step_of, leg_of]
-    arms = feet - origins[step_of]
+    arms = feet - terms.origins[step_of]
     # dw of force j per y_j: I_w(psi_s)^-1 [r_j]_x dt sigma T.
-    ang = inertia_inv.reshape(h, 3, 3)[step_of] @ (arms @ tb.arm_to_phi).reshape(n, 3, 3)
+    ang = terms.inertia_inv[step_of] @ (arms @ tb.arm_to_phi).reshape(n, 3, 3)
     ang_t = np.swapaxes(ang, 1, 2)
     # H[(j, a), (l, c)] = S_j^T M_w[s_j, s_l] S_l + (sigma T)^T M_lin[s_j, s_l] (sigma T) + reg.
     index = tb.gather_index(step_of)
-    right = ang_t @ weighted_ang.take(index).reshape(n, 3, 3 * n)  # (l, c, (j, b)): M is symmetric
+    right = ang_t @ terms.weighted_ang.take(index).reshape(n, 3, 3 * n)  # (l, c, (j, b)): M is symmetric
     both = right.reshape(3 * n, n, 3).transpose(1, 0, 2) @ ang  # (j, (l, c), a)
     hessian = np.add(both.transpose(0, 2, 1), tb.lin_y.take(index).reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
     hessian += tb.force_reg(n)
-    gradient = (ang_t @ grad_ang.reshape(h, 3)[step_of][:, :, None]).reshape(-1)
-    gradient += grad_lin_y[step_of].reshape(-1)
-    return DenseProblem(hessian, gradient, constant, active, step_of, ang, residual + x_ref, theta, tb)
+    gradient = (ang_t @ terms.grad_ang.reshape(h, 3)[step_of][:, :, None]).reshape(-1)
+    gradient += terms.grad_lin_y[step_of].reshape(-1)
+    return DenseProblem(
+        hessian, gradient, terms.constant, active, step_of, ang, terms.free, terms.theta_gain, tb
+    )
+
+
+def condense(
+    tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray, feet_world: np.ndarray, contact_plan: np.ndarray
+) -> DenseProblem:
+    """The QP of one MPC step in y (arguments as :meth:`ConvexMPC.build`)."""
+    return plan_problem(step_terms(tables, x0, x_ref), feet_world, contact_plan)
 
 
 class PiqpDense:
@@ -341,10 +383,17 @@ class PiqpDense:
 
     Args:
         mu, fz_max_n: the friction pyramid (see :func:`friction_constraints`).
+        gap_abs: piqp's absolute duality gap (:data:`PIQP_GAP_ABS`, or :data:`COST_GAP_ABS`
+            where the cost is the result).
+        relax_first: try without the rows first. False where the dropped faces bind often:
+            the candidates' gallop and bound entries press them in 40 to 60 % of their QPs,
+            and there the rows from the start are 15 to 20 % faster.
     """
 
-    def __init__(self, mu: float, fz_max_n: float) -> None:
-        self.mu, self.fz_max_n = mu, fz_max_n
+    def __init__(
+        self, mu: float, fz_max_n: float, gap_abs: float = PIQP_GAP_ABS, relax_first: bool = True
+    ) -> None:
+        self.mu, self.fz_max_n, self.gap_abs, self.relax_first = mu, fz_max_n, gap_abs, relax_first
         self._relaxed: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
         self._full: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
         self.solves = 0  # QPs asked for
@@ -364,7 +413,7 @@ class PiqpDense:
             settings = solver.settings
             settings.eps_abs = PIQP_RESIDUAL_ABS
             settings.eps_rel = 0.0
-            settings.eps_duality_gap_abs = PIQP_GAP_ABS
+            settings.eps_duality_gap_abs = self.gap_abs
             settings.eps_duality_gap_rel = 0.0
             g, h_u, lower, upper = friction_constraints(n3 // 3, self.mu, self.fz_max_n)
             constant = (None, None, g, None, h_u, lower, upper) if rows else (None,) * 5 + (lower, upper)
@@ -384,6 +433,8 @@ class PiqpDense:
         ``hessian`` (3n, 3n) symmetric, C-ordered (its transpose is passed, F-ordered, no copy).
         """
         self.solves += 1
+        if not self.relax_first:
+            return self._run(hessian, gradient, rows=True)
         y = self._run(hessian, gradient, rows=False)
         if y is not None:
             per_foot = y.reshape(-1, 3)
