@@ -12,9 +12,15 @@ The pyramid |f_x| <= mu f_z, |f_y| <= mu f_z and 0 <= f_z <= f_max become the bo
 c - s <= 0 (f_x >= -mu f_z, f_y <= mu f_z). A square pyramid with a cap has five faces and
 no two parallel, so three variables can carry at most three of them as bounds: two rows
 per foot is the least. The original form has four rows per foot plus six bounds; piqp's
-dense solver forms G^T W G at every iteration, so fewer rows is what pays. (sigma, the
-weight share of one foot of a 9 kg body, keeps y near 1: piqp then needs one iteration
-fewer.)
+dense solver forms G^T W G at every iteration, so fewer rows is what pays.
+
+**Units, and piqp's preconditioner off.** y is in units of sigma = 1000 N (y of order 0.01
+to 0.1), and piqp's own Ruiz preconditioning is switched off: posed in these units the QP
+needs no rescaling, and piqp's would undo the choice of sigma (it did: with it on, sigma made
+no difference) and costs time at every setup. Measured on the bench's recorded trot, piqp
+then stops after 4 to 5 iterations instead of 8 to 9 (sigma 22 N with the preconditioner,
+the first version); on 150 generated problems of every gait, 6.5 against 8.3 on average,
+with no failure. Residuals are held to :data:`PIQP_RESIDUAL_N` newtons whatever sigma.
 
 **Rows only when needed.** piqp first solves with the rows dropped. If that optimum keeps
 to the two dropped faces too, it is feasible for the QP and optimal for a relaxation of it,
@@ -47,7 +53,7 @@ same). piqp 0.7 has no warm start (an interior point method starts from its own 
 upstream's warm-start work is not released), so nothing of the last plan is passed on.
 
 **Tolerance.** piqp stops on an absolute duality gap of :data:`PIQP_GAP_ABS` (no relative
-term) and absolute residuals of :data:`PIQP_RESIDUAL_ABS`. The Hessian is at least
+term) and absolute residuals of :data:`PIQP_RESIDUAL_N` N. The Hessian is at least
 2 alpha I, so an objective within delta of the optimum leaves the forces at most
 sqrt(delta / alpha) from it (2-norm): with delta = 1e-7 and alpha = 4e-5, 0.05 N. Measured
 against clarabel at 1e-12 on the bench's recorded 1 m/s trot (116 QPs per horizon, the
@@ -67,19 +73,19 @@ import piqp
 # Keep in step with gait_env.core.mpc (which imports this module, so it cannot import mpc).
 _STATE = 13
 _LEGS = 4
-# sigma: the friction coordinates y are forces in units of about one foot's share of the weight.
-FORCE_SCALE_N = 22.0
+# sigma: the unit of the friction coordinates y, N (see the module docstring).
+FORCE_SCALE_N = 1000.0
 # piqp's stopping rule (see the module docstring for the force bound it gives).
 PIQP_GAP_ABS = 1e-7
-PIQP_RESIDUAL_ABS = 1e-7
+PIQP_RESIDUAL_N = 1e-7  # passed to piqp in y units, divided by sigma
 FORCE_BOUND_N = 0.05  # sqrt(PIQP_GAP_ABS / alpha) at alpha = 4e-5, the default force weight
 # Where the optimal cost is itself the result (scoring transition candidates, eq. 16), the
 # gap is the cost's error: candidate costs are 1.4 to 3.8 (trot at 1 and 2 m/s into gallop or
 # bound), and 1e-10 keeps them within 3e-11 relative of clarabel's at 1e-13 (1e-9: 2e-10).
 COST_GAP_ABS = 1e-10
-# A relaxed optimum that leaves a dropped face by at most this (y units; sigma times it in N)
-# counts as inside: well below the 1e-6 N the pyramid is held to.
-RELAXED_SLACK = 1e-9
+# A relaxed optimum that leaves a dropped face by at most this, N, counts as inside: well
+# below the 1e-6 N the pyramid is held to.
+RELAXED_SLACK_N = 1e-9
 
 # rot_z(psi) flattened row-major = (cos psi, sin psi, 1) @ _ROT_BASIS.
 _ROT_BASIS = np.zeros((3, 9))
@@ -385,15 +391,22 @@ class PiqpDense:
         mu, fz_max_n: the friction pyramid (see :func:`friction_constraints`).
         gap_abs: piqp's absolute duality gap (:data:`PIQP_GAP_ABS`, or :data:`COST_GAP_ABS`
             where the cost is the result).
+        scale_n: sigma, N (the same as the problem's :func:`friction_transform`).
         relax_first: try without the rows first. False where the dropped faces bind often:
             the candidates' gallop and bound entries press them in 40 to 60 % of their QPs,
             and there the rows from the start are 15 to 20 % faster.
     """
 
     def __init__(
-        self, mu: float, fz_max_n: float, gap_abs: float = PIQP_GAP_ABS, relax_first: bool = True
+        self,
+        mu: float,
+        fz_max_n: float,
+        gap_abs: float = PIQP_GAP_ABS,
+        relax_first: bool = True,
+        scale_n: float = FORCE_SCALE_N,
     ) -> None:
         self.mu, self.fz_max_n, self.gap_abs, self.relax_first = mu, fz_max_n, gap_abs, relax_first
+        self.scale_n = scale_n
         self._relaxed: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
         self._full: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
         self.solves = 0  # QPs asked for
@@ -411,11 +424,12 @@ class PiqpDense:
         if entry is None:
             solver = piqp.DenseSolver()
             settings = solver.settings
-            settings.eps_abs = PIQP_RESIDUAL_ABS
+            settings.eps_abs = PIQP_RESIDUAL_N / self.scale_n
+            settings.preconditioner_iter = 0  # posed in its own units (module docstring)
             settings.eps_rel = 0.0
             settings.eps_duality_gap_abs = self.gap_abs
             settings.eps_duality_gap_rel = 0.0
-            g, h_u, lower, upper = friction_constraints(n3 // 3, self.mu, self.fz_max_n)
+            g, h_u, lower, upper = friction_constraints(n3 // 3, self.mu, self.fz_max_n, self.scale_n)
             constant = (None, None, g, None, h_u, lower, upper) if rows else (None,) * 5 + (lower, upper)
             entry = solvers[n3] = (solver, constant)
         return entry
@@ -438,7 +452,7 @@ class PiqpDense:
         y = self._run(hessian, gradient, rows=False)
         if y is not None:
             per_foot = y.reshape(-1, 3)
-            if np.all(per_foot[:, 1:] - per_foot[:, :1] <= RELAXED_SLACK):
+            if np.all(per_foot[:, 1:] - per_foot[:, :1] <= RELAXED_SLACK_N / self.scale_n):
                 return y
         self.second_solves += 1
         return self._run(hessian, gradient, rows=True)
