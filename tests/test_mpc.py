@@ -127,7 +127,7 @@ def test_optimum_agrees_with_clarabel(mpc: ConvexMPC, rng: np.random.Generator) 
 
     The Hessian's smallest eigenvalue is only 2 alpha = 8e-5, so an objective within delta of
     the optimum leaves forces up to sqrt(delta / alpha) off along the flattest directions:
-    piqp's dense path stops at a gap of 1e-7, which bounds them by 0.05 N
+    piqp's dense path stops at a gap of 1e-8, which bounds them by 0.016 N
     (tests/test_mpc_dense.py holds it to that), while the objective agrees to 1e-7. The
     active-set solver daqp, exact at its solution, agrees with clarabel to 1e-3 N: the gap is
     the interior-point tolerance, not the formulation.

@@ -34,9 +34,9 @@ only stance feet), which makes it several times smaller than the pinned form.
 The solver is named explicitly; every solve returns a status. The default, ``piqp``,
 takes a fast path (:mod:`gait_env.core.mpc_dense`): the same QP written in friction
 coordinates, condensed from tables kept per horizon, and solved by piqp's dense
-solver set up once per problem size and updated each step. Its tolerance leaves the
-forces within 0.05 N of the optimum (``mpc_dense.FORCE_BOUND_N``; measured against
-clarabel on a recorded trot: at most 0.014 N). Every other solver, and piqp with
+solver kept per problem size and set up with each step's matrices. Its tolerance leaves
+the forces within 0.016 N of the optimum (``mpc_dense.FORCE_BOUND_N``; measured against
+clarabel on a recorded trot: 5e-5 N). Every other solver, and piqp with
 ``piqp_dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
 """
 

@@ -55,12 +55,14 @@ upstream's warm-start work is not released), so nothing of the last plan is pass
 **Tolerance.** piqp stops on an absolute duality gap of :data:`PIQP_GAP_ABS` (no relative
 term) and absolute residuals of :data:`PIQP_RESIDUAL_N` N. The Hessian is at least
 2 alpha I, so an objective within delta of the optimum leaves the forces at most
-sqrt(delta / alpha) from it (2-norm): with delta = 1e-7 and alpha = 4e-5, 0.05 N. Measured
-against clarabel at 1e-12 on the bench's recorded 1 m/s trot (116 QPs per horizon, the
-``mpc`` section's ``*_accuracy`` rows): at most 0.0008 N (largest entry; 0.0009 N 2-norm) at
-horizon 10 and 0.014 N (0.019 N 2-norm) at horizon 16. A gap of 1e-6 saves about one
-iteration in nine and measured 0.009 and 0.044 N. ``tests/test_mpc_dense.py`` holds every
-generated problem to the stated 0.05 N.
+sqrt(delta / alpha) from it (2-norm): with delta = 1e-8 and alpha = 4e-5, 0.016 N
+(:data:`FORCE_BOUND_N`). The gap was chosen from measurements against clarabel at 1e-12:
+from 1e-5 down to 1e-8 piqp takes the same iterations (it converges fast enough to
+overshoot any of them) and the forces the same error, so the tightest of them is free. At
+1e-8, on the bench's recorded 1 m/s trot (116 QPs per horizon; the ``mpc`` section's
+``*_accuracy`` rows), the forces lie within 3.5e-7 N (2-norm) of clarabel's at horizon 10
+and 5.2e-5 N at horizon 16; on 150 generated problems of every gait, 3.1e-3 N.
+``tests/test_mpc_dense.py`` holds generated problems to the stated bound.
 """
 
 from __future__ import annotations
@@ -76,9 +78,9 @@ _LEGS = 4
 # sigma: the unit of the friction coordinates y, N (see the module docstring).
 FORCE_SCALE_N = 1000.0
 # piqp's stopping rule (see the module docstring for the force bound it gives).
-PIQP_GAP_ABS = 1e-7
+PIQP_GAP_ABS = 1e-8
 PIQP_RESIDUAL_N = 1e-7  # passed to piqp in y units, divided by sigma
-FORCE_BOUND_N = 0.05  # sqrt(PIQP_GAP_ABS / alpha) at alpha = 4e-5, the default force weight
+FORCE_BOUND_N = 0.016  # sqrt(PIQP_GAP_ABS / alpha) at alpha = 4e-5, the default force weight
 # Where the optimal cost is itself the result (scoring transition candidates, eq. 16), the
 # gap is the cost's error: candidate costs are 1.4 to 3.8 (trot at 1 and 2 m/s into gallop or
 # bound), and 1e-10 keeps them within 3e-11 relative of clarabel's at 1e-13 (1e-9: 2e-10).
