@@ -8,7 +8,7 @@ from threadpoolctl import threadpool_limits
 
 from gait_env.controller import LocomotionController
 from gait_env.core.gaits import get_gait
-from gait_env.core.mpc_dense import PiqpDense
+from gait_env.core.piqp_dense import PiqpDense
 from gait_env.core.reference import Command
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.robot import MiniCheetah

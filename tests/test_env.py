@@ -324,7 +324,7 @@ def test_a_non_integer_grid_size_raises(grid_size):
 
 
 def test_candidate_failures_are_counted_in_info(monkeypatch):
-    from gait_env.core.mpc_dense import PiqpDense
+    from gait_env.core.piqp_dense import PiqpDense
 
     env = make_short()
     env.reset(seed=1)

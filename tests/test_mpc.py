@@ -11,7 +11,7 @@ from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, sta
 
 from gait_env.config_loader import from_dict
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCConfig, SolveStatus, rollout
-from gait_env.core.mpc_dense import PiqpDense
+from gait_env.core.piqp_dense import PiqpDense
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
 

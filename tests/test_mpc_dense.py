@@ -14,7 +14,8 @@ from conftest import INERTIA_BODY, MASS_KG, random_problem, standing_state
 from gait_env.core import mpc_dense
 from gait_env.core.gaits import default_library
 from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus
-from gait_env.core.mpc_dense import FORCE_BOUND_N, PiqpDense, condense
+from gait_env.core.mpc_dense import condense
+from gait_env.core.piqp_dense import FORCE_BOUND_N, PiqpDense
 
 CONFIG = MPCConfig()
 CLARABEL_TIGHT = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}

@@ -33,7 +33,7 @@ from gait_env.core.candidates import (
 )
 from gait_env.core.gaits import get_gait
 from gait_env.core.mpc import SolveStatus
-from gait_env.core.mpc_dense import PiqpDense
+from gait_env.core.piqp_dense import PiqpDense
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
 from gait_env.robot import MiniCheetah

@@ -22,7 +22,7 @@ from gait_env.bench.recording import (
     timed,
 )
 from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCSolution
-from gait_env.core.mpc_dense import FORCE_BOUND_N
+from gait_env.core.piqp_dense import FORCE_BOUND_N
 
 # qpsolvers names compared in the solvers section (those installed are used).
 COMPARED_SOLVERS: tuple[str, ...] = ("piqp", "daqp", "proxqp", "clarabel", "quadprog")

@@ -165,7 +165,7 @@ class SharedCondensation:
     With piqp's dense path (the default) each candidate is scored by :meth:`solve`: the part of
     the QP set by the state, the reference and the yaw (:func:`mpc_dense.step_terms`) is made
     once, each plan adds its forces' blocks (:func:`mpc_dense.plan_problem`), and piqp solves
-    with the tolerance set for the cost (:data:`mpc_dense.COST_GAP_ABS`). :meth:`condense`
+    with the tolerance set for the cost (:data:`piqp_dense.COST_GAP_ABS`). :meth:`condense`
     gives a plan's QP in the force variables, as :meth:`ConvexMPC.build` does, from the
     unit-feet basis (made on first use).
 

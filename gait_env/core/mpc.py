@@ -15,7 +15,7 @@ Dynamics of step k (eq. 8, 12, 13), with small roll and pitch (eq. 5, 6, 7):
 R_z it is its transpose.) psi_k comes from the reference, the contact plan and the
 feet from the footstep plan, and p_k, the body position the moment arms are taken
 about, from the *measured* position moved on by the reference velocity
-(:func:`linearization_positions`), so the dynamics are linear in (x, f).
+(:func:`lumped_model.linearization_positions`), so the dynamics are linear in (x, f).
 
 Why the measured position: the reference position may sit up to
 ``max_position_error_m`` (0.1 m) from the robot, and in a steady turn it sits inward
@@ -32,10 +32,11 @@ s.t. friction pyramid (eq. 15) |f_x| <= mu f_z, |f_y| <= mu f_z, and
 Feet in swing carry no force: their variables are not in the QP at all (F holds
 only stance feet), which makes it several times smaller than the pinned form.
 The solver is named explicitly; every solve returns a status. The default, ``piqp``,
-takes a fast path (:mod:`gait_env.core.mpc_dense`): the same QP written in friction
-coordinates, condensed from tables kept per horizon, and solved by piqp's dense
-solver kept per problem size and set up with each step's matrices. Its tolerance leaves
-the forces within 0.016 N of the optimum (``mpc_dense.FORCE_BOUND_N``; measured against
+takes a fast path: the same QP written in friction coordinates and condensed from
+tables kept per horizon (:mod:`gait_env.core.mpc_dense`), solved by piqp's dense solver
+kept per problem size and set up with each step's matrices
+(:mod:`gait_env.core.piqp_dense`). Its tolerance leaves
+the forces within 0.016 N of the optimum (``piqp_dense.FORCE_BOUND_N``; measured against
 clarabel on a recorded trot: 5e-5 N). Every other solver, and piqp with
 ``piqp_dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
 """
@@ -52,18 +53,33 @@ import qpsolvers
 
 from gait_env.config_loader import check_range
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.mpc_dense import (
-    COST_GAP_ABS,
-    DenseProblem,
-    HorizonTables,
-    PiqpDense,
-    condense,
-    friction_transform,
+from gait_env.core.lumped_model import (
+    STATE_DIM,
+    linearization_positions,
+    rollout,
+    stage_cost_terms,
+    step_matrices,
 )
-from gait_env.core.spatial import rot_z, skew
+from gait_env.core.mpc_dense import DenseProblem, HorizonTables, condense, friction_transform
+from gait_env.core.piqp_dense import COST_GAP_ABS, PiqpDense
 from gait_env.errors import ConfigError
 
-STATE_DIM = 13
+# The lumped model's definitions are imported from here across the project.
+__all__ = [
+    "CHEETAH_STATE_WEIGHTS",
+    "DEFAULT_STATE_WEIGHTS",
+    "SOLVER_OPTIONS",
+    "STATE_DIM",
+    "CondensedQP",
+    "ConvexMPC",
+    "MPCConfig",
+    "MPCSolution",
+    "SolveStatus",
+    "linearization_positions",
+    "rollout",
+    "stage_cost_terms",
+    "step_matrices",
+]
 
 # MIT Cheetah-Software weights, order (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz).
 CHEETAH_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 2.0, 50.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1)
@@ -173,43 +189,6 @@ class MPCSolution:
         return self.forces[0]
 
 
-def stage_cost_terms(
-    state: np.ndarray,
-    reference: np.ndarray,
-    forces: np.ndarray,
-    state_weights: np.ndarray,
-    force_weight: float,
-) -> tuple[float, float]:
-    """The MPC's stage cost in its two terms: (||x - x_ref||_Q^2, alpha ||f||^2).
-
-    ``state`` and ``reference`` are (13,) states (or longer rows); the first
-    ``len(state_weights)`` entries of their difference are weighted by the diagonal Q =
-    ``state_weights``; ``forces`` (4, 3) N are the foot forces, alpha = ``force_weight``.
-    The project's one definition: the realized cost of a run, the env's reward and the
-    rollout score of a candidate all use it.
-    """
-    err = (state - reference)[: len(state_weights)]
-    return float(err @ (state_weights * err)), force_weight * float(np.sum(forces * forces))
-
-
-def step_matrices(
-    yaw: float, moment_arms: np.ndarray, mass_kg: float, inertia_body: np.ndarray, dt_s: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """A_k (13, 13) and B_k (13, 3 n) of eq. 12 and 13 for n feet with moment arms (n, 3)."""
-    rz = rot_z(yaw)
-    a = np.eye(STATE_DIM)
-    a[0:3, 6:9] = rz.T * dt_s
-    a[3:6, 9:12] = np.eye(3) * dt_s
-    a[11, 12] = dt_s
-    inertia_world_inv = rz @ np.linalg.inv(inertia_body) @ rz.T
-    n = len(moment_arms)
-    b = np.zeros((STATE_DIM, 3 * n))
-    for j, r in enumerate(moment_arms):
-        b[6:9, 3 * j : 3 * j + 3] = inertia_world_inv @ skew(r) * dt_s
-        b[9:12, 3 * j : 3 * j + 3] = np.eye(3) * (dt_s / mass_kg)
-    return a, b
-
-
 @dataclass
 class CondensedQP:
     """The condensed QP of one MPC problem (see the module docstring).
@@ -250,53 +229,6 @@ class CondensedQP:
         forces = np.zeros((*self.active.shape, 3))
         forces[self.active] = forces_flat.reshape(-1, 3)
         return forces
-
-
-def linearization_positions(x0: np.ndarray, x_ref: np.ndarray, dt_s: float) -> np.ndarray:
-    """(h, 3) body positions p_k about which the moment arms of step k are taken, world, m.
-
-    p_0 is the measured position; later steps move it on horizontally with the measured
-    velocity for the first step and the reference velocity after (the same Euler rule as
-    the dynamics), at the measured height. So the arms follow the robot, not the
-    reference position, which may lag or lead it by up to 0.1 m.
-    """
-    x0 = np.asarray(x0, dtype=float)
-    h = len(x_ref)
-    step_vel = np.empty((h, 3))
-    step_vel[0] = x0[9:12]
-    step_vel[1:] = np.asarray(x_ref, dtype=float)[: h - 1, 9:12]
-    step_vel[:, 2] = 0.0
-    positions = np.empty((h, 3))
-    positions[0] = x0[3:6]
-    positions[1:] = x0[3:6] + np.cumsum(step_vel[:-1], axis=0) * dt_s
-    return positions
-
-
-def rollout(
-    x0: np.ndarray,
-    x_ref: np.ndarray,
-    feet_world: np.ndarray,
-    forces: np.ndarray,
-    mass_kg: float,
-    inertia_body: np.ndarray,
-    dt_s: float,
-) -> np.ndarray:
-    """Step-by-step rollout of eq. 8 with the same linearization as the MPC: (h, 13).
-
-    ``forces`` is (h, 4, 3); feet with zero force may be in swing. This is the
-    plain definition the condensed form is checked against.
-    """
-    h = len(x_ref)
-    feet_world = np.broadcast_to(feet_world, (h, NUM_LEGS, 3))
-    states = np.empty((h, STATE_DIM))
-    x = np.asarray(x0, dtype=float)
-    arm_origin = linearization_positions(x0, x_ref, dt_s)
-    for k in range(h):
-        yaw = x_ref[k - 1][2] if k > 0 else x[2]
-        a_k, b_k = step_matrices(yaw, feet_world[k] - arm_origin[k], mass_kg, inertia_body, dt_s)
-        x = a_k @ x + b_k @ forces[k].reshape(-1)
-        states[k] = x
-    return states
 
 
 class ConvexMPC:

@@ -1,10 +1,11 @@
-r"""The MPC's QP for piqp's dense solver: friction coordinates, tables per horizon, one solver per size.
+r"""The MPC's QP posed for piqp's dense solver: friction coordinates, tables per horizon.
 
 The QP is the one of :mod:`gait_env.core.mpc` (same cost, same constraints, same optimum);
-this module poses and solves it faster, for the default solver ``piqp``:
+this module poses it so that it builds and solves faster, for the default solver ``piqp``
+(the solver itself: :mod:`gait_env.core.piqp_dense`):
 
 **Friction coordinates.** Each stance force f = (f_x, f_y, f_z), N, world frame, is
-written through y = (s, a, c) / sigma, sigma = :data:`FORCE_SCALE_N`:
+written through y = (s, a, c) / sigma (see Units):
     s = 2 mu f_z,   a = mu f_z - f_x,   c = mu f_z + f_y,     f = sigma T y,
     T = [[1/2, -1, 0], [-1/2, 0, 1], [1/(2 mu), 0, 0]].
 The pyramid |f_x| <= mu f_z, |f_y| <= mu f_z and 0 <= f_z <= f_max become the bounds
@@ -14,55 +15,27 @@ no two parallel, so three variables can carry at most three of them as bounds: t
 per foot is the least. The original form has four rows per foot plus six bounds; piqp's
 dense solver forms G^T W G at every iteration, so fewer rows is what pays.
 
-**Units, and piqp's preconditioner off.** y is in units of sigma = 1000 N (y of order 0.01
-to 0.1), and piqp's own Ruiz preconditioning is switched off: posed in these units the QP
-needs no rescaling, and piqp's would undo the choice of sigma (it did: with it on, sigma made
-no difference) and costs time at every setup. Measured on the bench's recorded trot, piqp
-then stops after 4 to 5 iterations instead of 8 to 9 (sigma 22 N with the preconditioner,
-the first version); on 150 generated problems of every gait, 6.5 against 8.3 on average,
-with no failure. Residuals are held to :data:`PIQP_RESIDUAL_N` newtons whatever sigma.
+**Units.** y is in units of sigma = :data:`FORCE_SCALE_N` = 1000 N (y of order 0.01 to
+0.1): posed so, piqp needs no rescaling of its own and stops after fewer iterations
+(:mod:`gait_env.core.piqp_dense`).
 
-**Rows only when needed.** piqp first solves with the rows dropped. If that optimum keeps
-to the two dropped faces too, it is feasible for the QP and optimal for a relaxation of it,
-so it is the QP's optimum; otherwise the QP is solved again with the rows. The bounds hold
-the faces that running forward presses: in the bench's 1 m/s trot f_x = mu f_z is reached
-in 5 to 27 of 116 QPs, f_x = -mu f_z and f_y = mu f_z in at most 1, so the second solve is
-rare (the JSON's ``second_solve_share``); a relaxed solve takes about 60 % of the full one.
-
-**Build only what changes.** Write the effect of step s's forces as a 6-vector
-z_s = (tau_s, F_s): the world-frame angular impulse sum_j r_j x f_j dt and the summed
-force sum_j f_j, N. The cost is quadratic in z = (z_0 .. z_{h-1}):
-    J = z^T M z + 2 g^T z + const,    M = blockdiag over (ang, lin) of M_ang, M_lin.
-- M_lin (3h, 3h) depends on the horizon, dt, m and the weights only: a table.
-- M_ang = A^T Q A with A (6h, 3h) the response of (Theta, omega) at x_1 .. x_h to tau:
-  omega_{k+1} += I_w(psi_s)^-1 tau_s, Theta_{k+1} += (C_k - C_s) I_w(psi_s)^-1 tau_s for
-  k >= s (C_k = sum_{i<=k} R_z(psi_i)^T dt). It depends on the yaw sequence only.
-- g = Psi^T Q (A_qp x0 - X_ref) needs the free response, affine in (x0, x_ref) but for the
-  C_k omega_0 term: one table matrix gives the residual and the moment arms' origin.
-Each stance force j (step s_j, arm r_j) maps into z_{s_j} through Phi_j = [[r_j]_x dt; I] sigma T
-(6, 3), so the Hessian in y is H = 2 Phi^T M Phi + 2 alpha sigma^2 blockdiag(T^T T), gathered
-from M's (s_j, s_l) blocks. Only the contact plan (which blocks), the feet (Phi) and the yaw
-(M_ang, C) change from step to step; the rest is built once per horizon and weight set
-(:class:`HorizonTables`). The tests compare H, q and the constant with
-:meth:`ConvexMPC.build` to rounding.
-
-**The solver.** :class:`PiqpDense` keeps one ``piqp.DenseSolver`` per number of stance
-forces (the trot's plans all hold the same number) with its constant rows and bounds, and
-sets it up with each step's P and c (not ``update``: see the class for why; it costs the
-same). piqp 0.7 has no warm start (an interior point method starts from its own point;
-upstream's warm-start work is not released), so nothing of the last plan is passed on.
-
-**Tolerance.** piqp stops on an absolute duality gap of :data:`PIQP_GAP_ABS` (no relative
-term) and absolute residuals of :data:`PIQP_RESIDUAL_N` N. The Hessian is at least
-2 alpha I, so an objective within delta of the optimum leaves the forces at most
-sqrt(delta / alpha) from it (2-norm): with delta = 1e-8 and alpha = 4e-5, 0.016 N
-(:data:`FORCE_BOUND_N`). The gap was chosen from measurements against clarabel at 1e-12:
-from 1e-5 down to 1e-8 piqp takes the same iterations (it converges fast enough to
-overshoot any of them) and the forces the same error, so the tightest of them is free. At
-1e-8, on the bench's recorded 1 m/s trot (116 QPs per horizon; the ``mpc`` section's
-``*_accuracy`` rows), the forces lie within 3.5e-7 N (2-norm) of clarabel's at horizon 10
-and 5.2e-5 N at horizon 16; on 150 generated problems of every gait, 3.1e-3 N.
-``tests/test_mpc_dense.py`` holds generated problems to the stated bound.
+**Build only what changes.** Write the effect of step s's forces as the change of angular
+velocity dw_s they make (rad/s) and their sum F_s (N). The cost is quadratic in these:
+- the linear part, from F_s moving p_{k+1} by (k - s) dt^2 / m and v_{k+1} by dt / m for
+  k >= s, depends on the horizon, dt, m and the weights only: a table (``lin_y``, already
+  written in y);
+- the angular part, from dw_s moving omega_{k+1} by dw_s and Theta_{k+1} by (C_k - C_s) dw_s
+  for k >= s (C_k = sum_{i<=k} R_z(psi_i)^T dt), is M_w = Theta_gain^T Q Theta_gain plus a
+  table for omega: it depends on the yaw sequence only (:func:`step_terms`);
+- the gradient needs the free response, affine in (x0, x_ref) but for the C_k omega_0 term:
+  one table matrix gives the residual, the moment arms' origin and the gradient's linear and
+  omega parts.
+Force j (step s_j, arm r_j) makes dw = S_j y_j, S_j = I_w(psi_s)^-1 [r_j]_x dt sigma T, and
+F = sigma T y_j, so H[j, l] = S_j^T M_w[s_j, s_l] S_l + lin_y[s_j, s_l] + 2 alpha sigma^2 T^T T
+(j = l), gathered from the (s_j, s_l) blocks (:func:`plan_problem`). Only the contact plan
+(which blocks), the feet (S) and the yaw (M_w, C) change from step to step; the rest is built
+once per horizon and weight set (:class:`HorizonTables`). The tests compare H, q and the
+constant with :meth:`ConvexMPC.build` to rounding.
 """
 
 from __future__ import annotations
@@ -70,25 +43,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import piqp
 
-# Keep in step with gait_env.core.mpc (which imports this module, so it cannot import mpc).
-_STATE = 13
-_LEGS = 4
+from gait_env.core.lumped_model import STATE_DIM
+
 # sigma: the unit of the friction coordinates y, N (see the module docstring).
 FORCE_SCALE_N = 1000.0
-# piqp's stopping rule (see the module docstring for the force bound it gives).
-PIQP_GAP_ABS = 1e-8
-PIQP_RESIDUAL_N = 1e-7  # passed to piqp in y units, divided by sigma
-FORCE_BOUND_N = 0.016  # sqrt(PIQP_GAP_ABS / alpha) at alpha = 4e-5, the default force weight
-# Where the optimal cost is itself the result (scoring transition candidates, eq. 16), the
-# gap is the cost's error: candidate costs are 1.4 to 3.8 (trot at 1 and 2 m/s into gallop or
-# bound), and 1e-10 keeps them within 3e-11 relative of clarabel's at 1e-13 (1e-9: 2e-10).
-COST_GAP_ABS = 1e-10
-# A relaxed optimum that leaves a dropped face by at most this, N, counts as inside: well
-# below the 1e-6 N the pyramid is held to.
-RELAXED_SLACK_N = 1e-9
-
 # rot_z(psi) flattened row-major = (cos psi, sin psi, 1) @ _ROT_BASIS.
 _ROT_BASIS = np.zeros((3, 9))
 _ROT_BASIS[0, [0, 4]] = 1.0
@@ -105,17 +64,6 @@ def friction_transform(mu: float, scale_n: float = FORCE_SCALE_N) -> np.ndarray:
     """(3, 3) sigma T: f = (sigma T) y for one foot (see the module docstring)."""
     t = np.array([[0.5, -1.0, 0.0], [-0.5, 0.0, 1.0], [0.5 / mu, 0.0, 0.0]])
     return scale_n * t
-
-
-def friction_constraints(
-    num_forces: int, mu: float, fz_max_n: float, scale_n: float = FORCE_SCALE_N
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """G (2 n, 3 n) F-ordered, h_u (2 n,) and bounds x_l, x_u (3 n,) of n forces in y."""
-    rows = np.array([[-1.0, 1.0, 0.0], [-1.0, 0.0, 1.0]])
-    g = np.asfortranarray(np.kron(np.eye(num_forces), rows))
-    lower = np.zeros(3 * num_forces)
-    upper = np.tile([2.0 * mu * fz_max_n / scale_n, np.inf, np.inf], num_forces)
-    return g, np.zeros(2 * num_forces), lower, upper
 
 
 class HorizonTables:
@@ -164,8 +112,8 @@ class HorizonTables:
 
         # One matrix from (x0, x_ref) to [residual but C_k omega_0 (13h); arm origins (3h);
         # (sigma T)^T times the linear part of the gradient per step (3h); its omega part (3h)].
-        n_in = _STATE * (h + 1)
-        res = np.zeros((h, _STATE, n_in))
+        n_in = STATE_DIM * (h + 1)
+        res = np.zeros((h, STATE_DIM, n_in))
         k1 = (k + 1.0)[:, None, None]
         res[:, 0:3, 0:3] = eye3  # Theta_0 (+ C_k omega_0, added per call)
         res[:, 3:6, 3:6] = eye3
@@ -176,14 +124,14 @@ class HorizonTables:
         res[:, 11, 12] = (k + 1.0) * dt
         res[:, 12, 12] = 1.0
         for i in range(h):  # minus x_ref
-            res[i, :, _STATE * (i + 1) : _STATE * (i + 2)] -= np.eye(_STATE)
+            res[i, :, STATE_DIM * (i + 1) : STATE_DIM * (i + 2)] -= np.eye(STATE_DIM)
         # Arm origins (mpc.linearization_positions): p_0, moved on by v_0 and the reference velocities.
         org = np.zeros((h, 3, n_in))
         org[:, :, 3:6] = eye3
         for i in range(1, h):
             org[i, 0:2, 9:11] += dt * np.eye(2)
             for j in range(1, i):
-                org[i, 0:2, _STATE * j + 9 : _STATE * j + 11] += dt * np.eye(2)  # x_ref[j - 1]
+                org[i, 0:2, STATE_DIM * j + 9 : STATE_DIM * j + 11] += dt * np.eye(2)  # x_ref[j - 1]
         glin = np.einsum("ks,a,kan->san", p_gain, qp, res[:, 3:6]) + np.einsum(
             "ks,a,kan->san", v_gain, qv, res[:, 9:12]
         )
@@ -320,11 +268,11 @@ def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> Step
     inertia_inv = ((cs1[:, :, None] * cs1[:, None, :]).reshape(h, 9) @ tb.inertia_basis).reshape(h, 3, 3)
 
     buf = tb.in_buffer
-    buf[:_STATE] = x0
-    buf[_STATE:] = x_ref.reshape(-1)
+    buf[:STATE_DIM] = x0
+    buf[STATE_DIM:] = x_ref.reshape(-1)
     lin = tb.affine @ buf
-    n_res = _STATE * h
-    residual = lin[:n_res].reshape(h, _STATE)
+    n_res = STATE_DIM * h
+    residual = lin[:n_res].reshape(h, STATE_DIM)
     residual[:, 0:3] += cum_rot_t @ x0[6:9]
     origins = lin[n_res : n_res + 3 * h].reshape(h, 3)
     grad_lin_y = lin[n_res + 3 * h : n_res + 6 * h].reshape(h, 3)
@@ -372,89 +320,3 @@ def condense(
 ) -> DenseProblem:
     """The QP of one MPC step in y (arguments as :meth:`ConvexMPC.build`)."""
     return plan_problem(step_terms(tables, x0, x_ref), feet_world, contact_plan)
-
-
-class PiqpDense:
-    """piqp's dense solver, one per number of stance forces, set up with each step's P and c.
-
-    Each solve first drops the two rows per foot (the relaxation keeps the three faces
-    that are bounds); if its optimum keeps to the dropped faces as well it is the QP's
-    optimum, else the QP is solved again with the rows (see the module docstring).
-
-    Why ``setup`` and not ``update`` each step: piqp's update carries the solver's
-    regularization from the last solve into the next, so the forces would depend on the
-    solver's history (by 1e-14 N here), and an env's same-seed episodes, or a controller
-    restored from a snapshot (a copy of this object has no solvers), would no longer replay
-    bit for bit. Set up again, a solve depends on its QP only, and it costs the same: on the
-    bench's recorded trot 0.31 ms either way at horizon 10, 0.80 against 0.81 ms at 16. The
-    constant parts (G, h, the bounds) are made once per size and passed again.
-
-    Args:
-        mu, fz_max_n: the friction pyramid (see :func:`friction_constraints`).
-        gap_abs: piqp's absolute duality gap (:data:`PIQP_GAP_ABS`, or :data:`COST_GAP_ABS`
-            where the cost is the result).
-        scale_n: sigma, N (the same as the problem's :func:`friction_transform`).
-        relax_first: try without the rows first. False where the dropped faces bind often:
-            the candidates' gallop and bound entries press them in 40 to 60 % of their QPs,
-            and there the rows from the start are 15 to 20 % faster.
-    """
-
-    def __init__(
-        self,
-        mu: float,
-        fz_max_n: float,
-        gap_abs: float = PIQP_GAP_ABS,
-        relax_first: bool = True,
-        scale_n: float = FORCE_SCALE_N,
-    ) -> None:
-        self.mu, self.fz_max_n, self.gap_abs, self.relax_first = mu, fz_max_n, gap_abs, relax_first
-        self.scale_n = scale_n
-        self._relaxed: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
-        self._full: dict[int, tuple[piqp.DenseSolver, tuple]] = {}
-        self.solves = 0  # QPs asked for
-        self.second_solves = 0  # of those, how many needed the rows
-
-    def __getstate__(self) -> dict:
-        # piqp's solvers cannot be pickled or copied; they hold nothing a solve depends on.
-        state = dict(self.__dict__)
-        state["_relaxed"], state["_full"] = {}, {}
-        return state
-
-    def _solver(self, n3: int, rows: bool) -> tuple[piqp.DenseSolver, tuple]:
-        solvers = self._full if rows else self._relaxed
-        entry = solvers.get(n3)
-        if entry is None:
-            solver = piqp.DenseSolver()
-            settings = solver.settings
-            settings.eps_abs = PIQP_RESIDUAL_N / self.scale_n
-            settings.preconditioner_iter = 0  # posed in its own units (module docstring)
-            settings.eps_rel = 0.0
-            settings.eps_duality_gap_abs = self.gap_abs
-            settings.eps_duality_gap_rel = 0.0
-            g, h_u, lower, upper = friction_constraints(n3 // 3, self.mu, self.fz_max_n, self.scale_n)
-            constant = (None, None, g, None, h_u, lower, upper) if rows else (None,) * 5 + (lower, upper)
-            entry = solvers[n3] = (solver, constant)
-        return entry
-
-    def _run(self, hessian: np.ndarray, gradient: np.ndarray, rows: bool) -> np.ndarray | None:
-        solver, constant = self._solver(len(gradient), rows)
-        solver.setup(hessian.T, gradient, *constant)
-        if solver.solve() != piqp.PIQP_SOLVED:
-            return None
-        return solver.result.x.copy()
-
-    def solve(self, hessian: np.ndarray, gradient: np.ndarray) -> np.ndarray | None:
-        """y (3n,) minimizing 1/2 y^T H y + q^T y in the friction pyramid, or None if piqp fails.
-
-        ``hessian`` (3n, 3n) symmetric, C-ordered (its transpose is passed, F-ordered, no copy).
-        """
-        self.solves += 1
-        if not self.relax_first:
-            return self._run(hessian, gradient, rows=True)
-        y = self._run(hessian, gradient, rows=False)
-        if y is not None:
-            per_foot = y.reshape(-1, 3)
-            if np.all(per_foot[:, 1:] - per_foot[:, :1] <= RELAXED_SLACK_N / self.scale_n):
-                return y
-        self.second_solves += 1
-        return self._run(hessian, gradient, rows=True)
