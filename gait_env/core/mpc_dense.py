@@ -40,6 +40,7 @@ constant with :meth:`ConvexMPC.build` to rounding.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -261,7 +262,7 @@ def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> Step
     h = tb.horizon
     # Yaw of each step's linearization: the measured one, then the reference's.
     cs1 = tb.cs1
-    cs1[0, 0], cs1[0, 1] = np.cos(x0[2]), np.sin(x0[2])
+    cs1[0, 0], cs1[0, 1] = math.cos(x0[2]), math.sin(x0[2])
     cs1[1:, 0] = np.cos(x_ref[:-1, 2])
     cs1[1:, 1] = np.sin(x_ref[:-1, 2])
     cum_rot_t = ((tb.lower @ cs1) @ tb.rot_t_basis).reshape(h, 3, 3)  # C_k

@@ -146,7 +146,7 @@ class PiqpDense:
         y = self._run(hessian, gradient, rows=False)
         if y is not None:
             per_foot = y.reshape(-1, 3)
-            if np.all(per_foot[:, 1:] - per_foot[:, :1] <= RELAXED_SLACK_N / self.scale_n):
+            if (per_foot[:, 1:] - per_foot[:, :1]).max() <= RELAXED_SLACK_N / self.scale_n:
                 return y
         self.second_solves += 1
         return self._run(hessian, gradient, rows=True)
