@@ -31,7 +31,7 @@ legs:
   reach_down_m: 0.03       # how far below the ground a late foot reaches, m
   late_touchdown_window: 0.5  # a late foot is waited for up to this fraction of its stance
   whole_body: false        # stance torques through the whole robot's dynamics (gaits.yaml: on for bound, gallop, pronk)
-  whole_body_accel_weight: 1.0  # trunk-acceleration error against force change in that map
+  whole_body_accel_weight: 3.0  # trunk-acceleration error against force change in that map
 
 reference:
   max_accel_m_s2: 2.0      # ramp of the reference speed toward the command, m/s^2

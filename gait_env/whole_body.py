@@ -108,7 +108,9 @@ class WholeBodyStance:
         feet = robot.feet_pos_world()
         contact = np.flatnonzero(stance)
         f0 = forces[contact]
-        # The MPC model's trunk acceleration for f0.
+        g_mat = jac[contact][:, :, _BASE].transpose(2, 0, 1).reshape(6, -1)  # (6, 3 nc)
+        # The MPC model's trunk acceleration for f0. (The acceleration f0 would give the robot
+        # with its joints locked, M_bb^-1 (G f0 - h_b), held fewer trots at 2 m/s.)
         a0 = np.empty(6)
         a0[0:3] = f0.sum(axis=0) / self.mass_kg
         a0[2] -= GRAVITY_M_S2
@@ -135,7 +137,6 @@ class WholeBodyStance:
         m_bk = m_kb.transpose(0, 2, 1)  # (4, 6, 3)
         a_mat = mass[_BASE, _BASE] + np.einsum("kij,kjl->il", m_bk, p_mat)
         c_vec = bias[_BASE] + np.einsum("kij,kj->i", m_bk, p_vec)
-        g_mat = j_base[contact].transpose(2, 0, 1).reshape(6, -1)  # (6, 3 nc)
         # Nearest (f, a_b) to (f0, a0) with G f - A a_b = c: weighted minimum norm.
         residual = c_vec + a_mat @ a0 - g_mat @ f0.reshape(-1)
         b_mat = np.concatenate([g_mat, -a_mat], axis=1)

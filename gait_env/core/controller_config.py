@@ -39,8 +39,9 @@ class LegControlConfig:
             gallop and pronk turn it on in ``configs/gaits.yaml`` (it makes the trot fall at
             2 m/s). It doubles the cost of a leg tick.
         whole_body_accel_weight: in that map, the weight of a trunk-acceleration error against
-            a force change, accelerations scaled by mass and inertia to forces (1: alike;
-            0.1 and 10 held fewer gallop and pronk runs).
+            a force change, accelerations scaled by mass and inertia to forces. argmin on 100
+            env episodes (seed 10000) fell in 21, 15 and 19 with 1, 3 and 10 (differences
+            within the noise of 100 episodes); 0.1 held fewer gallop runs.
     """
 
     swing_apex_m: float = 0.06
@@ -51,7 +52,7 @@ class LegControlConfig:
     reach_down_m: float = 0.03
     late_touchdown_window: float = 0.5
     whole_body: bool = False
-    whole_body_accel_weight: float = 1.0
+    whole_body_accel_weight: float = 3.0
 
     def __post_init__(self) -> None:
         check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
