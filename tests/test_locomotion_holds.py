@@ -1,0 +1,57 @@
+"""A fast slice of the envelope: every gait, a turning trot and one shipped env episode hold.
+
+The full envelope and switch table are slow (`gait-env envelope`, `gait-env switches` and the
+slow-marked tests); these runs catch a controller change that breaks a gait outright.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+import pytest
+
+import gait_env  # noqa: F401  (registers the env ids)
+from gait_env.core.reference import Command
+from gait_env.gait_run import RunSpec, run_closed_loop
+
+# A command inside each gait's envelope that exercises it (turning where the gait turns).
+GAIT_COMMANDS = {
+    "walk": Command(0.4, 0.0, 0.5),
+    "trot": Command(1.5, 0.2, 0.75),
+    "pace": Command(0.5, 0.0, 0.5),
+    "bound": Command(2.5, 0.0, 0.375),
+    "gallop": Command(2.5, 0.0, 0.375),
+    "pronk": Command(0.5, 0.0, 0.5),
+}
+
+
+@pytest.mark.parametrize("gait", sorted(GAIT_COMMANDS))
+def test_every_gait_holds_a_turning_command(gait: str) -> None:
+    result = run_closed_loop(RunSpec(gait, GAIT_COMMANDS[gait], 4.0, seed=2))
+    assert not result.fell, f"{gait} fell ({result.fall_reason}) at {result.sim_time_s:.2f} s"
+    assert result.summary()["mean_speed_error"] < 0.15
+
+
+def test_the_trot_turns_at_one_rad_per_second_without_rolling() -> None:
+    """1 m/s at 1 rad/s: the roll stays small and the body does not drift outward."""
+    result = run_closed_loop(RunSpec("trot", Command(1.0, 0.0, 1.0), 5.0, seed=1))
+    assert not result.fell
+    settled = result.settled()
+    roll_deg = np.degrees(result.log.rpy[settled, 0])
+    assert np.mean(np.abs(roll_deg)) < 4.0
+    assert abs(np.mean(result.log.lin_vel_body[settled, 1])) < 0.05
+
+
+def test_one_episode_of_the_shipped_env_under_argmin_runs_to_its_end() -> None:
+    """GaitTransition-v0 as shipped, seed 10000 (the first of the README's evaluation seeds,
+    which argmin holds): 12 s with several switches between trot, bound and gallop."""
+    env = gymnasium.make("GaitTransition-v0")
+    _, info = env.reset(seed=10000)
+    terminated = truncated = False
+    switches = 0
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(int(np.argmin(info["candidate_costs"])))
+        switches += 1
+    env.close()
+    assert truncated and not terminated
+    assert switches >= 3
