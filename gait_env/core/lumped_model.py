@@ -1,6 +1,6 @@
 """The MPC's lumped single-rigid-body model, written plainly: one step's matrices, the rollout, the cost.
 
-The state x (13,) and the dynamics are those of :mod:`gait_env.core.mpc` (its docstring states
+The state x (13,) and the dynamics are those of :mod:`gait_env.core.condensed_qp` (its docstring states
 them). These are the reference definitions: the condensed forms (``ConvexMPC.build`` and
 :mod:`gait_env.core.mpc_dense`) are checked against :func:`rollout`, and the realized cost of
 a run, the env's reward and the rollout score of a candidate use :func:`stage_cost_terms`.

@@ -1,6 +1,6 @@
 r"""The MPC's QP posed for piqp's dense solver: friction coordinates, tables per horizon.
 
-The QP is the one of :mod:`gait_env.core.mpc` (same cost, same constraints, same optimum);
+The QP is the one of :mod:`gait_env.core.condensed_qp` (same cost, same constraints, same optimum);
 this module poses it so that it builds and solves faster, for the default solver ``piqp``
 (the solver itself: :mod:`gait_env.core.piqp_dense`):
 
