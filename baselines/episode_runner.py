@@ -26,6 +26,11 @@ class EpisodeResult:
     candidate_failures: int = 0
     wall_s: float = 0.0  # predict + step over the decisions, s
     chosen_actions: list[int] = field(default_factory=list)
+    # Per decision, for a policy that tries every candidate (the oracle's ``last_costs``): the
+    # realized cost of each candidate, and the index of the least predicted cost (eq. 16; -1
+    # where the observation's info holds no predicted costs).
+    realized_candidate_costs: list[list[float]] = field(default_factory=list)
+    predicted_argmin: list[int] = field(default_factory=list)
 
 
 def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
@@ -36,6 +41,7 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
     done = False
     while not done:
         decision = bool(info.get("decision", True))
+        predicted = info.get("candidate_costs")
         start = time.perf_counter()
         action, _ = policy.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
@@ -53,5 +59,9 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
             result.decisions += 1
             result.wall_s += elapsed
             result.chosen_actions.append(int(np.asarray(action).reshape(-1)[0]))
+            realized = getattr(policy, "last_costs", None)
+            if realized is not None:
+                result.realized_candidate_costs.append([float(c) for c in realized])
+                result.predicted_argmin.append(int(np.argmin(predicted)) if predicted is not None else -1)
     result.sim_time_s = float(info["time_s"])
     return result

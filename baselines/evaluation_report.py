@@ -52,7 +52,36 @@ def summarize(episodes: list[EpisodeResult], weight_n: float) -> dict[str, Any]:
     summary["decisions"] = int(sum(e.decisions for e in episodes))
     summary["mpc_failures"] = int(sum(e.mpc_failures for e in episodes))
     summary["candidate_failures"] = int(sum(e.candidate_failures for e in episodes))
+    spread = candidate_spread(episodes)
+    if spread is not None:
+        summary["candidate_spread"] = spread
     return summary
+
+
+def candidate_spread(episodes: list[EpisodeResult]) -> dict[str, Any] | None:
+    """How much the choice matters, from the realized cost of every candidate at every decision
+    (recorded by a policy that tries them all, the oracle); None if none was recorded.
+
+    Returns the number of decisions; the median over decisions of the range of realized cost
+    (max - min) and of that range over the least; the mean excess of the least-predicted-cost
+    candidate's realized cost over the least (what eq. 16 leaves on the table, against this
+    window's realized cost), and the share of decisions where it was the least.
+    """
+    costs = [np.asarray(c, dtype=float) for e in episodes for c in e.realized_candidate_costs]
+    if not costs:
+        return None
+    picks = [i for e in episodes for i in e.predicted_argmin]
+    ranges = np.array([c.max() - c.min() for c in costs])
+    relative = np.array([(c.max() - c.min()) / c.min() if c.min() > 0 else math.nan for c in costs])
+    known = [(c, i) for c, i in zip(costs, picks, strict=True) if i >= 0]
+    excess = np.array([c[i] - c.min() for c, i in known])
+    return {
+        "decisions": len(costs),
+        "median_range": float(np.median(ranges)),
+        "median_relative_range": float(np.nanmedian(relative)) if np.isfinite(relative).any() else math.nan,
+        "argmin_excess_mean": float(np.mean(excess)) if known else math.nan,
+        "argmin_is_least_share": float(np.mean([c[i] == c.min() for c, i in known])) if known else math.nan,
+    }
 
 
 def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
@@ -66,6 +95,8 @@ def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
         "mpc_failures": e.mpc_failures,
         "candidate_failures": e.candidate_failures,
         "actions": e.chosen_actions,
+        "realized_candidate_costs": e.realized_candidate_costs,
+        "predicted_argmin": e.predicted_argmin,
     }
 
 

@@ -107,13 +107,16 @@ class OracleSelector(Selector):
     def __init__(self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S) -> None:
         super().__init__(env)
         self.window_s = window_s
+        # (num_candidates,) the realized costs of the last decision's tries; None before one.
+        self.last_costs: np.ndarray | None = None
 
     def choose(self) -> int:
         env = self.env
+        self.last_costs = None
         if env.pending_decision is None:
             return 0
-        costs = [env.rollout_cost(k, self.window_s) for k in range(env.num_candidates)]
-        return int(np.argmin(costs))
+        self.last_costs = np.array([env.rollout_cost(k, self.window_s) for k in range(env.num_candidates)])
+        return int(np.argmin(self.last_costs))
 
 
 class RandomSelector(Selector):

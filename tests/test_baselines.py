@@ -106,3 +106,28 @@ def test_evaluate_command_rejects_bad_input_and_writes_nothing(tmp_path, capsys)
     assert "PPO model not found" in capsys.readouterr().err
     assert main(["evaluate", "--env", "Nope-v0", "--out", str(out)]) == 2
     assert not out.exists()
+
+
+def test_the_oracle_records_every_candidates_realized_cost_and_the_spread_is_summed_from_them():
+    specs = parse_policies("oracle,argmin")
+    result = evaluate(
+        specs, "GaitTransition-v0", episodes=2, seed=100, env_kwargs={"config": SHORT}, progress=False
+    )
+    oracle = result["policies"]["oracle"]
+    costs = [c for e in oracle["episodes"] for c in e["realized_candidate_costs"]]
+    picks = [i for e in oracle["episodes"] for i in e["predicted_argmin"]]
+    actions = [a for e in oracle["episodes"] for a in e["actions"]]
+    assert len(costs) == len(picks) == len(actions) == oracle["summary"]["decisions"]
+    # The oracle took the least realized cost; at each episode's first decision (the same state
+    # for both policies) eq. 16's pick is the one argmin took.
+    assert actions == [int(np.argmin(c)) for c in costs]
+    argmin_episodes = result["policies"]["argmin"]["episodes"]
+    for own, other in zip(oracle["episodes"], argmin_episodes, strict=True):
+        assert own["predicted_argmin"][0] == other["actions"][0]
+    spread = oracle["summary"]["candidate_spread"]
+    assert spread["decisions"] == len(costs)
+    expected = np.mean([c[i] - min(c) for c, i in zip(costs, picks, strict=True)])
+    assert spread["argmin_excess_mean"] == pytest.approx(expected) and spread["argmin_excess_mean"] >= 0
+    assert spread["median_range"] == pytest.approx(np.median([max(c) - min(c) for c in costs]))
+    # Policies that do not try the candidates record nothing and report no spread.
+    assert "candidate_spread" not in result["policies"]["argmin"]["summary"]
