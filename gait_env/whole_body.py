@@ -109,8 +109,10 @@ class WholeBodyStance:
         contact = np.flatnonzero(stance)
         f0 = forces[contact]
         g_mat = jac[contact][:, :, _BASE].transpose(2, 0, 1).reshape(6, -1)  # (6, 3 nc)
-        # The MPC model's trunk acceleration for f0. (The acceleration f0 would give the robot
-        # with its joints locked, M_bb^-1 (G f0 - h_b), held fewer trots at 2 m/s.)
+        # The MPC model's trunk acceleration for f0. (The other candidate, the acceleration f0
+        # would give the robot with its joints locked, M_bb^-1 (G f0 - h_b), was tried on one
+        # 2 m/s trot only: with the stance taken from the measured contact it rolled to 25
+        # degrees where this target stayed under 1.)
         a0 = np.empty(6)
         a0[0:3] = f0.sum(axis=0) / self.mass_kg
         a0[2] -= GRAVITY_M_S2
