@@ -100,7 +100,11 @@ class MiniCheetah:
         self._geom_foot_index[self._foot_geoms] = np.arange(NUM_LEGS)
         self._full_mass = np.zeros((m.nv, m.nv))
         leg_dofs = _BASE_DOF + NUM_LEG_JOINTS * np.arange(NUM_LEGS)[:, None] + np.arange(NUM_LEG_JOINTS)
+        # (4, 3) the dof (qvel) index of each leg joint.
+        self.leg_dofs: np.ndarray = leg_dofs
         self._leg_mass_index = (leg_dofs[:, :, None], leg_dofs[:, None, :])
+        self._foot_bodies = m.site_bodyid[self._foot_sites]
+        self._jacdot = np.zeros((3, m.nv))
         # Preallocated buffers for the foot Jacobians, (4, 3, nv) each full translational Jacobian.
         self._jacp = np.zeros((NUM_LEGS, 3, m.nv))
         legs = np.arange(NUM_LEGS)
@@ -264,6 +268,16 @@ class MiniCheetah:
         """(4, 3, nv) the feet's full translational Jacobians of the last :meth:`leg_kinematics`
         call, world frame (no new evaluation; a buffer, not a copy)."""
         return self._jacp
+
+    def foot_accel_bias(self, legs: np.ndarray) -> np.ndarray:
+        """(len(legs), 3) Jdot qdot of the given feet, world frame, m/s^2: each foot's
+        acceleration when every qacc is zero (mj_jacDot at the foot site)."""
+        out = np.empty((len(legs), 3))
+        for i, leg in enumerate(legs):
+            site_pos = self.data.site_xpos[self._foot_sites[leg]]
+            mujoco.mj_jacDot(self.model, self.data, self._jacdot, None, site_pos, self._foot_bodies[leg])
+            out[i] = self._jacdot @ self.data.qvel
+        return out
 
     def hip_pos_body(self) -> np.ndarray:
         """Ab/ad joint anchors in the trunk frame, (4, 3) m, read from the model."""

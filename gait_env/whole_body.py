@@ -28,10 +28,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
-from gait_env.core.legs import NUM_LEGS
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.robot import MiniCheetah
 
@@ -80,13 +78,8 @@ class WholeBodyStance:
         self.mu = mu
         scale = np.concatenate([np.full(3, mass_kg), np.diag(self.inertia_body)])
         self._accel_weight_inv = 1.0 / (accel_weight * scale**2)
-        m = robot.model
-        self._jacdot = np.zeros((3, m.nv))
-        self._foot_bodies = m.site_bodyid[robot._foot_sites]
-        legs = np.arange(NUM_LEGS)
-        self._leg_dofs = 6 + 3 * legs[:, None] + np.arange(3)  # (4, 3) dof index of each leg joint
+        self._leg_dofs = robot.leg_dofs  # (4, 3)
         self._leg_blocks = (self._leg_dofs[:, :, None], self._leg_dofs[:, None, :])
-        self._leg_jac_index = (legs[:, None, None], np.arange(3)[None, :, None], self._leg_dofs[:, None, :])
 
     def stance_torques(self, stance: np.ndarray, forces: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """(4, 3) joint torques: ``tau`` with the stance legs' rows replaced (see :meth:`solve`)."""
@@ -101,7 +94,7 @@ class WholeBodyStance:
             tau: (4, 3) the torques of the usual law (the swing legs' rows are kept).
         """
         robot = self.robot
-        model, data = robot.model, robot.data
+        data = robot.data
         mass = robot.full_mass_matrix()
         bias = data.qfrc_bias
         jac = robot.foot_jacobians_full()  # (4, 3, nv), filled by leg_kinematics this tick
@@ -125,12 +118,10 @@ class WholeBodyStance:
         # Swing: L = M_kk, R = M_kb, v = tau_k - h_k (the leg moves under its own torques).
         m_kb = mass[self._leg_dofs, _BASE]  # (4, 3, 6)
         m_kk = mass[self._leg_blocks]  # (4, 3, 3)
-        j_leg = jac[self._leg_jac_index]  # (4, 3, 3)
+        j_leg = robot.leg_jacobians()  # (4, 3, 3)
         j_base = jac[:, :, _BASE]  # (4, 3, 6)
         vec = tau - bias[self._leg_dofs]
-        for k in contact:
-            mujoco.mj_jacDot(model, data, self._jacdot, None, feet[k], self._foot_bodies[k])
-            vec[k] = -(self._jacdot @ data.qvel)
+        vec[contact] = -robot.foot_accel_bias(contact)
         lhs = np.where(stance[:, None, None], j_leg, m_kk)
         rhs = np.concatenate([np.where(stance[:, None, None], j_base, m_kb), vec[:, :, None]], axis=2)
         sol = np.linalg.solve(lhs, rhs)  # (4, 3, 7)
