@@ -115,3 +115,14 @@ def test_format_table_is_aligned() -> None:
     assert lines[0].split() == ["mpc_h10_ms", "0.500"]
     rows = [line for line in lines if line.startswith(("solvers ", "piqp", "daqp"))]
     assert len(rows) == 3 and len({len(r) for r in rows}) == 1
+
+
+def test_the_whole_body_section_times_the_bound_with_and_without_its_map() -> None:
+    ctx = bench.BenchContext(quick=True, record_s=0.3, repeats=1, closed_loop_s=0.3, closed_loop_runs=1)
+    result = bench.SECTIONS["whole_body"](ctx)
+    detail = result["whole_body"]
+    on, off = detail["real_time_factor_with_map"], detail["real_time_factor_without_map"]
+    assert on > 0 and off > 0
+    assert result["whole_body_slowdown"] == pytest.approx(off / on)
+    # The cost per tick is the difference of the two wall times per simulated tick.
+    assert detail["map_ms_per_leg_tick"] == pytest.approx(1e3 * 0.002 * (1 / on - 1 / off))

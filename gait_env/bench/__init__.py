@@ -19,6 +19,8 @@ problems are then replayed:
   controller's dense path on the same built QPs (``piqp_dense_path``); and the "pinned" form (all
   4 feet as variables at every step, swing forces bounded to zero: 120 variables).
 - ``closed_loop``: real-time factor of a 1.0 m/s trot (simulated time / wall time).
+- ``whole_body``: a 1.5 m/s bound with its whole-body stance map and without, alternating in
+  the same run: both real-time factors, their ratio and the map's cost per leg tick.
 
 Sections are functions ``fn(context) -> dict`` registered by name with
 :func:`register_section`; their dicts are merged into the top level of the JSON
@@ -40,7 +42,7 @@ import numpy as np
 import qpsolvers
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from gait_env.bench.closed_loop_timing import section_closed_loop
+from gait_env.bench.closed_loop_timing import section_closed_loop, section_whole_body
 from gait_env.bench.mpc_timing import section_mpc, section_solvers
 from gait_env.bench.recording import BenchContext
 from gait_env.errors import ConfigError
@@ -74,6 +76,7 @@ def section_env(context: BenchContext) -> dict[str, Any]:
 register_section("mpc", section_mpc)
 register_section("solvers", section_solvers)
 register_section("closed_loop", section_closed_loop)
+register_section("whole_body", section_whole_body)
 register_section("transition", section_transition)
 register_section("env", section_env)
 

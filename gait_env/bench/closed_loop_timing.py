@@ -1,4 +1,5 @@
-"""Bench section ``closed_loop``: the real-time factor of the trot (see :mod:`gait_env.bench`)."""
+"""Bench sections ``closed_loop`` (the real-time factor of the trot) and ``whole_body`` (what the
+whole-body stance map costs a bound), see :mod:`gait_env.bench`."""
 
 from __future__ import annotations
 
@@ -9,6 +10,54 @@ import numpy as np
 
 from gait_env.bench.recording import BENCH_GAIT, BENCH_SPEED_M_S, BenchContext, stats_ms, trot_loop
 
+# The whole_body section's bound: a gait that uses the map, at a speed inside its envelope.
+WHOLE_BODY_GAIT = "bound"
+WHOLE_BODY_SPEED_M_S = 1.5
+
+
+def _real_time_factor(loop: Any, duration_s: float) -> float:
+    """Simulated s per wall s of ``loop`` ticked for ``duration_s``."""
+    ticks = round(duration_s / loop.leg_dt_s)
+    start = time.perf_counter()
+    for _ in range(ticks):
+        loop.tick()
+    return ticks * loop.leg_dt_s / (time.perf_counter() - start)
+
+
+def section_whole_body(ctx: BenchContext) -> dict[str, Any]:
+    """The bound's real-time factor with its whole-body stance map and without, alternating
+    run by run in this process, and the map's cost per leg tick (median runs), ms."""
+    from dataclasses import replace
+
+    from gait_env.closed_loop import ClosedLoop
+    from gait_env.core.controller_config import ControllerConfig
+    from gait_env.core.gaits import get_gait
+    from gait_env.core.reference import Command
+
+    with_map = get_gait(WHOLE_BODY_GAIT)
+    without_map = replace(with_map, tuning=replace(with_map.tuning, whole_body=False))
+    command = Command(vx=WHOLE_BODY_SPEED_M_S)
+    factors: dict[bool, list[float]] = {True: [], False: []}
+    for _ in range(ctx.closed_loop_runs):
+        for on, gait in ((True, with_map), (False, without_map)):
+            factors[on].append(_real_time_factor(ClosedLoop(gait, command=command), ctx.closed_loop_s))
+    on, off = float(np.median(factors[True])), float(np.median(factors[False]))
+    leg_dt_s = ControllerConfig().leg_dt_s  # the loops' own (default settings)
+    return {
+        "whole_body_slowdown": off / on,
+        "whole_body": {
+            "gait": WHOLE_BODY_GAIT,
+            "speed_cmd_m_s": WHOLE_BODY_SPEED_M_S,
+            "duration_s": ctx.closed_loop_s,
+            "runs": ctx.closed_loop_runs,
+            "real_time_factor_with_map": on,
+            "real_time_factor_without_map": off,
+            "map_ms_per_leg_tick": 1e3 * leg_dt_s * (1.0 / on - 1.0 / off),
+            "real_time_factors_with_map": factors[True],
+            "real_time_factors_without_map": factors[False],
+        },
+    }
+
 
 def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
     """Real-time factor of the trot at the bench speed (simulated s per wall s)."""
@@ -17,13 +66,8 @@ def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
     for _ in range(runs):
         loop = trot_loop()
         robot, controller = loop.robot, loop.controller
-        ticks = round(duration / loop.leg_dt_s)
         start_x = robot.base_pos_world()[0]
-        start = time.perf_counter()
-        for _ in range(ticks):
-            loop.tick()
-        wall = time.perf_counter() - start
-        factors.append(ticks * loop.leg_dt_s / wall)
+        factors.append(_real_time_factor(loop, duration))
         failures += controller.stats.mpc_failures
         speeds.append((robot.base_pos_world()[0] - start_x) / duration)
         heights.append(float(robot.base_pos_world()[2]))
