@@ -19,6 +19,7 @@ import numpy as np
 from gait_env.controller import LocomotionController
 from gait_env.core.candidates import (
     CandidateResult,
+    CandidateScores,
     EvalHorizon,
     EvalMethod,
     SharedCondensation,
@@ -31,6 +32,7 @@ from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus, stage_cost_terms
 from gait_env.core.scheduler import GaitScheduler
+from gait_env.core.switch_batch import switched_plans
 
 
 @lru_cache(maxsize=16)
@@ -64,6 +66,43 @@ def coming_reference(controller: LocomotionController, steps: int) -> tuple[np.n
     return reference.trajectory(steps, dt), reference.vel_world(), reference.yaw_rate
 
 
+def _plan_feet(
+    controller: LocomotionController,
+    footstep_gait: Gait,
+    plans: np.ndarray,
+    contacts: np.ndarray,
+    time_left_s: np.ndarray,
+    swing_s: np.ndarray,
+    stance_s: np.ndarray,
+    ref_vel_world: np.ndarray,
+    ref_yaw_rate: float,
+) -> np.ndarray:
+    """(K, h, 4, 3) stance-foot positions, world, m, of K plans (K, h, 4): the footholds of all
+    candidates in one call (:meth:`LocomotionController.plan_horizon`'s rule per plan).
+
+    Per plan and leg (K, 4): contacts now, time left in mode, s, the swing time of the gait in
+    force and the next stance's time, s; the footstep settings are ``footstep_gait``'s.
+    """
+    robot = controller.robot
+    k = len(plans)
+    to_touchdown = np.where(contacts, time_left_s + swing_s, time_left_s)
+    stance_s = np.broadcast_to(stance_s, (k, NUM_LEGS))
+    footholds = plan_footholds(
+        np.tile(controller.hip_pos_body, (k, 1)),
+        robot.base_pos_world(),
+        robot.base_rpy()[2],
+        robot.base_lin_vel_world(),
+        ref_vel_world,
+        ref_yaw_rate,
+        to_touchdown.reshape(-1),
+        stance_s.reshape(-1),
+        controller.ground_foot_z,
+        controller.footstep_config(footstep_gait),
+    ).reshape(k, 1, NUM_LEGS, 3)
+    lifted_before = np.logical_or.accumulate(~plans, axis=1)
+    return np.where(lifted_before[..., None], footholds, robot.feet_pos_world()[None, None])
+
+
 def plan_candidates(
     controller: LocomotionController,
     schedulers: list[GaitScheduler],
@@ -76,38 +115,51 @@ def plan_candidates(
     The same plan as :meth:`LocomotionController.plan_horizon` for each scheduler (a foot in
     stance stays put until it lifts; later stances at its next foothold), with the robot
     read once and the footholds of all candidates planned in one call; the reference
-    velocity and yaw rate are passed in (the tests check the equality).
+    velocity and yaw rate are passed in (the tests check the equality). The path of
+    :func:`reference_scores`; :func:`plan_switches` gives the same for switches without
+    copying a scheduler.
     """
-    robot, cfg = controller.robot, controller.config
-    k = len(schedulers)
-    plans = np.empty((k, steps, NUM_LEGS), dtype=bool)
-    to_touchdown = np.empty((k, NUM_LEGS))
-    stance_s = np.empty((k, NUM_LEGS))
-    for i, scheduler in enumerate(schedulers):
-        plans[i] = scheduler.contact_plan(steps, cfg.mpc.dt_s)
-        left = scheduler.time_left_in_mode_s()
-        to_touchdown[i] = np.where(scheduler.contacts(), left + scheduler.gait.swing_duration_s, left)
-        stance_s[i] = scheduler.next_stance_duration_s()
     # Every candidate enters the same gait, so one set of footstep settings (the gait's) serves all.
     offsets = {scheduler.gait.tuning.footstep_lateral_offset_m for scheduler in schedulers}
     if len(offsets) > 1:
         raise ValueError("plan_candidates needs candidates that share their footstep settings")
-    footstep = controller.footstep_config(schedulers[0].gait)
-    footholds = plan_footholds(
-        np.tile(controller.hip_pos_body, (k, 1)),
-        robot.base_pos_world(),
-        robot.base_rpy()[2],
-        robot.base_lin_vel_world(),
+    plans = np.array([scheduler.contact_plan(steps, controller.config.mpc.dt_s) for scheduler in schedulers])
+    contacts = np.array([scheduler.contacts() for scheduler in schedulers])
+    left = np.array([scheduler.time_left_in_mode_s() for scheduler in schedulers])
+    swing_s = np.array([scheduler.gait.swing_duration_s for scheduler in schedulers])
+    stance_s = np.array([scheduler.next_stance_duration_s() for scheduler in schedulers])
+    feet = _plan_feet(
+        controller, schedulers[0].gait, plans, contacts, left, swing_s, stance_s, ref_vel_world, ref_yaw_rate
+    )
+    return plans, feet
+
+
+def plan_switches(
+    controller: LocomotionController,
+    target: Gait,
+    phases: np.ndarray,
+    steps: int,
+    ref_vel_world: np.ndarray,
+    ref_yaw_rate: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Contact plans (K, h, 4) and stance-foot positions (K, h, 4, 3) of the switches to
+    ``target`` at the K ``phases``: :func:`plan_candidates` of ``scheduler.copy()`` then
+    ``switch(target, phase)``, computed for all phases at once without copying the scheduler
+    (:func:`switch_batch.switched_plans`; the plans are the same bit for bit)."""
+    switched = switched_plans(controller.scheduler, target, phases, steps, controller.config.mpc.dt_s)
+    # After an immediate switch the target is in force and gives the next stances.
+    feet = _plan_feet(
+        controller,
+        target,
+        switched.plans,
+        switched.contacts,
+        switched.time_left_s,
+        target.swing_duration_s,
+        target.stance_duration_s,
         ref_vel_world,
         ref_yaw_rate,
-        to_touchdown.reshape(-1),
-        stance_s.reshape(-1),
-        controller.ground_foot_z,
-        footstep,
-    ).reshape(k, 1, NUM_LEGS, 3)
-    lifted_before = np.logical_or.accumulate(~plans, axis=1)
-    feet = np.where(lifted_before[..., None], footholds, robot.feet_pos_world()[None, None])
-    return plans, feet
+    )
+    return switched.plans, feet
 
 
 def _switched(controller: LocomotionController, target: Gait, phase: float) -> GaitScheduler:
@@ -116,29 +168,59 @@ def _switched(controller: LocomotionController, target: Gait, phase: float) -> G
     return scheduler
 
 
-def _evaluate_qp(
-    controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int
-) -> list[CandidateResult]:
-    start = time.perf_counter()
+def _qp_inputs(controller: LocomotionController, steps: int) -> tuple[SharedCondensation, np.ndarray, float]:
+    """The shared condensation from the measured state, the reference velocity and yaw rate."""
     mpc = evaluation_mpc(controller, steps)
-    x0 = controller.measured_state()
     x_ref, ref_vel, ref_yaw_rate = coming_reference(controller, steps)
-    shared = SharedCondensation(mpc, x0, x_ref)
+    return SharedCondensation(mpc, controller.measured_state(), x_ref), ref_vel, ref_yaw_rate
+
+
+def candidate_scores(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int
+) -> CandidateScores:
+    """Costs and forces of the switches to ``target`` at ``phases`` over ``steps`` MPC steps
+    (the ``qp`` method): the plans of all candidates at once (:func:`plan_switches`), their
+    QPs built in one batch and solved one by one (:meth:`SharedCondensation.score`)."""
+    shared, ref_vel, ref_yaw_rate = _qp_inputs(controller, steps)
+    plans, feet = plan_switches(controller, target, phases, steps, ref_vel, ref_yaw_rate)
+    return shared.score(feet, plans)
+
+
+def reference_scores(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int
+) -> CandidateScores:
+    """:func:`candidate_scores` the plain way, kept as its reference (tests, bench): a copied
+    scheduler switched per candidate, :func:`plan_candidates`, and one
+    :meth:`SharedCondensation.solve` per candidate."""
+    shared, ref_vel, ref_yaw_rate = _qp_inputs(controller, steps)
     schedulers = [_switched(controller, target, phase) for phase in phases]
     plans, feet = plan_candidates(controller, schedulers, steps, ref_vel, ref_yaw_rate)
-    shared_ms = 1e3 * (time.perf_counter() - start)
-    results = []
-    for i, phase in enumerate(phases):
-        t0 = time.perf_counter()
+    k = len(phases)
+    costs, forces, statuses, solve_ms = np.full(k, np.nan), np.zeros((k, steps, NUM_LEGS, 3)), [], np.zeros(k)
+    for i in range(k):
+        start = time.perf_counter()
         # A solver failure comes back as status FAILED (SharedCondensation.solve); anything else raises.
         solution = shared.solve(feet[i], plans[i])
-        cost = solution.cost if solution.ok else math.nan
-        ms = 1e3 * (time.perf_counter() - t0)
-        results.append(CandidateResult(float(phase), cost, cost / steps, ms, solution.status))
-    share = shared_ms / max(len(results), 1)
-    for result in results:
-        result.eval_ms += share
-    return results
+        if solution.ok:
+            costs[i], forces[i] = solution.cost, solution.forces
+        statuses.append(solution.status)
+        solve_ms[i] = 1e3 * (time.perf_counter() - start)
+    return CandidateScores(costs, forces, statuses, solve_ms)
+
+
+def _evaluate_qp(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int, scores_of=candidate_scores
+) -> list[CandidateResult]:
+    start = time.perf_counter()
+    scores = scores_of(controller, target, phases, steps)
+    total_ms = 1e3 * (time.perf_counter() - start)
+    # Each candidate: its own solve and an equal share of the rest (so the sum is the whole).
+    share = (total_ms - float(scores.solve_ms.sum())) / max(len(phases), 1)
+    rows = zip(phases, scores.costs, scores.solve_ms, scores.statuses, strict=True)
+    return [
+        CandidateResult(float(phase), float(cost), float(cost) / steps, float(ms) + share, status)
+        for phase, cost, ms, status in rows
+    ]
 
 
 def _evaluate_rollout(
@@ -151,8 +233,7 @@ def _evaluate_rollout(
     q_diag = np.append(np.asarray(cfg.state_weights, dtype=float), 0.0)  # the gravity entry: 0
     x_start = controller.measured_state()
     x_ref_all, vel_world, yaw_rate = coming_reference(controller, length + steps)
-    schedulers = [_switched(controller, target, phase) for phase in phases]
-    plans, feet_all = plan_candidates(controller, schedulers, length + steps, vel_world, yaw_rate)
+    plans, feet_all = plan_switches(controller, target, phases, length + steps, vel_world, yaw_rate)
     results = []
     for i, phase in enumerate(phases):
         t0 = time.perf_counter()
@@ -186,10 +267,11 @@ def evaluate_candidates(
     """Score each entry phase of ``target`` from the controller's measured state now.
 
     Every candidate uses the same reference (the controller's, as of its last MPC step)
-    and its own contact plan: ``scheduler.copy()`` then ``switch(target, phase)``, over
-    the evaluation horizon. The controller is not changed. A candidate whose QP the solver
-    fails on gets status FAILED and cost nan (counted, see :func:`count_failures`); any
-    other exception (a bug, a bad argument) propagates.
+    and its own contact plan: that of ``scheduler.copy()`` then ``switch(target, phase)``,
+    over the evaluation horizon (computed for all phases at once, :func:`plan_switches`).
+    The controller is not changed. A candidate whose QP the solver fails on gets status
+    FAILED and cost nan (counted, see :func:`count_failures`); any other exception (a bug, a
+    bad argument) propagates.
 
     Returns:
         One result per phase, in the order of ``phases``.
@@ -199,3 +281,15 @@ def evaluate_candidates(
     if config.method is EvalMethod.ROLLOUT:
         return _evaluate_rollout(controller, target, phases, steps)
     return _evaluate_qp(controller, target, phases, steps)
+
+
+def evaluate_candidates_reference(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, config: TransitionConfig
+) -> list[CandidateResult]:
+    """:func:`evaluate_candidates` (method ``qp``) through :func:`reference_scores`: the plain
+    path, per candidate, that the fast one must equal (the bench times both)."""
+    if config.method is not EvalMethod.QP:
+        raise ValueError("the reference path is the qp method's")
+    steps = horizon_steps(target, controller.config.mpc.dt_s, config.horizon)
+    phases = np.atleast_1d(np.asarray(phases, dtype=float))
+    return _evaluate_qp(controller, target, phases, steps, scores_of=reference_scores)

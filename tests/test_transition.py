@@ -10,7 +10,7 @@ import pytest
 import qpsolvers
 
 import gait_env.candidate_eval
-import gait_env.core.mpc_dense
+import gait_env.core.mpc_dense_batch
 from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
 from gait_env.cli import main
 from gait_env.config_loader import from_dict, read_yaml
@@ -295,7 +295,7 @@ def _raise_bug(*args, **kwargs):
     ("method", "where"),
     [
         (EvalMethod.QP, "condense"),
-        (EvalMethod.QP, "plan_candidates"),
+        (EvalMethod.QP, "plan_switches"),
         (EvalMethod.QP, "piqp"),
         (EvalMethod.ROLLOUT, "rollout_feet"),
         (EvalMethod.ROLLOUT, "piqp"),
@@ -305,8 +305,8 @@ def test_a_programming_error_in_candidate_evaluation_raises(
     trotting: LocomotionController, monkeypatch: pytest.MonkeyPatch, method: EvalMethod, where: str
 ) -> None:
     """Only a solver's own failure is a FAILED candidate; a bug must not become "cost inf"."""
-    if where == "condense":  # the per-plan condensation of piqp's dense path, the default
-        monkeypatch.setattr(gait_env.core.mpc_dense, "plan_problem", _raise_bug)
+    if where == "condense":  # the candidates' batched condensation on piqp's dense path, the default
+        monkeypatch.setattr(gait_env.core.mpc_dense_batch, "plan_problems", _raise_bug)
     elif where == "piqp":
         monkeypatch.setattr(PiqpDense, "solve", _raise_bug)
     else:

@@ -44,7 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml
-from gait_env.core import mpc_dense
+from gait_env.core import mpc_dense, mpc_dense_batch
 from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import (
@@ -159,6 +159,23 @@ class CandidateResult:
         }
 
 
+@dataclass
+class CandidateScores:
+    """What :meth:`SharedCondensation.score` gives for K contact plans.
+
+    Attributes:
+        costs: (K,) optimal QP costs (eq. 14); nan where the solver failed.
+        forces: (K, h, 4, 3) optimal forces, world frame, N (zero off stance and where failed).
+        statuses: K solve outcomes (OPTIMAL, NO_CONTACT for a plan without stance, FAILED).
+        solve_ms: (K,) wall time of each plan's solve, ms (the batched build not included).
+    """
+
+    costs: np.ndarray
+    forces: np.ndarray
+    statuses: list[SolveStatus]
+    solve_ms: np.ndarray
+
+
 class SharedCondensation:
     """The condensed QP of every contact plan over one horizon from one state (see module docstring).
 
@@ -197,6 +214,41 @@ class SharedCondensation:
         problem = mpc_dense.plan_problem(self._terms, np.asarray(feet_world, dtype=float), contact_plan)
         build_ms = 1e3 * (time.perf_counter() - start)
         return self.mpc.solve_problem(problem, build_ms, self.mpc.cost_solver)
+
+    def score(self, feet_world: np.ndarray, contact_plans: np.ndarray) -> CandidateScores:
+        """Score K contact plans (K, h, 4) with stance feet (K, h, 4, 3), world, m, together.
+
+        The same QPs and solver as :meth:`solve` per plan, built in one batch
+        (:func:`mpc_dense_batch.plan_problems`) and solved one after the other (piqp solves
+        one QP per call); only the cost and the forces are kept (no MPCSolution, no
+        prediction). Without piqp's dense path, :meth:`solve` per plan.
+        """
+        k, h = contact_plans.shape[:2]
+        costs = np.full(k, np.nan)
+        forces = np.zeros((k, h, NUM_LEGS, 3))
+        statuses = [SolveStatus.FAILED] * k
+        solve_ms = np.zeros(k)
+        if self._terms is None:
+            for i in range(k):
+                start = time.perf_counter()
+                solution = self.solve(feet_world[i], contact_plans[i])
+                costs[i], forces[i], statuses[i] = solution.cost, solution.forces, solution.status
+                solve_ms[i] = 1e3 * (time.perf_counter() - start)
+            return CandidateScores(costs, forces, statuses, solve_ms)
+        problems = mpc_dense_batch.plan_problems(self._terms, feet_world, contact_plans)
+        solver = self.mpc.cost_solver
+        for i, problem in enumerate(problems):
+            start = time.perf_counter()
+            if problem.num_forces == 0:
+                costs[i], statuses[i] = problem.constant, SolveStatus.NO_CONTACT
+            else:
+                # A solver failure is None (or not finite): FAILED, as ConvexMPC.solve_problem.
+                y = solver.solve(problem.hessian, problem.gradient)
+                if y is not None and np.all(np.isfinite(y)):
+                    forces[i][problem.active] = problem.forces(y)
+                    costs[i], statuses[i] = problem.cost(y), SolveStatus.OPTIMAL
+            solve_ms[i] = 1e3 * (time.perf_counter() - start)
+        return CandidateScores(costs, forces, statuses, solve_ms)
 
     def _make_basis(self) -> None:
         mpc = self.mpc

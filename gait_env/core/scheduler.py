@@ -119,6 +119,11 @@ class GaitScheduler:
         return float(self._clock_at(self.time_s).phase(self.time_s))
 
     @property
+    def clock_now(self) -> _Clock:
+        """The clock in force now (read-only use: :mod:`gait_env.core.switch_batch`)."""
+        return self._clock_at(self.time_s)
+
+    @property
     def pending_switch_s(self) -> float | None:
         """Absolute time of a scheduled switch not yet reached, if any."""
         last = self._clocks[-1]

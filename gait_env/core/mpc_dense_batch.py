@@ -1,0 +1,61 @@
+"""The dense QPs (:mod:`gait_env.core.mpc_dense`) of K contact plans from one state, built together.
+
+Scoring transition candidates builds K QPs that share the state's part (:class:`StepTerms`) and
+differ in their plans and feet. :func:`mpc_dense.plan_problem` per plan spends most of its time
+in numpy's per-call overhead on small arrays; here everything that is per force (the moment
+arms, S_j, the gradient) is computed once for the forces of all K plans, concatenated, and only
+the Hessian's gather of (step, step) blocks stays per plan (its size is each plan's own). The
+arithmetic is :func:`mpc_dense.plan_problem`'s; the tests compare the problems to rounding.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from gait_env.core.mpc_dense import DenseProblem, StepTerms
+
+
+def plan_problems(terms: StepTerms, feet_world: np.ndarray, contact_plans: np.ndarray) -> list[DenseProblem]:
+    """The QPs in y of K contact plans (K, h, 4) with stance feet (K, h, 4, 3), world, m.
+
+    Equals ``[mpc_dense.plan_problem(terms, feet_world[i], contact_plans[i]) for i in range(K)]``
+    up to rounding.
+    """
+    tb = terms.tables
+    h = tb.horizon
+    active = np.asarray(contact_plans, dtype=bool)
+    plan_of, step_all, leg_all = np.nonzero(active)  # forces of every plan, plan by plan
+    total = len(plan_of)
+    arms = feet_world[plan_of, step_all, leg_all] - terms.origins[step_all]
+    # dw of force j per y_j: I_w(psi_s)^-1 [r_j]_x dt sigma T, for all forces at once.
+    ang_all = terms.inertia_inv[step_all] @ (arms @ tb.arm_to_phi).reshape(total, 3, 3)
+    ang_t_all = np.swapaxes(ang_all, 1, 2)
+    grad_all = (ang_t_all @ terms.grad_ang.reshape(h, 3)[step_all][:, :, None]).reshape(total, 3)
+    grad_all += terms.grad_lin_y[step_all]
+    bounds = np.searchsorted(plan_of, np.arange(len(active) + 1))
+    problems = []
+    for i, (lo, hi) in enumerate(itertools.pairwise(bounds)):
+        step_of, ang, ang_t, n = step_all[lo:hi], ang_all[lo:hi], ang_t_all[lo:hi], hi - lo
+        index = tb.gather_index(step_of)
+        # H[(j, a), (l, c)] = S_j^T M_w[s_j, s_l] S_l + (sigma T)^T M_lin[s_j, s_l] (sigma T) + reg.
+        right = ang_t @ terms.weighted_ang.take(index).reshape(n, 3, 3 * n)  # M is symmetric
+        both = right.reshape(3 * n, n, 3).transpose(1, 0, 2) @ ang  # (j, (l, c), a)
+        hessian = np.add(both.transpose(0, 2, 1), tb.lin_y.take(index).reshape(n, 3, 3 * n))
+        hessian = hessian.reshape(3 * n, 3 * n)
+        hessian += tb.force_reg(n)
+        problems.append(
+            DenseProblem(
+                hessian,
+                grad_all[lo:hi].reshape(-1),
+                terms.constant,
+                active[i],
+                step_of,
+                ang,
+                terms.free,
+                terms.theta_gain,
+                tb,
+            )
+        )
+    return problems

@@ -1,0 +1,111 @@
+"""What K immediate switches to one gait would plan, computed at once and without copying.
+
+Scoring transition candidates (:mod:`gait_env.core.candidates`) needs, for every entry phase,
+what a copy of the scheduler would answer after ``switch(target, phase)``: its contact plan over
+the horizon, its contacts now and each leg's time left in its mode. A copy per candidate (a
+deepcopy, 0.2 ms each) and the scheduler's per-leg Python loops cost more than the candidates'
+QPs, so this module evaluates the same rules (:meth:`GaitScheduler.switch`,
+:meth:`_Clock.next_change_s`) for all phases as (K, 4) and (K, h, 4) arrays. The arithmetic is
+the scheduler's own, operation for operation, so the answers are the same bit for bit
+(``tests/test_transition.py`` compares them with real switched copies).
+
+What is shared: the clock in force now and, for a leg swinging now, its touchdown on that
+clock (a swing in progress finishes first, whatever the entry phase).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gait_env.core.gaits import Gait
+from gait_env.core.legs import NUM_LEGS
+from gait_env.core.scheduler import _NEVER, GaitScheduler
+
+# The scheduler's nudge past a hold's end, s (_Clock.next_change_s): the same value here.
+_AFTER_HOLD_S = 1e-9
+
+
+@dataclass
+class SwitchedPlans:
+    """Answers of K switched schedulers, one row per entry phase.
+
+    Attributes:
+        plans: (K, h, 4) bool stance per MPC step (sampled at each step's midpoint).
+        contacts: (K, 4) bool stance now, just after the switch.
+        time_left_s: (K, 4) time until each leg next changes mode, s (inf: never).
+    """
+
+    plans: np.ndarray
+    contacts: np.ndarray
+    time_left_s: np.ndarray
+
+
+def _gait_contacts(target: Gait, entry: np.ndarray, start_s: float, times_s: np.ndarray) -> np.ndarray:
+    """(K, ..., 4) the target gait's own stance (no holds) at ``times_s`` (K, ...) for entries (K,)."""
+    shape = (-1,) + (1,) * (times_s.ndim - 1)
+    phase = np.mod(entry.reshape(shape) + (times_s - start_s) / target.period_s, 1.0)
+    return np.mod(phase[..., None] - target.offsets_array, 1.0) < target.duty_array
+
+
+def _with_holds(stance: np.ndarray, times_s: np.ndarray, swing_hold: np.ndarray, stance_hold: np.ndarray):
+    """Stance (K, ..., 4) with the holds (K, 4) applied at ``times_s`` (K, ...), as _Clock.contacts."""
+    t = times_s[..., None]
+    shape = (swing_hold.shape[0],) + (1,) * (times_s.ndim - 1) + (NUM_LEGS,)
+    stance = np.where(t < swing_hold.reshape(shape), False, stance)
+    return np.where(t < stance_hold.reshape(shape), True, stance)
+
+
+def _gait_next_change_s(target: Gait, entry: np.ndarray, start_s: float, times_s: np.ndarray) -> np.ndarray:
+    """(K, 4) the target gait's next stance/swing change after ``times_s`` (K, 4), absolute s."""
+    duty, period = target.duty_array, target.period_s
+    phase = np.mod(entry[:, None] + (times_s - start_s) / period, 1.0)
+    progress = np.mod(phase - target.offsets_array, 1.0)
+    left = np.where(progress < duty, duty - progress, 1.0 - progress)
+    return np.where(duty >= 1.0, np.inf, times_s + left * period)
+
+
+def switched_plans(
+    scheduler: GaitScheduler, target: Gait, phases: np.ndarray, horizon: int, dt_s: float
+) -> SwitchedPlans:
+    """What ``scheduler.copy()`` then ``switch(target, phase)`` (now, no delay) would answer
+    for each of the K ``phases``: contact plans over ``horizon`` MPC steps of ``dt_s``, contacts
+    now and time left in mode. ``scheduler`` is not changed (a pending switch of its own is
+    replaced, as :meth:`GaitScheduler.switch` replaces it).
+    """
+    now = scheduler.time_s
+    entry = np.asarray(phases, dtype=float).reshape(-1) % 1.0  # (K,) the new clocks' phase at start
+    k = len(entry)
+    before = scheduler.clock_now
+    stance_before = before.contacts(now)
+    # A leg swinging now lands at its touchdown on the clock in force, whatever the entry.
+    swing_hold = np.full((k, NUM_LEGS), _NEVER)
+    for leg in np.flatnonzero(~stance_before):
+        swing_hold[:, leg] = before.next_change_s(int(leg), now)
+    # A leg in stance that the target puts in swing lifts, unless that swing would be short.
+    stance_after = _gait_contacts(target, entry, now, np.full(k, now))
+    touchdown_s = _gait_next_change_s(target, entry, now, np.full((k, NUM_LEGS), now))
+    min_swing_s = scheduler.min_swing_fraction * target.swing_duration_s
+    short = stance_before & ~stance_after & (touchdown_s - now < min_swing_s)
+    stance_hold = np.where(short, touchdown_s, _NEVER)
+
+    # Contacts now: _Clock.contacts_now of the new clock.
+    contacts = _with_holds(stance_after, np.full(k, now), swing_hold, stance_hold)
+    # The plan: one clock after an immediate switch, sampled at each step's midpoint.
+    times = now + (np.arange(horizon) + 0.5) * dt_s
+    times_k = np.broadcast_to(times, (k, horizon))
+    plans = _with_holds(_gait_contacts(target, entry, now, times_k), times_k, swing_hold, stance_hold)
+
+    # Time left in mode: _Clock.next_change_s at ``now``, per (candidate, leg).
+    use_swing = now < swing_hold
+    held = use_swing | (now < stance_hold)
+    hold = np.where(use_swing, swing_hold, np.where(held, stance_hold, np.nan))
+    after_hold = hold + _AFTER_HOLD_S
+    at_after = np.where(held, after_hold, now)  # (K, 4): each leg queried at its own time
+    # Stance of leg l at at_after[:, l] (holds applied), the diagonal of a (K, 4 times, 4 legs) query.
+    stance_at = _with_holds(_gait_contacts(target, entry, now, at_after), at_after, swing_hold, stance_hold)
+    stance_at = stance_at[:, np.arange(NUM_LEGS), np.arange(NUM_LEGS)]
+    ends_at_hold = held & (stance_at != contacts)
+    change_s = np.where(ends_at_hold, hold, _gait_next_change_s(target, entry, now, at_after))
+    return SwitchedPlans(plans, contacts, change_s - now)
