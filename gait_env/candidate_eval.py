@@ -8,7 +8,6 @@ controller's state, plans every candidate's contacts and footholds, and scores t
 
 from __future__ import annotations
 
-import copy
 import math
 import time
 from dataclasses import replace
@@ -61,7 +60,7 @@ def coming_reference(controller: LocomotionController, steps: int) -> tuple[np.n
     that solves, which is where transitions are decided.
     """
     dt = controller.config.mpc.dt_s
-    reference = copy.deepcopy(controller.reference)
+    reference = controller.reference.copy()
     reference.update(dt, controller.command, controller.robot.base_pos_world())
     return reference.trajectory(steps, dt), reference.vel_world(), reference.yaw_rate
 

@@ -237,6 +237,7 @@ class SharedCondensation:
             return CandidateScores(costs, forces, statuses, solve_ms)
         problems = mpc_dense_batch.plan_problems(self._terms, feet_world, contact_plans)
         solver = self.mpc.cost_solver
+        solved = []  # (plan index, y) of the plans that solved; their forces are mapped back together
         for i, problem in enumerate(problems):
             start = time.perf_counter()
             if problem.num_forces == 0:
@@ -244,10 +245,17 @@ class SharedCondensation:
             else:
                 # A solver failure is None (or not finite): FAILED, as ConvexMPC.solve_problem.
                 y = solver.solve(problem.hessian, problem.gradient)
-                if y is not None and np.all(np.isfinite(y)):
-                    forces[i][problem.active] = problem.forces(y)
+                if y is not None and np.isfinite(y).all():
                     costs[i], statuses[i] = problem.cost(y), SolveStatus.OPTIMAL
+                    solved.append((i, y))
             solve_ms[i] = 1e3 * (time.perf_counter() - start)
+        if solved:
+            which = np.zeros(k, dtype=bool)
+            which[[i for i, _ in solved]] = True
+            stance = np.concatenate([y for _, y in solved]).reshape(-1, 3) @ self._terms.tables.transform.T
+            mask = np.zeros(contact_plans.shape, dtype=bool)
+            mask[which] = np.asarray(contact_plans, dtype=bool)[which]
+            forces[mask] = stance  # forces of the solved plans, plan by plan, step by step, leg by leg
         return CandidateScores(costs, forces, statuses, solve_ms)
 
     def _make_basis(self) -> None:

@@ -84,6 +84,13 @@ class BodyReference:
         self.vel_body = np.array(vel_body_xy[:2], dtype=float)
         self.yaw_rate = float(yaw_rate)
 
+    def copy(self) -> BodyReference:
+        """An independent copy (the config is frozen and shared): a deepcopy's result, cheaply."""
+        other = object.__new__(type(self))
+        other.__dict__.update(self.__dict__)
+        other.vel_body, other.pos_xy = self.vel_body.copy(), self.pos_xy.copy()
+        return other
+
     def unwrap_yaw(self, measured_yaw: float) -> float:
         """The measured yaw on the branch nearest the reference yaw (the MPC needs no jumps)."""
         return self.yaw + float(wrap_angle(measured_yaw - self.yaw))

@@ -43,18 +43,16 @@ class SwitchedPlans:
 
 
 def _gait_contacts(target: Gait, entry: np.ndarray, start_s: float, times_s: np.ndarray) -> np.ndarray:
-    """(K, ..., 4) the target gait's own stance (no holds) at ``times_s`` (K, ...) for entries (K,)."""
-    shape = (-1,) + (1,) * (times_s.ndim - 1)
-    phase = np.mod(entry.reshape(shape) + (times_s - start_s) / target.period_s, 1.0)
+    """(K, n, 4) the target gait's own stance (no holds) at ``times_s`` (K, n) for entries (K,)."""
+    phase = np.mod(entry[:, None] + (times_s - start_s) / target.period_s, 1.0)
     return np.mod(phase[..., None] - target.offsets_array, 1.0) < target.duty_array
 
 
 def _with_holds(stance: np.ndarray, times_s: np.ndarray, swing_hold: np.ndarray, stance_hold: np.ndarray):
-    """Stance (K, ..., 4) with the holds (K, 4) applied at ``times_s`` (K, ...), as _Clock.contacts."""
+    """Stance (K, n, 4) with the holds (K, 4) applied at ``times_s`` (K, n), as _Clock.contacts."""
     t = times_s[..., None]
-    shape = (swing_hold.shape[0],) + (1,) * (times_s.ndim - 1) + (NUM_LEGS,)
-    stance = np.where(t < swing_hold.reshape(shape), False, stance)
-    return np.where(t < stance_hold.reshape(shape), True, stance)
+    stance = np.where(t < swing_hold[:, None], False, stance)
+    return np.where(t < stance_hold[:, None], True, stance)
 
 
 def _gait_next_change_s(target: Gait, entry: np.ndarray, start_s: float, times_s: np.ndarray) -> np.ndarray:
@@ -77,35 +75,33 @@ def switched_plans(
     now = scheduler.time_s
     entry = np.asarray(phases, dtype=float).reshape(-1) % 1.0  # (K,) the new clocks' phase at start
     k = len(entry)
+    at_now = np.full((k, NUM_LEGS), now)
     before = scheduler.clock_now
     stance_before = before.contacts(now)
     # A leg swinging now lands at its touchdown on the clock in force, whatever the entry.
     swing_hold = np.full((k, NUM_LEGS), _NEVER)
     for leg in np.flatnonzero(~stance_before):
         swing_hold[:, leg] = before.next_change_s(int(leg), now)
-    # A leg in stance that the target puts in swing lifts, unless that swing would be short.
-    stance_after = _gait_contacts(target, entry, now, np.full(k, now))
-    touchdown_s = _gait_next_change_s(target, entry, now, np.full((k, NUM_LEGS), now))
+    # A leg in stance that the target puts in swing lifts, unless that swing would be short
+    # (the new clock's own stance and next change at the switch: no holds yet).
+    stance_after = _gait_contacts(target, entry, now, at_now[:, :1])[:, 0]
+    touchdown_s = _gait_next_change_s(target, entry, now, at_now)
     min_swing_s = scheduler.min_swing_fraction * target.swing_duration_s
     short = stance_before & ~stance_after & (touchdown_s - now < min_swing_s)
     stance_hold = np.where(short, touchdown_s, _NEVER)
 
-    # Contacts now: _Clock.contacts_now of the new clock.
-    contacts = _with_holds(stance_after, np.full(k, now), swing_hold, stance_hold)
-    # The plan: one clock after an immediate switch, sampled at each step's midpoint.
-    times = now + (np.arange(horizon) + 0.5) * dt_s
-    times_k = np.broadcast_to(times, (k, horizon))
-    plans = _with_holds(_gait_contacts(target, entry, now, times_k), times_k, swing_hold, stance_hold)
-
-    # Time left in mode: _Clock.next_change_s at ``now``, per (candidate, leg).
+    # _Clock.next_change_s at ``now`` queries a held leg just past its hold's end.
     use_swing = now < swing_hold
     held = use_swing | (now < stance_hold)
     hold = np.where(use_swing, swing_hold, np.where(held, stance_hold, np.nan))
-    after_hold = hold + _AFTER_HOLD_S
-    at_after = np.where(held, after_hold, now)  # (K, 4): each leg queried at its own time
-    # Stance of leg l at at_after[:, l] (holds applied), the diagonal of a (K, 4 times, 4 legs) query.
-    stance_at = _with_holds(_gait_contacts(target, entry, now, at_after), at_after, swing_hold, stance_hold)
-    stance_at = stance_at[:, np.arange(NUM_LEGS), np.arange(NUM_LEGS)]
+    at_after = np.where(held, hold + _AFTER_HOLD_S, now)  # (K, 4): each leg at its own time
+    # One query of the new clocks (holds applied): the plan's step midpoints, now, and at_after.
+    times = np.broadcast_to(now + (np.arange(horizon) + 0.5) * dt_s, (k, horizon))
+    query = np.concatenate([times, at_now[:, :1], at_after], axis=1)  # (K, h + 1 + 4)
+    stance = _with_holds(_gait_contacts(target, entry, now, query), query, swing_hold, stance_hold)
+    plans, contacts = stance[:, :horizon], stance[:, horizon]
+    # Leg l at at_after[:, l]: the diagonal of the last four queries.
+    stance_at = stance[:, horizon + 1 + np.arange(NUM_LEGS), np.arange(NUM_LEGS)]
     ends_at_hold = held & (stance_at != contacts)
     change_s = np.where(ends_at_hold, hold, _gait_next_change_s(target, entry, now, at_after))
     return SwitchedPlans(plans, contacts, change_s - now)
