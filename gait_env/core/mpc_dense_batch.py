@@ -4,17 +4,40 @@ Scoring transition candidates builds K QPs that share the state's part (:class:`
 differ in their plans and feet. :func:`mpc_dense.plan_problem` per plan spends most of its time
 in numpy's per-call overhead on small arrays; here everything that is per force (the moment
 arms, S_j, the gradient) is computed once for the forces of all K plans, concatenated, and only
-the Hessian's gather of (step, step) blocks stays per plan (its size is each plan's own). The
-arithmetic is :func:`mpc_dense.plan_problem`'s; the tests compare the problems to rounding.
+the Hessian's gather of (step, step) blocks stays per plan (its size is each plan's own), with
+the part no state changes kept per plan shape. The arithmetic is
+:func:`mpc_dense.plan_problem`'s (the regularization added with the linear blocks rather than
+after them: a rounding); the tests compare the problems to rounding.
 """
 
 from __future__ import annotations
 
 import itertools
+import weakref
 
 import numpy as np
 
-from gait_env.core.mpc_dense import DenseProblem, StepTerms
+from gait_env.core.mpc_dense import DenseProblem, HorizonTables, StepTerms
+
+# Per horizon's tables, per plan shape (the steps of its forces): the gather index of the
+# plan's (step, step) blocks and the Hessian's part that no state changes, the linear blocks
+# plus the force regularization, (n, 3, 3n). Plan shapes recur (the gaits are periodic), as
+# in HorizonTables' own caches.
+_FIXED: weakref.WeakKeyDictionary[HorizonTables, dict[bytes, tuple[np.ndarray, np.ndarray]]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def _fixed_part(tables: HorizonTables, step_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    per_plan = _FIXED.setdefault(tables, {})
+    key = step_of.tobytes()
+    entry = per_plan.get(key)
+    if entry is None:
+        n = len(step_of)
+        index = tables.gather_index(step_of)
+        fixed = tables.lin_y.take(index).reshape(n, 3, 3 * n) + tables.force_reg(n).reshape(n, 3, 3 * n)
+        entry = per_plan[key] = (index, fixed)
+    return entry
 
 
 def plan_problems(terms: StepTerms, feet_world: np.ndarray, contact_plans: np.ndarray) -> list[DenseProblem]:
@@ -38,13 +61,11 @@ def plan_problems(terms: StepTerms, feet_world: np.ndarray, contact_plans: np.nd
     problems = []
     for i, (lo, hi) in enumerate(itertools.pairwise(bounds)):
         step_of, ang, ang_t, n = step_all[lo:hi], ang_all[lo:hi], ang_t_all[lo:hi], hi - lo
-        index = tb.gather_index(step_of)
+        index, fixed = _fixed_part(tb, step_of)
         # H[(j, a), (l, c)] = S_j^T M_w[s_j, s_l] S_l + (sigma T)^T M_lin[s_j, s_l] (sigma T) + reg.
         right = ang_t @ terms.weighted_ang.take(index).reshape(n, 3, 3 * n)  # M is symmetric
         both = right.reshape(3 * n, n, 3).transpose(1, 0, 2) @ ang  # (j, (l, c), a)
-        hessian = np.add(both.transpose(0, 2, 1), tb.lin_y.take(index).reshape(n, 3, 3 * n))
-        hessian = hessian.reshape(3 * n, 3 * n)
-        hessian += tb.force_reg(n)
+        hessian = np.add(both.transpose(0, 2, 1), fixed).reshape(3 * n, 3 * n)
         problems.append(
             DenseProblem(
                 hessian,
