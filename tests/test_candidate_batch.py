@@ -7,10 +7,21 @@ import numpy as np
 import pytest
 from conftest import INERTIA_BODY, MASS_KG, random_problem
 
-from gait_env.candidate_eval import candidate_scores, reference_scores
+from gait_env.candidate_eval import (
+    candidate_scores,
+    evaluate_candidates,
+    evaluate_candidates_reference,
+    reference_scores,
+)
 from gait_env.controller import LocomotionController
 from gait_env.core import mpc_dense
-from gait_env.core.candidates import EvalHorizon, TransitionConfig, candidate_phases, horizon_steps
+from gait_env.core.candidates import (
+    EvalHorizon,
+    TransitionConfig,
+    argmin_candidate,
+    candidate_phases,
+    horizon_steps,
+)
 from gait_env.core.gaits import get_gait
 from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus
 from gait_env.core.mpc_dense_batch import plan_problems
@@ -102,6 +113,12 @@ def _assert_scores_equal_reference(
     scale = np.abs(old.forces).max()
     np.testing.assert_allclose(new.forces, old.forces, rtol=1e-9, atol=1e-9 * scale)
     assert int(np.argmin(new.costs)) == int(np.argmin(old.costs))
+    # The same through the results the controller's callers get (eq. 16's choice included).
+    results = evaluate_candidates(controller, gait, phases, config)
+    reference = evaluate_candidates_reference(controller, gait, phases, config)
+    np.testing.assert_allclose([r.total_cost for r in results], [r.total_cost for r in reference], rtol=1e-9)
+    assert argmin_candidate(results) == argmin_candidate(reference)
+    assert [r.status for r in results] == [r.status for r in reference]
 
 
 @pytest.mark.parametrize(
