@@ -8,23 +8,34 @@ thread) at the full and the half horizon; the section reports the median wall ti
 one whole evaluation (all candidates), ms, on the controller's path
 (:func:`evaluate_candidates`: the switches planned together, the QPs built in one batch)
 and on its reference (:func:`evaluate_candidates_reference`: a copied scheduler and one
-build per candidate), the two alternating in the same run, with the ratio.
+build per candidate), the two alternating in the same run, with the ratio; also their thread
+CPU times (the machine is shared: what other work takes shows in the wall time only) and the
+time of the fast path's QP solves alone.
 """
 
 from __future__ import annotations
 
 import os
 import time
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from gait_env.candidate_eval import evaluate_candidates, evaluate_candidates_reference
+from gait_env.candidate_eval import (
+    coming_reference,
+    evaluate_candidates,
+    evaluate_candidates_reference,
+    evaluation_mpc,
+    plan_switches,
+)
 from gait_env.closed_loop import ClosedLoop
 from gait_env.controller import LocomotionController
-from gait_env.core.candidates import EvalHorizon, TransitionConfig, candidate_phases
-from gait_env.core.gaits import get_gait
+from gait_env.core import mpc_dense
+from gait_env.core.candidates import EvalHorizon, TransitionConfig, candidate_phases, horizon_steps
+from gait_env.core.gaits import Gait, get_gait
+from gait_env.core.mpc_dense_batch import plan_problems
 from gait_env.core.reference import Command
 
 if TYPE_CHECKING:
@@ -48,30 +59,70 @@ def trot_controller(speed_m_s: float, settle_s: float = SETTLE_S) -> tuple[Locom
     return loop.controller, loop.fall_check() is None
 
 
-def measure(controller: LocomotionController, horizon: EvalHorizon, repeats: int) -> tuple[float, float, int]:
-    """Median ms of one evaluation of every grid candidate to gallop on the controller's path
-    and on the reference path (alternating, so that both see the same machine load), and the
-    candidate count."""
+@dataclass
+class Timing:
+    """Medians over the repeats, ms: wall and thread CPU time of one whole evaluation on the
+    controller's path (``fast``) and the reference path, and of the candidates' QP solves alone."""
+
+    fast_ms: float
+    reference_ms: float
+    fast_cpu_ms: float
+    reference_cpu_ms: float
+    solves_ms: float
+    solves_cpu_ms: float
+    candidates: int
+
+
+def measure(controller: LocomotionController, horizon: EvalHorizon, repeats: int) -> Timing:
+    """Time one evaluation of every grid candidate to gallop on the controller's path and on the
+    reference path, alternating (so that both see the same machine load), then the candidates'
+    QPs' piqp solves alone (the QPs built once). The CPU times leave out what the machine's
+    other work takes from the wall time."""
     target = get_gait(TO_GAIT)
     config = TransitionConfig(horizon=horizon)
     phases = candidate_phases(target, config)
     paths = (evaluate_candidates, evaluate_candidates_reference)
-    times: tuple[list[float], list[float]] = ([], [])
+    wall: tuple[list[float], list[float]] = ([], [])
+    cpu: tuple[list[float], list[float]] = ([], [])
+    steps = horizon_steps(target, controller.config.mpc.dt_s, horizon)
     with threadpool_limits(1):
         for path in paths:
             path(controller, target, phases, config)  # warm-up (caches the evaluation MPC)
         for _ in range(repeats):
-            for path, spent in zip(paths, times, strict=True):
-                start = time.perf_counter()
+            for path, spent, spent_cpu in zip(paths, wall, cpu, strict=True):
+                start, start_cpu = time.perf_counter(), time.thread_time()
                 path(controller, target, phases, config)
                 spent.append(time.perf_counter() - start)
-    fast, reference = (1e3 * float(np.median(spent)) for spent in times)
-    return fast, reference, len(phases)
+                spent_cpu.append(time.thread_time() - start_cpu)
+        solves, solves_cpu = _time_solves(controller, target, phases, steps, repeats)
+    fast, reference, fast_cpu, reference_cpu = (1e3 * float(np.median(t)) for t in (*wall, *cpu))
+    return Timing(fast, reference, fast_cpu, reference_cpu, solves, solves_cpu, len(phases))
+
+
+def _time_solves(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int, repeats: int
+) -> tuple[float, float]:
+    """Median wall and CPU ms of the K candidates' piqp solves, their QPs built once."""
+    mpc = evaluation_mpc(controller, steps)
+    x_ref, ref_vel, ref_yaw_rate = coming_reference(controller, steps)
+    terms = mpc_dense.step_terms(mpc.horizon_tables(steps), controller.measured_state(), x_ref)
+    plans, feet = plan_switches(controller, target, phases, steps, ref_vel, ref_yaw_rate)
+    problems = [p for p in plan_problems(terms, feet, plans) if p.num_forces > 0]
+    wall, cpu = [], []
+    for _ in range(repeats):
+        start, start_cpu = time.perf_counter(), time.thread_time()
+        for problem in problems:
+            mpc.cost_solver.solve(problem.hessian, problem.gradient)
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.thread_time() - start_cpu)
+    return 1e3 * float(np.median(wall)), 1e3 * float(np.median(cpu))
 
 
 def section_transition(context: BenchContext | None = None) -> dict[str, Any]:
-    """``transition_full_ms``, ``transition_half_ms`` (median ms for all candidates), the same
-    on the reference path (``*_reference_ms``) and the ratios (``*_speedup``),
+    """``transition_full_ms``, ``transition_half_ms`` (median wall ms for all candidates), the
+    same on the reference path (``*_reference_ms``), the ratios (``*_speedup``), the thread CPU
+    times (``*_cpu_ms``, ``*_reference_cpu_ms``), the QP solves alone (``*_solves_ms``,
+    ``*_solves_cpu_ms``),
     ``transition_candidates`` and the speed of the trot they were measured at."""
     repeats = REPEATS_QUICK if context is not None and context.quick else REPEATS
     controller, upright, speed = None, False, BENCH_SPEEDS_M_S[-1]
@@ -80,16 +131,20 @@ def section_transition(context: BenchContext | None = None) -> dict[str, Any]:
         if upright:
             break
     load_before = os.getloadavg()[0]
-    full_ms, full_reference_ms, k = measure(controller, EvalHorizon.FULL, repeats)
-    half_ms, half_reference_ms, _ = measure(controller, EvalHorizon.HALF, repeats)
+    out: dict[str, Any] = {}
+    for horizon in (EvalHorizon.FULL, EvalHorizon.HALF):
+        timing = measure(controller, horizon, repeats)
+        key = f"transition_{horizon.value}"
+        out[f"{key}_ms"] = timing.fast_ms
+        out[f"{key}_reference_ms"] = timing.reference_ms
+        out[f"{key}_speedup"] = timing.reference_ms / timing.fast_ms
+        out[f"{key}_cpu_ms"] = timing.fast_cpu_ms
+        out[f"{key}_reference_cpu_ms"] = timing.reference_cpu_ms
+        out[f"{key}_solves_ms"] = timing.solves_ms
+        out[f"{key}_solves_cpu_ms"] = timing.solves_cpu_ms
     return {
-        "transition_full_ms": full_ms,
-        "transition_half_ms": half_ms,
-        "transition_full_reference_ms": full_reference_ms,
-        "transition_half_reference_ms": half_reference_ms,
-        "transition_full_speedup": full_reference_ms / full_ms,
-        "transition_half_speedup": half_reference_ms / half_ms,
-        "transition_candidates": k,
+        **out,
+        "transition_candidates": timing.candidates,
         "transition_bench": {
             "from": FROM_GAIT,
             "to": TO_GAIT,
