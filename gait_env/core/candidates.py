@@ -244,10 +244,14 @@ class SharedCondensation:
                 costs[i], statuses[i] = problem.constant, SolveStatus.NO_CONTACT
             else:
                 # A solver failure is None (or not finite): FAILED, as ConvexMPC.solve_problem.
+                # The cost is finite exactly when y is (H is positive definite: an infinite or
+                # nan entry of y makes y^T H y infinite or nan), so it is the one check.
                 y = solver.solve(problem.hessian, problem.gradient)
-                if y is not None and np.isfinite(y).all():
-                    costs[i], statuses[i] = problem.cost(y), SolveStatus.OPTIMAL
-                    solved.append((i, y))
+                if y is not None:
+                    cost = float(y @ (0.5 * (problem.hessian @ y) + problem.gradient)) + problem.constant
+                    if math.isfinite(cost):
+                        costs[i], statuses[i] = cost, SolveStatus.OPTIMAL
+                        solved.append((i, y))
             solve_ms[i] = 1e3 * (time.perf_counter() - start)
         if solved:
             which = np.zeros(k, dtype=bool)
