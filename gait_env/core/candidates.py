@@ -30,7 +30,10 @@ its columns, H = 2 (B^T Q B + alpha I), q = 2 B^T Q (A_qp x0 - X_ref), and one s
 is exact up to rounding (the tests compare it with a from-scratch build of each
 candidate to 1e-9); nothing is approximated. With piqp's dense path (the default) the
 same sharing is done in its friction coordinates (:class:`SharedCondensation`), and the
-costs agree with clarabel's optimum of each from-scratch QP to 1e-9 relative.
+costs agree with clarabel's optimum of each from-scratch QP to 1e-9 relative. All K candidates
+at once (:meth:`SharedCondensation.score`): their QPs are built in one batch
+(:mod:`gait_env.core.mpc_dense_batch`) and solved one by one; their contact plans come from
+:mod:`gait_env.core.switch_batch` without copying the scheduler.
 """
 
 from __future__ import annotations
