@@ -17,6 +17,7 @@ from gait_env.controller import LocomotionController
 from gait_env.core import mpc_dense
 from gait_env.core.candidates import (
     EvalHorizon,
+    SharedCondensation,
     TransitionConfig,
     argmin_candidate,
     candidate_phases,
@@ -134,3 +135,25 @@ def test_candidate_scores_equal_the_reference_path(source: str, target: str, spe
             _assert_scores_equal_reference(controller, target, horizon)
         for _ in range(3 * controller.config.mpc_every_ticks):
             controller.tick()
+
+
+@pytest.mark.parametrize("piqp_dense", [True, False])
+def test_score_equals_solve_per_plan(piqp_dense: bool) -> None:
+    """SharedCondensation.score of K plans (one without stance) equals solve per plan, on piqp's
+    dense path (batched build) and on the qpsolvers path (solve per plan)."""
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, MPCConfig(), piqp_dense=piqp_dense)
+    rng = np.random.default_rng(5)
+    problems = [random_problem(rng, 10) for _ in range(4)]
+    x0, x_ref = problems[0].x0, problems[0].x_ref
+    feet = np.array([p.feet for p in problems])
+    plans = np.array([p.plan for p in problems])
+    plans[1] = False
+    shared = SharedCondensation(mpc, x0, x_ref)
+    scores = shared.score(feet, plans)
+    for i in range(len(plans)):
+        one = shared.solve(feet[i], plans[i])
+        assert scores.statuses[i] is one.status
+        assert scores.costs[i] == pytest.approx(one.cost, rel=1e-9)
+        scale = np.abs(one.forces).max()
+        np.testing.assert_allclose(scores.forces[i], one.forces, rtol=1e-9, atol=1e-9 * scale)
+    assert scores.statuses[1] is SolveStatus.NO_CONTACT
