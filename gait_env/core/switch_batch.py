@@ -42,26 +42,29 @@ class SwitchedPlans:
     time_left_s: np.ndarray
 
 
-def _gait_contacts(target: Gait, entry: np.ndarray, start_s: float, times_s: np.ndarray) -> np.ndarray:
-    """(K, n, 4) the target gait's own stance (no holds) at ``times_s`` (K, n) for entries (K,)."""
-    phase = np.mod(entry[:, None] + (times_s - start_s) / target.period_s, 1.0)
-    return np.mod(phase[..., None] - target.offsets_array, 1.0) < target.duty_array
+@dataclass(frozen=True)
+class _Target:
+    """The target gait's tables as arrays, made once per call (Gait's properties make new ones)."""
 
+    period_s: float
+    offsets: np.ndarray  # (4,)
+    duty: np.ndarray  # (4,)
 
-def _with_holds(stance: np.ndarray, times_s: np.ndarray, swing_hold: np.ndarray, stance_hold: np.ndarray):
-    """Stance (K, n, 4) with the holds (K, 4) applied at ``times_s`` (K, n), as _Clock.contacts."""
-    t = times_s[..., None]
-    stance = np.where(t < swing_hold[:, None], False, stance)
-    return np.where(t < stance_hold[:, None], True, stance)
+    def phase(self, entry: np.ndarray, start_s: float, times_s: np.ndarray | float) -> np.ndarray:
+        """(K, n) phase of clocks started at ``start_s`` with phases ``entry`` (K,), at ``times_s``
+        (K, n) or one time: _Clock.phase, the same arithmetic."""
+        return np.mod(entry[:, None] + (times_s - start_s) / self.period_s, 1.0)
 
+    def contacts(self, phase: np.ndarray) -> np.ndarray:
+        """(K, n, 4) the gait's own stance (no holds) at ``phase`` (K, n): Gait.contacts."""
+        return np.mod(phase[..., None] - self.offsets, 1.0) < self.duty
 
-def _gait_next_change_s(target: Gait, entry: np.ndarray, start_s: float, times_s: np.ndarray) -> np.ndarray:
-    """(K, 4) the target gait's next stance/swing change after ``times_s`` (K, 4), absolute s."""
-    duty, period = target.duty_array, target.period_s
-    phase = np.mod(entry[:, None] + (times_s - start_s) / period, 1.0)
-    progress = np.mod(phase - target.offsets_array, 1.0)
-    left = np.where(progress < duty, duty - progress, 1.0 - progress)
-    return np.where(duty >= 1.0, np.inf, times_s + left * period)
+    def next_change_s(self, phase: np.ndarray, times_s: np.ndarray | float) -> np.ndarray:
+        """(K, 4) each leg's next stance/swing change after ``times_s`` at ``phase`` (K, 4), absolute
+        s: _Clock._gait_next_change_s."""
+        progress = np.mod(phase - self.offsets, 1.0)
+        left = np.where(progress < self.duty, self.duty - progress, 1.0 - progress)
+        return np.where(self.duty >= 1.0, np.inf, times_s + left * self.period_s)
 
 
 def switched_plans(
@@ -75,33 +78,39 @@ def switched_plans(
     now = scheduler.time_s
     entry = np.asarray(phases, dtype=float).reshape(-1) % 1.0  # (K,) the new clocks' phase at start
     k = len(entry)
-    at_now = np.full((k, NUM_LEGS), now)
+    gait = _Target(target.period_s, target.offsets_array, target.duty_array)
     before = scheduler.clock_now
     stance_before = before.contacts(now)
-    # A leg swinging now lands at its touchdown on the clock in force, whatever the entry.
-    swing_hold = np.full((k, NUM_LEGS), _NEVER)
+    # A leg swinging now lands at its touchdown on the clock in force, whatever the entry: (4,).
+    swing_hold = np.full(NUM_LEGS, _NEVER)
     for leg in np.flatnonzero(~stance_before):
-        swing_hold[:, leg] = before.next_change_s(int(leg), now)
+        swing_hold[leg] = before.next_change_s(int(leg), now)
     # A leg in stance that the target puts in swing lifts, unless that swing would be short
     # (the new clock's own stance and next change at the switch: no holds yet).
-    stance_after = _gait_contacts(target, entry, now, at_now[:, :1])[:, 0]
-    touchdown_s = _gait_next_change_s(target, entry, now, at_now)
+    phase_now = gait.phase(entry, now, now)  # (K, 1)
+    stance_after = gait.contacts(phase_now)[:, 0]
+    touchdown_s = gait.next_change_s(phase_now, now)
     min_swing_s = scheduler.min_swing_fraction * target.swing_duration_s
     short = stance_before & ~stance_after & (touchdown_s - now < min_swing_s)
-    stance_hold = np.where(short, touchdown_s, _NEVER)
+    stance_hold = np.where(short, touchdown_s, _NEVER)  # (K, 4)
 
     # _Clock.next_change_s at ``now`` queries a held leg just past its hold's end.
     use_swing = now < swing_hold
     held = use_swing | (now < stance_hold)
     hold = np.where(use_swing, swing_hold, np.where(held, stance_hold, np.nan))
     at_after = np.where(held, hold + _AFTER_HOLD_S, now)  # (K, 4): each leg at its own time
-    # One query of the new clocks (holds applied): the plan's step midpoints, now, and at_after.
-    times = np.broadcast_to(now + (np.arange(horizon) + 0.5) * dt_s, (k, horizon))
-    query = np.concatenate([times, at_now[:, :1], at_after], axis=1)  # (K, h + 1 + 4)
-    stance = _with_holds(_gait_contacts(target, entry, now, query), query, swing_hold, stance_hold)
+    # One query of the new clocks, holds applied (_Clock.contacts): the plan's step midpoints,
+    # now, and at_after.
+    query = np.empty((k, horizon + 1 + NUM_LEGS))
+    query[:, :horizon] = now + (np.arange(horizon) + 0.5) * dt_s
+    query[:, horizon] = now
+    query[:, horizon + 1 :] = at_after
+    t = query[..., None]
+    stance = np.where(t < swing_hold, False, gait.contacts(gait.phase(entry, now, query)))
+    stance = np.where(t < stance_hold[:, None], True, stance)
     plans, contacts = stance[:, :horizon], stance[:, horizon]
     # Leg l at at_after[:, l]: the diagonal of the last four queries.
     stance_at = stance[:, horizon + 1 + np.arange(NUM_LEGS), np.arange(NUM_LEGS)]
     ends_at_hold = held & (stance_at != contacts)
-    change_s = np.where(ends_at_hold, hold, _gait_next_change_s(target, entry, now, at_after))
+    change_s = np.where(ends_at_hold, hold, gait.next_change_s(gait.phase(entry, now, at_after), at_after))
     return SwitchedPlans(plans, contacts, change_s - now)
