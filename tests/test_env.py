@@ -346,7 +346,7 @@ def test_a_bug_in_candidate_evaluation_raises_from_the_env(monkeypatch):
     def bug(*args, **kwargs):
         raise TypeError("a programming error")
 
-    monkeypatch.setattr(SharedCondensation, "solve", bug)
+    monkeypatch.setattr(SharedCondensation, "score", bug)  # all the candidates' QPs, together
     with pytest.raises(TypeError, match="programming error"):
         make_short().reset(seed=0)
 
