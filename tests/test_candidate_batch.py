@@ -9,8 +9,11 @@ from conftest import INERTIA_BODY, MASS_KG, random_problem
 
 from gait_env.candidate_eval import (
     candidate_scores,
+    coming_reference,
     evaluate_candidates,
     evaluate_candidates_reference,
+    plan_candidates,
+    plan_switches,
     reference_scores,
 )
 from gait_env.controller import LocomotionController
@@ -106,6 +109,15 @@ def _assert_scores_equal_reference(
     config = TransitionConfig(horizon=horizon)
     phases = candidate_phases(gait, config)
     steps = horizon_steps(gait, DT, horizon)
+    # The plans and feet: without copies, the same as from switched copies of the scheduler.
+    _, vel, yaw_rate = coming_reference(controller, steps)
+    copies = [controller.scheduler.copy() for _ in phases]
+    for copy, phase in zip(copies, phases, strict=True):
+        copy.switch(gait, float(phase))
+    plans, feet = plan_switches(controller, gait, phases, steps, vel, yaw_rate)
+    plans_ref, feet_ref = plan_candidates(controller, copies, steps, vel, yaw_rate)
+    np.testing.assert_array_equal(plans, plans_ref)
+    np.testing.assert_array_equal(feet, feet_ref)
     new = candidate_scores(controller, gait, phases, steps)
     old = reference_scores(controller, gait, phases, steps)
     assert new.statuses == old.statuses
