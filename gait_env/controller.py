@@ -32,7 +32,7 @@ from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
 from gait_env.core.reference import BodyReference, Command
 from gait_env.core.scheduler import GaitScheduler
 from gait_env.core.spatial import GRAVITY_M_S2
-from gait_env.core.swing import swing_reference
+from gait_env.leg_tick import LegTick
 from gait_env.robot import MiniCheetah
 from gait_env.whole_body import WholeBodyStance
 
@@ -68,6 +68,7 @@ class LocomotionController:
         self._swing_kd = np.asarray(cfg.legs.swing_kd)
         self.command = Command()
         self._whole_body: WholeBodyStance | None = None
+        self._leg_tick = LegTick(robot)
         self._footstep_configs: dict[float | None, FootstepConfig] = {}
         # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
         # records the problems with it); None: nothing.
@@ -87,6 +88,7 @@ class LocomotionController:
         self._whole_body = WholeBodyStance(
             robot, self.mass_kg, self.inertia_body, cfg.legs.whole_body_accel_weight, cfg.mpc.mu
         )
+        self._leg_tick.invalidate()
         self.scheduler.reset(gait, phase)
         self.reference = BodyReference(self.nominal_height_m, cfg.reference)
         rpy = robot.base_rpy()
@@ -148,7 +150,8 @@ class LocomotionController:
         if self._tick % self.config.mpc_every_ticks == 0:
             self.mpc_step()
             self._update_swing_timing()
-        robot.apply_leg_torques(self.leg_torques(stance))
+        # The torques, clipped, straight into ctrl (what apply_leg_torques(leg_torques()) does).
+        self._leg_tick.apply(self, stance)
         robot.end_step()
         if self.config.sim_substeps > 1:
             robot.step(self.config.sim_substeps - 1)
@@ -263,52 +266,8 @@ class LocomotionController:
         return forces
 
     def leg_torques(self, stance: np.ndarray) -> np.ndarray:
-        """(4, 3) joint torques, N m: MPC forces for stance legs, swing PD for the others."""
-        tau = self._leg_torques(stance)
-        tuning = self.scheduler.gait.tuning
-        if self.config.legs.whole_body if tuning.whole_body is None else tuning.whole_body:
-            # A late foot is not in contact: the map treats it as a swing leg.
-            contact = stance & ~self.late_feet()
-            if contact.any():
-                tau = self._whole_body.stance_torques(contact, self.stance_forces, tau)
-        return tau
-
-    def _leg_torques(self, stance: np.ndarray) -> np.ndarray:
-        robot, cfg = self.robot, self.config.legs
-        tuning = self.scheduler.gait.tuning
-        feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
-        # Foot force to command, world frame: minus the ground's force on a stance foot.
-        force = -self.stance_forces
-        late = self.late_feet()
-        swing = np.flatnonzero(~stance)
-        if swing.size == 0 and not late.any():
-            return robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
-        rot = robot.base_rot_world()
-        force = force.copy()
-        if late.any():
-            # Reach straight down, below the ground, under the swing PD until the foot touches.
-            target = feet_pos[late].copy()
-            target[:, 2] = self.ground_foot_z - cfg.reach_down_m
-            pos_err = (target - feet_pos[late]) @ rot
-            vel_err = -feet_vel[late] @ rot
-            force[late] = (pos_err * self._swing_kp + vel_err * self._swing_kd) @ rot.T
-        if swing.size == 0:
-            return robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
-        start = self._swing_start_s[swing]
-        duration = self._swing_end_s[swing] - start
-        progress = (self.scheduler.time_s - start) / np.maximum(duration, 1e-9)
-        apex = cfg.swing_apex_m if tuning.swing_apex_m is None else tuning.swing_apex_m
-        pos_des, vel_des, acc_des = swing_reference(
-            self.liftoff_pos[swing], self.footholds[swing], apex, progress, duration
-        )
-        # Cartesian PD, gains along the body axes.
-        pos_err = (pos_des - feet_pos[swing]) @ rot
-        vel_err = (vel_des - feet_vel[swing]) @ rot
-        force[swing] = (pos_err * self._swing_kp + vel_err * self._swing_kd) @ rot.T
-        tau = robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
-        # Feed-forward of the swing legs: M_leg J^-1 a_des, the torques that give the leg the
-        # trajectory's acceleration (so that the PD only corrects errors).
-        if cfg.swing_feedforward if tuning.swing_feedforward is None else tuning.swing_feedforward:
-            qdd = np.linalg.solve(robot.leg_jacobians()[swing], acc_des[:, :, None])
-            tau[swing] += (robot.leg_mass_matrices()[swing] @ qdd)[:, :, 0]
-        return tau
+        """(4, 3) joint torques, N m, unclipped, of the state after ``begin_step``: MPC forces
+        for stance legs, swing PD for the others, and the whole-body map where the gait asks
+        for it (a late foot is not in contact: the map treats it as a swing leg). Compiled
+        (:mod:`gait_env.leg_tick`); the numpy form is :mod:`gait_env.leg_tick_reference`."""
+        return self._leg_tick.torques(self, stance).copy()

@@ -62,11 +62,15 @@ class MiniCheetah:
         self.data: mujoco.MjData = mujoco.MjData(self.model)
         m = self.model
         self._trunk = _id(m, mujoco.mjtObj.mjOBJ_BODY, TRUNK_BODY)
+        # The trunk's body id.
+        self.trunk_id: int = self._trunk
         root = _id(m, mujoco.mjtObj.mjOBJ_JOINT, ROOT_JOINT)
         if m.jnt_qposadr[root] != 0 or m.jnt_dofadr[root] != 0:
             raise ValueError("the root freejoint must be the first joint")
         self._home = _id(m, mujoco.mjtObj.mjOBJ_KEY, HOME_KEY)
         self._foot_sites = _leg_ids(m, mujoco.mjtObj.mjOBJ_SITE, FOOT_SITE)
+        # (4,) the foot sites' ids, in the leg order.
+        self.foot_site_ids: np.ndarray = self._foot_sites
         self._foot_geoms = _leg_ids(m, mujoco.mjtObj.mjOBJ_GEOM, FOOT_GEOM)
         # The accessors index qpos[7:19], qvel[6:18] and ctrl[0:12]: check the order once.
         n = NUM_LEGS * NUM_LEG_JOINTS
@@ -298,6 +302,10 @@ class MiniCheetah:
     def torque_limits(self) -> np.ndarray:
         """Symmetric joint torque limits from the actuator ctrlrange, (4, 3) N m."""
         return self._ctrl_hi.reshape(NUM_LEGS, NUM_LEG_JOINTS).copy()
+
+    def ctrl_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """(12,) lower and (12,) upper bounds of ``ctrl``, N m (copies), leg-major as in (4, 3)."""
+        return self._ctrl_lo.copy(), self._ctrl_hi.copy()
 
     def apply_leg_torques(self, tau: np.ndarray) -> None:
         """Write joint torques (4, 3) N m to ``data.ctrl``, clipped to the torque limits."""

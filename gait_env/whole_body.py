@@ -77,7 +77,7 @@ class WholeBodyStance:
         self.inertia_inv = np.linalg.inv(self.inertia_body)
         self.mu = mu
         scale = np.concatenate([np.full(3, mass_kg), np.diag(self.inertia_body)])
-        self._accel_weight_inv = 1.0 / (accel_weight * scale**2)
+        self.accel_weight_inv = 1.0 / (accel_weight * scale**2)
         self._leg_dofs = robot.leg_dofs  # (4, 3)
         self._leg_blocks = (self._leg_dofs[:, :, None], self._leg_dofs[:, None, :])
 
@@ -133,7 +133,7 @@ class WholeBodyStance:
         # Nearest (f, a_b) to (f0, a0) with G f - A a_b = c: weighted minimum norm.
         residual = c_vec + a_mat @ a0 - g_mat @ f0.reshape(-1)
         b_mat = np.concatenate([g_mat, -a_mat], axis=1)
-        w_inv = np.concatenate([np.ones(3 * contact.size), self._accel_weight_inv])
+        w_inv = np.concatenate([np.ones(3 * contact.size), self.accel_weight_inv])
         lam = np.linalg.solve((b_mat * w_inv) @ b_mat.T, residual)
         step = w_inv * (b_mat.T @ lam)
         f = f0 + step[: 3 * contact.size].reshape(-1, 3)

@@ -1,0 +1,151 @@
+"""The compiled leg tick against its numpy reference, on recorded trot and bound states."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pytest
+
+from gait_env.closed_loop import ClosedLoop
+from gait_env.controller import LocomotionController
+from gait_env.core import leg_kernels
+from gait_env.core.controller_config import ControllerConfig, LegControlConfig
+from gait_env.core.reference import Command
+from gait_env.gait_run import RunSpec, run_closed_loop
+from gait_env.leg_tick import LegTick
+from gait_env.leg_tick_reference import reference_leg_torques
+from gait_env.robot import MiniCheetah
+
+# Torques agree to float rounding (they are some 1e-15 apart): N m, and relative.
+TOL = 1e-9
+
+
+@dataclass
+class TickState:
+    """What a tick's torques depend on: the simulator's state and the controller's."""
+
+    qpos: np.ndarray
+    qvel: np.ndarray
+    stance: np.ndarray
+    controller: LocomotionController  # a copy, sharing the robot
+
+
+def _record(gait: str, speed: float, late_touchdown: bool, seconds: float, every: int) -> tuple:
+    """Run ``gait`` and keep every ``every``-th tick's state (after mj_step1, before the torques)."""
+    config = ControllerConfig(legs=LegControlConfig(late_touchdown=late_touchdown))
+    loop = ClosedLoop(gait, config, seed=2, command=Command(vx=speed))
+    robot, controller = loop.robot, loop.controller
+    states: list[TickState] = []
+    apply = controller._leg_tick.apply
+
+    def recording(ctl: LocomotionController, stance: np.ndarray) -> None:
+        if loop.ticks % every == 0:
+            qpos, qvel = robot.get_state()
+            states.append(TickState(qpos, qvel, stance.copy(), copy.deepcopy(ctl, memo={id(robot): robot})))
+        apply(ctl, stance)
+
+    controller._leg_tick.apply = recording
+    for _ in range(round(seconds / loop.leg_dt_s)):
+        loop.tick()
+    return robot, states
+
+
+CASES = {
+    "trot": ("trot", 1.0, False),
+    "trot_late_touchdown": ("trot", 1.0, True),
+    "bound_whole_body": ("bound", 1.5, False),
+    "bound_whole_body_late_touchdown": ("bound", 1.5, True),
+}
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def recorded(request):
+    gait, speed, late = CASES[request.param]
+    robot, states = _record(gait, speed, late, seconds=0.8, every=3)
+    return request.param, robot, states
+
+
+def test_the_compiled_torques_are_the_reference_torques(recorded):
+    name, robot, states = recorded
+    swing = late = contact = 0
+    for state in states:
+        robot.set_state(state.qpos, state.qvel)  # kinematics, mass matrix and bias as mj_step1 made them
+        controller = state.controller
+        expected = reference_leg_torques(controller, state.stance)
+        got = controller.leg_torques(state.stance)
+        np.testing.assert_allclose(got, expected, rtol=TOL, atol=TOL)
+        # apply() writes the same, clipped, into ctrl.
+        controller._leg_tick.apply(controller, state.stance)
+        lo, hi = robot.ctrl_range()
+        np.testing.assert_allclose(robot.data.ctrl, np.clip(expected.reshape(-1), lo, hi), rtol=TOL, atol=TOL)
+        swing += int((~state.stance).any())
+        late += int(controller.late_feet().any())
+        contact += int((state.stance & ~controller.late_feet()).any())
+    # The recordings hold every branch of the law.
+    assert swing > 20 and contact > 20
+    if "late" in name:
+        assert late > 3
+
+
+def test_the_feet_jacobians_and_their_rates_are_mujocos():
+    """The kernel's Jacobians (axis x arm) and Jdot qdot (the chain's velocities) against
+    mj_jacSite and mj_jacDot, on random poses and velocities."""
+    robot = MiniCheetah()
+    robot.reset_home()
+    model, data = robot.model, robot.data
+    rng = np.random.default_rng(5)
+    tick = LegTick(robot)
+    ids = tick._ids
+    jac, feet_vel, jdot = np.zeros((4, 3, model.nv)), np.zeros((4, 3)), np.zeros((3, model.nv))
+    for _ in range(20):
+        qpos, qvel = robot.get_state()
+        quat = rng.normal(size=4)
+        qpos[3:7] = quat / np.linalg.norm(quat)
+        qpos[7:] += rng.normal(0.0, 0.4, 12)
+        qvel[:] = rng.normal(0.0, 2.0, model.nv)
+        robot.set_state(qpos, qvel)
+        leg_kernels.foot_kinematics(
+            data.qpos, data.qvel, data.site_xpos, data.xmat, data.xanchor, data.xaxis,
+            ids[0], ids[1:5], ids[5:17], jac, feet_vel,
+        )  # fmt: skip
+        robot.leg_kinematics()
+        np.testing.assert_allclose(jac, robot.foot_jacobians_full(), atol=1e-14)
+        np.testing.assert_allclose(feet_vel, robot.feet_vel_world(), atol=1e-13)
+        for leg in range(4):
+            bias = np.zeros(3)
+            leg_kernels._foot_accel_bias(
+                leg, data.qpos, data.qvel, data.site_xpos, data.xmat, data.xanchor, data.xaxis,
+                ids[0], ids[1:5], ids[5:17], feet_vel[leg], bias,
+            )  # fmt: skip
+            site = robot.foot_site_ids[leg]
+            mujoco.mj_jacDot(model, data, jdot, None, data.site_xpos[site], model.site_bodyid[site])
+            np.testing.assert_allclose(bias, jdot @ data.qvel, rtol=1e-12, atol=1e-12)
+
+
+def _reference_apply(self, controller, stance):
+    controller.robot.apply_leg_torques(reference_leg_torques(controller, stance))
+
+
+# Keys of the summary that are wall-clock times, not the run's.
+_TIMING_KEYS = {"mpc_solve_ms", "mpc_build_ms", "mpc_qp_ms", "real_time_factor", "wall_time_s"}
+
+
+@pytest.mark.parametrize(("gait", "speed"), [("trot", 1.0), ("bound", 1.5)])
+def test_a_closed_loop_run_is_the_reference_run(gait, speed, monkeypatch):
+    """2 s of the trot and of the bound: the same trajectory and summary with either tick."""
+    spec = RunSpec(gait, Command(vx=speed), duration_s=2.0, seed=1)
+    compiled = run_closed_loop(spec, log_every_ticks=5)
+    monkeypatch.setattr(LegTick, "apply", _reference_apply)
+    reference = run_closed_loop(spec, log_every_ticks=5)
+    assert not compiled.fell
+    for key, value in reference.log.arrays().items():
+        np.testing.assert_allclose(compiled.log.arrays()[key], value, rtol=1e-8, atol=1e-8, err_msg=key)
+    got, expected = compiled.summary(), reference.summary()
+    for key in expected.keys() - _TIMING_KEYS:
+        if isinstance(expected[key], float):
+            assert got[key] == pytest.approx(expected[key], rel=1e-8, abs=1e-8), key
+        else:
+            assert got[key] == expected[key], key
