@@ -126,3 +126,16 @@ def test_the_whole_body_section_times_the_bound_with_and_without_its_map() -> No
     assert result["whole_body_slowdown"] == pytest.approx(off / on)
     # The cost per tick is the difference of the two wall times per simulated tick.
     assert detail["map_ms_per_leg_tick"] == pytest.approx(1e3 * 0.002 * (1 / on - 1 / off))
+
+
+def test_the_leg_tick_section_times_both_ticks_on_the_same_states() -> None:
+    ctx = bench.BenchContext(quick=True, record_s=0.3, repeats=1, closed_loop_s=0.3, closed_loop_runs=1)
+    result = bench.SECTIONS["leg_tick"](ctx)
+    detail = result["leg_tick"]
+    for run in (detail["trot"], detail["bound_whole_body"]):
+        assert run["ticks_timed"] == round(0.3 / 0.002) - 50
+        assert _positive(run["reference_us_per_tick"]) and _positive(run["compiled_us_per_tick"])
+        assert run["speedup"] == pytest.approx(run["reference_us_per_tick"] / run["compiled_us_per_tick"])
+    assert result["leg_tick_speedup"] == detail["trot"]["speedup"]
+    assert _positive(detail["trot_real_time_factor_reference"])
+    assert _positive(detail["trot_real_time_factor_compiled"])

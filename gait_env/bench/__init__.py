@@ -21,6 +21,9 @@ problems are then replayed:
 - ``closed_loop``: real-time factor of a 1.0 m/s trot (simulated time / wall time).
 - ``whole_body``: a 1.5 m/s bound with its whole-body stance map and without, alternating in
   the same run: both real-time factors, their ratio and the map's cost per leg tick.
+- ``leg_tick``: the leg-control tick's torque step, compiled (:mod:`gait_env.leg_tick`) against
+  its numpy reference (:mod:`gait_env.leg_tick_reference`), timed tick by tick on the same
+  states of a trot and a bound, with the ratio; and the trot's real-time factor with each.
 
 Sections are functions ``fn(context) -> dict`` registered by name with
 :func:`register_section`; their dicts are merged into the top level of the JSON
@@ -43,6 +46,7 @@ import qpsolvers
 from threadpoolctl import threadpool_info, threadpool_limits
 
 from gait_env.bench.closed_loop_timing import section_closed_loop, section_whole_body
+from gait_env.bench.leg_tick_timing import section_leg_tick
 from gait_env.bench.mpc_timing import section_mpc, section_solvers
 from gait_env.bench.recording import BenchContext
 from gait_env.errors import ConfigError
@@ -77,6 +81,7 @@ register_section("mpc", section_mpc)
 register_section("solvers", section_solvers)
 register_section("closed_loop", section_closed_loop)
 register_section("whole_body", section_whole_body)
+register_section("leg_tick", section_leg_tick)
 register_section("transition", section_transition)
 register_section("env", section_env)
 
