@@ -67,6 +67,11 @@ class LocomotionController:
         self._swing_kp = np.asarray(cfg.legs.swing_kp)
         self._swing_kd = np.asarray(cfg.legs.swing_kd)
         self.command = Command()
+        # The tick's settings, read once (the config is frozen; its properties compute).
+        self._mpc_every_ticks = cfg.mpc_every_ticks
+        self._sim_substeps = cfg.sim_substeps
+        self._leg_dt_s = cfg.leg_dt_s
+        self._late_touchdown = cfg.legs.late_touchdown
         self._whole_body: WholeBodyStance | None = None
         self._leg_tick = LegTick(robot)
         self._footstep_configs: dict[float | None, FootstepConfig] = {}
@@ -136,8 +141,9 @@ class LocomotionController:
         robot = self.robot
         robot.begin_step()
         stance = self.scheduler.contacts()
-        changed = stance != self._stance
-        if changed.any():
+        # (4 bools: comparing their bytes costs a tenth of a numpy reduction.)
+        if stance.tobytes() != self._stance.tobytes():
+            changed = stance != self._stance
             lifted = changed & ~stance
             self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
             if self.config.legs.late_touchdown:
@@ -145,17 +151,17 @@ class LocomotionController:
                 self._awaiting_touchdown &= stance
             self._stance = stance
             self._update_swing_timing()
-        if self.config.legs.late_touchdown and self._awaiting_touchdown.any():
+        if self._late_touchdown and self._awaiting_touchdown.any():
             self._update_touchdowns()
-        if self._tick % self.config.mpc_every_ticks == 0:
+        if self._tick % self._mpc_every_ticks == 0:
             self.mpc_step()
             self._update_swing_timing()
         # The torques, clipped, straight into ctrl (what apply_leg_torques(leg_torques()) does).
         self._leg_tick.apply(self, stance)
         robot.end_step()
-        if self.config.sim_substeps > 1:
-            robot.step(self.config.sim_substeps - 1)
-        self.scheduler.advance(self.config.leg_dt_s)
+        if self._sim_substeps > 1:
+            robot.step(self._sim_substeps - 1)
+        self.scheduler.advance(self._leg_dt_s)
         self._tick += 1
 
     def _update_touchdowns(self) -> None:

@@ -18,6 +18,7 @@ import pathlib
 import mujoco
 import numpy as np
 
+from gait_env.core.leg_kernels import positive_power_w
 from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 
 ASSET_DIR: pathlib.Path = pathlib.Path(__file__).resolve().parent / "assets"
@@ -333,7 +334,8 @@ class MiniCheetah:
 
     def positive_joint_power_w(self) -> float:
         """Positive mechanical power of the joints now, sum_j max(tau_j qdot_j, 0), W."""
-        return float(np.maximum(self.data.actuator_force * self.data.qvel[6:], 0.0).sum())
+        # Compiled: the numpy form, np.maximum(force * qvel[6:], 0).sum(), cost ~5 us a tick.
+        return positive_power_w(self.data.actuator_force, self.data.qvel)
 
     # ---- mass properties ----
     def total_mass(self) -> float:

@@ -515,3 +515,32 @@ def leg_tick(
             elif v > gains[GAIN_CTRL_HI + j]:
                 v = gains[GAIN_CTRL_HI + j]
             ctrl[j] = v
+
+
+@njit(cache=True)
+def positive_power_w(actuator_force: np.ndarray, qvel: np.ndarray) -> float:
+    """sum_j max(tau_j qdot_j, 0) over the leg joints, W: actuator_force (12,) N m, qvel (nv,)
+    whose leg rates start at dof 6.
+
+    Summed in numpy's pairwise order (8 partial sums, then the rest: what
+    ``np.maximum(...).sum()`` does for up to 128 terms), so the energy is the same to the bit.
+    """
+    n = actuator_force.size
+    terms = np.empty(n)
+    for j in range(n):
+        p = actuator_force[j] * qvel[_BASE_DOF + j]
+        terms[j] = 0.0 if p < 0.0 else p  # a NaN passes, as through np.maximum
+    if n < 8:
+        res = 0.0
+        for j in range(n):
+            res += terms[j]
+        return res
+    r = terms[:8].copy()
+    tail = n - n % 8
+    for i in range(8, tail, 8):
+        for k in range(8):
+            r[k] += terms[i + k]
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    for j in range(tail, n):
+        res += terms[j]
+    return res
