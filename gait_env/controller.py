@@ -12,6 +12,9 @@ Composed like Cheetah-Software's ConvexMPCLocomotion. Each leg-control tick
 4. where the gait asks for it (``whole_body``), the stance torques of step 2 are replaced by
    those of :mod:`gait_env.whole_body`, which account for the legs' own dynamics.
 
+Steps 2 to 4 run compiled, all legs in one call (:mod:`gait_env.leg_tick`); their plain numpy
+form is :mod:`gait_env.leg_tick_reference`.
+
 The simulator's state serves as the state estimate. A failed QP is counted and
 the controller holds a safe command: the previous plan's next forces if there is
 one, else the body weight shared among the stance feet.

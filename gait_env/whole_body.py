@@ -22,6 +22,11 @@ This module closes that gap each leg tick, in the spirit of Cheetah-Software's W
 
 Frames and units: MuJoCo's free joint, ``qvel = [v (world, m/s), omega (trunk frame, rad/s),
 joint rates]``; forces are the ground's on the feet, world frame, N.
+
+The controller's tick runs the same steps compiled (``_whole_body_map`` in
+:mod:`gait_env.core.leg_kernels`); :meth:`WholeBodyStance.solve` is their numpy statement, the
+reference ``tests/test_leg_tick.py`` holds the compiled map to, and it returns the forces and
+accelerations too.
 """
 
 from __future__ import annotations

@@ -10,7 +10,9 @@ ground at lift-off.
 Positions are world frame, m; progress s in [0, 1]; durations in s. The arithmetic
 is scalar, one leg at a time: with at most four legs, numpy's per-call overhead
 made the vectorized form four times slower, and this runs 500 times a simulated
-second.
+second. The controller's tick runs :func:`swing_point` compiled by numba
+(:mod:`gait_env.core.leg_kernels`), so it must stay in the subset numba compiles (floats,
+tuples, min and max).
 """
 
 from __future__ import annotations
