@@ -67,8 +67,6 @@ class LocomotionController:
         self.mass_kg = robot.total_mass()
         self.hip_pos_body = robot.hip_pos_body()
         self.scheduler = GaitScheduler(gait, 0.0, cfg.min_swing_fraction)
-        self._swing_kp = np.asarray(cfg.legs.swing_kp)
-        self._swing_kd = np.asarray(cfg.legs.swing_kd)
         self.command = Command()
         # The tick's settings, read once (the config is frozen; its properties compute).
         self._mpc_every_ticks = cfg.mpc_every_ticks

@@ -58,6 +58,8 @@ CASES = {
     "trot_late_touchdown": ("trot", 1.0, True),
     "bound_whole_body": ("bound", 1.5, False),
     "bound_whole_body_late_touchdown": ("bound", 1.5, True),
+    # The pronk: the map on, the swing feed-forward off and its own apex (configs/gaits.yaml).
+    "pronk_whole_body": ("pronk", 0.5, False),
 }
 
 
