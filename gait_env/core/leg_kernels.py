@@ -116,6 +116,7 @@ def foot_kinematics(
     """
     rel = np.empty(3)
     col = np.empty(3)
+    ax = np.empty(3)
     for i in range(_NUM_LEGS):
         p = site_xpos[foot_sites[i]]
         for c in range(3):
@@ -125,7 +126,8 @@ def foot_kinematics(
                 jac[i, r, c] = 1.0 if r == c else 0.0
         for k in range(3):
             # The free joint's angular velocity is in the trunk frame: axis k is R[:, k].
-            ax = np.array([xmat[trunk, k], xmat[trunk, 3 + k], xmat[trunk, 6 + k]])
+            for r in range(3):
+                ax[r] = xmat[trunk, 3 * r + k]
             _cross(ax, rel, col)
             for r in range(3):
                 jac[i, r, 3 + k] = col[r]
@@ -178,7 +180,9 @@ def _foot_accel_bias(
     for r in range(3):
         tmp[r] = foot_vel[r] - qvel[r]
     _cross(w0, tmp, out)
-    w_parent = w0.copy()
+    w_parent = np.empty(3)
+    for r in range(3):
+        w_parent[r] = w0[r]
     for j in range(3):
         jnt = leg_joints[3 * i + j]
         a = xaxis[jnt]
@@ -235,8 +239,14 @@ def _whole_body_map(
 ) -> None:
     """Replace the contact legs' rows of ``tau`` by the whole-body map's (see
     :meth:`gait_env.whole_body.WholeBodyStance.solve`, the same steps)."""
-    legs = np.flatnonzero(contact)
-    nc = legs.size
+    # (Plain loops rather than np.flatnonzero or array expressions: they compile several
+    # times faster, and the compile is what a fresh checkout waits for.)
+    legs = np.empty(_NUM_LEGS, dtype=np.int64)
+    nc = 0
+    for k in range(_NUM_LEGS):
+        if contact[k]:
+            legs[nc] = k
+            nc += 1
     nf = 3 * nc
     mass_kg, mu = gains[GAIN_MASS], gains[GAIN_MU]
     # The MPC model's trunk acceleration a0 for the planned forces f0.
@@ -331,7 +341,9 @@ def _whole_body_map(
     for r in range(6):
         for j in range(6):
             b_mat[r, nf + j] = -a_mat[r, j]
-    w_inv = np.ones(nf + 6)
+    w_inv = np.empty(nf + 6)
+    for j in range(nf):
+        w_inv[j] = 1.0
     for j in range(6):
         w_inv[nf + j] = gains[GAIN_ACCEL_WEIGHT_INV + j]
     lam = np.empty((6, 1))
@@ -439,8 +451,10 @@ def leg_tick(
     """
     trunk, foot_sites, leg_joints = ids[0], ids[1:5], ids[5:17]
     foot_kinematics(qpos, qvel, site_xpos, xmat, xanchor, xaxis, trunk, foot_sites, leg_joints, jac, feet_vel)
-    trunk_rot = xmat[trunk].reshape(3, 3)
+    rot = xmat[trunk]  # (9,) row-major body-to-world
     force = np.empty(3)
+    target = np.empty(3)
+    target_vel = np.empty(3)
     err_body = np.empty(3)
     lhs = np.empty((3, 3))
     acc = np.empty((3, 1))
@@ -460,23 +474,26 @@ def leg_tick(
                     progress,
                     duration,
                 )
-                target = np.array([pos[0], pos[1], pos[2]])
-                target_vel = np.array([vel[0], vel[1], vel[2]])
+                for r in range(3):
+                    target[r] = pos[r]
+                    target_vel[r] = vel[r]
             else:
                 # A late foot reaches straight down, below the ground, until it touches.
-                target = np.array([p[0], p[1], gains[GAIN_GROUND_Z] - gains[GAIN_REACH_DOWN]])
-                target_vel = np.zeros(3)
+                target[0], target[1] = p[0], p[1]
+                target[2] = gains[GAIN_GROUND_Z] - gains[GAIN_REACH_DOWN]
+                for r in range(3):
+                    target_vel[r] = 0.0
             # Cartesian PD, gains along the trunk's axes: R (K (R^T e)).
             for c in range(3):
                 pe, ve = 0.0, 0.0
                 for r in range(3):
-                    pe += (target[r] - p[r]) * trunk_rot[r, c]
-                    ve += (target_vel[r] - feet_vel[i, r]) * trunk_rot[r, c]
+                    pe += (target[r] - p[r]) * rot[3 * r + c]
+                    ve += (target_vel[r] - feet_vel[i, r]) * rot[3 * r + c]
                 err_body[c] = pe * gains[GAIN_KP + c] + ve * gains[GAIN_KD + c]
             for r in range(3):
                 s = 0.0
                 for c in range(3):
-                    s += err_body[c] * trunk_rot[r, c]
+                    s += err_body[c] * rot[3 * r + c]
                 force[r] = s
         else:
             for r in range(3):
@@ -500,8 +517,12 @@ def leg_tick(
                     s += mass[d0 + r, d0 + j] * acc[j, 0]
                 tau[i, r] += s
     if whole_body:
-        contact = stance & ~late
-        if contact.any():
+        contact = np.empty(_NUM_LEGS, dtype=np.bool_)
+        any_contact = False
+        for k in range(_NUM_LEGS):
+            contact[k] = stance[k] and not late[k]
+            any_contact = any_contact or contact[k]
+        if any_contact:
             _whole_body_map(
                 contact, qpos, qvel, site_xpos, xmat, xanchor, xaxis, qfrc_bias, mass, trunk,
                 foot_sites, leg_joints, stance_forces, gains, jac, feet_vel, tau,
@@ -535,7 +556,9 @@ def positive_power_w(actuator_force: np.ndarray, qvel: np.ndarray) -> float:
         for j in range(n):
             res += terms[j]
         return res
-    r = terms[:8].copy()
+    r = np.empty(8)
+    for k in range(8):
+        r[k] = terms[k]
     tail = n - n % 8
     for i in range(8, tail, 8):
         for k in range(8):
