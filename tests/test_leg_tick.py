@@ -13,6 +13,7 @@ from gait_env.closed_loop import ClosedLoop
 from gait_env.controller import LocomotionController
 from gait_env.core import leg_kernels
 from gait_env.core.controller_config import ControllerConfig, LegControlConfig
+from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.gait_run import RunSpec, run_closed_loop
 from gait_env.leg_tick import LegTick
@@ -33,8 +34,11 @@ class TickState:
     controller: LocomotionController  # a copy, sharing the robot
 
 
-def _record(gait: str, speed: float, late_touchdown: bool, seconds: float, every: int) -> tuple:
-    """Run ``gait`` and keep every ``every``-th tick's state (after mj_step1, before the torques)."""
+def _record(
+    gait: str, speed: float, late_touchdown: bool, seconds: float, every: int, switch_to: str | None
+) -> tuple:
+    """Run ``gait`` (switching to ``switch_to`` half-way, if given) and keep every ``every``-th
+    tick's state (after mj_step1, before the torques)."""
     config = ControllerConfig(legs=LegControlConfig(late_touchdown=late_touchdown))
     loop = ClosedLoop(gait, config, seed=2, command=Command(vx=speed))
     robot, controller = loop.robot, loop.controller
@@ -48,25 +52,31 @@ def _record(gait: str, speed: float, late_touchdown: bool, seconds: float, every
         apply(ctl, stance)
 
     controller._leg_tick.apply = recording
-    for _ in range(round(seconds / loop.leg_dt_s)):
+    ticks = round(seconds / loop.leg_dt_s)
+    for tick in range(ticks):
+        if switch_to is not None and tick == ticks // 2:
+            controller.switch_gait(get_gait(switch_to), 0.0)
         loop.tick()
     return robot, states
 
 
+# gait, speed m/s, late touchdown, the gait switched to half-way (None: no switch).
 CASES = {
-    "trot": ("trot", 1.0, False),
-    "trot_late_touchdown": ("trot", 1.0, True),
-    "bound_whole_body": ("bound", 1.5, False),
-    "bound_whole_body_late_touchdown": ("bound", 1.5, True),
+    "trot": ("trot", 1.0, False, None),
+    "trot_late_touchdown": ("trot", 1.0, True, None),
+    "bound_whole_body": ("bound", 1.5, False, None),
+    "bound_whole_body_late_touchdown": ("bound", 1.5, True, None),
     # The pronk: the map on, the swing feed-forward off and its own apex (configs/gaits.yaml).
-    "pronk_whole_body": ("pronk", 0.5, False),
+    "pronk_whole_body": ("pronk", 0.5, False, None),
+    # The gains are cached per gait: a switch must bring the new gait's (map on, here).
+    "trot_to_bound": ("trot", 1.0, False, "bound"),
 }
 
 
 @pytest.fixture(scope="module", params=list(CASES))
 def recorded(request):
-    gait, speed, late = CASES[request.param]
-    robot, states = _record(gait, speed, late, seconds=0.8, every=3)
+    gait, speed, late, switch_to = CASES[request.param]
+    robot, states = _record(gait, speed, late, seconds=0.8, every=3, switch_to=switch_to)
     return request.param, robot, states
 
 
