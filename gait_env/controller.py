@@ -147,7 +147,7 @@ class LocomotionController:
             changed = stance != self._stance
             lifted = changed & ~stance
             self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
-            if self.config.legs.late_touchdown:
+            if self._late_touchdown:
                 self._awaiting_touchdown |= changed & stance
                 self._awaiting_touchdown &= stance
             self._stance = stance

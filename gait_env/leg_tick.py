@@ -38,7 +38,10 @@ class LegTick:
             [[robot.trunk_id], robot.foot_site_ids, model.dof_jntid[robot.leg_dofs].reshape(-1)]
         ).astype(np.int64)
         self._no_ctrl = np.zeros(0)
-        self.jac = np.zeros((NUM_LEGS, 3, model.nv))  # zero outside the base and own-leg columns
+        # Refilled each tick: (4, 3, nv) the feet's translational Jacobians, world frame (zero
+        # outside the base and own-leg columns, which the kernel never writes); (4, 3) the feet's
+        # velocities, world, m/s; (4, 3) the torques, N m; (nv, nv) the mass matrix.
+        self.jac = np.zeros((NUM_LEGS, 3, model.nv))
         self.feet_vel = np.zeros((NUM_LEGS, 3))
         self.tau = np.zeros((NUM_LEGS, NUM_LEG_JOINTS))
         self._mass = np.zeros((model.nv, model.nv))
