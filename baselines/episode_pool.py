@@ -1,5 +1,5 @@
 """Where ``evaluate``'s episodes run: here or in a local pool of spawned processes
-(:func:`gait_env.process_pool.run_in_order`), or on a Ray cluster.
+(:func:`gait_env.process_pool.run_in_order`), or on a Ray cluster (:mod:`baselines.ray_backend`).
 
 Each worker builds its env and its policies once (:func:`build_worker`; a PPO model is loaded
 in each) and runs its episodes with BLAS at one thread. Every episode depends only on its seed,
@@ -15,7 +15,6 @@ from typing import Any
 
 from baselines.episode_runner import EpisodeResult, run_episode
 from baselines.policies import PolicySpec, make_policy
-from gait_env.errors import UsageError
 from gait_env.process_pool import run_in_order
 
 Job = tuple[int, int]  # (policy index, seed)
@@ -68,47 +67,8 @@ def run_jobs(
     None: one actor per CPU of the cluster).
     """
     if backend == "ray":
-        return _run_on_ray(jobs, worker_args, workers, address, on_done)
+        from baselines.ray_backend import run_on_ray  # imports ray only when asked for
+
+        return run_on_ray(jobs, worker_args, workers, address, on_done)
     setup = functools.partial(build_worker, *worker_args)
     return dict(run_in_order(worker_episode, jobs, workers, on_done, setup=setup))
-
-
-class _RayWorker:
-    """A Ray actor's body: its worker built once, then one episode per call."""
-
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec]) -> None:
-        self.worker = build_worker(env_id, env_kwargs, specs)
-
-    def run(self, job: Job) -> Done:
-        return worker_episode(self.worker, job)
-
-
-def _run_on_ray(
-    jobs: list[Job],
-    worker_args: WorkerArgs,
-    workers: int | None,
-    address: str | None,
-    on_done: Callable[[Done], None],
-) -> dict[Job, EpisodeResult]:
-    try:
-        import ray
-        from ray.util import ActorPool
-    except ImportError:
-        raise UsageError("--backend ray needs ray: pip install gait_env[ray]") from None
-    started = not ray.is_initialized()
-    if started:
-        local = {} if address is not None or workers is None else {"num_cpus": workers}
-        ray.init(address=address, include_dashboard=False, log_to_driver=False, **local)
-    try:
-        actors_n = workers if workers is not None else max(1, int(ray.cluster_resources().get("CPU", 1)))
-        runner = ray.remote(num_cpus=1)(_RayWorker)
-        actors = [runner.remote(*worker_args) for _ in range(min(actors_n, len(jobs)))]
-        results: dict[Job, EpisodeResult] = {}
-        pool = ActorPool(actors)
-        for job, result in pool.map_unordered(lambda actor, job: actor.run.remote(job), jobs):
-            results[tuple(job)] = result
-            on_done((tuple(job), result))
-        return results
-    finally:
-        if started:
-            ray.shutdown()

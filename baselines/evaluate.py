@@ -120,6 +120,10 @@ def evaluate(
         workers = 1
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise UsageError(f"--workers must be an integer of at least 1, got {workers!r}")
+    if backend == "ray" and address is not None:
+        from baselines.ray_backend import check_address
+
+        check_address(address)  # before the env is built: a closed port fails in seconds, not minutes
     seeds = list(range(seed, seed + episodes))
     kwargs = dict(env_kwargs or {})
     # Load (and check) every model before any episode; this env also gives m g and the settings.

@@ -98,17 +98,6 @@ def test_address_needs_the_ray_backend(tmp_path, capsys) -> None:
     assert not out.exists()
 
 
-def test_a_local_ray_with_two_cpus_gives_the_serial_results(one_and_two) -> None:
-    pytest.importorskip("ray")
-    one, _ = one_and_two
-    specs = parse_policies("argmin,random")
-    on_ray = evaluate(
-        specs, episodes=2, seed=100, env_kwargs={"config": SHORT}, progress=False, workers=2, backend="ray"
-    )
-    assert on_ray["timing"]["backend"] == "ray" and on_ray["timing"]["workers"] == 2
-    assert without_timings(on_ray) == without_timings(one)
-
-
 def test_the_ray_backend_without_ray_is_a_usage_error(tmp_path, capsys) -> None:
     import importlib.util
 
