@@ -59,16 +59,16 @@ def run_jobs(
     on_done: Callable[[Done], None],
     backend: str = "process",
     address: str | None = None,
-) -> dict[Job, EpisodeResult]:
-    """Every job's episode, ``on_done`` called as each completes.
+) -> tuple[dict[Job, EpisodeResult], int]:
+    """Every job's episode, ``on_done`` called as each completes; and the number of workers.
 
     ``backend="process"``: here (``workers`` 1) or in a pool of ``workers`` spawned processes;
     ``"ray"``: ``workers`` actors on the Ray cluster at ``address`` (None: a local one; ``workers``
-    None: one actor per CPU of the cluster).
+    None: one actor per CPU of the cluster, the number returned).
     """
     if backend == "ray":
         from baselines.ray_backend import run_on_ray  # imports ray only when asked for
 
         return run_on_ray(jobs, worker_args, workers, address, on_done)
     setup = functools.partial(build_worker, *worker_args)
-    return dict(run_in_order(worker_episode, jobs, workers, on_done, setup=setup))
+    return dict(run_in_order(worker_episode, jobs, workers, on_done, setup=setup)), workers

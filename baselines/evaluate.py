@@ -145,7 +145,7 @@ def evaluate(
     jobs: list[Job] = [(i, s) for i in range(len(specs)) for s in seeds]
     start = time.perf_counter()
     try:
-        done = run_jobs(jobs, (env_id, kwargs, list(specs)), workers, on_done, backend, address)
+        done, workers = run_jobs(jobs, (env_id, kwargs, list(specs)), workers, on_done, backend, address)
     finally:
         if bar is not None:
             bar.close()

@@ -1,8 +1,9 @@
 """``evaluate``'s episodes on a Ray cluster: one actor per worker, each holding its env and policies.
 
-Each actor (one CPU) builds its worker once (:func:`baselines.episode_pool.build_worker`: the
-env, and every policy, a PPO model loaded in each) and then runs one episode per call, BLAS at
-one thread. With no address, a local Ray is started (with ``workers`` CPUs) and shut down after;
+Each actor (:class:`baselines.ray_actor.EpisodeActor`, one CPU) checks that its node has the
+driver's gait_env, builds its worker once (:func:`baselines.episode_pool.build_worker`: the env,
+and every policy, a PPO model loaded in each) and then runs one episode per call, BLAS at one
+thread. With no address, a local Ray is started (with ``workers`` CPUs) and shut down after;
 with one, the cluster there is joined (and left after). Ray is imported only here.
 """
 
@@ -10,9 +11,9 @@ from __future__ import annotations
 
 import socket
 from collections.abc import Callable
-from typing import Any
 
-from baselines.episode_pool import Done, EpisodeResult, Job, WorkerArgs, build_worker, worker_episode
+from baselines import ray_actor
+from baselines.episode_pool import Done, EpisodeResult, Job, WorkerArgs
 from gait_env.errors import UsageError
 
 # How long the address check waits for a TCP connection, s. A head on the same network answers in
@@ -53,26 +54,17 @@ def check_address(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
         raise UsageError(f"--address {address}: no Ray cluster answers there ({reason})") from None
 
 
-class _RayWorker:
-    """A Ray actor's body: its worker built once, then one episode per call."""
-
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any], specs: list[Any]) -> None:
-        self.worker = build_worker(env_id, env_kwargs, specs)
-
-    def run(self, job: Job) -> Done:
-        return worker_episode(self.worker, job)
-
-
 def run_on_ray(
     jobs: list[Job],
     worker_args: WorkerArgs,
     workers: int | None,
     address: str | None,
     on_done: Callable[[Done], None],
-) -> dict[Job, EpisodeResult]:
+) -> tuple[dict[Job, EpisodeResult], int]:
     """Every job's episode on ``workers`` actors (None: one per CPU of the cluster), ``on_done``
-    called as each completes. A Ray already initialized in this process is used as it is (and
-    left running); otherwise one is joined at ``address`` or started here, and shut down after."""
+    called as each completes; and that number of actors. A Ray already initialized in this
+    process is used as it is (and left running); otherwise one is joined at ``address`` or
+    started here, and shut down after. A UsageError if an actor's node lacks this gait_env."""
     try:
         import ray
         from ray.util import ActorPool
@@ -83,8 +75,10 @@ def run_on_ray(
         if address is not None:
             check_address(address)
         local = {} if address is not None or workers is None else {"num_cpus": workers}
+        # "local": a new Ray here. With None, ray.init joins a cluster that `ray start` left on this
+        # machine (or fails on its stale address file), and then refuses num_cpus.
         try:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False, **local)
+            ray.init(address=address or "local", include_dashboard=False, log_to_driver=False, **local)
         except ConnectionError as exc:  # address "auto" with no cluster on this machine
             raise UsageError(f"--address {address}: {exc}") from None
     try:
@@ -94,14 +88,21 @@ def run_on_ray(
             # Each actor holds one CPU for the whole run: the ones beyond the cluster's CPUs would
             # never start, and the episodes queued on them would wait forever.
             raise UsageError(f"--workers {actors_n}: the Ray cluster has {cpus} CPUs")
-        runner = ray.remote(num_cpus=1)(_RayWorker)
-        actors = [runner.remote(*worker_args) for _ in range(min(actors_n, len(jobs)))]
+        # By value: a node without this gait_env can still load the actor, and say so (ray_actor).
+        ray.cloudpickle.register_pickle_by_value(ray_actor)
+        runner = ray.remote(num_cpus=1)(ray_actor.EpisodeActor)
+        driver_code = ray_actor.code_fingerprint()
+        actors = [runner.remote(worker_args, driver_code) for _ in range(min(actors_n, len(jobs)))]
+        problems = [p for p in ray.get([actor.problem.remote() for actor in actors]) if p is not None]
+        if problems:
+            more = f" ({len(problems)} actors say so)" if len(problems) > 1 else ""
+            raise UsageError(problems[0] + more)
         results: dict[Job, EpisodeResult] = {}
         pool = ActorPool(actors)
         for job, result in pool.map_unordered(lambda actor, job: actor.run.remote(job), jobs):
             results[tuple(job)] = result
             on_done((tuple(job), result))
-        return results
+        return results, actors_n
     finally:
         if started:
             ray.shutdown()

@@ -7,13 +7,19 @@ Each test that starts Ray leaves none running, whether it passes or fails (``no_
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import socket
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import yaml
 from short_env import SHORT
 
 from baselines.evaluate import evaluate, parse_policies, without_timings
+from baselines.ray_actor import EpisodeActor, code_fingerprint
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 
@@ -68,11 +74,12 @@ def test_the_command_on_a_local_ray_gives_the_serial_results(serial, config_file
 
 
 def test_a_running_ray_is_used_and_left_running(serial, config_file, tmp_path, capsys, no_ray_left):
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     specs = parse_policies(POLICIES)
     on_ray = evaluate(specs, episodes=EPISODES, seed=SEED, env_kwargs={"config": SHORT}, progress=False,
                       workers=None, backend="ray")  # fmt: skip
     assert ray.is_initialized()  # not this run's to shut down
+    assert on_ray["timing"]["workers"] == 2  # one actor per CPU
     assert bare(on_ray) == bare(serial)
     # A third actor would never get a CPU and its episodes would wait forever: refused instead.
     out = tmp_path / "out"
@@ -105,3 +112,29 @@ def test_a_bad_address_is_one_error_line_naming_it(address, message, tmp_path, c
     assert err.startswith(f"gait-env: error: --address {address}: ") and err.count("\n") == 1
     assert message in err
     assert not out.exists() and not ray.is_initialized()
+
+
+def test_an_actor_on_a_node_with_other_gait_env_code_says_so_and_builds_nothing() -> None:
+    worker_args = ("GaitTransition-v0", {"config": SHORT}, parse_policies("argmin"))
+    assert EpisodeActor(worker_args, code_fingerprint()).problem() is None
+    other = EpisodeActor(worker_args, ("0" * 16, "/elsewhere/gait_env"))
+    problem = other.problem()
+    assert problem.startswith("the Ray worker on ") and "\n" not in problem
+    assert "other gait_env code" in problem and "/elsewhere/gait_env" in problem
+    assert other.worker is None
+
+
+def test_a_copy_of_the_packages_has_the_same_fingerprint(tmp_path) -> None:
+    """As a wheel installs them: real folders (gait_env/configs is a link in the checkout)."""
+    import baselines
+    import gait_env
+
+    for package in (gait_env, baselines):
+        source = Path(package.__file__).parent
+        shutil.copytree(source, tmp_path / source.name, ignore=shutil.ignore_patterns("__pycache__"))
+    assert not (tmp_path / "gait_env" / "configs").is_symlink()
+    code = "from baselines.ray_actor import code_fingerprint; print(code_fingerprint()[0])"
+    environ = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=environ, capture_output=True,
+                          text=True, check=True, timeout=120)  # fmt: skip
+    assert done.stdout.strip() == code_fingerprint()[0]

@@ -1,0 +1,84 @@
+"""The Ray actor that runs ``evaluate``'s episodes, shipped to the cluster's workers by value.
+
+:mod:`baselines.ray_backend` registers this module with cloudpickle to be pickled by value, so
+that a worker can load the actor even where gait_env is missing or is other code than the
+driver's. The actor then says why (:meth:`EpisodeActor.problem`: one line naming the node)
+instead of dying in its creation with a traceback (``No module named ...``). For that, only
+the standard library is imported at module level; gait_env and baselines inside the methods.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import socket
+from typing import Any
+
+PACKAGES = ("gait_env", "baselines")
+# What decides an episode: the code, the MJCF and the packaged configs.
+SUFFIXES = (".py", ".xml", ".yaml")
+
+
+def code_fingerprint() -> tuple[str, str]:
+    """(a 16-hex-digit sha256 of the packages' files of ``SUFFIXES``, gait_env's folder) as this
+    Python finds them; an ImportError if one is missing. The same in a checkout and its wheel:
+    the paths are relative to each package, and ``gait_env/configs`` (a link in the checkout) is
+    followed."""
+    digest = hashlib.sha256()
+    folders = []
+    for name in PACKAGES:
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.submodule_search_locations:
+            raise ImportError(f"No module named {name!r}")
+        root = next(iter(spec.submodule_search_locations))
+        folders.append(root)
+        for folder, subfolders, files in os.walk(root, followlinks=True):
+            subfolders.sort()  # os.walk's order is the file system's: fix it
+            for file in sorted(f for f in files if f.endswith(SUFFIXES)):
+                path = os.path.join(folder, file)
+                digest.update(f"{name}/{os.path.relpath(path, root)}\0".encode())
+                with open(path, "rb") as handle:
+                    digest.update(handle.read())
+    return digest.hexdigest()[:16], folders[0]
+
+
+class EpisodeActor:
+    """One actor's body: its node's gait_env checked against the driver's, its worker (env and
+    policies) built once, then one episode per :meth:`run`."""
+
+    def __init__(
+        self, worker_args: tuple[str, dict[str, Any], list[Any]], driver_code: tuple[str, str]
+    ) -> None:
+        self.worker: Any = None
+        self.error: str | None = None
+        node = socket.gethostname()
+        fix = "install the same gait_env as the command's on every node"
+        try:
+            fingerprint, folder = code_fingerprint()
+        except ImportError as exc:
+            self.error = f"the Ray worker on {node} cannot import gait_env ({exc}): {fix}"
+            return
+        if fingerprint != driver_code[0]:
+            self.error = (
+                f"the Ray worker on {node} runs other gait_env code ({folder}, {fingerprint}) than "
+                f"the command ({driver_code[1]}, {driver_code[0]}): {fix}"
+            )
+            return
+        from baselines.episode_pool import build_worker
+        from gait_env.errors import ConfigError, UsageError
+
+        try:
+            self.worker = build_worker(*worker_args)
+        except (ConfigError, UsageError, OSError) as exc:  # e.g. a ppo:PATH model not on this node
+            self.error = f"the Ray worker on {node}: {exc}"
+
+    def problem(self) -> str | None:
+        """Why this actor cannot run episodes (one line), or None."""
+        return self.error
+
+    def run(self, job: tuple[int, int]) -> Any:
+        """``(job, EpisodeResult)`` of the episode of ``job`` = (policy index, seed)."""
+        from baselines.episode_pool import worker_episode
+
+        return worker_episode(self.worker, job)
