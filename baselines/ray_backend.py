@@ -1,0 +1,108 @@
+"""``evaluate``'s episodes on a Ray cluster: one actor per worker, each holding its env and policies.
+
+Each actor (:class:`baselines.ray_actor.EpisodeActor`, one CPU) checks that its node has the
+driver's gait_env, builds its worker once (:func:`baselines.episode_pool.build_worker`: the env,
+and every policy, a PPO model loaded in each) and then runs one episode per call, BLAS at one
+thread. With no address, a local Ray is started (with ``workers`` CPUs) and shut down after;
+with one, the cluster there is joined (and left after). Ray is imported only here.
+"""
+
+from __future__ import annotations
+
+import socket
+from collections.abc import Callable
+
+from baselines import ray_actor
+from baselines.episode_pool import Done, EpisodeResult, Job, WorkerArgs
+from gait_env.errors import UsageError
+
+# How long the address check waits for a TCP connection, s. A head on the same network answers in
+# milliseconds; ray.init itself, pointed at a port nobody listens on, retries for many minutes.
+CONNECT_TIMEOUT_S = 5.0
+RAY_CLIENT_PREFIX = "ray://"
+
+
+def parse_address(address: str) -> tuple[str, int] | None:
+    """(host, port) of ``HOST:PORT`` or ``ray://HOST:PORT``; None for ``auto`` (Ray finds a
+    cluster started on this machine). A UsageError for anything else."""
+    if address == "auto":
+        return None
+    hostport = address.removeprefix(RAY_CLIENT_PREFIX)
+    host, sep, port = hostport.rpartition(":")
+    host = host.strip("[]")  # an IPv6 literal, [::1]:6379
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        expected = "HOST:PORT (e.g. HEAD:6379), ray://HOST:PORT or auto"
+        raise UsageError(f"--address {address}: expected {expected}")
+    return host, int(port)
+
+
+def check_address(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
+    """A UsageError naming ``address`` unless something accepts a TCP connection there.
+
+    Ray's own connect, pointed at a closed port, logs a warning every few seconds and gives up
+    only after many minutes; this fails in at most ``timeout_s``. (It cannot tell a Ray head from
+    another server on that port.)
+    """
+    hostport = parse_address(address)
+    if hostport is None:
+        return
+    try:
+        with socket.create_connection(hostport, timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__  # a timeout has no strerror
+        raise UsageError(f"--address {address}: no Ray cluster answers there ({reason})") from None
+
+
+def run_on_ray(
+    jobs: list[Job],
+    worker_args: WorkerArgs,
+    workers: int | None,
+    address: str | None,
+    on_done: Callable[[Done], None],
+) -> tuple[dict[Job, EpisodeResult], int]:
+    """Every job's episode on ``workers`` actors (None: one per CPU of the cluster), ``on_done``
+    called as each completes; and that number of actors. A Ray already initialized in this
+    process is used as it is (and left running); otherwise one is joined at ``address`` or
+    started here, and shut down after. A UsageError if an actor's node lacks this gait_env."""
+    try:
+        import ray
+        from ray.util import ActorPool
+    except ImportError:
+        raise UsageError("--backend ray needs ray: pip install gait_env[ray]") from None
+    started = not ray.is_initialized()
+    if started:
+        if address is not None:
+            check_address(address)
+        local = {} if address is not None or workers is None else {"num_cpus": workers}
+        # "local": a new Ray here. With None, ray.init joins a cluster that `ray start` left on this
+        # machine (or fails on its stale address file), and then refuses num_cpus.
+        try:
+            ray.init(address=address or "local", include_dashboard=False, log_to_driver=False, **local)
+        except ConnectionError as exc:  # address "auto" with no cluster on this machine
+            raise UsageError(f"--address {address}: {exc}") from None
+    try:
+        cpus = int(ray.cluster_resources().get("CPU", 0))
+        actors_n = workers if workers is not None else max(1, cpus)
+        if actors_n > cpus:
+            # Each actor holds one CPU for the whole run: the ones beyond the cluster's CPUs would
+            # never start, and the episodes queued on them would wait forever.
+            raise UsageError(f"--workers {actors_n}: the Ray cluster has {cpus} CPUs")
+        # By value: a node without this gait_env can still load the actor, and say so (ray_actor).
+        ray.cloudpickle.register_pickle_by_value(ray_actor)
+        runner = ray.remote(num_cpus=1)(ray_actor.EpisodeActor)
+        driver_code = ray_actor.code_fingerprint()
+        actors = [runner.remote(worker_args, driver_code) for _ in range(min(actors_n, len(jobs)))]
+        problems = [p for p in ray.get([actor.problem.remote() for actor in actors]) if p is not None]
+        if problems:
+            more = f" ({len(problems)} actors say so)" if len(problems) > 1 else ""
+            raise UsageError(problems[0] + more)
+        results: dict[Job, EpisodeResult] = {}
+        pool = ActorPool(actors)
+        for job, result in pool.map_unordered(lambda actor, job: actor.run.remote(job), jobs):
+            results[tuple(job)] = result
+            on_done((tuple(job), result))
+        return results, actors_n
+    finally:
+        if started:
+            ray.shutdown()
