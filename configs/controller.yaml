@@ -35,3 +35,10 @@ legs:
 
 reference:
   max_accel_m_s2: 2.0      # ramp of the reference speed toward the command, m/s^2
+
+# Gait switches (gait_env.core.scheduler.GaitScheduler.switch): a leg in stance whose swing
+# left in the target gait is short stays down through it, if its whole stance then lets the
+# foot, falling behind its hip at the body's speed, travel at most switch_stance_travel_m
+# (twice the footstep planner's 0.2 m reach); else it lifts off for the short swing.
+min_swing_fraction: 0.5    # of the target's swing time: shorter swings are skipped
+switch_stance_travel_m: 0.4  # m

@@ -228,6 +228,9 @@ class LocomotionController:
         cfg = self.config.mpc
         self.reference.update(cfg.dt_s, self.command, self.robot.base_pos_world())
         x0 = self.measured_state()
+        # How long a switch may keep a foot down: it falls behind its hip at this speed.
+        speed = float(np.hypot(x0[9], x0[10]))
+        self.scheduler.max_stance_s = self.config.switch_stance_travel_m / max(speed, 1e-6)
         x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
         plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
         # A foot late to touch down cannot push in this step: plan it without force.

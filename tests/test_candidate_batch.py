@@ -50,10 +50,13 @@ def _assert_switches_equal_copies(scheduler: GaitScheduler, target: str, horizon
         np.testing.assert_array_equal(got.time_left_s[i], copy.time_left_in_mode_s())  # bit for bit
 
 
+@pytest.mark.parametrize("max_stance_s", [np.inf, 0.15])
 @pytest.mark.parametrize("source", GAITS)
 @pytest.mark.parametrize("target", GAITS)
-def test_switched_plans_equal_switched_copies(source: str, target: str) -> None:
+def test_switched_plans_equal_switched_copies(source: str, target: str, max_stance_s: float) -> None:
+    """... with the switch's stance limit off and at 0.15 s (the controller's at 2 m/s)."""
     scheduler = GaitScheduler(get_gait(source), 0.13)
+    scheduler.max_stance_s = max_stance_s
     for step in range(40):
         scheduler.advance(0.002 * (1 + step % 7))  # uneven steps: every mode and hold in turn
         if step % 3 == 0:

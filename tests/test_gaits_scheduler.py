@@ -105,9 +105,17 @@ def _intervals(stance: np.ndarray, times: np.ndarray) -> list[tuple[float, float
 
 
 def _expected_after_switch(
-    old: Gait, old_phase0: float, target: Gait, entry_phase: float, switch_s: float, min_frac: float, times
+    old: Gait,
+    old_phase0: float,
+    target: Gait,
+    entry_phase: float,
+    switch_s: float,
+    min_frac: float,
+    times,
+    max_stance_s: float = np.inf,
 ) -> np.ndarray:
-    """The switch rules, written out independently of the scheduler: (n, 4) stance at ``times``."""
+    """The switch rules, written out independently of the scheduler: (n, 4) stance at ``times``
+    (the scheduler started in ``old`` at ``old_phase0`` at time 0 and ran without a switch)."""
     old_phase = (old_phase0 + switch_s / old.period_s) % 1.0
     target_phase = (entry_phase + (times - switch_s) / target.period_s) % 1.0
     out = target.contacts(target_phase)
@@ -119,7 +127,9 @@ def _expected_after_switch(
             out[times < touchdown, leg] = False
         elif new_prog[leg] >= target.duty[leg]:  # the target lifts it: skip too short a swing
             left = (1.0 - new_prog[leg]) * target.period_s
-            if left < min_frac * target.swing_duration_s[leg]:
+            # Its stance so far (counted from time 0 at most), the skipped swing and the next stance.
+            stance_s = min(switch_s, old_prog[leg] * old.period_s) + left + target.stance_duration_s[leg]
+            if left < min_frac * target.swing_duration_s[leg] and stance_s <= max_stance_s:
                 out[times < switch_s + left, leg] = True
     return out
 
@@ -166,6 +176,48 @@ def test_delayed_switch_follows_old_then_target(
         np.testing.assert_array_equal(sched.contacts(), sched.contacts_at([sched.time_s])[0])
     assert sched.gait is target
     assert sched.pending_switch_s is None
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.1131])
+@pytest.mark.parametrize(("old_name", "target_name", "old_phase", "entry_phase"), SWITCH_CASES)
+def test_a_skipped_swing_keeps_a_stance_within_max_stance(
+    old_name: str, target_name: str, old_phase: float, entry_phase: float, delay_s: float
+) -> None:
+    """A leg stays down through a short swing only if its whole stance fits ``max_stance_s``."""
+    old, target = LIBRARY[old_name], LIBRARY[target_name]
+    times_kept = {}
+    for max_stance_s in (0.12, 0.2, 0.3):
+        sched = GaitScheduler(old, old_phase, min_swing_fraction=0.9)
+        sched.max_stance_s = max_stance_s
+        sched.advance(0.0371)
+        switch_s = sched.time_s + delay_s
+        sched.switch(target, entry_phase, delay_s=delay_s)
+        times = switch_s + (np.arange(10_000) + 0.37) * 1e-4
+        expected = _expected_after_switch(
+            old, old_phase, target, entry_phase, switch_s, 0.9, times, max_stance_s
+        )
+        got = sched.contacts_at(times)
+        np.testing.assert_array_equal(got, expected)
+        times_kept[max_stance_s] = got.sum()
+    # A longer limit never lifts a leg a shorter one keeps down.
+    assert times_kept[0.12] <= times_kept[0.2] <= times_kept[0.3]
+
+
+def test_a_fast_gallop_entry_lifts_the_foot_it_would_drag() -> None:
+    """Bound to gallop at phase 0.92 at the end of the front feet's stance: FL's swing left
+    (0.073 s, half of the gallop's 0.156 s swing at most) is short, so it would stay down
+    through it and the gallop's stance, 0.28 s of stance in all. At 2.7 m/s its foot would
+    fall 0.76 m behind its hip: with 0.4 m of travel (max_stance_s 0.15 s) it lifts off; at
+    0.5 m/s (0.8 s) it stays down."""
+    bound, gallop = LIBRARY["bound"], LIBRARY["gallop"]
+    fl = 1
+    for speed, entry, stays_down in ((2.7, 0.92, False), (0.5, 0.92, True)):
+        sched = GaitScheduler(bound, 0.5, min_swing_fraction=0.5)
+        sched.advance(0.4 * bound.period_s - 1e-3)  # just before the front feet lift
+        assert sched.contacts()[fl]
+        sched.max_stance_s = 0.4 / speed
+        sched.switch(gallop, entry)
+        assert bool(sched.contacts()[fl]) is stays_down
 
 
 @pytest.mark.parametrize(("old_name", "target_name", "old_phase", "entry_phase"), SWITCH_CASES)

@@ -78,6 +78,9 @@ class ControllerConfig:
         legs: the leg controllers.
         reference: the body reference.
         min_swing_fraction: at a gait switch, swings shorter than this fraction are skipped.
+        switch_stance_travel_m: ... but only while the stance this makes stays short enough
+            for the foot, which falls behind its hip at the body's speed, to travel at most
+            this far over it, m (:attr:`GaitScheduler.max_stance_s` = this / speed).
     """
 
     sim_dt_s: float = 0.002
@@ -87,11 +90,13 @@ class ControllerConfig:
     legs: LegControlConfig = field(default_factory=LegControlConfig)
     reference: ReferenceConfig = field(default_factory=ReferenceConfig)
     min_swing_fraction: float = 0.5
+    switch_stance_travel_m: float = 0.4
 
     def __post_init__(self) -> None:
         check_range("sim_dt_s", self.sim_dt_s, 1e-4, 0.01)
         check_range("leg_dt_s", self.leg_dt_s, 1e-4, 0.01)
         check_range("min_swing_fraction", self.min_swing_fraction, 0.0, 1.0)
+        check_range("switch_stance_travel_m", self.switch_stance_travel_m, 0.0, 10.0)
         for name, ratio in (
             ("leg_dt_s / sim_dt_s", self.leg_dt_s / self.sim_dt_s),
             ("mpc.dt_s / leg_dt_s", self.mpc.dt_s / self.leg_dt_s),

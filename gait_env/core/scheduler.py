@@ -12,7 +12,11 @@ teleport or skip a swing half done:
   the air until the target's own touchdown);
 - a leg in stance that the target gait puts in swing lifts off, unless the swing
   left is shorter than ``min_swing_fraction`` of the target's swing time: then it
-  stays down for that swing and follows the target gait from its next stance.
+  stays down for that swing and follows the target gait from its next stance, but
+  only if its whole stance, the one it is in and the target's after it, stays within
+  ``max_stance_s``: a foot on the ground falls behind its hip at the body's speed, and
+  the leg reaches only so far (the controller sets it from the speed). Else it lifts
+  off for the short swing.
 
 A switch may be immediate or scheduled at a later time; the contact plan follows
 the current gait until the switch and the target gait after it.
@@ -93,11 +97,18 @@ class GaitScheduler:
         gait: the gait to start in.
         phase: its starting phase in [0, 1).
         min_swing_fraction: at a switch, a swing shorter than this fraction of the
-            target gait's swing time is skipped (the leg stays in stance).
+            target gait's swing time is skipped (the leg stays in stance) if the stance
+            stays within ``max_stance_s``.
+
+    Attributes:
+        max_stance_s: the longest stance a skipped swing may make, s (inf: no limit). The
+            controller sets it at every MPC step from the ground speed; copies (the
+            candidates') carry it.
     """
 
     def __init__(self, gait: Gait, phase: float = 0.0, min_swing_fraction: float = 0.5) -> None:
         self.min_swing_fraction = min_swing_fraction
+        self.max_stance_s = np.inf
         self.reset(gait, phase)
 
     def reset(self, gait: Gait, phase: float = 0.0) -> None:
@@ -203,7 +214,9 @@ class GaitScheduler:
             elif not stance_after[leg]:
                 touchdown_s = after.next_change_s(leg, switch_s)
                 if touchdown_s - switch_s < min_swing_s[leg]:
-                    after.stance_hold_until_s[leg] = touchdown_s
+                    stance_s = touchdown_s - self.stance_start_s(before, leg, switch_s)
+                    if stance_s + target.stance_duration_s[leg] <= self.max_stance_s:
+                        after.stance_hold_until_s[leg] = touchdown_s
         if delay_s == 0.0:
             self._clocks = [after]
             # contacts() answers for the new clock at once; a leg whose mode changes
@@ -219,6 +232,20 @@ class GaitScheduler:
         return copy.deepcopy(self)
 
     # --- internals ---------------------------------------------------------------
+    def stance_start_s(self, clock: _Clock, leg: int, time_s: float) -> float:
+        """Start of the stance ``leg`` is in at ``time_s`` under ``clock`` (the clock in force now),
+        s: what :meth:`switch` measures a stance from (and :mod:`gait_env.core.switch_batch`).
+
+        A stance that began before the last reset counts from the reset.
+        """
+        gait = clock.gait
+        progress = (float(clock.phase(time_s)) - gait.offsets[leg]) % 1.0
+        start = time_s - progress * gait.period_s  # where the gait's own stance began
+        if clock.stance_hold_until_s[leg] > time_s or start < clock.start_s:
+            # Down since before this clock: a stance carried over a switch (held) or the reset.
+            return float(self._mode_start_s[leg]) if self._stance[leg] else clock.start_s
+        return max(start, float(clock.swing_hold_until_s[leg]))  # a late touchdown starts it later
+
     def _clock_at(self, time_s: float) -> _Clock:
         current = self._clocks[0]
         for clock in self._clocks[1:]:

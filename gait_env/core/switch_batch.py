@@ -86,12 +86,21 @@ def switched_plans(
     for leg in np.flatnonzero(~stance_before):
         swing_hold[leg] = before.next_change_s(int(leg), now)
     # A leg in stance that the target puts in swing lifts, unless that swing would be short
-    # (the new clock's own stance and next change at the switch: no holds yet).
+    # (the new clock's own stance and next change at the switch: no holds yet) ...
     phase_now = gait.phase(entry, now, now)  # (K, 1)
     stance_after = gait.contacts(phase_now)[:, 0]
     touchdown_s = gait.next_change_s(phase_now, now)
     min_swing_s = scheduler.min_swing_fraction * target.swing_duration_s
     short = stance_before & ~stance_after & (touchdown_s - now < min_swing_s)
+    # ... and only if its whole stance, now and the target's next, stays within max_stance_s.
+    if np.isfinite(scheduler.max_stance_s):
+        start = np.array(
+            [
+                scheduler.stance_start_s(before, leg, now) if stance_before[leg] else now
+                for leg in range(NUM_LEGS)
+            ]
+        )
+        short &= (touchdown_s - start) + target.stance_duration_s <= scheduler.max_stance_s
     stance_hold = np.where(short, touchdown_s, _NEVER)  # (K, 4)
 
     # _Clock.next_change_s at ``now`` queries a held leg just past its hold's end.
