@@ -35,6 +35,13 @@ trot:
   period_s: 0.26
   offsets: [0.0, 0.5, 0.5, 0.0]
   duty: 0.5
+  tuning:
+    # Stance points 0.03 m outward of the ab/ad joints, not the hip link's 0.062: at 2.5 m/s
+    # turning at 0.75 rad/s (with and without 0.4 m/s sideways), 10 s from 5 starts, 9 of 45
+    # runs fell, where the last envelope (docs/envelope before this change) had 29 of 45. At
+    # 1 m/s turning at 1 rad/s it rolls 2.5 degrees against 1.4 and drifts 0.03 m/s against
+    # 0.02 (8 s, 2 starts); the env's argmin falls in 10 of 100 episodes against 9.
+    footstep_lateral_offset_m: 0.03
 trot_running:
   period_s: 0.26
   offsets: [0.0, 0.5, 0.5, 0.0]
