@@ -199,6 +199,97 @@ def test_gymnasium_async_vector_env():
         vec.close()
 
 
+VEC_SEEDS = (0, 1)
+VEC_ACTIONS = np.array([[3, 8], [0, 5], [9, 1], [4, 4], [7, 2], [2, 6], [5, 0], [1, 9], [6, 3], [8, 7]])
+
+
+def in_process_streams(make, seeds=VEC_SEEDS, actions=VEC_ACTIONS):
+    """(steps, n) observations and rewards of n envs stepped one after the other in this process,
+    reset on an episode's end the way SB3's vec envs (and gymnasium's same-step autoreset) do:
+    the first reset with its seed, the later ones continuing the env's own generator."""
+    envs = [gymnasium.wrappers.TimeLimit(make(), 64) for _ in seeds]
+    observations, rewards, ends = [], [], 0
+    first = [env.reset(seed=seed)[0] for env, seed in zip(envs, seeds, strict=True)]
+    for row in actions:
+        obs_row, reward_row = [], []
+        for env, action in zip(envs, row, strict=True):
+            obs, reward, terminated, truncated, _ = env.step(int(action))
+            if terminated or truncated:
+                obs, _ = env.reset()
+                ends += 1
+            obs_row.append(obs)
+            reward_row.append(reward)
+        observations.append(obs_row)
+        rewards.append(reward_row)
+    return np.array(first), np.array(observations), np.array(rewards), ends
+
+
+def test_vec_env_workers_give_the_in_process_episodes_bit_for_bit():
+    vec_env_module = pytest.importorskip("stable_baselines3.common.vec_env")
+    first, expected_obs, expected_rewards, ends = in_process_streams(make_short)
+    assert ends >= 1, "the actions should cross an episode's end (an autoreset) in some env"
+    sb3 = vec_env_module.SubprocVecEnv([make_short, make_short])
+    try:
+        sb3.seed(VEC_SEEDS[0])
+        assert np.array_equal(sb3.reset(), first)
+        for k, row in enumerate(VEC_ACTIONS):
+            obs, rewards, _dones, _infos = sb3.step(row)
+            assert np.array_equal(obs, expected_obs[k]), k
+            assert np.array_equal(rewards, expected_rewards[k].astype(rewards.dtype)), k
+    finally:
+        sb3.close()
+    same_step = gymnasium.vector.AutoresetMode.SAME_STEP
+    gym_vec = gymnasium.vector.AsyncVectorEnv([make_short, make_short], autoreset_mode=same_step)
+    try:
+        obs, _ = gym_vec.reset(seed=list(VEC_SEEDS))
+        assert np.array_equal(obs, first)
+        for k, row in enumerate(VEC_ACTIONS):
+            obs, rewards, _terminated, _truncated, _ = gym_vec.step(row)
+            assert np.array_equal(obs, expected_obs[k]), k
+            assert np.array_equal(rewards, expected_rewards[k]), k
+    finally:
+        gym_vec.close()
+
+
+class ThreadRecordingEnv(GaitTransitionEnv):
+    """The short env, reporting in ``info`` the most threads any BLAS/OpenMP pool had mid-step."""
+
+    def _interval_info(self, interval):
+        from threadpoolctl import threadpool_info
+
+        info = super()._interval_info(interval)
+        info["pool_threads"] = max(lib["num_threads"] for lib in threadpool_info())
+        return info
+
+
+def make_two_thread_worker() -> ThreadRecordingEnv:
+    """A worker whose process asks every pool for two threads, as numpy does on two cores."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(2)
+    return ThreadRecordingEnv(SHORT)
+
+
+def test_the_env_steps_at_one_blas_thread_in_a_worker_and_restores_the_callers():
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    vec_env_module = pytest.importorskip("stable_baselines3.common.vec_env")
+    vec = vec_env_module.SubprocVecEnv([make_two_thread_worker])
+    try:
+        vec.seed(0)
+        vec.reset()
+        _obs, _rewards, _dones, infos = vec.step(np.array([4]))
+        assert infos[0]["pool_threads"] == 1
+    finally:
+        vec.close()
+    env = ThreadRecordingEnv(SHORT)
+    with threadpool_limits(2):
+        env.reset(seed=0)
+        *_, info = env.step(4)
+        assert info["pool_threads"] == 1
+        assert max(lib["num_threads"] for lib in threadpool_info()) == 2
+
+
 def test_profiles_cross_a_threshold_every_episode():
     bands = speed_bands(SpeedGaitSchedule().upper_speeds_m_s, 0.1, EpisodeConfig())
     for seed in range(50):

@@ -25,6 +25,7 @@ from gait_env.envs.env_kwargs import ENV_KWARGS, apply_overrides
 from gait_env.envs.env_rendering import EnvRenderer, has_display
 from gait_env.envs.env_simulator import IntervalSimulator
 from gait_env.envs.env_spaces import check_action, observation_space, observe
+from gait_env.envs.env_threads import one_blas_thread
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
 from gait_env.errors import ConfigError
 from gait_env.robot import MiniCheetah
@@ -156,6 +157,13 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     time (needs a display). Between decisions, :meth:`set_frame_callback` receives the env
     at ``render.fps`` frames per simulated second (``gait-env video`` uses it).
 
+    ## Threads
+    `reset`, `step`, `candidate_costs` and `rollout_cost` run with the process's BLAS/OpenMP
+    pools at one thread and put them back afterwards (:mod:`gait_env.envs.env_threads`): the
+    env's matrices are small, and vec-env workers that each ran OpenBLAS's default of one
+    thread per core would fight over the cores. An episode is bit-identical in-process and in a
+    vec-env worker.
+
     ## Version History
     * v0: initial version. Amended without a new id (the edge cases only; every published
       number is unchanged): a fall before the first decision pays *reward_fall* (it paid 0),
@@ -220,6 +228,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._hook_frames()
 
     # ---- the Gymnasium API -----------------------------------------------------------------
+    @one_blas_thread
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Draw a command profile, start the robot, and simulate up to the first decision.
 
@@ -236,6 +245,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._end_interval = self._sim.start(profile, rng, cfg.init_joint_noise_rad)
         return self._observation(), self._decision_info()
 
+    @one_blas_thread
     def step(self, action: Any):
         """Switch at the chosen candidate phase and simulate up to the next decision (or the end)."""
         if self.profile is None or self._episode_over:
@@ -343,6 +353,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             return np.arange(self.num_candidates) / self.num_candidates
         return self._sim.pending.phases.copy()
 
+    @one_blas_thread
     def candidate_costs(self) -> np.ndarray:
         """(K,) predicted MPC costs of the pending decision's candidates, inf where failed.
 
@@ -364,6 +375,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         """Put the env back at ``snap`` (which stays usable for further restores)."""
         self._sim.restore(snap)
 
+    @one_blas_thread
     def rollout_cost(self, action: int, window_s: float | None = None) -> float:
         """Realized cost (minus the reward) of ``action`` at the pending decision, tried in a copy.
 
