@@ -9,13 +9,16 @@ One env step is one gait-transition decision, so ``timesteps`` counts decisions.
 
 1. the hyperparameters of the env id from ``configs/ppo.yaml`` (rl-baselines3-zoo style: one
    section per env id; an unknown key is an error naming the key and the file), then the
-   command line's overrides (timesteps, number of envs);
+   command line's overrides (timesteps, number of envs); the number of envs, unless the YAML
+   or ``--n-envs`` gives one, is one per core (:func:`baselines.throughput.default_n_envs`);
 2. a probe env checks the env id and the env settings before anything is written;
 3. training envs (``SubprocVecEnv`` for more than one, else ``DummyVecEnv``), ``VecMonitor``,
+   a step timer (:class:`baselines.throughput.VecStepTimer`, for the env's decisions per second),
    optionally ``VecNormalize`` (observations, rewards); an evaluation env of the same kind on
    held-out seeds (reseeded before every evaluation, so every evaluation meets the same episodes);
 4. ``PPO("MlpPolicy")`` learns with a checkpoint callback, the evaluation callback and a
-   progress bar; tensorboard logs go to ``OUT/tb``;
+   progress bar; tensorboard logs go to ``OUT/tb``; after every rollout the log table shows
+   ``time/decisions_per_s`` (the run's) and ``time/env_decisions_per_s`` (inside env steps);
 5. the run directory ``OUT`` receives (each file written to a temporary name, then renamed)::
 
        OUT/model.zip             the final model (PPO.save)
@@ -26,7 +29,10 @@ One env step is one gait-transition decision, so ``timesteps`` counts decisions.
        OUT/eval/evaluations.npz  the evaluation callback's log
        OUT/tb/                   tensorboard logs
        OUT/config.yaml           the resolved configuration (args, hyperparameters, env settings)
-       OUT/summary.json          wall time, decisions per second
+       OUT/summary.json          wall time, n_envs, decisions per second (run, env steps)
+
+Seeding is deterministic for a given number of envs (env i is seeded seed + i): a run on a
+machine with another core count trains on other episode streams unless ``--n-envs`` fixes it.
 
 ``gait-env evaluate --policies ppo:OUT`` loads ``OUT/model.zip`` with ``OUT/vecnormalize.pkl``;
 ``ppo:OUT/best`` loads the best model with its own statistics.
@@ -51,6 +57,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback,
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 from threadpoolctl import threadpool_limits
 
+from baselines.throughput import DecisionRateCallback, VecStepTimer, available_cores, default_n_envs
 from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml, to_dict, write_resolved
 from gait_env.errors import ConfigError
 
@@ -121,7 +128,7 @@ class PPOHyperparams:
 
     Attributes:
         n_timesteps: training budget, env steps (= decisions) over all envs.
-        n_envs: parallel training envs (processes if more than one).
+        n_envs: parallel training envs (processes if more than one); None: one per core.
         n_steps: steps per env between updates (the rollout is n_steps x n_envs).
         batch_size: minibatch size of the updates.
         n_epochs: passes over each rollout.
@@ -137,7 +144,7 @@ class PPOHyperparams:
     """
 
     n_timesteps: int = 8192
-    n_envs: int = 1
+    n_envs: int | None = None
     n_steps: int = 256
     batch_size: int = 64
     n_epochs: int = 10
@@ -153,7 +160,8 @@ class PPOHyperparams:
 
     def __post_init__(self) -> None:
         check_range("n_timesteps", self.n_timesteps, 1, 10**9)
-        check_range("n_envs", self.n_envs, 1, 64)
+        if self.n_envs is not None:
+            check_range("n_envs", self.n_envs, 1, 64)
         check_range("n_steps", self.n_steps, 2, 10**6)
         check_range("batch_size", self.batch_size, 2, 10**6)
         check_range("n_epochs", self.n_epochs, 1, 1000)
@@ -164,7 +172,7 @@ class PPOHyperparams:
         check_range("vf_coef", self.vf_coef, 0.0, 10.0)
         check_range("clip_range", self.clip_range, 1e-4, 10.0)
         check_range("max_grad_norm", self.max_grad_norm, 1e-6, 1e6)
-        if self.batch_size > self.n_steps * self.n_envs:
+        if self.n_envs is not None and self.batch_size > self.n_steps * self.n_envs:
             raise ConfigError(
                 f"batch_size = {self.batch_size} exceeds the rollout n_steps x n_envs = "
                 f"{self.n_steps * self.n_envs}"
@@ -213,7 +221,7 @@ class TrainArgs:
     total_timesteps: int | None = None
     """training budget in decisions (None: n_timesteps of the hyperparameters)."""
     n_envs: int | None = None
-    """parallel training envs (None: n_envs of the hyperparameters)."""
+    """parallel training envs (None: n_envs of the hyperparameters; one per core if that is None)."""
     seed: int = 0
     """seed of PPO, of the training envs (seed + i) and of the evaluation envs (+ 1e6)."""
     eval_freq: int = 1024
@@ -231,7 +239,8 @@ class TrainArgs:
 def validate(args: TrainArgs) -> tuple[PPOHyperparams, Any]:
     """The hyperparameters with the overrides, and the env settings; bad input is a ConfigError.
 
-    Nothing is written. A probe env is made, so a bad env id or env setting fails here.
+    The returned ``n_envs`` is always a number (one per core if neither the YAML nor the
+    arguments give one). Nothing is written. A probe env is made, so a bad env id or env setting fails here.
     """
     from gait_env.envs import ENV_IDS, register_envs
     from gait_env.envs.env_config import load_env_config
@@ -249,6 +258,8 @@ def validate(args: TrainArgs) -> tuple[PPOHyperparams, Any]:
         if args.n_envs < 1:
             raise ConfigError(f"n-envs must be positive, got {args.n_envs}")
         overrides["n_envs"] = args.n_envs
+    if hyper.n_envs is None and "n_envs" not in overrides:
+        overrides["n_envs"] = default_n_envs()
     if overrides:
         # A budget smaller than one rollout shrinks the rollout (a smoke run), keeping batch_size <= it.
         n_envs = overrides.get("n_envs", hyper.n_envs)
@@ -281,12 +292,14 @@ def make_env(env_id: str, env_config: Any) -> Any:
     return gymnasium.make(env_id, config=env_config)
 
 
-def make_vec_env(env_id: str, env_config: Any, n_envs: int, seed: int) -> Any:
-    """``n_envs`` envs seeded seed .. seed + n_envs - 1, in processes if more than one, monitored."""
+def make_vec_env(env_id: str, env_config: Any, n_envs: int, seed: int) -> VecStepTimer:
+    """``n_envs`` envs seeded seed .. seed + n_envs - 1, in processes if more than one, monitored,
+    their steps timed (the training and evaluation envs get the same wrappers: SB3 syncs
+    VecNormalize statistics wrapper by wrapper)."""
     factories = [functools.partial(make_env, env_id, env_config) for _ in range(n_envs)]
     venv = SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
     venv.seed(seed)
-    return VecMonitor(venv)
+    return VecStepTimer(VecMonitor(venv))
 
 
 def atomic_save(save: Any, path: Path) -> None:
@@ -314,7 +327,7 @@ def train(args: TrainArgs) -> dict[str, Any]:
     write_resolved(resolved, out / "config.yaml")
 
     # -- 3: the training and evaluation envs --------------------------------------------------------
-    venv = make_vec_env(args.env_id, env_config, hyper.n_envs, args.seed)
+    venv = timer = make_vec_env(args.env_id, env_config, hyper.n_envs, args.seed)
     eval_env = None
     norm = hyper.normalize
     if norm.enabled:
@@ -326,7 +339,8 @@ def train(args: TrainArgs) -> dict[str, Any]:
             clip_reward=norm.clip_reward,
             gamma=hyper.gamma,
         )
-    callbacks: list[BaseCallback] = []
+    rate = DecisionRateCallback(timer)
+    callbacks: list[BaseCallback] = [rate]
     if args.checkpoint_freq > 0:
         callbacks.append(
             CheckpointCallback(
@@ -393,6 +407,7 @@ def train(args: TrainArgs) -> dict[str, Any]:
             tb_log_name=f"{args.env_id}__ppo__{args.seed}",
         )
         wall_s = time.perf_counter() - start
+        rates = rate.rates()
 
         # -- 5: save ----------------------------------------------------------------------------------
         atomic_save(model.save, out / MODEL_FILE)
@@ -408,6 +423,9 @@ def train(args: TrainArgs) -> dict[str, Any]:
         "n_envs": hyper.n_envs,
         "wall_s": wall_s,
         "decisions_per_s": model.num_timesteps / wall_s,
+        # Inside the training env's steps only (no updates, no evaluations): the env's throughput.
+        "env_decisions_per_s": rates["env_decisions_per_s"],
+        "cores": available_cores(),
         "model": str(out / MODEL_FILE),
     }
     tmp = out / ".summary.json.tmp"

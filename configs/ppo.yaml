@@ -9,7 +9,7 @@
 
 GaitTransition-v0:
   n_timesteps: 8192        # decisions over all envs; --timesteps overrides
-  n_envs: 1                # --n-envs overrides (more than one: SubprocVecEnv)
+  n_envs: null             # null: one per core; --n-envs overrides (more than one: SubprocVecEnv)
   n_steps: 256             # steps per env per rollout
   batch_size: 64
   n_epochs: 10
@@ -31,7 +31,7 @@ GaitTransition-v0:
 
 GaitTransitionBlind-v0:
   n_timesteps: 8192
-  n_envs: 1
+  n_envs: null
   n_steps: 256
   batch_size: 64
   n_epochs: 10

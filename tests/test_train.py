@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
 from pathlib import Path
 
 import gymnasium
@@ -18,7 +20,9 @@ from baselines.evaluate import PolicySpec, evaluate, resolve_model_path
 from baselines.train_ppo import (
     DEFAULT_HYPERPARAMS_FILE,
     PPOHyperparams,
+    TrainArgs,
     load_hyperparams,
+    validate,
 )
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
@@ -44,7 +48,8 @@ def test_repo_hyperparams_cover_both_env_ids():
     for env_id in ENV_IDS:
         hyper = load_hyperparams(env_id, DEFAULT_HYPERPARAMS_FILE)
         assert isinstance(hyper, PPOHyperparams)
-        assert hyper.batch_size <= hyper.n_steps * hyper.n_envs
+        assert hyper.n_envs is None  # one env per core
+        assert hyper.batch_size <= hyper.n_steps  # so it fits a rollout for any number of envs
 
 
 @pytest.mark.parametrize(
@@ -53,7 +58,7 @@ def test_repo_hyperparams_cover_both_env_ids():
         ("GaitTransition-v0:\n  n_stepz: 8\n", "n_stepz"),
         ("GaitTransition-v0:\n  policy_kwargs: {net_arch: [8], width: 3}\n", "width"),
         ("GaitTransition-v0:\n  gamma: 1.5\n", "gamma"),
-        ("GaitTransition-v0:\n  batch_size: 512\n  n_steps: 64\n", "batch_size"),
+        ("GaitTransition-v0:\n  batch_size: 512\n  n_steps: 64\n  n_envs: 2\n", "batch_size"),
         ("CartPole-v1:\n  n_steps: 8\n", "CartPole-v1"),
         ("GaitTransitionBlind-v0:\n  n_steps: 8\n", "no section"),
     ],
@@ -136,13 +141,30 @@ def test_tiny_training_writes_run_and_the_evaluator_loads_it(tmp_path: Path, sho
         assert summary["episodes"] == 1 and summary["decisions"] >= 1
 
 
-def test_two_envs_train_in_subprocesses(tmp_path: Path, short_env_yaml: Path):
+def test_two_envs_train_in_subprocesses(tmp_path: Path, short_env_yaml: Path, capsys):
     out = tmp_path / "run2"
     args = ("--timesteps", "8", "--n-envs", "2", "--env-config", str(short_env_yaml))
-    assert train_cli(out, *args, "--eval-freq", "0", "--checkpoint-freq", "0") == 0
+    extra = ("--eval-freq", "0", "--checkpoint-freq", "0")
+    # Not quiet: the progress table must show the decision rates.
+    assert main(["train", "--algo", "ppo", "--no-progress", "--out", str(out), *args, *extra]) == 0
+    printed = capsys.readouterr().out
+    assert "decisions_per_s" in printed and "env_decisions_per_s" in printed
     resolved = yaml.safe_load((out / "config.yaml").read_text())
     assert resolved["hyperparams"]["n_envs"] == 2
     assert (out / "model.zip").is_file() and not (out / "best").exists()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["n_envs"] == 2 and summary["timesteps"] == 8
+    # The env steps are part of the run's wall time, so their rate can only be the higher.
+    assert summary["env_decisions_per_s"] >= summary["decisions_per_s"] > 0
+
+
+def test_the_default_is_one_env_per_available_core(tmp_path: Path, short_env_yaml: Path, monkeypatch):
+    monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: {0, 2, 5}, raising=False)
+    hyper, _ = validate(TrainArgs(out_dir=tmp_path / "run", env_config=short_env_yaml))
+    assert hyper.n_envs == 3
+    assert hyper.batch_size <= hyper.n_steps * hyper.n_envs
+    hyper, _ = validate(TrainArgs(out_dir=tmp_path / "run", env_config=short_env_yaml, n_envs=1))
+    assert hyper.n_envs == 1
 
 
 # ---- identity-style test: one candidate is plainly best, PPO must find it ------------------------

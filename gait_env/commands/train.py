@@ -30,7 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--timesteps", type=int, default=None, help="budget in decisions (default: the YAML's)"
     )
-    parser.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: the YAML's)")
+    parser.add_argument(
+        "--n-envs", type=int, default=None, help="parallel envs (default: the YAML's; it says one per core)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     parser.add_argument(
         "--eval-freq", type=int, default=1024, help="evaluate every N decisions, 0 = never (default 1024)"
@@ -70,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
     )
     print(
         f"trained {summary['timesteps']} decisions in {summary['wall_s']:.0f} s "
-        f"({summary['decisions_per_s']:.2g} decisions/s, {summary['n_envs']} env(s)); wrote {args.out}"
+        f"({summary['decisions_per_s']:.2f} decisions/s; "
+        f"{summary['env_decisions_per_s']:.2f} inside the env steps, "
+        f"{summary['n_envs']} env(s) on {summary['cores']} core(s)); wrote {args.out}"
     )
     return 0
