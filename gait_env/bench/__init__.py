@@ -21,6 +21,10 @@ problems are then replayed:
 - ``closed_loop``: real-time factor of a 1.0 m/s trot (simulated time / wall time).
 - ``whole_body``: a 1.5 m/s bound with its whole-body stance map and without, alternating in
   the same run: both real-time factors, their ratio and the map's cost per leg tick.
+- ``env``: decisions per second of ``GaitTransition-v0`` in one process, in SB3's
+  ``SubprocVecEnv`` and in gymnasium's ``AsyncVectorEnv`` with 2 workers, on the same episodes,
+  alternating; the ratios, the bound uneven steps put on them, and a check that every variant
+  saw the same observations (:mod:`gait_env.envs.bench_env`).
 
 Sections are functions ``fn(context) -> dict`` registered by name with
 :func:`register_section`; their dicts are merged into the top level of the JSON
@@ -67,10 +71,11 @@ def section_transition(context: BenchContext) -> dict[str, Any]:
 
 
 def section_env(context: BenchContext) -> dict[str, Any]:
-    """Throughput of the Gymnasium env (see :mod:`gait_env.envs.bench_env`)."""
+    """Decisions per second of the Gymnasium env: one process, SubprocVecEnv 2 and AsyncVectorEnv 2
+    on the same work, alternating (see :mod:`gait_env.envs.bench_env`)."""
     from gait_env.envs.bench_env import env_bench
 
-    return env_bench(decisions=10 if context.quick else 60, subproc=True)
+    return env_bench(decisions=8 if context.quick else 40, rounds=1 if context.quick else 3)
 
 
 register_section("mpc", section_mpc)
