@@ -1,28 +1,31 @@
-"""Throughput of the GaitTransition env, in one process and in 2-worker vec envs, for ``gait-env bench``.
+"""Throughput of the GaitTransition env, in one process and in vec envs, for ``gait-env bench``.
 
-Every variant runs the same work: two env streams seeded 0 and 1, the same (seeded, uniformly
+Every variant does the same work: four env streams seeded 0 to 3, the same (seeded, uniformly
 random) actions, and on an episode's end a reset that continues the env's own generator (SB3's
-autoreset; gymnasium's ``AutoresetMode.SAME_STEP``). "One process" steps the two envs one
-after the other in this process; the vec envs step them in two worker processes. So the
-ratios compare equal work, and the observations must agree bit for bit (a hash of them).
-The variants alternate over ``rounds`` rounds; figures are medians over the rounds.
+autoreset; gymnasium's ``AutoresetMode.SAME_STEP``). "One process" steps the four envs one
+after the other in this process; the 2-worker vec envs run streams 0, 1 and then 2, 3; a
+4-worker ``SubprocVecEnv`` runs all four at once. So the ratios compare equal work, and each
+stream's observations and rewards must agree bit for bit across variants (a digest per
+stream). The variants alternate over ``rounds`` rounds; figures are medians over the rounds.
 
 ``env_bench()`` returns:
 
 - ``env_decisions_per_s``: env steps (decisions) per wall second in one process;
 - ``env_sim_s_per_wall_s``: simulated seconds per wall second there (resets included);
-- ``env_subproc2_decisions_per_s``, ``env_async2_decisions_per_s``: the same in SB3's
-  ``SubprocVecEnv`` (its default start method, forkserver) and gymnasium's ``AsyncVectorEnv``
-  with 2 workers, and ``env_subproc2_ratio``, ``env_async2_ratio`` against one process;
-- ``env_sync2_ratio_bound``: the most a synchronous 2-worker vec env can reach on these steps
-  even with both workers at full speed: sum(t_a + t_b) / sum(max(t_a, t_b)) over the steps'
-  wall times in one process (a vec step waits for the slower worker; decisions are uneven,
-  0.1 to 2 s of simulated time);
+- ``env_subproc2_decisions_per_s``, ``env_async2_decisions_per_s``,
+  ``env_subproc4_decisions_per_s``: the same in SB3's ``SubprocVecEnv`` (its default start
+  method, forkserver) and gymnasium's ``AsyncVectorEnv`` with 2 workers, and in a
+  ``SubprocVecEnv`` with 4; ``env_*_ratio``: each against one process;
+- ``env_sync2_ratio_bound``, ``env_sync4_ratio_bound``: the most a synchronous vec env of 2
+  (of 4) workers can reach on these steps on this machine's cores, with every worker at full
+  speed: a vec step lasts at least as long as its slowest worker and as its work over the
+  cores (:func:`sync_ratio_bound`, from the one-process step times). Decisions are uneven
+  (0.1 to 2 s of simulated time), so with 2 workers on 2 cores one often waits for the other;
 - ``env_subproc2_main_cpu_ms_per_decision``: CPU time of this (the main) process per decision
-  in the ``SubprocVecEnv`` run (pickling, pipes);
-- ``env_vec_same_episodes``: every variant saw the observations and rewards of one process;
-- ``env_load_avg``: the machine's 1-minute load average before and after (a shared machine's
-  other work lowers the vec ratios; on an idle 2-core machine it is ~0 before).
+  in the 2-worker ``SubprocVecEnv`` (pickling, pipes);
+- ``env_vec_same_episodes``: every variant saw the one-process observations and rewards;
+- ``env_load_avg``: the machine's 1-minute load average before and after (other work on a
+  shared machine lowers the vec ratios; on an idle machine it is ~0 before).
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ import numpy as np
 
 DEFAULT_DECISIONS = 40
 DEFAULT_ROUNDS = 3
-N_WORKERS = 2
+N_STREAMS = 4
 
 
 def _make(env_id: str) -> Callable[[], Any]:
@@ -54,22 +57,33 @@ def _make(env_id: str) -> Callable[[], Any]:
     return make
 
 
-def _digest(digest: Any, obs: np.ndarray, rewards: np.ndarray) -> None:
-    """Feed (n, obs) float32 observations and (n,) rewards (as float32, SB3's dtype) to ``digest``."""
-    digest.update(np.ascontiguousarray(obs, dtype=np.float32).tobytes())
-    digest.update(np.asarray(rewards, dtype=np.float32).tobytes())
+class StreamDigests:
+    """One sha256 per env stream, fed (n,) observations and rewards of streams first .. first + n - 1."""
+
+    def __init__(self) -> None:
+        self.digests: dict[int, Any] = {}
+
+    def feed(self, first: int, obs: np.ndarray, rewards: np.ndarray | None = None) -> None:
+        """``obs`` (n, obs_dim) float32; ``rewards`` (n,) (compared as float32, SB3's dtype)."""
+        for i, row in enumerate(np.asarray(obs, dtype=np.float32)):
+            digest = self.digests.setdefault(first + i, hashlib.sha256())
+            digest.update(np.ascontiguousarray(row).tobytes())
+            if rewards is not None:
+                digest.update(np.float32(rewards[i]).tobytes())
+
+    def hexdigests(self) -> tuple[str, ...]:
+        return tuple(self.digests[i].hexdigest() for i in sorted(self.digests))
 
 
 def run_one_process(make: Callable[[], Any], actions: np.ndarray) -> dict[str, Any]:
     """Step n envs (seeded 0 .. n - 1) one after the other on ``actions`` (steps, n).
 
     Returns wall_s (the steps, resets on episode ends included, first resets not), sim_s,
-    step_s (steps, n) each env's wall time per step, and the digest.
+    step_s (steps, n) each env's wall time per step, and the stream digests.
     """
     envs = [make() for _ in range(actions.shape[1])]
-    digest = hashlib.sha256()
-    first = [env.reset(seed=seed)[0] for seed, env in enumerate(envs)]
-    _digest(digest, np.array(first), np.zeros(0))
+    digests = StreamDigests()
+    digests.feed(0, np.array([env.reset(seed=seed)[0] for seed, env in enumerate(envs)]))
     step_s = np.zeros(actions.shape)
     sim_s = 0.0
     for k, row in enumerate(actions):
@@ -83,47 +97,66 @@ def run_one_process(make: Callable[[], Any], actions: np.ndarray) -> dict[str, A
             step_s[k, i] = time.perf_counter() - start
             obs_row.append(obs)
             reward_row.append(reward)
-        _digest(digest, np.array(obs_row), np.array(reward_row))
+        digests.feed(0, np.array(obs_row), np.array(reward_row))
     sim_s += sum(env.unwrapped.robot.time for env in envs)
     for env in envs:
         env.close()
-    return {"wall_s": float(step_s.sum()), "sim_s": sim_s, "step_s": step_s, "digest": digest.hexdigest()}
+    return {"wall_s": float(step_s.sum()), "sim_s": sim_s, "step_s": step_s, "digests": digests.hexdigests()}
 
 
 def run_subproc(vec: Any, actions: np.ndarray) -> dict[str, Any]:
-    """Step an SB3 vec env (seeded 0, 1, ...) on ``actions``; wall_s, main_cpu_s and the digest."""
-    digest = hashlib.sha256()
-    vec.seed(0)
-    _digest(digest, vec.reset(), np.zeros(0))
-    start, cpu = time.perf_counter(), time.process_time()
-    for row in actions:
-        obs, rewards, _dones, _infos = vec.step(row)
-        _digest(digest, obs, rewards)
-    return {
-        "wall_s": time.perf_counter() - start,
-        "main_cpu_s": time.process_time() - cpu,
-        "digest": digest.hexdigest(),
-    }
+    """Run the streams of ``actions`` (steps, n) through an SB3 vec env of ``vec.num_envs`` workers,
+    ``num_envs`` streams at a time (seeded first .. first + num_envs - 1); wall_s (stepping only),
+    main_cpu_s and the stream digests."""
+    digests, wall_s, cpu_s = StreamDigests(), 0.0, 0.0
+    for first in range(0, actions.shape[1], vec.num_envs):
+        vec.seed(first)
+        digests.feed(first, vec.reset())
+        start, cpu = time.perf_counter(), time.process_time()
+        for row in actions[:, first : first + vec.num_envs]:
+            obs, rewards, _dones, _infos = vec.step(row)
+            digests.feed(first, obs, rewards)
+        wall_s += time.perf_counter() - start
+        cpu_s += time.process_time() - cpu
+    return {"wall_s": wall_s, "main_cpu_s": cpu_s, "digests": digests.hexdigests()}
 
 
 def run_gymnasium(vec: Any, actions: np.ndarray) -> dict[str, Any]:
-    """Step a gymnasium vector env (same-step autoreset) on ``actions``; wall_s and the digest."""
-    digest = hashlib.sha256()
-    obs, _ = vec.reset(seed=list(range(vec.num_envs)))
-    _digest(digest, obs, np.zeros(0))
-    start = time.perf_counter()
-    for row in actions:
-        obs, rewards, _terminated, _truncated, _infos = vec.step(row)
-        _digest(digest, obs, rewards)
-    return {"wall_s": time.perf_counter() - start, "digest": digest.hexdigest()}
+    """:func:`run_subproc` for a gymnasium vector env (same-step autoreset); wall_s and digests."""
+    digests, wall_s = StreamDigests(), 0.0
+    for first in range(0, actions.shape[1], vec.num_envs):
+        obs, _ = vec.reset(seed=list(range(first, first + vec.num_envs)))
+        digests.feed(first, obs)
+        start = time.perf_counter()
+        for row in actions[:, first : first + vec.num_envs]:
+            obs, rewards, _terminated, _truncated, _infos = vec.step(row)
+            digests.feed(first, obs, rewards)
+        wall_s += time.perf_counter() - start
+    return {"wall_s": wall_s, "digests": digests.hexdigests()}
 
 
-def sync_ratio_bound(step_s: np.ndarray) -> float:
-    """The best speedup of a synchronous vec env over one process on steps of these wall times.
+def sync_ratio_bound(step_s: np.ndarray, workers: int, cores: int) -> float:
+    """The best speedup over one process of a synchronous vec env of ``workers`` workers on
+    ``cores`` cores, for steps of these wall times.
 
-    ``step_s`` (steps, n): each vec step lasts as long as its slowest worker.
+    ``step_s`` (steps, n), n a multiple of ``workers``: the streams run ``workers`` at a time.
+    One vec step of a group lasts at least its slowest worker's step and its work over
+    min(workers, cores) cores (the least makespan of preemptive scheduling, McNaughton's).
     """
-    return float(step_s.sum() / step_s.max(axis=1).sum())
+    used = min(workers, cores)
+    span = 0.0
+    for first in range(0, step_s.shape[1], workers):
+        group = step_s[:, first : first + workers]
+        span += float(np.maximum(group.sum(axis=1) / used, group.max(axis=1)).sum())
+    return float(step_s.sum() / span)
+
+
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity; os.cpu_count() where there is none)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 def env_bench(
@@ -132,14 +165,14 @@ def env_bench(
     rounds: int = DEFAULT_ROUNDS,
     vec: bool = True,
 ) -> dict[str, Any]:
-    """Decisions per second in one process and in 2-worker vec envs on the same work (module doc)."""
+    """Decisions per second in one process and in vec envs on the same work (module doc)."""
     import gymnasium
     from threadpoolctl import threadpool_limits
 
     make = _make(env_id)
-    steps = max(1, decisions // N_WORKERS)
+    steps = max(1, decisions // N_STREAMS)
     probe = make()
-    actions = np.random.default_rng(0).integers(probe.action_space.n, size=(steps, N_WORKERS))
+    actions = np.random.default_rng(0).integers(probe.action_space.n, size=(steps, N_STREAMS))
     probe.close()
     load_before = os.getloadavg()[0]
     runners: dict[str, Callable[[], dict[str, Any]]] = {"one": lambda: run_one_process(make, actions)}
@@ -147,13 +180,16 @@ def env_bench(
     if vec:
         from stable_baselines3.common.vec_env import SubprocVecEnv
 
-        subproc = SubprocVecEnv([make] * N_WORKERS)
-        closers.append(subproc.close)
+        subproc2 = SubprocVecEnv([make] * 2)
+        closers.append(subproc2.close)
         same_step = gymnasium.vector.AutoresetMode.SAME_STEP
-        async_vec = gymnasium.vector.AsyncVectorEnv([make] * N_WORKERS, autoreset_mode=same_step)
-        closers.append(async_vec.close)
-        runners["subproc2"] = lambda: run_subproc(subproc, actions)
-        runners["async2"] = lambda: run_gymnasium(async_vec, actions)
+        async2 = gymnasium.vector.AsyncVectorEnv([make] * 2, autoreset_mode=same_step)
+        closers.append(async2.close)
+        subproc4 = SubprocVecEnv([make] * 4)
+        closers.append(subproc4.close)
+        runners["subproc2"] = lambda: run_subproc(subproc2, actions)
+        runners["async2"] = lambda: run_gymnasium(async2, actions)
+        runners["subproc4"] = lambda: run_subproc(subproc4, actions)
     runs: dict[str, list[dict[str, Any]]] = {name: [] for name in runners}
     try:
         # The main process at one thread too (run_benchmark does it; a direct call may not).
@@ -165,25 +201,27 @@ def env_bench(
     finally:
         for close in closers:
             close()
+    total = N_STREAMS * steps
     wall = {name: float(np.median([run["wall_s"] for run in rs])) for name, rs in runs.items()}
     one = runs["one"]
+    cores = available_cores()
     result: dict[str, Any] = {
         "env_id": env_id,
-        "env_workload": {"envs": N_WORKERS, "seeds": list(range(N_WORKERS)), "decisions": 2 * steps},
+        "env_workload": {"streams": N_STREAMS, "seeds": list(range(N_STREAMS)), "decisions": total},
         "env_rounds": rounds,
-        "env_decisions_per_s": N_WORKERS * steps / wall["one"],
+        "env_cores": cores,
+        "env_decisions_per_s": total / wall["one"],
         "env_sim_s_per_wall_s": float(np.median([run["sim_s"] / run["wall_s"] for run in one])),
-        "env_sync2_ratio_bound": float(np.median([sync_ratio_bound(run["step_s"]) for run in one])),
+        "env_sync2_ratio_bound": float(np.median([sync_ratio_bound(run["step_s"], 2, cores) for run in one])),
+        "env_sync4_ratio_bound": float(np.median([sync_ratio_bound(run["step_s"], 4, cores) for run in one])),
     }
     for name in runners:
-        if name == "one":
-            continue
-        result[f"env_{name}_decisions_per_s"] = N_WORKERS * steps / wall[name]
-        result[f"env_{name}_ratio"] = wall["one"] / wall[name]
+        if name != "one":
+            result[f"env_{name}_decisions_per_s"] = total / wall[name]
+            result[f"env_{name}_ratio"] = wall["one"] / wall[name]
     if vec:
         cpu = float(np.median([run["main_cpu_s"] for run in runs["subproc2"]]))
-        result["env_subproc2_main_cpu_ms_per_decision"] = 1e3 * cpu / (N_WORKERS * steps)
-        digests = {run["digest"] for rs in runs.values() for run in rs}
-        result["env_vec_same_episodes"] = len(digests) == 1
+        result["env_subproc2_main_cpu_ms_per_decision"] = 1e3 * cpu / total
+        result["env_vec_same_episodes"] = len({run["digests"] for rs in runs.values() for run in rs}) == 1
     result["env_load_avg"] = [round(load_before, 2), round(os.getloadavg()[0], 2)]
     return result
