@@ -31,3 +31,6 @@ def test_every_variant_of_the_bench_sees_the_same_episodes():
         assert result[f"env{name}_decisions_per_s"] > 0
     assert 1.0 <= result["env_sync2_ratio_bound"] <= 2.0
     assert result["env_sync2_ratio_bound"] <= result["env_sync4_ratio_bound"] + 1e-12
+    # Every variant reports the cores its processes used (main + workers, from /proc on Linux).
+    assert set(result["env_cores_used"]) == {"one", "subproc2", "async2", "subproc4"}
+    assert all(used > 0 for used in result["env_cores_used"].values())

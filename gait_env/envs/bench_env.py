@@ -23,6 +23,10 @@ stream). The variants alternate over ``rounds`` rounds; figures are medians over
   (0.1 to 2 s of simulated time), so with 2 workers on 2 cores one often waits for the other;
 - ``env_subproc2_main_cpu_ms_per_decision``: CPU time of this (the main) process per decision
   in the 2-worker ``SubprocVecEnv`` (pickling, pipes);
+- ``env_cores_used``: per variant, the CPU seconds its processes (main and workers) spent per
+  wall second of stepping: near 1 for one process and near 2 for 2 workers on an idle 2-core
+  machine; lower when other work shares the cores;
+- ``env_round_wall_s``: per variant, the wall seconds of each round (the medians' inputs);
 - ``env_vec_same_episodes``: every variant saw the one-process observations and rewards;
 - ``env_load_avg``: the machine's 1-minute load average before and after (other work on a
   shared machine lowers the vec ratios; on an idle machine it is ~0 before).
@@ -75,6 +79,24 @@ class StreamDigests:
         return tuple(self.digests[i].hexdigest() for i in sorted(self.digests))
 
 
+def process_cpu_s(pids: list[int]) -> float | None:
+    """User + system CPU seconds of processes ``pids`` so far (Linux /proc; None elsewhere)."""
+    try:
+        ticks = 0
+        for pid in pids:
+            with open(f"/proc/{pid}/stat") as stat:
+                fields = stat.read().rsplit(")", 1)[1].split()
+            ticks += int(fields[11]) + int(fields[12])  # utime, stime: fields 14, 15 of proc(5)
+        return ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
+def worker_pids(vec: Any) -> list[int]:
+    """The worker processes of an SB3 ``SubprocVecEnv`` or a gymnasium ``AsyncVectorEnv``."""
+    return [process.pid for process in vec.processes]
+
+
 def run_one_process(make: Callable[[], Any], actions: np.ndarray) -> dict[str, Any]:
     """Step n envs (seeded 0 .. n - 1) one after the other on ``actions`` (steps, n).
 
@@ -86,6 +108,7 @@ def run_one_process(make: Callable[[], Any], actions: np.ndarray) -> dict[str, A
     digests.feed(0, np.array([env.reset(seed=seed)[0] for seed, env in enumerate(envs)]))
     step_s = np.zeros(actions.shape)
     sim_s = 0.0
+    cpu = time.process_time()
     for k, row in enumerate(actions):
         obs_row, reward_row = [], []
         for i, (env, action) in enumerate(zip(envs, row, strict=True)):
@@ -98,41 +121,56 @@ def run_one_process(make: Callable[[], Any], actions: np.ndarray) -> dict[str, A
             obs_row.append(obs)
             reward_row.append(reward)
         digests.feed(0, np.array(obs_row), np.array(reward_row))
+    cpu_s = time.process_time() - cpu
     sim_s += sum(env.unwrapped.robot.time for env in envs)
     for env in envs:
         env.close()
-    return {"wall_s": float(step_s.sum()), "sim_s": sim_s, "step_s": step_s, "digests": digests.hexdigests()}
+    wall_s = float(step_s.sum())
+    return {
+        "wall_s": wall_s,
+        "sim_s": sim_s,
+        "step_s": step_s,
+        "cores_used": cpu_s / wall_s,
+        "digests": digests.hexdigests(),
+    }
 
 
 def run_subproc(vec: Any, actions: np.ndarray) -> dict[str, Any]:
     """Run the streams of ``actions`` (steps, n) through an SB3 vec env of ``vec.num_envs`` workers,
     ``num_envs`` streams at a time (seeded first .. first + num_envs - 1); wall_s (stepping only),
     main_cpu_s and the stream digests."""
-    digests, wall_s, cpu_s = StreamDigests(), 0.0, 0.0
+    digests, wall_s, cpu_s, workers_s = StreamDigests(), 0.0, 0.0, 0.0
     for first in range(0, actions.shape[1], vec.num_envs):
         vec.seed(first)
         digests.feed(first, vec.reset())
-        start, cpu = time.perf_counter(), time.process_time()
+        start, cpu, workers = time.perf_counter(), time.process_time(), process_cpu_s(worker_pids(vec))
         for row in actions[:, first : first + vec.num_envs]:
             obs, rewards, _dones, _infos = vec.step(row)
             digests.feed(first, obs, rewards)
         wall_s += time.perf_counter() - start
         cpu_s += time.process_time() - cpu
-    return {"wall_s": wall_s, "main_cpu_s": cpu_s, "digests": digests.hexdigests()}
+        workers_s += (process_cpu_s(worker_pids(vec)) or 0.0) - (workers or 0.0)
+    return {
+        "wall_s": wall_s,
+        "main_cpu_s": cpu_s,
+        "cores_used": (cpu_s + workers_s) / wall_s,
+        "digests": digests.hexdigests(),
+    }
 
 
 def run_gymnasium(vec: Any, actions: np.ndarray) -> dict[str, Any]:
     """:func:`run_subproc` for a gymnasium vector env (same-step autoreset); wall_s and digests."""
-    digests, wall_s = StreamDigests(), 0.0
+    digests, wall_s, cpu_s = StreamDigests(), 0.0, 0.0
     for first in range(0, actions.shape[1], vec.num_envs):
         obs, _ = vec.reset(seed=list(range(first, first + vec.num_envs)))
         digests.feed(first, obs)
-        start = time.perf_counter()
+        start, cpu, workers = time.perf_counter(), time.process_time(), process_cpu_s(worker_pids(vec))
         for row in actions[:, first : first + vec.num_envs]:
             obs, rewards, _terminated, _truncated, _infos = vec.step(row)
             digests.feed(first, obs, rewards)
         wall_s += time.perf_counter() - start
-    return {"wall_s": wall_s, "digests": digests.hexdigests()}
+        cpu_s += time.process_time() - cpu + (process_cpu_s(worker_pids(vec)) or 0.0) - (workers or 0.0)
+    return {"wall_s": wall_s, "cores_used": cpu_s / wall_s, "digests": digests.hexdigests()}
 
 
 def sync_ratio_bound(step_s: np.ndarray, workers: int, cores: int) -> float:
@@ -223,5 +261,9 @@ def env_bench(
         cpu = float(np.median([run["main_cpu_s"] for run in runs["subproc2"]]))
         result["env_subproc2_main_cpu_ms_per_decision"] = 1e3 * cpu / total
         result["env_vec_same_episodes"] = len({run["digests"] for rs in runs.values() for run in rs}) == 1
+    result["env_cores_used"] = {
+        name: round(float(np.median([r["cores_used"] for r in rs])), 3) for name, rs in runs.items()
+    }
+    result["env_round_wall_s"] = {name: [round(r["wall_s"], 2) for r in rs] for name, rs in runs.items()}
     result["env_load_avg"] = [round(load_before, 2), round(os.getloadavg()[0], 2)]
     return result
