@@ -20,7 +20,7 @@ stream). The variants alternate over ``rounds`` rounds; figures are medians over
   (of 4) workers can reach on these steps on this machine's cores, with every worker at full
   speed: a vec step lasts at least as long as its slowest worker and as its work over the
   cores (:func:`sync_ratio_bound`, from the one-process step times). Decisions are uneven
-  (0.1 to 2 s of simulated time), so with 2 workers on 2 cores one often waits for the other;
+  (0.05 to 2.9 s of simulated time), so with 2 workers on 2 cores one often waits for the other;
 - ``env_subproc2_main_cpu_ms_per_decision``: CPU time of this (the main) process per decision
   in the 2-worker ``SubprocVecEnv`` (pickling, pipes);
 - ``env_cores_used``: per variant, the CPU seconds its processes (main and workers) spent per
