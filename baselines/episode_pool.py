@@ -1,7 +1,8 @@
 """Where ``evaluate``'s episodes run: here or in a local pool of spawned processes
 (:func:`gait_env.process_pool.run_in_order`), or on a Ray cluster (:mod:`baselines.ray_backend`).
 
-Each worker builds its env and its policies once (:func:`build_worker`; a PPO model is loaded
+Each worker builds its env and its policies once
+(:func:`baselines.episode_worker.build_worker`; a PPO model is loaded
 in each) and runs its episodes with BLAS at one thread. Every episode depends only on its seed,
 so where it runs changes no result, only the timings.
 """
@@ -10,46 +11,12 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
 
-from baselines.episode_runner import EpisodeResult, run_episode
-from baselines.policies import PolicySpec, make_policy
+from baselines.episode_runner import EpisodeResult
+from baselines.episode_worker import Done, Job, WorkerArgs, build_worker, worker_episode
 from gait_env.process_pool import run_in_order
 
-Job = tuple[int, int]  # (policy index, seed)
-Done = tuple[Job, EpisodeResult]
-WorkerArgs = tuple[str, dict[str, Any], list[PolicySpec]]  # (env id, env kwargs, policies)
-
-
-@dataclass
-class Worker:
-    """One worker's env and its policies (in the order of the specs), kept for all its episodes."""
-
-    env: Any
-    policies: list[Any]
-
-
-def build_worker(env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec]) -> Worker:
-    """A fresh env of ``env_id`` and every policy of ``specs`` acting in it (a UsageError if a
-    model does not load or does not fit the env)."""
-    import gymnasium
-
-    from gait_env.envs import register_envs
-
-    register_envs()
-    env = gymnasium.make(env_id, **env_kwargs)
-    return Worker(env, [make_policy(spec, env) for spec in specs])
-
-
-def worker_episode(worker: Worker, job: Job) -> Done:
-    """The episode of ``job`` in ``worker``, BLAS at one thread (top level, so that spawned
-    processes can import it)."""
-    from threadpoolctl import threadpool_limits
-
-    policy_index, seed = job
-    with threadpool_limits(1):
-        return job, run_episode(worker.env, worker.policies[policy_index], seed)
+__all__ = ["Done", "Job", "WorkerArgs", "build_worker", "run_jobs", "worker_episode"]
 
 
 def run_jobs(

@@ -65,7 +65,7 @@ class EpisodeActor:
                 f"the command ({driver_code[1]}, {driver_code[0]}): {fix}"
             )
             return
-        from baselines.episode_pool import build_worker
+        from baselines.episode_worker import build_worker
         from gait_env.errors import ConfigError, UsageError
 
         try:
@@ -79,6 +79,6 @@ class EpisodeActor:
 
     def run(self, job: tuple[int, int]) -> Any:
         """``(job, EpisodeResult)`` of the episode of ``job`` = (policy index, seed)."""
-        from baselines.episode_pool import worker_episode
+        from baselines.episode_worker import worker_episode
 
         return worker_episode(self.worker, job)

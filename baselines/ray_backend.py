@@ -1,7 +1,7 @@
 """``evaluate``'s episodes on a Ray cluster: one actor per worker, each holding its env and policies.
 
 Each actor (:class:`baselines.ray_actor.EpisodeActor`, one CPU) checks that its node has the
-driver's gait_env, builds its worker once (:func:`baselines.episode_pool.build_worker`: the env,
+driver's gait_env, builds its worker once (:func:`baselines.episode_worker.build_worker`: the env,
 and every policy, a PPO model loaded in each) and then runs one episode per call, BLAS at one
 thread. With no address, a local Ray is started (with ``workers`` CPUs) and shut down after;
 with one, the cluster there is joined (and left after). Ray is imported only here.
@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import socket
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from baselines import ray_actor
-from baselines.episode_pool import Done, EpisodeResult, Job, WorkerArgs
 from gait_env.errors import UsageError
+
+if TYPE_CHECKING:  # annotations only, no import at run time
+    from baselines.episode_worker import Done, EpisodeResult, Job, WorkerArgs
 
 # How long the address check waits for a TCP connection, s. A head on the same network answers in
 # milliseconds; ray.init itself, pointed at a port nobody listens on, retries for many minutes.

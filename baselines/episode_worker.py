@@ -1,0 +1,47 @@
+"""One worker of ``evaluate``'s episodes: its env and policies, built once, and one episode a call.
+
+Apart from :mod:`baselines.episode_pool`, which dispatches the episodes, so that the Ray actor
+(:mod:`baselines.ray_actor`) can import it with no import cycle through the pool.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from baselines.episode_runner import EpisodeResult, run_episode
+from baselines.policies import PolicySpec, make_policy
+
+Job = tuple[int, int]  # (policy index, seed)
+Done = tuple[Job, EpisodeResult]
+WorkerArgs = tuple[str, dict[str, Any], list[PolicySpec]]  # (env id, env kwargs, policies)
+
+
+@dataclass
+class Worker:
+    """One worker's env and its policies (in the order of the specs), kept for all its episodes."""
+
+    env: Any
+    policies: list[Any]
+
+
+def build_worker(env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec]) -> Worker:
+    """A fresh env of ``env_id`` and every policy of ``specs`` acting in it (a UsageError if a
+    model does not load or does not fit the env)."""
+    import gymnasium
+
+    from gait_env.envs import register_envs
+
+    register_envs()
+    env = gymnasium.make(env_id, **env_kwargs)
+    return Worker(env, [make_policy(spec, env) for spec in specs])
+
+
+def worker_episode(worker: Worker, job: Job) -> Done:
+    """The episode of ``job`` in ``worker``, BLAS at one thread (top level, so that spawned
+    processes can import it)."""
+    from threadpoolctl import threadpool_limits
+
+    policy_index, seed = job
+    with threadpool_limits(1):
+        return job, run_episode(worker.env, worker.policies[policy_index], seed)
