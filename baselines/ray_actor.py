@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import pickle
 import socket
 from typing import Any
 
@@ -47,23 +48,25 @@ class EpisodeActor:
     """One actor's body: its node's gait_env checked against the driver's, its worker (env and
     policies) built once, then one episode per :meth:`run`."""
 
-    def __init__(
-        self, worker_args: tuple[str, dict[str, Any], list[Any]], driver_code: tuple[str, str]
-    ) -> None:
+    def __init__(self, worker_args_pickled: bytes, driver_code: tuple[str, str]) -> None:
+        """``worker_args_pickled``: ``pickle.dumps`` of (env id, env kwargs, policy specs). Bytes,
+        unpickled here, so that a node without gait_env fails in this check (the specs are
+        baselines' classes, pickled by reference) rather than before ``__init__`` runs."""
         self.worker: Any = None
         self.error: str | None = None
         node = socket.gethostname()
         fix = "install the same gait_env as the command's on every node"
         try:
             fingerprint, folder = code_fingerprint()
+            if fingerprint != driver_code[0]:
+                self.error = (
+                    f"the Ray worker on {node} runs other gait_env code ({folder}, {fingerprint}) "
+                    f"than the command ({driver_code[1]}, {driver_code[0]}): {fix}"
+                )
+                return
+            worker_args = pickle.loads(worker_args_pickled)
         except ImportError as exc:
             self.error = f"the Ray worker on {node} cannot import gait_env ({exc}): {fix}"
-            return
-        if fingerprint != driver_code[0]:
-            self.error = (
-                f"the Ray worker on {node} runs other gait_env code ({folder}, {fingerprint}) than "
-                f"the command ({driver_code[1]}, {driver_code[0]}): {fix}"
-            )
             return
         from baselines.episode_worker import build_worker
         from gait_env.errors import ConfigError, UsageError

@@ -9,6 +9,7 @@ with one, the cluster there is joined (and left after). Ray is imported only her
 
 from __future__ import annotations
 
+import pickle
 import socket
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -95,7 +96,11 @@ def run_on_ray(
         ray.cloudpickle.register_pickle_by_value(ray_actor)
         runner = ray.remote(num_cpus=1)(ray_actor.EpisodeActor)
         driver_code = ray_actor.code_fingerprint()
-        actors = [runner.remote(worker_args, driver_code) for _ in range(min(actors_n, len(jobs)))]
+        # As bytes: the policy specs (baselines') are pickled by reference, and would fail to
+        # unpickle on a node without gait_env before the actor could say so; it unpickles them
+        # after its check.
+        payload = pickle.dumps(worker_args)
+        actors = [runner.remote(payload, driver_code) for _ in range(min(actors_n, len(jobs)))]
         problems = [p for p in ray.get([actor.problem.remote() for actor in actors]) if p is not None]
         if problems:
             more = f" ({len(problems)} actors say so)" if len(problems) > 1 else ""

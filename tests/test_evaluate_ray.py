@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 import shutil
 import socket
 import subprocess
@@ -115,13 +116,25 @@ def test_a_bad_address_is_one_error_line_naming_it(address, message, tmp_path, c
 
 
 def test_an_actor_on_a_node_with_other_gait_env_code_says_so_and_builds_nothing() -> None:
-    worker_args = ("GaitTransition-v0", {"config": SHORT}, parse_policies("argmin"))
+    worker_args = pickle.dumps(("GaitTransition-v0", {"config": SHORT}, parse_policies("argmin")))
     assert EpisodeActor(worker_args, code_fingerprint()).problem() is None
     other = EpisodeActor(worker_args, ("0" * 16, "/elsewhere/gait_env"))
     problem = other.problem()
     assert problem.startswith("the Ray worker on ") and "\n" not in problem
     assert "other gait_env code" in problem and "/elsewhere/gait_env" in problem
     assert other.worker is None
+
+
+def test_an_actor_whose_worker_args_do_not_unpickle_says_so_in_one_line() -> None:
+    """As on a node without gait_env: the specs, pickled by reference, name a missing module."""
+    missing = b"cgait_env_not_installed\nPolicySpec\n."  # pickle protocol 0: a global's reference
+    with pytest.raises(ModuleNotFoundError):
+        pickle.loads(missing)
+    actor = EpisodeActor(missing, code_fingerprint())
+    problem = actor.problem()
+    assert problem.startswith("the Ray worker on ") and "\n" not in problem
+    assert "cannot import gait_env (No module named 'gait_env_not_installed')" in problem
+    assert actor.worker is None
 
 
 def test_a_copy_of_the_packages_has_the_same_fingerprint(tmp_path) -> None:
