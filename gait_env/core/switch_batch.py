@@ -7,7 +7,7 @@ deepcopy, 0.2 ms each) and the scheduler's per-leg Python loops cost more than t
 QPs, so this module evaluates the same rules (:meth:`GaitScheduler.switch`,
 :meth:`_Clock.next_change_s`) for all phases as (K, 4) and (K, h, 4) arrays. The arithmetic is
 the scheduler's own, operation for operation, so the answers are the same bit for bit
-(``tests/test_transition.py`` compares them with real switched copies).
+(``tests/test_candidate_batch.py`` compares them with real switched copies).
 
 What is shared: the clock in force now and, for a leg swinging now, its touchdown on that
 clock (a swing in progress finishes first, whatever the entry phase).
