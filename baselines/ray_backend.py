@@ -44,8 +44,9 @@ def check_address(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
     """A UsageError naming ``address`` unless something accepts a TCP connection there.
 
     Ray's own connect, pointed at a closed port, logs a warning every few seconds and gives up
-    only after many minutes; this fails in at most ``timeout_s``. (It cannot tell a Ray head from
-    another server on that port.)
+    only after many minutes; here the connect waits at most ``timeout_s``, after the host name's
+    lookup, which that bound does not cover (a slow DNS server can take longer). (It cannot tell a
+    Ray head from another server on that port.)
     """
     hostport = parse_address(address)
     if hostport is None:
@@ -68,7 +69,9 @@ def run_on_ray(
     """Every job's episode on ``workers`` actors (None: one per CPU of the cluster), ``on_done``
     called as each completes; and that number of actors. A Ray already initialized in this
     process is used as it is (and left running); otherwise one is joined at ``address`` or
-    started here, and shut down after. A UsageError if an actor's node lacks this gait_env."""
+    started here, and shut down after. A UsageError if an actor's node lacks this gait_env.
+    ``address`` is not checked here: the caller does (:func:`check_address`, as
+    :func:`baselines.evaluate.evaluate` does before it builds any env)."""
     try:
         import ray
         from ray.util import ActorPool
@@ -76,8 +79,6 @@ def run_on_ray(
         raise UsageError("--backend ray needs ray: pip install gait_env[ray]") from None
     started = not ray.is_initialized()
     if started:
-        if address is not None:
-            check_address(address)
         local = {} if address is not None or workers is None else {"num_cpus": workers}
         # "local": a new Ray here. With None, ray.init joins a cluster that `ray start` left on this
         # machine (or fails on its stale address file), and then refuses num_cpus.
@@ -91,6 +92,8 @@ def run_on_ray(
         if actors_n > cpus:
             # Each actor holds one CPU for the whole run: the ones beyond the cluster's CPUs would
             # never start, and the episodes queued on them would wait forever.
+            if workers is None:
+                raise UsageError(f"the Ray cluster has {cpus} CPUs: no actor can run there")
             raise UsageError(f"--workers {actors_n}: the Ray cluster has {cpus} CPUs")
         # By value: a node without this gait_env can still load the actor, and say so (ray_actor).
         ray.cloudpickle.register_pickle_by_value(ray_actor)
