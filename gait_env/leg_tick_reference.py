@@ -4,7 +4,8 @@
 compiled (:mod:`gait_env.leg_tick`): MuJoCo's foot Jacobians (``mj_jacSite``), numpy leg by leg
 and :class:`gait_env.whole_body.WholeBodyStance` for the stance map. ``tests/test_leg_tick.py``
 holds the compiled tick to it on recorded trot and bound states, and ``gait-env bench --sections
-leg_tick`` times the two on the same states. Nothing in the loop calls it.
+leg_tick`` times the two on the same states (both through :func:`reference_apply`). Nothing in
+the loop calls it.
 """
 
 from __future__ import annotations
@@ -31,6 +32,12 @@ def reference_leg_torques(controller: LocomotionController, stance: np.ndarray) 
         if contact.any():
             tau = controller._whole_body.stance_torques(contact, controller.stance_forces, tau)
     return tau
+
+
+def reference_apply(controller: LocomotionController, stance: np.ndarray) -> None:
+    """The tick's torque step as it was: :func:`reference_leg_torques`, then the robot's
+    ``apply_leg_torques`` (the clip into ``ctrl``). A drop-in for ``LegTick.apply``'s call."""
+    controller.robot.apply_leg_torques(reference_leg_torques(controller, stance))
 
 
 def _reference_leg_torques(controller: LocomotionController, stance: np.ndarray) -> np.ndarray:

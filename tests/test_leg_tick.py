@@ -17,7 +17,7 @@ from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.gait_run import RunSpec, run_closed_loop
 from gait_env.leg_tick import LegTick
-from gait_env.leg_tick_reference import reference_leg_torques
+from gait_env.leg_tick_reference import reference_apply, reference_leg_torques
 from gait_env.robot import MiniCheetah
 
 # Torques agree to float rounding (they are some 1e-15 apart): N m, and relative.
@@ -137,10 +137,6 @@ def test_the_feet_jacobians_and_their_rates_are_mujocos():
             np.testing.assert_allclose(bias, jdot @ data.qvel, rtol=1e-12, atol=1e-12)
 
 
-def _reference_apply(self, controller, stance):
-    controller.robot.apply_leg_torques(reference_leg_torques(controller, stance))
-
-
 # Keys of the summary that are wall-clock times, not the run's.
 _TIMING_KEYS = {"mpc_solve_ms", "mpc_build_ms", "mpc_qp_ms", "real_time_factor", "wall_time_s"}
 
@@ -150,7 +146,7 @@ def test_a_closed_loop_run_is_the_reference_run(gait, speed, monkeypatch):
     """2 s of the trot and of the bound: the same trajectory and summary with either tick."""
     spec = RunSpec(gait, Command(vx=speed), duration_s=2.0, seed=1)
     compiled = run_closed_loop(spec, log_every_ticks=5)
-    monkeypatch.setattr(LegTick, "apply", _reference_apply)
+    monkeypatch.setattr(LegTick, "apply", staticmethod(reference_apply))
     reference = run_closed_loop(spec, log_every_ticks=5)
     assert not compiled.fell
     for key, value in reference.log.arrays().items():

@@ -17,16 +17,10 @@ import numpy as np
 
 from gait_env.bench.closed_loop_timing import WHOLE_BODY_GAIT, WHOLE_BODY_SPEED_M_S, _real_time_factor
 from gait_env.bench.recording import BENCH_GAIT, BENCH_SPEED_M_S, BenchContext
+from gait_env.leg_tick_reference import reference_apply
 
 # Ticks not timed at the start of a run: the kernel's first call loads (or compiles) it.
 WARMUP_TICKS = 50
-
-
-def _reference_apply(controller: Any, stance: np.ndarray) -> None:
-    """The tick's torque step as it was: the numpy law, then ``apply_leg_torques``."""
-    from gait_env.leg_tick_reference import reference_leg_torques
-
-    controller.robot.apply_leg_torques(reference_leg_torques(controller, stance))
 
 
 def _timed_ticks(gait: str, speed_m_s: float, duration_s: float) -> dict[str, Any]:
@@ -45,7 +39,7 @@ def _timed_ticks(gait: str, speed_m_s: float, duration_s: float) -> dict[str, An
         first_ref = count[0] % 2 == 0
         for name in ("reference", "compiled") if first_ref else ("compiled", "reference"):
             start = time.perf_counter()
-            (_reference_apply if name == "reference" else compiled)(controller, stance)
+            (reference_apply if name == "reference" else compiled)(controller, stance)
             if count[0] >= WARMUP_TICKS:
                 samples[name].append(time.perf_counter() - start)
         if not first_ref:
@@ -83,7 +77,7 @@ def section_leg_tick(ctx: BenchContext) -> dict[str, Any]:
         for name in ("reference", "compiled"):
             loop = trot_loop()
             if name == "reference":
-                loop.controller._leg_tick.apply = _reference_apply
+                loop.controller._leg_tick.apply = reference_apply
             factors[name].append(_real_time_factor(loop, duration))
     ref_rtf, new_rtf = float(np.median(factors["reference"])), float(np.median(factors["compiled"]))
     return {
