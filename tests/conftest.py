@@ -7,9 +7,15 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from gait_env.core import kernel_cache
 from gait_env.core.gaits import default_library
 from gait_env.core.mpc import STATE_DIM
 from gait_env.core.spatial import GRAVITY_M_S2
+
+# numba checks a cached kernel against its own file only: drop the caches older than swing.py,
+# spatial.py or another kernel module before any test loads them (importing the kernels does it
+# too; here it runs even if a test imported none yet).
+kernel_cache.drop_stale_caches()
 
 # A Mini Cheetah-like lumped body (about the model's values), kg and kg m^2, body frame.
 MASS_KG = 8.912

@@ -9,6 +9,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from gait_env.core import kernel_cache
+
+# Before any @njit(cache=True) of the kernels (each kernel module imports this one first): a
+# cache folder where numba would find none, and stale caches dropped.
+kernel_cache.configure()
+
 _NUM_LEGS = 4
 _BASE_DOF = 6
 

@@ -19,6 +19,11 @@ functions (``tests/test_leg_tick.py``):
   (:mod:`gait_env.core.whole_body_kernels`; the ``gains`` layout and the small solves are in
   :mod:`gait_env.core.kernel_basics`).
 
+The on-disk cache is checked by numba against this file only: code compiled in from
+``swing.py``, ``spatial.py`` and the other kernel modules would go stale, so
+:mod:`gait_env.core.kernel_cache` drops caches older than any of them (and picks a temp folder
+where numba has nowhere to cache).
+
 Frames and units as in :mod:`gait_env.robot`: world frame z up, ``qvel = [v (world), omega
 (trunk frame), joint rates]``, SI units; the leg order of :mod:`gait_env.core.legs`; the dofs of
 leg ``i`` are ``6 + 3 i + (0, 1, 2)``.
