@@ -157,3 +157,17 @@ def test_a_closed_loop_run_is_the_reference_run(gait, speed, monkeypatch):
             assert got[key] == pytest.approx(expected[key], rel=1e-8, abs=1e-8), key
         else:
             assert got[key] == expected[key], key
+
+
+@pytest.mark.parametrize("joints", [3, 12, 20, 100])
+def test_the_compiled_joint_power_is_numpys_to_the_bit(joints) -> None:
+    """robot.positive_joint_power_w's numpy form before it was compiled:
+    ``float(np.maximum(actuator_force * qvel[6:], 0.0).sum())``, == on random states."""
+    rng = np.random.default_rng(joints)
+    for _ in range(200):
+        force = rng.normal(scale=10.0, size=joints) * 10.0 ** rng.uniform(-3, 3, size=joints)
+        qvel = rng.normal(scale=5.0, size=6 + joints)
+        expected = float(np.maximum(force * qvel[6:], 0.0).sum())
+        assert leg_kernels.positive_power_w(force, qvel) == expected
+    force[0] = np.nan
+    assert np.isnan(leg_kernels.positive_power_w(force, qvel))
