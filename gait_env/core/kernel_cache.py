@@ -79,10 +79,15 @@ def cache_dirs() -> list[Path]:
     """Where numba may hold the kernels' cache: the package's ``__pycache__``, the folder of
     ``NUMBA_CACHE_DIR`` and the user-wide one (these two in numba's subfolder for this package)."""
     from numba.core import config
-    from numba.core.caching import _CacheLocator
 
-    sub = _CacheLocator.get_suitable_cache_subpath(str(CORE_DIR / "leg_kernels.py"))
-    folders = [CORE_DIR / "__pycache__", Path(user_cache_dir()) / sub]
+    folders = [CORE_DIR / "__pycache__"]
+    try:  # numba's private naming of its subfolders: a numba without it leaves those unchecked
+        from numba.core.caching import _CacheLocator
+
+        sub = _CacheLocator.get_suitable_cache_subpath(str(CORE_DIR / "leg_kernels.py"))
+    except (ImportError, AttributeError):
+        return folders
+    folders.append(Path(user_cache_dir()) / sub)
     if config.CACHE_DIR:
         folders.append(Path(config.CACHE_DIR) / sub)
     return folders
