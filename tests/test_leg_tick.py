@@ -11,7 +11,7 @@ import pytest
 
 from gait_env.closed_loop import ClosedLoop
 from gait_env.controller import LocomotionController
-from gait_env.core import leg_kernels
+from gait_env.core import leg_kernels, whole_body_kernels
 from gait_env.core.controller_config import ControllerConfig, LegControlConfig
 from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
@@ -128,7 +128,7 @@ def test_the_feet_jacobians_and_their_rates_are_mujocos():
         np.testing.assert_allclose(feet_vel, robot.feet_vel_world(), atol=1e-13)
         for leg in range(4):
             bias = np.zeros(3)
-            leg_kernels._foot_accel_bias(
+            whole_body_kernels._foot_accel_bias(
                 leg, data.qpos, data.qvel, data.site_xpos, data.xmat, data.xanchor, data.xaxis,
                 ids[0], ids[1:5], ids[5:17], feet_vel[leg], bias,
             )  # fmt: skip

@@ -53,7 +53,7 @@ from gait_env.core.kernel_basics import (  # noqa: F401  (the gains layout, re-e
     _solve,
 )
 from gait_env.core.swing import swing_point
-from gait_env.core.whole_body_kernels import _foot_accel_bias, _whole_body_map  # noqa: F401
+from gait_env.core.whole_body_kernels import _whole_body_map
 
 # The same scalar swing arithmetic as the Python path, compiled (one source for both).
 _swing_point = njit(cache=True)(swing_point)
