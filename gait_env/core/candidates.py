@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml
-from gait_env.core import mpc_dense, mpc_dense_batch
+from gait_env.core import mpc_dense, mpc_dense_batch, mpc_kernels
 from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import (
@@ -251,7 +251,7 @@ class SharedCondensation:
                 # nan entry of y makes y^T H y infinite or nan), so it is the one check.
                 y = solver.solve(problem.hessian, problem.gradient)
                 if y is not None:
-                    cost = float(y @ (0.5 * (problem.hessian @ y) + problem.gradient)) + problem.constant
+                    cost = mpc_kernels.quadratic_cost(problem.hessian, problem.gradient, y) + problem.constant
                     if math.isfinite(cost):
                         costs[i], statuses[i] = cost, SolveStatus.OPTIMAL
                         solved.append((i, y))

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import qpsolvers
 
+from gait_env.core import mpc_kernels
 from gait_env.core.condensed_qp import CondensedQP, FrictionPyramid, condense_qp
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.lumped_model import (
@@ -301,12 +302,14 @@ class ConvexMPC:
             zero = np.zeros((h, NUM_LEGS, 3))
             return MPCSolution(zero, problem.constant, SolveStatus.NO_CONTACT, build_ms, 0.0, problem.free)
         y = solver.solve(problem.hessian, problem.gradient)
-        if y is None or not np.all(np.isfinite(y)):
+        if y is not None:
+            # One compiled call: the forces (all steps and legs, and in stance), the cost, the check.
+            forces, stance, cost, finite = mpc_kernels.solution_kernel(
+                y, problem.hessian, problem.gradient, problem.active, problem.tables.transform
+            )
+        if y is None or not finite:
             return self._failed(h, build_ms, 1e3 * (time.perf_counter() - start))
-        stance = problem.forces(y)
-        forces = np.zeros((h, NUM_LEGS, 3))
-        forces[problem.active] = stance
-        cost = problem.cost(y)
+        cost += problem.constant
         solve_ms = 1e3 * (time.perf_counter() - start)
         return MPCSolution(
             forces, cost, SolveStatus.OPTIMAL, build_ms, solve_ms, lambda: problem.predict(y, stance)

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gait_env.core import mpc_kernels
 from gait_env.core.lumped_model import STATE_DIM
 
 # sigma: the unit of the friction coordinates y, N (see the module docstring).
@@ -142,8 +143,9 @@ class HorizonTables:
         self.affine = np.vstack([res.reshape(-1, n_in), org.reshape(-1, n_in), glin_y.reshape(-1, n_in)])
         self.affine = np.vstack([self.affine, gomega.reshape(-1, n_in)])
         self.transform = transform
+        self.inertia_inv = np.ascontiguousarray(inertia_inv, dtype=float)
         self.arm_to_phi = (_SKEW_BASIS.reshape(3, 3, 3) @ transform * dt).reshape(3, 9)
-        self._force_reg = 2.0 * force_weight * transform.T @ transform  # (3, 3) per force
+        self.force_reg_block = 2.0 * force_weight * transform.T @ transform  # (3, 3) per force
         rot = _ROT_BASIS.reshape(3, 3, 3)
         self.rot_t_basis = np.swapaxes(rot, 1, 2).reshape(3, 9) * dt
         # I_w^-1 = R I^-1 R^T is quadratic in (cos, sin, 1): their products @ this.
@@ -176,7 +178,7 @@ class HorizonTables:
         """(3n, 3n) 2 alpha (sigma T)^T (sigma T) per force, block-diagonal (cached per n)."""
         reg = self._reg.get(n)
         if reg is None:
-            reg = self._reg[n] = np.kron(np.eye(n), self._force_reg)
+            reg = self._reg[n] = np.kron(np.eye(n), self.force_reg_block)
         return reg
 
 
@@ -210,15 +212,29 @@ class DenseProblem:
         return len(self.step_of)
 
     def cost(self, y: np.ndarray) -> float:
-        """Eq. 14 at y (3n,)."""
-        return float(0.5 * y @ (self.hessian @ y) + self.gradient @ y + self.constant)
+        """Eq. 14 at y (3n,) (compiled: :func:`mpc_kernels.quadratic_cost`)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        return mpc_kernels.quadratic_cost(self.hessian, self.gradient, y) + self.constant
 
     def forces(self, y: np.ndarray) -> np.ndarray:
         """(n, 3) stance forces, world frame, N."""
         return y.reshape(-1, 3) @ self.tables.transform.T
 
     def predict(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        """(h, 13) predicted x_1 .. x_h for the solution y (3n,) and its stance forces (n, 3)."""
+        """(h, 13) predicted x_1 .. x_h for the solution y (3n,) and its stance forces (n, 3)
+        (compiled: :func:`mpc_kernels.predict_kernel`; :meth:`predict_numpy` is the plain one)."""
+        return mpc_kernels.predict_kernel(
+            np.ascontiguousarray(forces, dtype=float),
+            np.ascontiguousarray(y, dtype=float),
+            self.step_of,
+            self.angular,
+            self.free,
+            self.theta_gain,
+            self.tables.pv_gain,
+        )
+
+    def predict_numpy(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
+        """:meth:`predict` in numpy (the plain statement, kept for the tests)."""
         tb = self.tables
         h = tb.horizon
         per_step = tb.per_step(self.step_of)  # (h, n): sums the forces of each step
@@ -257,7 +273,26 @@ class StepTerms:
 
 
 def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
-    """The part of the QP set by the state, the reference and the yaw: shared by every contact plan."""
+    """The part of the QP set by the state, the reference and the yaw: shared by every contact plan.
+
+    Compiled (:func:`mpc_kernels.step_terms_kernel`); :func:`step_terms_numpy` is the same in numpy.
+    """
+    tb = tables
+    out = mpc_kernels.step_terms_kernel(
+        np.ascontiguousarray(x0, dtype=float),
+        np.ascontiguousarray(x_ref, dtype=float),
+        tb.dt_s,
+        tb.q2,
+        tb.inertia_inv,
+        tb.pv_gain,
+        tb.transform,
+    )
+    free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y = out
+    return StepTerms(free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y, tb)
+
+
+def step_terms_numpy(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
+    """:func:`step_terms` in numpy: the plain statement of the arithmetic (tests, reference)."""
     tb = tables
     h = tb.horizon
     # Yaw of each step's linearization: the measured one, then the reference's.
@@ -292,7 +327,34 @@ def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> Step
 
 
 def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
-    """The QP in y of one contact plan (h, 4) and its feet ((h, 4, 3) or (4, 3), world, m)."""
+    """The QP in y of one contact plan (h, 4) and its feet ((h, 4, 3) or (4, 3), world, m).
+
+    Compiled (:func:`mpc_kernels.plan_kernel`); :func:`plan_problem_numpy` is the same in numpy.
+    """
+    tb = terms.tables
+    active = np.ascontiguousarray(contact_plan, dtype=bool)
+    feet = np.asarray(feet_world, dtype=float)
+    if feet.ndim == 2:
+        feet = np.broadcast_to(feet, (tb.horizon, *feet.shape))
+    hessian, gradient, step_of, ang = mpc_kernels.plan_kernel(
+        active,
+        np.ascontiguousarray(feet),
+        terms.origins,
+        terms.inertia_inv,
+        terms.weighted_ang,
+        terms.grad_ang,
+        terms.grad_lin_y,
+        tb.lin_y,
+        tb.arm_to_phi,
+        tb.force_reg_block,
+    )
+    return DenseProblem(
+        hessian, gradient, terms.constant, active, step_of, ang, terms.free, terms.theta_gain, tb
+    )
+
+
+def plan_problem_numpy(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
+    """:func:`plan_problem` in numpy: the plain statement of the arithmetic (tests, reference)."""
     tb = terms.tables
     h = tb.horizon
     active = np.asarray(contact_plan, dtype=bool)
@@ -321,3 +383,10 @@ def condense(
 ) -> DenseProblem:
     """The QP of one MPC step in y (arguments as :meth:`ConvexMPC.build`)."""
     return plan_problem(step_terms(tables, x0, x_ref), feet_world, contact_plan)
+
+
+def condense_numpy(
+    tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray, feet_world: np.ndarray, contact_plan: np.ndarray
+) -> DenseProblem:
+    """:func:`condense` in numpy (tests, reference)."""
+    return plan_problem_numpy(step_terms_numpy(tables, x0, x_ref), feet_world, contact_plan)

@@ -41,6 +41,7 @@ import numpy as np
 import piqp
 
 from gait_env.core.mpc_dense import FORCE_SCALE_N
+from gait_env.core.mpc_kernels import relaxed_inside
 
 # piqp's stopping rule (see the module docstring for the force bound it gives).
 PIQP_GAP_ABS = 1e-8
@@ -144,9 +145,7 @@ class PiqpDense:
         if not self.relax_first:
             return self._run(hessian, gradient, rows=True)
         y = self._run(hessian, gradient, rows=False)
-        if y is not None:
-            per_foot = y.reshape(-1, 3)
-            if (per_foot[:, 1:] - per_foot[:, :1]).max() <= RELAXED_SLACK_N / self.scale_n:
-                return y
+        if y is not None and relaxed_inside(y, RELAXED_SLACK_N / self.scale_n):
+            return y
         self.second_solves += 1
         return self._run(hessian, gradient, rows=True)
