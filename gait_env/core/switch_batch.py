@@ -5,8 +5,9 @@ what a copy of the scheduler would answer after ``switch(target, phase)``: its c
 the horizon, its contacts now and each leg's time left in its mode. A copy per candidate (a
 deepcopy, 0.2 ms each) and the scheduler's per-leg Python loops cost more than the candidates'
 QPs, so this module evaluates the same rules (:meth:`GaitScheduler.switch`,
-:meth:`_Clock.next_change_s`) for all phases as (K, 4) and (K, h, 4) arrays. The arithmetic is
-the scheduler's own, operation for operation, so the answers are the same bit for bit
+:meth:`_Clock.next_change_s`) for all phases in one compiled loop (numba; as numpy arrays it
+took 0.29 ms for ten phases, in some 40 small array operations). The arithmetic is the
+scheduler's own, operation for operation, so the answers are the same bit for bit
 (``tests/test_candidate_batch.py`` compares them with real switched copies).
 
 What is shared: the clock in force now and, for a leg swinging now, its touchdown on that
@@ -15,13 +16,19 @@ clock (a swing in progress finishes first, whatever the entry phase).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from gait_env.core import kernel_cache
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.scheduler import _NEVER, GaitScheduler
+
+# Before the first @njit(cache=True): a cache folder where numba would find none.
+kernel_cache.configure()
 
 # The scheduler's nudge past a hold's end, s (_Clock.next_change_s): the same value here.
 _AFTER_HOLD_S = 1e-9
@@ -42,31 +49,6 @@ class SwitchedPlans:
     time_left_s: np.ndarray
 
 
-@dataclass(frozen=True)
-class _Target:
-    """The target gait's tables as arrays, made once per call (Gait's properties make new ones)."""
-
-    period_s: float
-    offsets: np.ndarray  # (4,)
-    duty: np.ndarray  # (4,)
-
-    def phase(self, entry: np.ndarray, start_s: float, times_s: np.ndarray | float) -> np.ndarray:
-        """(K, n) phase of clocks started at ``start_s`` with phases ``entry`` (K,), at ``times_s``
-        (K, n) or one time: _Clock.phase, the same arithmetic."""
-        return np.mod(entry[:, None] + (times_s - start_s) / self.period_s, 1.0)
-
-    def contacts(self, phase: np.ndarray) -> np.ndarray:
-        """(K, n, 4) the gait's own stance (no holds) at ``phase`` (K, n): Gait.contacts."""
-        return np.mod(phase[..., None] - self.offsets, 1.0) < self.duty
-
-    def next_change_s(self, phase: np.ndarray, times_s: np.ndarray | float) -> np.ndarray:
-        """(K, 4) each leg's next stance/swing change after ``times_s`` at ``phase`` (K, 4), absolute
-        s: _Clock._gait_next_change_s."""
-        progress = np.mod(phase - self.offsets, 1.0)
-        left = np.where(progress < self.duty, self.duty - progress, 1.0 - progress)
-        return np.where(self.duty >= 1.0, np.inf, times_s + left * self.period_s)
-
-
 def switched_plans(
     scheduler: GaitScheduler, target: Gait, phases: np.ndarray, horizon: int, dt_s: float
 ) -> SwitchedPlans:
@@ -77,49 +59,96 @@ def switched_plans(
     """
     now = scheduler.time_s
     entry = np.asarray(phases, dtype=float).reshape(-1) % 1.0  # (K,) the new clocks' phase at start
-    k = len(entry)
-    gait = _Target(target.period_s, target.offsets_array, target.duty_array)
     before = scheduler.clock_now
-    stance_before = before.contacts(now)
+    stance_before = before.contacts(now).reshape(NUM_LEGS)  # (4,) (the clock answers (1, 4))
     # A leg swinging now lands at its touchdown on the clock in force, whatever the entry: (4,).
     swing_hold = np.full(NUM_LEGS, _NEVER)
     for leg in np.flatnonzero(~stance_before):
         swing_hold[leg] = before.next_change_s(int(leg), now)
-    # A leg in stance that the target puts in swing lifts, unless that swing would be short
-    # (the new clock's own stance and next change at the switch: no holds yet) ...
-    phase_now = gait.phase(entry, now, now)  # (K, 1)
-    stance_after = gait.contacts(phase_now)[:, 0]
-    touchdown_s = gait.next_change_s(phase_now, now)
+    # Each stance leg's stance start: a short swing is skipped only if the whole stance, now and
+    # the target's next, stays within max_stance_s (GaitScheduler.switch).
+    limited = bool(np.isfinite(scheduler.max_stance_s))
+    start = np.full(NUM_LEGS, now)
+    if limited:
+        for leg in range(NUM_LEGS):
+            if stance_before[leg]:
+                start[leg] = scheduler.stance_start_s(before, leg, now)
+    # Per leg (4,): the shortest swing worth lifting for, and the target's stance time, s.
     min_swing_s = scheduler.min_swing_fraction * target.swing_duration_s
-    short = stance_before & ~stance_after & (touchdown_s - now < min_swing_s)
-    # ... and only if its whole stance, now and the target's next, stays within max_stance_s.
-    if np.isfinite(scheduler.max_stance_s):
-        start = np.array(
-            [
-                scheduler.stance_start_s(before, leg, now) if stance_before[leg] else now
-                for leg in range(NUM_LEGS)
-            ]
-        )
-        short &= (touchdown_s - start) + target.stance_duration_s <= scheduler.max_stance_s
-    stance_hold = np.where(short, touchdown_s, _NEVER)  # (K, 4)
+    plans, contacts, time_left = _switched_kernel(
+        entry, now, horizon, dt_s, target.period_s, target.offsets_array, target.duty_array, swing_hold,
+        stance_before,
+        min_swing_s, limited, start, target.stance_duration_s, scheduler.max_stance_s, _NEVER,
+    )  # fmt: skip
+    return SwitchedPlans(plans, contacts, time_left)
 
-    # _Clock.next_change_s at ``now`` queries a held leg just past its hold's end.
-    use_swing = now < swing_hold
-    held = use_swing | (now < stance_hold)
-    hold = np.where(use_swing, swing_hold, np.where(held, stance_hold, np.nan))
-    at_after = np.where(held, hold + _AFTER_HOLD_S, now)  # (K, 4): each leg at its own time
-    # One query of the new clocks, holds applied (_Clock.contacts): the plan's step midpoints,
-    # now, and at_after.
-    query = np.empty((k, horizon + 1 + NUM_LEGS))
-    query[:, :horizon] = now + (np.arange(horizon) + 0.5) * dt_s
-    query[:, horizon] = now
-    query[:, horizon + 1 :] = at_after
-    t = query[..., None]
-    stance = np.where(t < swing_hold, False, gait.contacts(gait.phase(entry, now, query)))
-    stance = np.where(t < stance_hold[:, None], True, stance)
-    plans, contacts = stance[:, :horizon], stance[:, horizon]
-    # Leg l at at_after[:, l]: the diagonal of the last four queries.
-    stance_at = stance[:, horizon + 1 + np.arange(NUM_LEGS), np.arange(NUM_LEGS)]
-    ends_at_hold = held & (stance_at != contacts)
-    change_s = np.where(ends_at_hold, hold, gait.next_change_s(gait.phase(entry, now, at_after), at_after))
-    return SwitchedPlans(plans, contacts, change_s - now)
+
+@njit(cache=True)
+def _mod1(x: float) -> float:
+    """np.mod(x, 1.0): Python's float modulo, which numpy's is (fmod, then + 1 below zero)."""
+    return x % 1.0
+
+
+@njit(cache=True)
+def _next_change(phase, offset, duty, times_s, period_s):
+    """A leg's next stance/swing change after ``times_s`` at clock ``phase``, absolute s
+    (_Clock._gait_next_change_s: the same arithmetic)."""
+    progress = _mod1(phase - offset)
+    left = duty - progress if progress < duty else 1.0 - progress
+    return math.inf if duty >= 1.0 else times_s + left * period_s
+
+
+@njit(cache=True)
+def _switched_kernel(
+    entry, now, horizon, dt_s, period_s, offsets, duty, swing_hold, stance_before, min_swing_s, limited,
+    start, stance_duration_s, max_stance_s, never,
+):  # fmt: skip
+    """The switch's holds and the new clocks' answers for K entry phases (K,): the scheduler's
+    arithmetic (_Clock.phase, Gait.contacts, _Clock.next_change_s), operation for operation, per
+    element. Returns the plans (K, h, 4), contacts now (K, 4) and time left in mode (K, 4), s."""
+    k = entry.shape[0]
+    plans = np.empty((k, horizon, NUM_LEGS), dtype=np.bool_)
+    contacts = np.empty((k, NUM_LEGS), dtype=np.bool_)
+    time_left = np.empty((k, NUM_LEGS))
+    stance_hold = np.empty(NUM_LEGS)
+    hold = np.empty(NUM_LEGS)
+    held = np.empty(NUM_LEGS, dtype=np.bool_)
+    at_after = np.empty(NUM_LEGS)
+    for i in range(k):
+        # A leg in stance that the target puts in swing lifts, unless that swing would be short.
+        phase_now = _mod1(entry[i] + (now - now) / period_s)
+        for leg in range(NUM_LEGS):
+            stance_after = _mod1(phase_now - offsets[leg]) < duty[leg]
+            touchdown_s = _next_change(phase_now, offsets[leg], duty[leg], now, period_s)
+            short = stance_before[leg] and not stance_after and (touchdown_s - now < min_swing_s[leg])
+            if limited:
+                short = short and (touchdown_s - start[leg]) + stance_duration_s[leg] <= max_stance_s
+            stance_hold[leg] = touchdown_s if short else never
+            # _Clock.next_change_s at ``now`` queries a held leg just past its hold's end.
+            use_swing = now < swing_hold[leg]
+            held[leg] = use_swing or (now < stance_hold[leg])
+            hold[leg] = swing_hold[leg] if use_swing else (stance_hold[leg] if held[leg] else np.nan)
+            at_after[leg] = hold[leg] + _AFTER_HOLD_S if held[leg] else now
+        # The new clocks with the holds applied (_Clock.contacts): the steps' midpoints, now,
+        # and each leg at its at_after.
+        for q in range(horizon + 1):
+            t = now + (q + 0.5) * dt_s if q < horizon else now
+            phase = _mod1(entry[i] + (t - now) / period_s)
+            for leg in range(NUM_LEGS):
+                stance = False if t < swing_hold[leg] else _mod1(phase - offsets[leg]) < duty[leg]
+                stance = True if t < stance_hold[leg] else stance
+                if q < horizon:
+                    plans[i, q, leg] = stance
+                else:
+                    contacts[i, leg] = stance
+        for leg in range(NUM_LEGS):
+            t = at_after[leg]
+            phase = _mod1(entry[i] + (t - now) / period_s)
+            stance_at = False if t < swing_hold[leg] else _mod1(phase - offsets[leg]) < duty[leg]
+            stance_at = True if t < stance_hold[leg] else stance_at
+            if held[leg] and stance_at != contacts[i, leg]:
+                change_s = hold[leg]
+            else:
+                change_s = _next_change(phase, offsets[leg], duty[leg], t, period_s)
+            time_left[i, leg] = change_s - now
+    return plans, contacts, time_left
