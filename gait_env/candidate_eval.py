@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from dataclasses import replace
 from functools import lru_cache
 
@@ -40,11 +41,22 @@ def _evaluation_mpc(mass_kg: float, inertia: tuple[float, ...], config: MPCConfi
     return ConvexMPC(mass_kg, np.array(inertia).reshape(3, 3), config)
 
 
+# Per controller MPC: {steps: (its config, its mass, the evaluation MPC)}. The lru_cache's key (a
+# new config and the inertia's tuple, hashed) costs 18 us a call; this check of the same objects
+# costs 1 us and gives the same MPC (the body is fixed: nothing changes an MPC's inertia in place).
+_EVALUATION: weakref.WeakKeyDictionary[ConvexMPC, dict[int, tuple]] = weakref.WeakKeyDictionary()
+
+
 def evaluation_mpc(controller: LocomotionController, steps: int) -> ConvexMPC:
     """The controller's MPC settings with a horizon of ``steps`` MPC steps."""
     mpc = controller.mpc
-    config = replace(mpc.config, horizon_steps=steps)
-    return _evaluation_mpc(mpc.mass_kg, tuple(np.asarray(mpc.inertia_body, float).ravel()), config)
+    per_steps = _EVALUATION.setdefault(mpc, {})
+    entry = per_steps.get(steps)
+    if entry is None or entry[0] is not mpc.config or entry[1] != mpc.mass_kg:
+        config = replace(mpc.config, horizon_steps=steps)
+        inertia = tuple(np.asarray(mpc.inertia_body, float).ravel())
+        entry = per_steps[steps] = (mpc.config, mpc.mass_kg, _evaluation_mpc(mpc.mass_kg, inertia, config))
+    return entry[2]
 
 
 def _failed(phase: float, eval_ms: float) -> CandidateResult:
