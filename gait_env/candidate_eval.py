@@ -97,16 +97,20 @@ def _plan_feet(
     robot = controller.robot
     k = len(plans)
     to_touchdown = np.where(contacts, time_left_s + swing_s, time_left_s)
-    stance_s = np.broadcast_to(stance_s, (k, NUM_LEGS))
+    # Copies by assignment (np.broadcast_to and np.tile cost 10 us each here; the same values).
+    stance_all = np.empty((k, NUM_LEGS))
+    stance_all[:] = stance_s
+    hips = np.empty((k, NUM_LEGS, 3))
+    hips[:] = controller.hip_pos_body
     footholds = plan_footholds(
-        np.tile(controller.hip_pos_body, (k, 1)),
+        hips.reshape(-1, 3),
         robot.base_pos_world(),
         robot.base_rpy()[2],
         robot.base_lin_vel_world(),
         ref_vel_world,
         ref_yaw_rate,
         to_touchdown.reshape(-1),
-        stance_s.reshape(-1),
+        stance_all.reshape(-1),
         controller.ground_foot_z,
         controller.footstep_config(footstep_gait),
     ).reshape(k, 1, NUM_LEGS, 3)
