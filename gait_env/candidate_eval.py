@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from dataclasses import replace
 from functools import lru_cache
 
@@ -40,11 +41,22 @@ def _evaluation_mpc(mass_kg: float, inertia: tuple[float, ...], config: MPCConfi
     return ConvexMPC(mass_kg, np.array(inertia).reshape(3, 3), config)
 
 
+# Per controller MPC: {steps: (its config, its mass, the evaluation MPC)}. The lru_cache's key (a
+# new config and the inertia's tuple, hashed) costs 18 us a call; this check of the same objects
+# costs 1 us and gives the same MPC (the body is fixed: nothing changes an MPC's inertia in place).
+_EVALUATION: weakref.WeakKeyDictionary[ConvexMPC, dict[int, tuple]] = weakref.WeakKeyDictionary()
+
+
 def evaluation_mpc(controller: LocomotionController, steps: int) -> ConvexMPC:
     """The controller's MPC settings with a horizon of ``steps`` MPC steps."""
     mpc = controller.mpc
-    config = replace(mpc.config, horizon_steps=steps)
-    return _evaluation_mpc(mpc.mass_kg, tuple(np.asarray(mpc.inertia_body, float).ravel()), config)
+    per_steps = _EVALUATION.setdefault(mpc, {})
+    entry = per_steps.get(steps)
+    if entry is None or entry[0] is not mpc.config or entry[1] != mpc.mass_kg:
+        config = replace(mpc.config, horizon_steps=steps)
+        inertia = tuple(np.asarray(mpc.inertia_body, float).ravel())
+        entry = per_steps[steps] = (mpc.config, mpc.mass_kg, _evaluation_mpc(mpc.mass_kg, inertia, config))
+    return entry[2]
 
 
 def _failed(phase: float, eval_ms: float) -> CandidateResult:
@@ -85,16 +97,20 @@ def _plan_feet(
     robot = controller.robot
     k = len(plans)
     to_touchdown = np.where(contacts, time_left_s + swing_s, time_left_s)
-    stance_s = np.broadcast_to(stance_s, (k, NUM_LEGS))
+    # Copies by assignment (np.broadcast_to and np.tile cost 10 us each here; the same values).
+    stance_all = np.empty((k, NUM_LEGS))
+    stance_all[:] = stance_s
+    hips = np.empty((k, NUM_LEGS, 3))
+    hips[:] = controller.hip_pos_body
     footholds = plan_footholds(
-        np.tile(controller.hip_pos_body, (k, 1)),
+        hips.reshape(-1, 3),
         robot.base_pos_world(),
         robot.base_rpy()[2],
         robot.base_lin_vel_world(),
         ref_vel_world,
         ref_yaw_rate,
         to_touchdown.reshape(-1),
-        stance_s.reshape(-1),
+        stance_all.reshape(-1),
         controller.ground_foot_z,
         controller.footstep_config(footstep_gait),
     ).reshape(k, 1, NUM_LEGS, 3)
