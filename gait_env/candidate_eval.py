@@ -73,7 +73,8 @@ def coming_reference(controller: LocomotionController, steps: int) -> tuple[np.n
     """
     dt = controller.config.mpc.dt_s
     reference = controller.reference.copy()
-    reference.update(dt, controller.command, controller.robot.base_pos_world())
+    robot = controller.robot
+    reference.update(dt, controller.command, robot.base_pos_world(), robot.base_lin_vel_world())
     return reference.trajectory(steps, dt), reference.vel_world(), reference.yaw_rate
 
 

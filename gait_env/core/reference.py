@@ -4,7 +4,10 @@ The command is a body-frame forward and lateral speed and a yaw rate. The
 reference starts at the measured state and ramps to the command with bounded
 accelerations; its desired position integrates the reference velocity and is
 kept within ``max_position_error_m`` of the measured one, so that a push or a
-slip does not wind up a large position error.
+slip does not wind up a large position error. Its speed likewise stays within
+``max_speed_error_m_s`` of the measured speed: a reference that ramps on while the
+robot cannot follow makes the MPC push ever harder for a speed it cannot reach,
+and enters the next gait at a speed the robot does not have.
 """
 
 from __future__ import annotations
@@ -41,11 +44,14 @@ class ReferenceConfig:
         max_accel_m_s2: largest change of the reference speed, m/s^2.
         max_yaw_accel_rad_s2: largest change of the reference yaw rate, rad/s^2.
         max_position_error_m: the desired xy position stays within this of the measured one, m.
+        max_speed_error_m_s: the reference's forward and lateral speeds (yaw frame) stay within
+            this of the measured ones, m/s (100: in effect no limit).
     """
 
     max_accel_m_s2: float = 2.0
     max_yaw_accel_rad_s2: float = 4.0
     max_position_error_m: float = 0.1
+    max_speed_error_m_s: float = 0.3
 
     def __post_init__(self) -> None:
         check_fields(
@@ -53,6 +59,7 @@ class ReferenceConfig:
             max_accel_m_s2=(0.01, 100.0),
             max_yaw_accel_rad_s2=(0.01, 100.0),
             max_position_error_m=(0.0, 10.0),
+            max_speed_error_m_s=(0.0, 100.0),
         )
 
 
@@ -95,11 +102,26 @@ class BodyReference:
         """The measured yaw on the branch nearest the reference yaw (the MPC needs no jumps)."""
         return self.yaw + float(wrap_angle(measured_yaw - self.yaw))
 
-    def update(self, dt_s: float, command: Command, measured_pos_world: np.ndarray) -> None:
-        """Ramp toward ``command`` and integrate the desired pose over ``dt_s``."""
+    def update(
+        self, dt_s: float, command: Command, measured_pos_world: np.ndarray, measured_vel_world: np.ndarray
+    ) -> None:
+        """Ramp toward ``command`` and integrate the desired pose over ``dt_s``.
+
+        Args:
+            dt_s: time step, s.
+            command: the velocity command to ramp to.
+            measured_pos_world: (3,) measured body position, world frame, m.
+            measured_vel_world: (3,) measured body velocity, world frame, m/s.
+        """
         target = np.array([command.vx, command.vy])
         step = self.config.max_accel_m_s2 * dt_s
         self.vel_body += np.clip(target - self.vel_body, -step, step)
+        # The measured velocity in the reference's yaw frame, where vel_body lives.
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        vx, vy = float(measured_vel_world[0]), float(measured_vel_world[1])
+        measured_vel = np.array([c * vx + s * vy, -s * vx + c * vy])
+        band = self.config.max_speed_error_m_s
+        self.vel_body = measured_vel + np.clip(self.vel_body - measured_vel, -band, band)
         yaw_step = self.config.max_yaw_accel_rad_s2 * dt_s
         self.yaw_rate += float(np.clip(command.yaw_rate - self.yaw_rate, -yaw_step, yaw_step))
         c, s = np.cos(self.yaw), np.sin(self.yaw)

@@ -1,0 +1,62 @@
+"""The body reference: its ramp, and its position and speed kept near the measured ones."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gait_env.core.reference import BodyReference, Command, ReferenceConfig
+from gait_env.errors import ConfigError
+
+DT_S = 0.026
+
+
+def _reference(yaw: float = 0.0, **config: float) -> BodyReference:
+    ref = BodyReference(0.29, ReferenceConfig(**config))
+    ref.reset(np.zeros(3), yaw, np.zeros(2), 0.0)
+    return ref
+
+
+def _world(yaw: float, forward: float, left: float = 0.0) -> np.ndarray:
+    """(3,) a yaw-frame velocity in the world frame, m/s."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * forward - s * left, s * forward + c * left, 0.0])
+
+
+def test_the_reference_ramps_at_its_limit_while_the_robot_follows() -> None:
+    """A robot that keeps up: the speed grows by max_accel dt a step, 2 m/s^2 x 10 x 0.026 s."""
+    ref = _reference()
+    for _ in range(10):
+        ref.update(DT_S, Command(vx=3.0), np.zeros(3), _world(0.0, ref.vel_body[0]))
+    assert ref.vel_body[0] == pytest.approx(10 * 2.0 * DT_S)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.1, -2.9])
+def test_the_reference_speed_stays_within_the_band_of_a_robot_that_lags(yaw: float) -> None:
+    """A robot stuck at 1 m/s forward and 0.2 m/s to the right, whatever its heading: the
+    reference, commanded to 3 m/s, stops 0.3 m/s ahead; sideways it is pulled toward 0 from
+    -0.2 but no further than 0.3 from it."""
+    ref = _reference(yaw)
+    measured = _world(yaw, 1.0, -0.2)
+    for _ in range(60):
+        ref.update(DT_S, Command(vx=3.0), np.zeros(3), measured)
+    np.testing.assert_allclose(ref.vel_body, [1.3, 0.0], atol=1e-12)
+    # Without the band it runs on to the command.
+    free = _reference(yaw, max_speed_error_m_s=100.0)
+    for _ in range(60):
+        free.update(DT_S, Command(vx=3.0), np.zeros(3), measured)
+    np.testing.assert_allclose(free.vel_body, [3.0, 0.0], atol=1e-12)
+
+
+def test_the_desired_position_stays_within_its_limit() -> None:
+    ref = _reference(max_speed_error_m_s=100.0)
+    for _ in range(50):
+        ref.update(DT_S, Command(vx=2.0), np.zeros(3), np.zeros(3))
+    assert np.abs(ref.pos_xy).max() == pytest.approx(0.1)
+
+
+def test_a_negative_band_is_refused_by_name() -> None:
+    with pytest.raises(ConfigError, match="max_speed_error_m_s"):
+        ReferenceConfig(max_speed_error_m_s=-0.1)
