@@ -226,7 +226,8 @@ class LocomotionController:
     def mpc_step(self) -> MPCSolution:
         """Advance the reference by one MPC step and solve the MPC from the measured state."""
         cfg = self.config.mpc
-        self.reference.update(cfg.dt_s, self.command, self.robot.base_pos_world(), self.robot.base_lin_vel_world())
+        robot = self.robot
+        self.reference.update(cfg.dt_s, self.command, robot.base_pos_world(), robot.base_lin_vel_world())
         x0 = self.measured_state()
         # How long a switch may keep a foot down: it falls behind its hip at this speed.
         speed = float(np.hypot(x0[9], x0[10]))
