@@ -71,6 +71,16 @@ gallop:
   period_s: 0.26
   offsets: [0.0, 0.2, 0.7, 0.9]
   duty: 0.4
+  # Turning left faster than 0.5 rad/s, the gallop runs its mirror image (FL at 0, FR at 0.2,
+  # HL at 0.7, HR at 0.9). This table holds fast turns to the right and falls in fast turns to
+  # the left, its mirror image the other way round: 10 s from 5 starts, at 3 m/s and +0.75 rad/s
+  # 5 of 5 runs fell, mirrored 0; at 2.5 m/s 1 of 5 and 0; at 3 m/s and -0.75 rad/s 0 of 5,
+  # mirrored 5 of 5. Up to 0.375 rad/s this table holds both ways to 3 m/s, and in the env's
+  # episodes (turns up to 0.5 rad/s) entering the mirror image from the bound turning left at
+  # 0.24 to 0.35 rad/s fell where this table held (argmin 8 falls of 100 against 6), hence the
+  # threshold. The table is chosen when the gait starts or is entered, from the command's yaw
+  # rate, and kept until the gait is left.
+  mirror_turning_left_rad_s: 0.5
   tuning:
     whole_body: true
     footstep_lateral_offset_m: 0.0

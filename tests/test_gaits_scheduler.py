@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-from gait_env.core.gaits import Gait, default_library, get_gait, load_gait_library
+from gait_env.core.gaits import Gait, default_library, gait_for_turn, get_gait, load_gait_library
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.scheduler import GaitScheduler
 from gait_env.errors import ConfigError
@@ -25,6 +25,25 @@ def test_library_has_the_seed_gaits() -> None:
     for name, gait in LIBRARY.items():
         assert gait.name == name
         assert get_gait(name) is gait
+
+
+def test_the_gallop_turning_left_fast_runs_its_mirror_image() -> None:
+    """Left and right legs swapped in the mirror: a leg's stance pattern is its partner's."""
+    gallop = LIBRARY["gallop"]
+    assert gallop.mirror_turning_left_rad_s == 0.5
+    left = gait_for_turn(gallop, 0.75)
+    assert left.name == "gallop" and left.tuning == gallop.tuning and left != gallop
+    assert left.offsets == (0.2, 0.0, 0.9, 0.7)
+    phases = np.linspace(0.0, 1.0, 1000, endpoint=False)
+    np.testing.assert_array_equal(left.contacts(phases), gallop.contacts(phases)[:, [1, 0, 3, 2]])
+    # The same object each time; up to the threshold and turning right, the gallop itself.
+    assert gait_for_turn(gallop, 0.6) is left
+    for yaw_rate in (0.5, 0.375, 0.0, -0.75):
+        assert gait_for_turn(gallop, yaw_rate) is gallop
+    # Only gaits that ask for it.
+    for name in GAIT_NAMES:
+        if name != "gallop":
+            assert gait_for_turn(LIBRARY[name], 1.5) is LIBRARY[name]
 
 
 @pytest.mark.parametrize("name", GAIT_NAMES)
@@ -306,6 +325,10 @@ def test_unknown_gait_names_it() -> None:
         ("trot:\n  period_s: 0.26\n  offsets: [0, 0.5, 0.5]\n  duty: 0.5\n", ["offsets", "trot"]),
         ("trot:\n  period_s: fast\n  offsets: [0, 0.5, 0.5, 0]\n  duty: 0.5\n", ["period_s", "trot"]),
         ("trot: 3\n", ["trot"]),
+        (
+            "trot:\n  period_s: 0.26\n  offsets: [0, 0.5, 0.5, 0]\n  duty: 0.5\n  mirror_turning_left_rad_s: -1\n",
+            ["mirror_turning_left_rad_s", "-1", "trot"],
+        ),
     ],
 )
 def test_bad_gait_file_names_key_and_file(tmp_path, body: str, words: list[str]) -> None:

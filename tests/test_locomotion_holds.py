@@ -42,6 +42,13 @@ def test_the_trot_turns_at_one_rad_per_second_without_rolling() -> None:
     assert abs(np.mean(result.log.lin_vel_body[settled, 1])) < 0.05
 
 
+def test_the_gallop_turns_left_at_three_m_per_s() -> None:
+    """3 m/s at +0.75 rad/s, in the gallop's mirror image: before it (the table that holds turns
+    to the right), this run fell at 3.2 s, and 5 of 5 starts fell within 5.4 s."""
+    result = run_closed_loop(RunSpec("gallop", Command(3.0, 0.0, 0.75), 5.0, seed=3))
+    assert not result.fell, f"fell ({result.fall_reason}) at {result.sim_time_s:.2f} s"
+
+
 def test_one_episode_of_the_shipped_env_under_argmin_runs_to_its_end() -> None:
     """GaitTransition-v0 as shipped, seed 10000 (the first of the README's evaluation seeds,
     which argmin holds): 12 s with several switches between trot, bound and gallop."""

@@ -68,6 +68,9 @@ class Gait:
         duty: (4,) stance fraction of each leg, in (0, 1]; 1 means always in stance.
         tuning: controller settings this gait needs, overriding the controller's defaults
             while it is in force (see :class:`GaitTuning`).
+        mirror_turning_left_rad_s: turning left faster than this (yaw rate, rad/s), run the
+            gait's mirror image, its left and right legs swapped (:meth:`mirrored`,
+            :func:`gait_for_turn`); None: never.
     """
 
     name: str
@@ -75,12 +78,15 @@ class Gait:
     offsets: tuple[float, float, float, float]
     duty: tuple[float, float, float, float]
     tuning: GaitTuning = field(default_factory=lambda: GaitTuning())
+    mirror_turning_left_rad_s: float | None = None
 
     def __post_init__(self) -> None:
         check_range(f"{self.name}.period_s", self.period_s, 0.05, 5.0)
         for leg, offset, duty in zip(LEG_NAMES, self.offsets, self.duty, strict=True):
             check_range(f"{self.name}.offsets[{leg}]", offset, 0.0, 1.0)
             check_range(f"{self.name}.duty[{leg}]", duty, 0.05, 1.0)
+        if self.mirror_turning_left_rad_s is not None:
+            check_range(f"{self.name}.mirror_turning_left_rad_s", self.mirror_turning_left_rad_s, 0.0, 10.0)
 
     @property
     def offsets_array(self) -> np.ndarray:
@@ -117,7 +123,30 @@ class Gait:
 
     def with_period(self, period_s: float) -> Gait:
         """The same gait at another period."""
-        return Gait(self.name, period_s, self.offsets, self.duty, self.tuning)
+        return Gait(self.name, period_s, self.offsets, self.duty, self.tuning, self.mirror_turning_left_rad_s)
+
+    def mirrored(self) -> Gait:
+        """The mirror image: the same name and tuning, FR and FL, HR and HL swapped."""
+        o, d = self.offsets, self.duty
+        return Gait(self.name, self.period_s, (o[1], o[0], o[3], o[2]), (d[1], d[0], d[3], d[2]), self.tuning)
+
+
+def gait_for_turn(gait: Gait, yaw_rate: float) -> Gait:
+    """The table to run ``gait`` with at ``yaw_rate`` (rad/s, positive to the left): its mirror
+    image turning left faster than its ``mirror_turning_left_rad_s``, else itself.
+
+    The mirror image is made once per gait (the same object each time: the leg tick keeps its
+    gains while the gait object stays the same).
+    """
+    limit = gait.mirror_turning_left_rad_s
+    if limit is None or yaw_rate <= limit:
+        return gait
+    return _mirror(gait)
+
+
+@cache
+def _mirror(gait: Gait) -> Gait:
+    return gait.mirrored()
 
 
 @dataclass(frozen=True)
@@ -126,6 +155,7 @@ class _GaitEntry:
     offsets: tuple[float, float, float, float]
     duty: float | tuple[float, float, float, float]
     tuning: GaitTuning = field(default_factory=GaitTuning)
+    mirror_turning_left_rad_s: float | None = None
 
 
 def load_gait_library(path: str | Path = GAIT_LIBRARY_FILE) -> dict[str, Gait]:
@@ -138,7 +168,9 @@ def load_gait_library(path: str | Path = GAIT_LIBRARY_FILE) -> dict[str, Gait]:
         try:
             entry = from_dict(_GaitEntry, values)
             duty = entry.duty if isinstance(entry.duty, tuple) else (entry.duty,) * NUM_LEGS
-            library[name] = Gait(name, entry.period_s, entry.offsets, duty, entry.tuning)
+            library[name] = Gait(
+                name, entry.period_s, entry.offsets, duty, entry.tuning, entry.mirror_turning_left_rad_s
+            )
         except ConfigError as exc:
             raise ConfigError(f"{path}: gait '{name}': {exc}") from None
     return library
