@@ -141,17 +141,20 @@ class LocomotionController:
         """One leg-control tick: maybe an MPC step, leg torques, and the simulation steps."""
         robot = self.robot
         robot.begin_step()
-        stance = self.scheduler.contacts()
-        # (4 bools: comparing their bytes costs a tenth of a numpy reduction.)
-        if stance.tobytes() != self._stance.tobytes():
-            changed = stance != self._stance
-            lifted = changed & ~stance
-            self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
-            if self._late_touchdown:
-                self._awaiting_touchdown |= changed & stance
-                self._awaiting_touchdown &= stance
+        # The scheduler's own array, not a copy: it replaces it at a mode change and never
+        # writes into it, so the same object means no change (4 bools otherwise: comparing
+        # their bytes costs a tenth of a numpy reduction).
+        stance = self.scheduler.contacts_view()
+        if stance is not self._stance:
+            if stance.tobytes() != self._stance.tobytes():
+                changed = stance != self._stance
+                lifted = changed & ~stance
+                self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
+                if self._late_touchdown:
+                    self._awaiting_touchdown |= changed & stance
+                    self._awaiting_touchdown &= stance
+                self._update_swing_timing()
             self._stance = stance
-            self._update_swing_timing()
         if self._late_touchdown and self._awaiting_touchdown.any():
             self._update_touchdowns()
         if self._tick % self._mpc_every_ticks == 0:

@@ -266,6 +266,41 @@ def test_time_left_matches_the_plan_after_a_switch(
                 assert left[leg] > times[-1] - sched.time_s, (min_frac, leg)
 
 
+class _EveryTick(GaitScheduler):
+    """The scheduler without advance()'s shortcut: the stance evaluated at every tick."""
+
+    def advance(self, dt_s: float) -> None:
+        self._quiet_until_s = -np.inf
+        super().advance(dt_s)
+
+
+@pytest.mark.parametrize(("old_name", "target_name", "old_phase", "entry_phase"), SWITCH_CASES[::3])
+def test_skipping_quiet_ticks_changes_nothing(
+    old_name: str, target_name: str, old_phase: float, entry_phase: float
+) -> None:
+    """advance() evaluates the stance only near a possible mode change: tick for tick, through an
+    immediate and a delayed switch (holds included), the stance and the mode starts are those
+    of an evaluation at every tick."""
+    fast = GaitScheduler(LIBRARY[old_name], old_phase, min_swing_fraction=0.9)
+    plain = _EveryTick(LIBRARY[old_name], old_phase, min_swing_fraction=0.9)
+    evaluated = 0
+    for tick in range(1200):
+        if tick == 137:
+            for sched in (fast, plain):
+                sched.switch(LIBRARY[target_name], entry_phase)
+        if tick == 611:
+            for sched in (fast, plain):
+                sched.switch(LIBRARY[old_name], entry_phase, delay_s=0.0371)
+        before = fast._quiet_until_s
+        fast.advance(TICK_S)
+        plain.advance(TICK_S)
+        evaluated += fast._quiet_until_s != before
+        np.testing.assert_array_equal(fast.contacts_view(), plain.contacts_view())
+        np.testing.assert_array_equal(fast.time_in_mode_s(), plain.time_in_mode_s())
+        assert fast.gait is plain.gait
+    assert evaluated < 1200 // 3  # the shortcut did skip most ticks
+
+
 def test_switch_replaces_a_pending_switch() -> None:
     sched = GaitScheduler(LIBRARY["trot"])
     sched.switch(LIBRARY["pace"], 0.0, delay_s=0.2)

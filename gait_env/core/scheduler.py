@@ -33,6 +33,10 @@ from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 
 _NEVER = -np.inf
+# advance() skips the stance evaluation until this long before the next possible mode change,
+# s: far wider than the rounding of the phase arithmetic (1e-12 s after hours of clock), far
+# narrower than a tick.
+_QUIET_MARGIN_S = 1e-6
 
 
 @dataclass
@@ -48,6 +52,28 @@ class _Clock:
     def __post_init__(self) -> None:
         self._offsets = self.gait.offsets_array
         self._duty = self.gait.duty_array
+
+    def quiet_until_s(self, time_s: float) -> float:
+        """A time before which :meth:`contacts_now` keeps its value at ``time_s``, s.
+
+        The earliest of every leg's next crossing of its duty factor or of the cycle's end
+        and of every hold still to end, less :data:`_QUIET_MARGIN_S`: the per-tick path may
+        skip its evaluation until then. Conservative: a crossing that rounding puts at
+        ``time_s`` itself makes the answer ``time_s``, so nothing is skipped.
+        """
+        phase = (self.phase_at_start + (time_s - self.start_s) / self.gait.period_s) % 1.0
+        period = self.gait.period_s
+        until = np.inf
+        for leg in range(NUM_LEGS):
+            duty = self.gait.duty[leg]
+            if duty < 1.0:
+                progress = (phase - self.gait.offsets[leg]) % 1.0
+                left = (duty - progress) if progress < duty else (1.0 - progress)
+                until = min(until, time_s + left * period)
+            for hold in (self.swing_hold_until_s[leg], self.stance_hold_until_s[leg]):
+                if hold > time_s:
+                    until = min(until, float(hold))
+        return until - _QUIET_MARGIN_S
 
     def contacts_now(self, time_s: float) -> np.ndarray:
         """(4,) bool planned stance at one time: the per-tick fast path of :meth:`contacts`."""
@@ -117,6 +143,10 @@ class GaitScheduler:
         self._clocks = [_Clock(gait, 0.0, phase % 1.0)]
         self._stance = self._clocks[0].contacts(0.0).copy()
         self._mode_start_s = np.zeros(NUM_LEGS)
+        # advance()'s shortcut: the clock list it was computed for, and the time up to which
+        # no leg can change mode and no switch start (see _Clock.quiet_until_s).
+        self._quiet_clocks: list[_Clock] | None = None
+        self._quiet_until_s = _NEVER
 
     # --- queries -----------------------------------------------------------------
     @property
@@ -143,6 +173,12 @@ class GaitScheduler:
     def contacts(self) -> np.ndarray:
         """(4,) bool: planned stance of each leg now."""
         return self._stance.copy()
+
+    def contacts_view(self) -> np.ndarray:
+        """(4,) bool: :meth:`contacts` without the copy, for the per-tick path. Read only: the
+        scheduler replaces the array when a mode changes and never writes into it, so the same
+        object back means the same stance."""
+        return self._stance
 
     def contacts_at(self, times_s: np.ndarray) -> np.ndarray:
         """(n, 4) bool: planned stance at absolute times ``times_s`` (n,), switches included."""
@@ -187,12 +223,23 @@ class GaitScheduler:
     def advance(self, dt_s: float) -> None:
         """Move the clock on by ``dt_s`` seconds."""
         self.time_s += dt_s
+        # Between mode changes (all but some 8 ticks of a gait cycle's 130) nothing can change:
+        # skip the evaluation, 15 us of numpy on 4-vectors. A switch or a reset makes a new
+        # clock list, which ends the shortcut.
+        if self.time_s < self._quiet_until_s and self._clocks is self._quiet_clocks:
+            return
         while len(self._clocks) > 1 and self._clocks[1].start_s <= self.time_s:
             self._clocks.pop(0)
-        stance = self._clocks[0].contacts_now(self.time_s)
-        changed = stance != self._stance
-        self._mode_start_s[changed] = self.time_s
-        self._stance = stance
+        clock = self._clocks[0]
+        stance = clock.contacts_now(self.time_s)
+        if stance.tobytes() != self._stance.tobytes():
+            self._mode_start_s[stance != self._stance] = self.time_s
+            self._stance = stance
+        until = clock.quiet_until_s(self.time_s)
+        if len(self._clocks) > 1:
+            until = min(until, self._clocks[1].start_s - _QUIET_MARGIN_S)
+        self._quiet_until_s = until
+        self._quiet_clocks = self._clocks
 
     def switch(self, target: Gait, entry_phase: float, delay_s: float = 0.0) -> None:
         """Switch to ``target`` entering it at ``entry_phase``, now or after ``delay_s``.
