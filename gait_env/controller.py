@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.footstep import FootstepConfig, plan_footholds
+from gait_env.core.footstep import FootstepConfig, plan_footholds_scalar
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
@@ -127,12 +127,12 @@ class LocomotionController:
         linear velocity, and -g."""
         robot = self.robot
         x = np.empty(STATE_DIM)
-        rpy = robot.base_rpy()
-        x[0:2] = rpy[0:2]
-        x[2] = self.reference.unwrap_yaw(rpy[2])
-        x[3:6] = robot.base_pos_world()
+        roll, pitch, yaw = robot.base_rpy_floats()
+        x[0], x[1], x[2] = roll, pitch, self.reference.unwrap_yaw(yaw)
+        qvel = robot.data.qvel
+        x[3:6] = robot.data.qpos[0:3]
         x[6:9] = robot.base_ang_vel_world()
-        x[9:12] = robot.base_lin_vel_world()
+        x[9:12] = qvel[0:3]
         x[12] = -GRAVITY_M_S2
         return x
 
@@ -197,22 +197,25 @@ class LocomotionController:
     def plan_footholds(self, scheduler: GaitScheduler) -> np.ndarray:
         """(4, 3) next touchdown point of each foot, world frame."""
         robot, ref = self.robot, self.reference
-        stance = scheduler.contacts()
-        left = scheduler.time_left_in_mode_s()
-        swing_s = scheduler.gait.swing_duration_s
-        to_touchdown = np.where(stance, left + swing_s, left)
-        yaw = robot.base_rpy()[2]
-        return plan_footholds(
+        gait = scheduler.gait
+        # Time to touchdown: the mode's time left, plus the gait's swing for a foot in stance.
+        period = gait.period_s
+        left = scheduler.time_left_in_mode_s().tolist()
+        stance = scheduler.contacts_view().tolist()
+        to_touchdown = [
+            t + (1.0 - d) * period if on else t for t, d, on in zip(left, gait.duty, stance, strict=True)
+        ]
+        return plan_footholds_scalar(
             self.hip_pos_body,
-            robot.base_pos_world(),
-            yaw,
-            robot.base_lin_vel_world(),
-            ref.vel_world(),
+            robot.data.qpos[0:3].tolist(),
+            robot.base_yaw(),
+            robot.data.qvel[0:2].tolist(),
+            ref.vel_world().tolist(),
             ref.yaw_rate,
             to_touchdown,
-            scheduler.next_stance_duration_s(),
+            scheduler.next_stance_duration_s().tolist(),
             self.ground_foot_z,
-            self.footstep_config(scheduler.gait),
+            self.footstep_config(gait),
         )
 
     def footstep_config(self, gait: Gait) -> FootstepConfig:

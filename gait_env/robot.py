@@ -13,6 +13,7 @@ Accessors return fresh arrays, never views into ``mujoco.MjData``.
 
 from __future__ import annotations
 
+import math
 import pathlib
 
 import mujoco
@@ -184,14 +185,21 @@ class MiniCheetah:
 
     def base_rpy(self) -> np.ndarray:
         """Roll, pitch, yaw (ZYX Euler: R = Rz(yaw) Ry(pitch) Rx(roll)), (3,) rad, yaw in (-pi, pi]."""
+        return np.array(self.base_rpy_floats())
+
+    def base_rpy_floats(self) -> tuple[float, float, float]:
+        """:meth:`base_rpy` as three floats, for the MPC step's scalar arithmetic.
+
+        libm's atan2 and asin (``math``): numpy's scalar calls gave the same bits on this
+        project's x86-64 machine, at some 1 us a call more.
+        """
+        r = self.data.xmat[self._trunk].tolist()
+        return (math.atan2(r[7], r[8]), -math.asin(min(max(r[6], -1.0), 1.0)), math.atan2(r[3], r[0]))
+
+    def base_yaw(self) -> float:
+        """The yaw of :meth:`base_rpy`, rad, in (-pi, pi]."""
         r = self.data.xmat[self._trunk]
-        return np.array(
-            [
-                np.arctan2(r[7], r[8]),
-                -np.arcsin(np.clip(r[6], -1.0, 1.0)),
-                np.arctan2(r[3], r[0]),
-            ]
-        )
+        return math.atan2(float(r[3]), float(r[0]))
 
     def base_lin_vel_world(self) -> np.ndarray:
         """Trunk linear velocity in the world frame, (3,) m/s."""

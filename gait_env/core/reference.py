@@ -12,6 +12,7 @@ and enters the next gait at a speed the robot does not have.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,12 +101,16 @@ class BodyReference:
 
     def unwrap_yaw(self, measured_yaw: float) -> float:
         """The measured yaw on the branch nearest the reference yaw (the MPC needs no jumps)."""
-        return self.yaw + float(wrap_angle(measured_yaw - self.yaw))
+        # wrap_angle in float arithmetic (Python's % on floats is numpy's np.mod, bit for bit).
+        return self.yaw + ((float(measured_yaw) - self.yaw + math.pi) % (2.0 * math.pi) - math.pi)
 
     def update(
         self, dt_s: float, command: Command, measured_pos_world: np.ndarray, measured_vel_world: np.ndarray
     ) -> None:
         """Ramp toward ``command`` and integrate the desired pose over ``dt_s``.
+
+        Scalar arithmetic, op for op what the (2,)-vector form did (np.clip is min(max)):
+        numpy's per-call overhead on 2-vectors cost 50 us an MPC step.
 
         Args:
             dt_s: time step, s.
@@ -113,53 +118,60 @@ class BodyReference:
             measured_pos_world: (3,) measured body position, world frame, m.
             measured_vel_world: (3,) measured body velocity, world frame, m/s.
         """
-        target = np.array([command.vx, command.vy])
-        step = self.config.max_accel_m_s2 * dt_s
-        self.vel_body += np.clip(target - self.vel_body, -step, step)
+        cfg = self.config
+        vx, vy = self.vel_body.tolist()
+        step = cfg.max_accel_m_s2 * dt_s
+        vx += min(max(command.vx - vx, -step), step)
+        vy += min(max(command.vy - vy, -step), step)
         # The measured velocity in the reference's yaw frame, where vel_body lives.
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
-        vx, vy = float(measured_vel_world[0]), float(measured_vel_world[1])
-        measured_vel = np.array([c * vx + s * vy, -s * vx + c * vy])
-        band = self.config.max_speed_error_m_s
-        self.vel_body = measured_vel + np.clip(self.vel_body - measured_vel, -band, band)
-        yaw_step = self.config.max_yaw_accel_rad_s2 * dt_s
-        self.yaw_rate += float(np.clip(command.yaw_rate - self.yaw_rate, -yaw_step, yaw_step))
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
-        self.pos_xy += dt_s * np.array(
-            [c * self.vel_body[0] - s * self.vel_body[1], s * self.vel_body[0] + c * self.vel_body[1]]
-        )
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        mx, my = float(measured_vel_world[0]), float(measured_vel_world[1])
+        measured_x, measured_y = c * mx + s * my, -s * mx + c * my
+        band = cfg.max_speed_error_m_s
+        vx = measured_x + min(max(vx - measured_x, -band), band)
+        vy = measured_y + min(max(vy - measured_y, -band), band)
+        yaw_step = cfg.max_yaw_accel_rad_s2 * dt_s
+        self.yaw_rate += min(max(command.yaw_rate - self.yaw_rate, -yaw_step), yaw_step)
+        px, py = self.pos_xy.tolist()
+        px += dt_s * (c * vx - s * vy)
+        py += dt_s * (s * vx + c * vy)
         self.yaw += self.yaw_rate * dt_s
-        limit = self.config.max_position_error_m
-        measured = np.asarray(measured_pos_world[:2])
-        self.pos_xy = measured + np.clip(self.pos_xy - measured, -limit, limit)
+        limit = cfg.max_position_error_m
+        mx, my = float(measured_pos_world[0]), float(measured_pos_world[1])
+        self.vel_body = np.array([vx, vy])
+        self.pos_xy = np.array([mx + min(max(px - mx, -limit), limit), my + min(max(py - my, -limit), limit)])
 
     def vel_world(self) -> np.ndarray:
         """(3,) reference velocity now, world frame, m/s."""
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
-        vx, vy = self.vel_body
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        vx, vy = self.vel_body.tolist()
         return np.array([c * vx - s * vy, s * vx + c * vy, 0.0])
 
     def trajectory(self, horizon: int, dt_s: float) -> np.ndarray:
-        """(horizon, 13) reference states x_1 .. x_h (roll = pitch = 0, height nominal)."""
-        k = np.arange(1, horizon + 1) * dt_s
-        yaw = self.yaw + self.yaw_rate * k
-        c, s = np.cos(yaw), np.sin(yaw)
-        vx, vy = self.vel_body
-        vel_x, vel_y = c * vx - s * vy, s * vx + c * vy
+        """(horizon, 13) reference states x_1 .. x_h (roll = pitch = 0, height nominal).
+
+        A loop over the steps in float arithmetic, each op the one the vector form did
+        (``arange * dt``, then the sequential cumsum of the positions): 15 us instead of 70.
+        """
+        vx, vy = self.vel_body.tolist()
+        yaw0, rate = self.yaw, self.yaw_rate
+        px, py = self.pos_xy.tolist()
+        # Position: integrate the (rotating) velocity with the same Euler rule as the MPC: the
+        # step k position uses the velocity of step k - 1 (that of now for the first).
+        c, s = math.cos(yaw0), math.sin(yaw0)
+        sum_x, sum_y = c * vx - s * vy, s * vx + c * vy
+        rows = []
+        for k in range(1, horizon + 1):
+            yaw = yaw0 + rate * (k * dt_s)
+            c, s = math.cos(yaw), math.sin(yaw)
+            vel_x, vel_y = c * vx - s * vy, s * vx + c * vy
+            rows.append((yaw, px + sum_x * dt_s, py + sum_y * dt_s, vel_x, vel_y))
+            sum_x += vel_x
+            sum_y += vel_y
         ref = np.zeros((horizon, STATE_DIM))
-        ref[:, 2] = yaw
-        # Position: integrate the (rotating) velocity with the same Euler rule as the MPC.
-        ref[:, 3] = (
-            self.pos_xy[0]
-            + np.cumsum(np.concatenate([[np.cos(self.yaw) * vx - np.sin(self.yaw) * vy], vel_x[:-1]])) * dt_s
-        )
-        ref[:, 4] = (
-            self.pos_xy[1]
-            + np.cumsum(np.concatenate([[np.sin(self.yaw) * vx + np.cos(self.yaw) * vy], vel_y[:-1]])) * dt_s
-        )
+        if horizon:
+            ref[:, [2, 3, 4, 9, 10]] = rows
         ref[:, 5] = self.nominal_height_m
         ref[:, 8] = self.yaw_rate
-        ref[:, 9] = vel_x
-        ref[:, 10] = vel_y
         ref[:, 12] = -GRAVITY_M_S2
         return ref

@@ -89,7 +89,8 @@ class _Clock:
     def contacts(self, time_s: float | np.ndarray) -> np.ndarray:
         """(..., 4) bool planned stance at absolute time(s) ``time_s``."""
         time_s = np.asarray(time_s, dtype=float)
-        stance = self.gait.contacts(self.phase(time_s))
+        # Gait.contacts, with the offsets and duties as arrays once.
+        stance = np.mod(self.phase(time_s)[..., None] - self._offsets, 1.0) < self._duty
         t = time_s[..., None]
         stance = np.where(t < self.swing_hold_until_s, False, stance)
         return np.where(t < self.stance_hold_until_s, True, stance)
@@ -99,9 +100,12 @@ class _Clock:
         duty = self.gait.duty[leg]
         if duty >= 1.0:
             return np.inf
-        progress = (self.phase(time_s) - self.gait.offsets[leg]) % 1.0
+        # phase() in float arithmetic (Python's % on floats is np.mod, bit for bit).
+        period = self.gait.period_s
+        phase = (self.phase_at_start + (time_s - self.start_s) / period) % 1.0
+        progress = (phase - self.gait.offsets[leg]) % 1.0
         left = (duty - progress) if progress < duty else (1.0 - progress)
-        return time_s + left * self.gait.period_s
+        return time_s + left * period
 
     def next_change_s(self, leg: int, time_s: float) -> float:
         """Absolute time at which ``leg`` next changes mode after ``time_s``, holds included."""
@@ -183,6 +187,8 @@ class GaitScheduler:
     def contacts_at(self, times_s: np.ndarray) -> np.ndarray:
         """(n, 4) bool: planned stance at absolute times ``times_s`` (n,), switches included."""
         times_s = np.asarray(times_s, dtype=float)
+        if len(self._clocks) == 1 and times_s.ndim == 1:
+            return self._clocks[0].contacts(times_s)  # no switch pending: one clock answers all
         out = np.empty((times_s.size, NUM_LEGS), dtype=bool)
         bounds = [c.start_s for c in self._clocks[1:]] + [np.inf]
         lower = -np.inf

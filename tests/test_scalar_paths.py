@@ -1,0 +1,164 @@
+"""The MPC step's float arithmetic against the numpy forms it replaced: equal to the bit.
+
+The controller's per-MPC-step planning (body reference, footholds, measured state) runs in
+scalar arithmetic because numpy's per-call overhead on 2-, 3- and 4-vectors cost more than the
+arithmetic. Each op is the one the vector form did, so the closed loop's trajectories stay the
+same; these tests hold each piece to the plain numpy form (no MuJoCo but for the rpy test).
+
+To the bit where numpy's float64 sin, cos, arcsin and arctan2 are libm's (``math``), as on
+this project's x86-64 machines; where numpy has its own SIMD forms of them (AVX-512 builds)
+they may differ in the last place, and the tests allow float rounding instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import HIP_POS_BODY
+
+from gait_env.core.footstep import FootstepConfig, plan_footholds, plan_footholds_scalar
+from gait_env.core.mpc import STATE_DIM
+from gait_env.core.reference import BodyReference, Command, ReferenceConfig, wrap_angle
+from gait_env.core.spatial import GRAVITY_M_S2
+
+
+def _numpy_is_libm() -> bool:
+    import math
+
+    x = np.random.default_rng(9).uniform(-10.0, 10.0, 4096)
+    pairs = [(np.sin, math.sin, x), (np.cos, math.cos, x), (np.arcsin, math.asin, x / 10.0)]
+    same = all(np.array_equal(f(v), [g(u) for u in v.tolist()]) for f, g, v in pairs)
+    return same and np.array_equal(
+        np.arctan2(x, x[::-1]), [math.atan2(a, b) for a, b in zip(x, x[::-1], strict=True)]
+    )
+
+
+NUMPY_IS_LIBM = _numpy_is_libm()
+
+
+def assert_same(actual, expected) -> None:
+    """Equal to the bit where numpy's transcendentals are libm's; else to float rounding."""
+    if NUMPY_IS_LIBM:
+        np.testing.assert_array_equal(actual, expected)
+    else:
+        np.testing.assert_allclose(actual, expected, rtol=1e-13, atol=1e-13)
+
+
+def _numpy_update(
+    ref: BodyReference, dt_s: float, command: Command, measured: np.ndarray, measured_vel: np.ndarray
+) -> None:
+    """BodyReference.update as it was written on (2,)-vectors."""
+    target = np.array([command.vx, command.vy])
+    step = ref.config.max_accel_m_s2 * dt_s
+    ref.vel_body = ref.vel_body + np.clip(target - ref.vel_body, -step, step)
+    c, s = np.cos(ref.yaw), np.sin(ref.yaw)
+    vx, vy = float(measured_vel[0]), float(measured_vel[1])
+    measured_body = np.array([c * vx + s * vy, -s * vx + c * vy])
+    band = ref.config.max_speed_error_m_s
+    ref.vel_body = measured_body + np.clip(ref.vel_body - measured_body, -band, band)
+    yaw_step = ref.config.max_yaw_accel_rad_s2 * dt_s
+    ref.yaw_rate += float(np.clip(command.yaw_rate - ref.yaw_rate, -yaw_step, yaw_step))
+    c, s = np.cos(ref.yaw), np.sin(ref.yaw)
+    ref.pos_xy = ref.pos_xy + dt_s * np.array(
+        [c * ref.vel_body[0] - s * ref.vel_body[1], s * ref.vel_body[0] + c * ref.vel_body[1]]
+    )
+    ref.yaw += ref.yaw_rate * dt_s
+    limit = ref.config.max_position_error_m
+    ref.pos_xy = measured[:2] + np.clip(ref.pos_xy - measured[:2], -limit, limit)
+
+
+def _numpy_trajectory(ref: BodyReference, horizon: int, dt_s: float) -> np.ndarray:
+    """BodyReference.trajectory as it was written on (h,)-vectors."""
+    k = np.arange(1, horizon + 1) * dt_s
+    yaw = ref.yaw + ref.yaw_rate * k
+    c, s = np.cos(yaw), np.sin(yaw)
+    vx, vy = ref.vel_body
+    vel_x, vel_y = c * vx - s * vy, s * vx + c * vy
+    out = np.zeros((horizon, STATE_DIM))
+    out[:, 2] = yaw
+    first_x = np.cos(ref.yaw) * vx - np.sin(ref.yaw) * vy
+    first_y = np.sin(ref.yaw) * vx + np.cos(ref.yaw) * vy
+    out[:, 3] = ref.pos_xy[0] + np.cumsum(np.concatenate([[first_x], vel_x[:-1]])) * dt_s
+    out[:, 4] = ref.pos_xy[1] + np.cumsum(np.concatenate([[first_y], vel_y[:-1]])) * dt_s
+    out[:, 5] = ref.nominal_height_m
+    out[:, 8] = ref.yaw_rate
+    out[:, 9], out[:, 10] = vel_x, vel_y
+    out[:, 12] = -GRAVITY_M_S2
+    return out
+
+
+def test_reference_update_and_trajectory_are_the_numpy_forms() -> None:
+    rng = np.random.default_rng(0)
+    config = ReferenceConfig(
+        max_accel_m_s2=1.7, max_yaw_accel_rad_s2=3.1, max_position_error_m=0.05, max_speed_error_m_s=0.25
+    )
+    fast, plain = BodyReference(0.29, config), BodyReference(0.29, config)
+    for ref in (fast, plain):
+        ref.reset(np.array([0.3, -0.2, 0.29]), 3.0, np.array([0.4, -0.1]), 0.7)
+    measured = np.array([0.3, -0.2, 0.29])
+    for step in range(300):
+        if step % 40 == 0:
+            command = Command(*rng.uniform([-2.0, -0.6, -2.0], [3.5, 0.6, 2.0]))
+        measured = measured + rng.normal(0.0, 0.03, 3)
+        measured_vel = np.array([command.vx, command.vy, 0.0]) + rng.normal(0.0, 0.4, 3)
+        fast.update(0.026, command, measured, measured_vel)
+        _numpy_update(plain, 0.026, command, measured, measured_vel)
+        assert_same(fast.vel_body, plain.vel_body)
+        assert_same(fast.pos_xy, plain.pos_xy)
+        assert_same([fast.yaw, fast.yaw_rate], [plain.yaw, plain.yaw_rate])
+        assert_same(fast.trajectory(10, 0.026), _numpy_trajectory(plain, 10, 0.026))
+        c, s = np.cos(plain.yaw), np.sin(plain.yaw)
+        vx, vy = plain.vel_body
+        assert_same(fast.vel_world(), [c * vx - s * vy, s * vx + c * vy, 0.0])
+        measured_yaw = float(rng.uniform(-np.pi, np.pi))
+        assert_same(fast.unwrap_yaw(measured_yaw), plain.yaw + float(wrap_angle(measured_yaw - plain.yaw)))
+    assert fast.trajectory(0, 0.026).shape == (0, STATE_DIM)
+
+
+@pytest.mark.parametrize("centrifugal", [True, False])
+@pytest.mark.parametrize("lateral_offset_m", [0.062, 0.0])
+def test_scalar_footholds_are_the_numpy_footholds(centrifugal: bool, lateral_offset_m: float) -> None:
+    rng = np.random.default_rng(1)
+    config = FootstepConfig(use_centrifugal=centrifugal, lateral_offset_m=lateral_offset_m)
+    for _ in range(200):
+        args = (
+            HIP_POS_BODY,
+            rng.normal(0.0, 1.0, 3) + np.array([0.0, 0.0, 0.3]),
+            float(rng.uniform(-np.pi, np.pi)),
+            rng.normal(0.0, 1.5, 3),
+            rng.normal(0.0, 1.5, 3),
+            float(rng.normal(0.0, 1.0)),
+            np.where(rng.uniform(size=4) < 0.1, np.inf, rng.uniform(0.0, 0.3, 4)),
+            rng.uniform(0.05, 0.3, 4),
+            0.02,
+            config,
+        )
+        assert_same(plan_footholds_scalar(*args), plan_footholds(*args))
+        lists = [a.tolist() if isinstance(a, np.ndarray) and a.ndim == 1 else a for a in args]
+        assert_same(plan_footholds_scalar(*lists), plan_footholds(*args))
+
+
+def test_scalar_footholds_take_the_clipped_offset() -> None:
+    config = dataclasses.replace(FootstepConfig(), max_offset_m=0.05)
+    args = (HIP_POS_BODY, np.zeros(3), 0.0, np.array([3.0, 0.0, 0.0]), np.zeros(3), 0.0)
+    rest = (np.zeros(4), np.full(4, 0.2), 0.0, config)
+    assert_same(plan_footholds_scalar(*args, *rest), plan_footholds(*args, *rest))
+
+
+def test_rpy_floats_are_the_numpy_rpy() -> None:
+    from gait_env.robot import MiniCheetah
+
+    robot = MiniCheetah()
+    robot.reset_home()
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        qpos, qvel = robot.get_state()
+        quat = rng.normal(size=4)
+        qpos[3:7] = quat / np.linalg.norm(quat)
+        robot.set_state(qpos, qvel)
+        r = robot.data.xmat[robot.trunk_id]
+        expected = (np.arctan2(r[7], r[8]), -np.arcsin(np.clip(r[6], -1.0, 1.0)), np.arctan2(r[3], r[0]))
+        assert_same(robot.base_rpy_floats(), expected)
+        assert_same(robot.base_yaw(), expected[2])
