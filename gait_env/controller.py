@@ -28,10 +28,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.footstep import FootstepConfig, plan_footholds_scalar
+from gait_env.core.footstep import FootstepConfig
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
+from gait_env.core.plan_kernels import footholds, stance_feet
 from gait_env.core.reference import BodyReference, Command
 from gait_env.core.scheduler import GaitScheduler
 from gait_env.core.spatial import GRAVITY_M_S2
@@ -76,6 +77,7 @@ class LocomotionController:
         self._whole_body: WholeBodyStance | None = None
         self._leg_tick = LegTick(robot)
         self._footstep_configs: dict[float | None, FootstepConfig] = {}
+        self._footstep_arrays: dict[float | None, np.ndarray] = {}
         # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
         # records the problems with it); None: nothing.
         self.problem_hook: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None
@@ -190,33 +192,47 @@ class LocomotionController:
         """
         plan = scheduler.contact_plan(horizon, self.config.mpc.dt_s)
         footholds = self.plan_footholds(scheduler)
-        lifted_before = np.logical_or.accumulate(~plan, axis=0)
-        feet = np.where(lifted_before[:, :, None], footholds[None], self.robot.feet_pos_world()[None])
+        feet = np.empty((horizon, NUM_LEGS, 3))
+        stance_feet(plan, footholds, self.robot.data.site_xpos[self.robot.foot_site_ids], feet)
         return plan, feet, footholds
 
     def plan_footholds(self, scheduler: GaitScheduler) -> np.ndarray:
-        """(4, 3) next touchdown point of each foot, world frame."""
-        robot, ref = self.robot, self.reference
+        """(4, 3) next touchdown point of each foot, world frame (compiled:
+        :func:`gait_env.core.plan_kernels.footholds`, the arithmetic of
+        :func:`gait_env.core.footstep.plan_footholds`)."""
+        robot, ref, data = self.robot, self.reference, self.robot.data
         gait = scheduler.gait
         # Time to touchdown: the mode's time left, plus the gait's swing for a foot in stance.
-        period = gait.period_s
-        left = scheduler.time_left_in_mode_s().tolist()
-        stance = scheduler.contacts_view().tolist()
-        to_touchdown = [
-            t + (1.0 - d) * period if on else t for t, d, on in zip(left, gait.duty, stance, strict=True)
-        ]
-        return plan_footholds_scalar(
+        left = scheduler.time_left_in_mode_s()
+        to_touchdown = np.where(scheduler.contacts_view(), left + gait.swing_duration_s, left)
+        out = np.empty((NUM_LEGS, 3))
+        footholds(
             self.hip_pos_body,
-            robot.data.qpos[0:3].tolist(),
+            data.qpos[0:3],
             robot.base_yaw(),
-            robot.data.qvel[0:2].tolist(),
-            ref.vel_world().tolist(),
+            data.qvel[0:3],
+            ref.vel_world(),
             ref.yaw_rate,
             to_touchdown,
-            scheduler.next_stance_duration_s().tolist(),
+            scheduler.next_stance_duration_s(),
             self.ground_foot_z,
-            self.footstep_config(gait),
+            self._footstep_settings(gait),
+            out,
         )
+        return out
+
+    def _footstep_settings(self, gait: Gait) -> np.ndarray:
+        """(4,) the footstep settings of ``gait`` as :func:`gait_env.core.plan_kernels.footholds`
+        takes them (cached by the gait's override)."""
+        offset = gait.tuning.footstep_lateral_offset_m
+        settings = self._footstep_arrays.get(offset)
+        if settings is None:
+            cfg = self.footstep_config(gait)
+            settings = np.array(
+                [cfg.raibert_gain, cfg.max_offset_m, cfg.lateral_offset_m, float(cfg.use_centrifugal)]
+            )
+            self._footstep_arrays[offset] = settings
+        return settings
 
     def footstep_config(self, gait: Gait) -> FootstepConfig:
         """The footstep settings with ``gait``'s overrides (cached by override)."""

@@ -1,6 +1,6 @@
 """The MPC step's float arithmetic against the numpy forms it replaced: equal to the bit.
 
-The controller's per-MPC-step planning (body reference, footholds, measured state) runs in
+The controller's per-MPC-step planning (body reference, measured state) runs in
 scalar arithmetic because numpy's per-call overhead on 2-, 3- and 4-vectors cost more than the
 arithmetic. Each op is the one the vector form did, so the closed loop's trajectories stay the
 same; these tests hold each piece to the plain numpy form (no MuJoCo but for the rpy test).
@@ -12,13 +12,8 @@ they may differ in the last place, and the tests allow float rounding instead.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
-import pytest
-from conftest import HIP_POS_BODY
 
-from gait_env.core.footstep import FootstepConfig, plan_footholds, plan_footholds_scalar
 from gait_env.core.mpc import STATE_DIM
 from gait_env.core.reference import BodyReference, Command, ReferenceConfig, wrap_angle
 from gait_env.core.spatial import GRAVITY_M_S2
@@ -115,36 +110,6 @@ def test_reference_update_and_trajectory_are_the_numpy_forms() -> None:
         measured_yaw = float(rng.uniform(-np.pi, np.pi))
         assert_same(fast.unwrap_yaw(measured_yaw), plain.yaw + float(wrap_angle(measured_yaw - plain.yaw)))
     assert fast.trajectory(0, 0.026).shape == (0, STATE_DIM)
-
-
-@pytest.mark.parametrize("centrifugal", [True, False])
-@pytest.mark.parametrize("lateral_offset_m", [0.062, 0.0])
-def test_scalar_footholds_are_the_numpy_footholds(centrifugal: bool, lateral_offset_m: float) -> None:
-    rng = np.random.default_rng(1)
-    config = FootstepConfig(use_centrifugal=centrifugal, lateral_offset_m=lateral_offset_m)
-    for _ in range(200):
-        args = (
-            HIP_POS_BODY,
-            rng.normal(0.0, 1.0, 3) + np.array([0.0, 0.0, 0.3]),
-            float(rng.uniform(-np.pi, np.pi)),
-            rng.normal(0.0, 1.5, 3),
-            rng.normal(0.0, 1.5, 3),
-            float(rng.normal(0.0, 1.0)),
-            np.where(rng.uniform(size=4) < 0.1, np.inf, rng.uniform(0.0, 0.3, 4)),
-            rng.uniform(0.05, 0.3, 4),
-            0.02,
-            config,
-        )
-        assert_same(plan_footholds_scalar(*args), plan_footholds(*args))
-        lists = [a.tolist() if isinstance(a, np.ndarray) and a.ndim == 1 else a for a in args]
-        assert_same(plan_footholds_scalar(*lists), plan_footholds(*args))
-
-
-def test_scalar_footholds_take_the_clipped_offset() -> None:
-    config = dataclasses.replace(FootstepConfig(), max_offset_m=0.05)
-    args = (HIP_POS_BODY, np.zeros(3), 0.0, np.array([3.0, 0.0, 0.0]), np.zeros(3), 0.0)
-    rest = (np.zeros(4), np.full(4, 0.2), 0.0, config)
-    assert_same(plan_footholds_scalar(*args, *rest), plan_footholds(*args, *rest))
 
 
 def test_rpy_floats_are_the_numpy_rpy() -> None:

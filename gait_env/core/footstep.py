@@ -23,8 +23,6 @@ times larger at h = 0.29 m and a 0.5 m/s trot turning at 1 rad/s falls.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,52 +107,3 @@ def plan_footholds(
     footholds = hip_world + np.clip(offset, -config.max_offset_m, config.max_offset_m)
     footholds[:, 2] = ground_height_m
     return footholds
-
-
-def plan_footholds_scalar(
-    hip_pos_body: np.ndarray,
-    base_pos_world: Sequence[float],
-    yaw: float,
-    base_vel_world: Sequence[float],
-    vel_cmd_world: Sequence[float],
-    yaw_rate_cmd: float,
-    time_to_touchdown_s: Sequence[float],
-    stance_duration_s: Sequence[float],
-    ground_height_m: float,
-    config: FootstepConfig,
-) -> np.ndarray:
-    """:func:`plan_footholds` for one robot's four legs, in float arithmetic: (4, 3) m.
-
-    The same arguments (the vectors as arrays or sequences) and, op for op, the same
-    arithmetic (``np.cross`` with its zero terms, ``np.clip`` as min(max)), so the footholds
-    are the same to the bit (``tests/test_footstep.py``); numpy's per-call overhead on these
-    (4, 3) arrays cost 150 us an MPC step, this some 20.
-    """
-    bx, by, bz = (float(v) for v in base_pos_world[:3])
-    vx, vy = float(base_vel_world[0]), float(base_vel_world[1])
-    cx, cy = float(vel_cmd_world[0]), float(vel_cmd_world[1])
-    gain, reach, lateral = config.raibert_gain, config.max_offset_m, config.lateral_offset_m
-    # The Raibert feedback term and eq. 4's cross product (v_xy, 0) x (0, 0, w): its x and y.
-    fb_x, fb_y = gain * (vx - cx), gain * (vy - cy)
-    if config.use_centrifugal:
-        w = yaw_rate_cmd
-        scale = 0.5 * (max(bz, 0.05) / GRAVITY_M_S2)
-        cf_x, cf_y = scale * (vy * w - 0.0 * 0.0), scale * (0.0 * 0.0 - vx * w)
-    hips = np.asarray(hip_pos_body, dtype=float).tolist()
-    out = np.empty((len(hips), 3))
-    for i, (hx, hy, _) in enumerate(hips):
-        t = float(time_to_touchdown_s[i])
-        if not math.isfinite(t):
-            t = 0.0
-        yaw_td = yaw + yaw_rate_cmd * t
-        c, s = math.cos(yaw_td), math.sin(yaw_td)
-        hy += (1.0 if hy > 0.0 else -1.0 if hy < 0.0 else 0.0) * lateral  # np.sign
-        half_stance = 0.5 * float(stance_duration_s[i])
-        off_x, off_y = half_stance * vx + fb_x, half_stance * vy + fb_y
-        if config.use_centrifugal:
-            off_x += cf_x
-            off_y += cf_y
-        out[i, 0] = (c * hx - s * hy + (bx + t * cx)) + min(max(off_x, -reach), reach)
-        out[i, 1] = (s * hx + c * hy + (by + t * cy)) + min(max(off_y, -reach), reach)
-        out[i, 2] = ground_height_m
-    return out

@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 
 CORE_DIR = Path(__file__).resolve().parent
-KERNEL_MODULES = ("kernel_basics", "whole_body_kernels", "leg_kernels")
+KERNEL_MODULES = ("kernel_basics", "whole_body_kernels", "leg_kernels", "plan_kernels")
 # Every file whose code the compiled kernels hold.
 KERNEL_SOURCES = tuple(CORE_DIR / f"{name}.py" for name in (*KERNEL_MODULES, "swing", "spatial"))
 # The modules numba names the kernels' cache files by (swing_point, compiled in leg_kernels, is

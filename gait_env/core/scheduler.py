@@ -31,6 +31,7 @@ import numpy as np
 
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
+from gait_env.core.plan_kernels import clock_contact_plan
 
 _NEVER = -np.inf
 # advance() skips the stance evaluation until this long before the next possible mode change,
@@ -151,6 +152,8 @@ class GaitScheduler:
         # no leg can change mode and no switch start (see _Clock.quiet_until_s).
         self._quiet_clocks: list[_Clock] | None = None
         self._quiet_until_s = _NEVER
+        # time_left_in_mode_s()'s last answer: (time, the clock list, (4,) time left).
+        self._time_left: tuple[float, list[_Clock], np.ndarray] | None = None
 
     # --- queries -----------------------------------------------------------------
     @property
@@ -204,7 +207,24 @@ class GaitScheduler:
 
         Step k covers [t + k dt, t + (k + 1) dt) and is sampled at its midpoint.
         """
-        return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
+        if len(self._clocks) > 1:  # a switch pending: each step from the clock in force then
+            return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
+        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path).
+        clock = self._clocks[0]
+        plan = np.empty((horizon, NUM_LEGS), dtype=bool)
+        clock_contact_plan(
+            clock.phase_at_start,
+            clock.start_s,
+            clock.gait.period_s,
+            clock._offsets,
+            clock._duty,
+            clock.swing_hold_until_s,
+            clock.stance_hold_until_s,
+            self.time_s,
+            dt_s,
+            plan,
+        )
+        return plan
 
     def time_in_mode_s(self) -> np.ndarray:
         """(4,) time since each leg entered its current mode (stance or swing), s."""
@@ -212,7 +232,14 @@ class GaitScheduler:
 
     def time_left_in_mode_s(self) -> np.ndarray:
         """(4,) time until each leg next changes mode, s (inf for a leg that never lifts)."""
-        return np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
+        # An MPC step asks twice at one time (footholds, swing timing): the answer depends on the
+        # time and the clocks only, and a switch or a reset makes a new clock list.
+        cached = self._time_left
+        if cached is not None and cached[0] == self.time_s and cached[1] is self._clocks:
+            return cached[2].copy()
+        left = np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
+        self._time_left = (self.time_s, self._clocks, left)
+        return left.copy()
 
     def swing_progress(self) -> np.ndarray:
         """(4,) fraction of the current swing done, in [0, 1]; 0 for legs in stance."""

@@ -1,0 +1,119 @@
+"""The MPC step's planning arithmetic, compiled (numba): contact plan, footholds, stance feet.
+
+Each MPC step the controller plans, for four legs over a 10-step horizon, which feet are down
+(:meth:`gait_env.core.scheduler.GaitScheduler.contact_plan`), where each foot lands next
+(:func:`gait_env.core.footstep.plan_footholds`) and where the stance feet stand over the
+horizon (:meth:`gait_env.controller.LocomotionController.plan_horizon`). In numpy these are
+some 40 calls on arrays of 4 to 40 entries, 150 us an MPC step of per-call overhead; here one
+compiled call each. Every kernel does, op for op, what its numpy form does (``%`` is Python's
+and numpy's float remainder, ``np.clip`` is min(max), ``np.cross`` keeps its zero terms, sin
+and cos are libm's), so the results are the same to the bit (``tests/test_plan_kernels.py``).
+
+Units and frames as in :mod:`gait_env.core.footstep`: world frame, m, s, rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from gait_env.core import kernel_basics  # noqa: F401  (first: it sets up numba's cache)
+from gait_env.core.spatial import GRAVITY_M_S2
+
+
+@njit(cache=True)
+def clock_contact_plan(
+    phase_at_start: float,
+    start_s: float,
+    period_s: float,
+    offsets: np.ndarray,
+    duty: np.ndarray,
+    swing_hold_until_s: np.ndarray,
+    stance_hold_until_s: np.ndarray,
+    time_s: float,
+    dt_s: float,
+    out: np.ndarray,
+) -> None:
+    """One gait clock's planned stance at the midpoints of ``len(out)`` MPC steps from ``time_s``.
+
+    Args:
+        phase_at_start, start_s, period_s: the clock (its phase at ``start_s``, s) and the
+            gait's period, s. offsets, duty: (4,) the gait's. swing_hold_until_s,
+            stance_hold_until_s: (4,) the clock's holds, s (-inf: none).
+        time_s: now, s. dt_s: the MPC step, s; step k is sampled at time_s + (k + 0.5) dt_s.
+        out: (h, 4) bool, written.
+    """
+    for k in range(out.shape[0]):
+        t = time_s + (k + 0.5) * dt_s
+        phase = (phase_at_start + (t - start_s) / period_s) % 1.0
+        for leg in range(out.shape[1]):
+            stance = (phase - offsets[leg]) % 1.0 < duty[leg]
+            if t < swing_hold_until_s[leg]:
+                stance = False
+            if t < stance_hold_until_s[leg]:
+                stance = True
+            out[k, leg] = stance
+
+
+@njit(cache=True)
+def footholds(
+    hip_pos_body: np.ndarray,
+    base_pos_world: np.ndarray,
+    yaw: float,
+    base_vel_world: np.ndarray,
+    vel_cmd_world: np.ndarray,
+    yaw_rate_cmd: float,
+    time_to_touchdown_s: np.ndarray,
+    stance_duration_s: np.ndarray,
+    ground_height_m: float,
+    settings: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """:func:`gait_env.core.footstep.plan_footholds` for one robot's legs, into ``out`` (n, 3).
+
+    Args: as :func:`~gait_env.core.footstep.plan_footholds` (hip_pos_body (n, 3); the vectors
+    (3,); time_to_touchdown_s and stance_duration_s (n,)), but for the settings: (4,) the
+    Raibert gain, s, the largest offset, m, the lateral offset of the stance points, m, and
+    use_centrifugal (1.0 or 0.0).
+    """
+    gain, reach, lateral, centrifugal = settings[0], settings[1], settings[2], settings[3] != 0.0
+    vx, vy, bz = base_vel_world[0], base_vel_world[1], base_pos_world[2]
+    cx, cy = vel_cmd_world[0], vel_cmd_world[1]
+    fb_x, fb_y = gain * (vx - cx), gain * (vy - cy)
+    cf_x, cf_y = 0.0, 0.0
+    if centrifugal:
+        # 0.5 (h / g) (v_xy, 0) x (0, 0, w), with np.cross's zero products.
+        w = yaw_rate_cmd
+        scale = 0.5 * (max(bz, 0.05) / GRAVITY_M_S2)
+        cf_x, cf_y = scale * (vy * w - 0.0 * 0.0), scale * (0.0 * 0.0 - vx * w)
+    for i in range(hip_pos_body.shape[0]):
+        t = time_to_touchdown_s[i]
+        if not np.isfinite(t):
+            t = 0.0
+        yaw_td = yaw + yaw_rate_cmd * t
+        c, s = math.cos(yaw_td), math.sin(yaw_td)
+        hx, hy = hip_pos_body[i, 0], hip_pos_body[i, 1]
+        hy += np.sign(hy) * lateral
+        half_stance = 0.5 * stance_duration_s[i]
+        off_x, off_y = half_stance * vx + fb_x, half_stance * vy + fb_y
+        if centrifugal:
+            off_x += cf_x
+            off_y += cf_y
+        out[i, 0] = (c * hx - s * hy + (base_pos_world[0] + t * cx)) + min(max(off_x, -reach), reach)
+        out[i, 1] = (s * hx + c * hy + (base_pos_world[1] + t * cy)) + min(max(off_y, -reach), reach)
+        out[i, 2] = ground_height_m
+
+
+@njit(cache=True)
+def stance_feet(plan: np.ndarray, footholds: np.ndarray, feet_now: np.ndarray, out: np.ndarray) -> None:
+    """(h, 4, 3) stance-foot positions into ``out``: a foot stays at ``feet_now`` (4, 3) until its
+    plan (h, 4) first lifts it, and stands at its foothold (4, 3) from then on."""
+    for leg in range(plan.shape[1]):
+        lifted = False
+        for k in range(plan.shape[0]):
+            lifted = lifted or not plan[k, leg]
+            src = footholds if lifted else feet_now
+            for r in range(3):
+                out[k, leg, r] = src[leg, r]
