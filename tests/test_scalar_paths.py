@@ -1,8 +1,8 @@
 """The MPC step's float arithmetic against the numpy forms it replaced: equal to the bit.
 
 The controller's per-MPC-step planning (body reference, measured state) runs in
-scalar arithmetic because numpy's per-call overhead on 2-, 3- and 4-vectors cost more than the
-arithmetic. Each op is the one the vector form did, so the closed loop's trajectories stay the
+scalar arithmetic, or compiled (the reference's states, :mod:`gait_env.core.plan_kernels`),
+because numpy's per-call overhead on 2-, 3- and 4-vectors cost more than the arithmetic. Each op is the one the vector form did, so the closed loop's trajectories stay the
 same; these tests hold each piece to the plain numpy form (no MuJoCo but for the rpy test).
 
 To the bit where numpy's float64 sin, cos, arcsin and arctan2 are libm's (``math``), as on
@@ -127,3 +127,10 @@ def test_rpy_floats_are_the_numpy_rpy() -> None:
         expected = (np.arctan2(r[7], r[8]), -np.arcsin(np.clip(r[6], -1.0, 1.0)), np.arctan2(r[3], r[0]))
         assert_same(robot.base_rpy_floats(), expected)
         assert_same(robot.base_yaw(), expected[2])
+
+
+def test_reference_trajectory_of_no_steps_and_of_one() -> None:
+    ref = BodyReference(0.29, ReferenceConfig())
+    ref.reset(np.array([1.0, 2.0, 0.29]), 0.5, np.array([1.0, 0.2]), 0.3)
+    assert ref.trajectory(0, 0.026).shape == (0, STATE_DIM)
+    assert_same(ref.trajectory(1, 0.026), _numpy_trajectory(ref, 1, 0.026))

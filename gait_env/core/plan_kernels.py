@@ -1,6 +1,9 @@
-"""The MPC step's planning arithmetic, compiled (numba): contact plan, footholds, stance feet.
+"""The MPC step's planning arithmetic, compiled (numba): body reference, contact plan, footholds,
+stance feet.
 
-Each MPC step the controller plans, for four legs over a 10-step horizon, which feet are down
+Each MPC step the controller plans the body's reference states over the horizon
+(:meth:`gait_env.core.reference.BodyReference.trajectory`) and, for four legs over a 10-step
+horizon, which feet are down
 (:meth:`gait_env.core.scheduler.GaitScheduler.contact_plan`), where each foot lands next
 (:func:`gait_env.core.footstep.plan_footholds`) and where the stance feet stand over the
 horizon (:meth:`gait_env.controller.LocomotionController.plan_horizon`). In numpy these are
@@ -117,3 +120,46 @@ def stance_feet(plan: np.ndarray, footholds: np.ndarray, feet_now: np.ndarray, o
             src = footholds if lifted else feet_now
             for r in range(3):
                 out[k, leg, r] = src[leg, r]
+
+
+@njit(cache=True)
+def reference_states(
+    yaw: float,
+    yaw_rate: float,
+    vel_body_x: float,
+    vel_body_y: float,
+    pos_x: float,
+    pos_y: float,
+    height_m: float,
+    dt_s: float,
+    out: np.ndarray,
+) -> None:
+    """The reference states x_1 .. x_h into ``out`` (h, 13), zeros where the reference says
+    nothing (roll, pitch, roll and pitch rates): see
+    :meth:`gait_env.core.reference.BodyReference.trajectory`.
+
+    Args:
+        yaw, yaw_rate: the reference's now, rad, rad/s. vel_body_x, vel_body_y: its speed in
+            the yaw frame, m/s. pos_x, pos_y: its position now, world, m. height_m: the
+            height to hold, m. dt_s: the MPC step, s.
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    # Positions integrate the velocity with the MPC's Euler rule: step k's position uses the
+    # velocity of step k - 1 (that of now for the first), summed in order (np.cumsum's).
+    sum_x, sum_y = c * vel_body_x - s * vel_body_y, s * vel_body_x + c * vel_body_y
+    for k in range(out.shape[0]):
+        yaw_k = yaw + yaw_rate * ((k + 1) * dt_s)
+        c, s = math.cos(yaw_k), math.sin(yaw_k)
+        vel_x, vel_y = c * vel_body_x - s * vel_body_y, s * vel_body_x + c * vel_body_y
+        row = out[k]
+        row[:] = 0.0
+        row[2] = yaw_k
+        row[3] = pos_x + sum_x * dt_s
+        row[4] = pos_y + sum_y * dt_s
+        row[5] = height_m
+        row[8] = yaw_rate
+        row[9] = vel_x
+        row[10] = vel_y
+        row[12] = -GRAVITY_M_S2
+        sum_x += vel_x
+        sum_y += vel_y

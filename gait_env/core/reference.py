@@ -19,7 +19,6 @@ import numpy as np
 
 from gait_env.config_loader import check_fields
 from gait_env.core.mpc import STATE_DIM
-from gait_env.core.spatial import GRAVITY_M_S2
 
 
 @dataclass(frozen=True)
@@ -150,28 +149,15 @@ class BodyReference:
     def trajectory(self, horizon: int, dt_s: float) -> np.ndarray:
         """(horizon, 13) reference states x_1 .. x_h (roll = pitch = 0, height nominal).
 
-        A loop over the steps in float arithmetic, each op the one the vector form did
-        (``arange * dt``, then the sequential cumsum of the positions): 15 us instead of 70.
+        Compiled (:func:`gait_env.core.plan_kernels.reference_states`), each op the one the
+        (h,)-vector form did (``arange * dt``, the sequential cumsum of the positions): numpy's
+        per-call overhead on 10 entries cost 70 us an MPC step.
         """
         vx, vy = self.vel_body.tolist()
-        yaw0, rate = self.yaw, self.yaw_rate
         px, py = self.pos_xy.tolist()
-        # Position: integrate the (rotating) velocity with the same Euler rule as the MPC: the
-        # step k position uses the velocity of step k - 1 (that of now for the first).
-        c, s = math.cos(yaw0), math.sin(yaw0)
-        sum_x, sum_y = c * vx - s * vy, s * vx + c * vy
-        rows = []
-        for k in range(1, horizon + 1):
-            yaw = yaw0 + rate * (k * dt_s)
-            c, s = math.cos(yaw), math.sin(yaw)
-            vel_x, vel_y = c * vx - s * vy, s * vx + c * vy
-            rows.append((yaw, px + sum_x * dt_s, py + sum_y * dt_s, vel_x, vel_y))
-            sum_x += vel_x
-            sum_y += vel_y
-        ref = np.zeros((horizon, STATE_DIM))
-        if horizon:
-            ref[:, [2, 3, 4, 9, 10]] = rows
-        ref[:, 5] = self.nominal_height_m
-        ref[:, 8] = self.yaw_rate
-        ref[:, 12] = -GRAVITY_M_S2
+        # Imported here: the settings above stay importable without numba's start-up.
+        from gait_env.core.plan_kernels import reference_states
+
+        ref = np.empty((horizon, STATE_DIM))
+        reference_states(self.yaw, self.yaw_rate, vx, vy, px, py, self.nominal_height_m, dt_s, ref)
         return ref

@@ -31,7 +31,6 @@ import numpy as np
 
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.plan_kernels import clock_contact_plan
 
 _NEVER = -np.inf
 # advance() skips the stance evaluation until this long before the next possible mode change,
@@ -209,7 +208,10 @@ class GaitScheduler:
         """
         if len(self._clocks) > 1:  # a switch pending: each step from the clock in force then
             return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
-        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path).
+        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path). Imported
+        # here: the scheduler stays importable without numba's start-up.
+        from gait_env.core.plan_kernels import clock_contact_plan
+
         clock = self._clocks[0]
         plan = np.empty((horizon, NUM_LEGS), dtype=bool)
         clock_contact_plan(
