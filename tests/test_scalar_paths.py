@@ -1,9 +1,10 @@
 """The MPC step's float arithmetic against the numpy forms it replaced: equal to the bit.
 
-The controller's per-MPC-step planning (body reference, measured state) runs in
-scalar arithmetic, or compiled (the reference's states, :mod:`gait_env.core.plan_kernels`),
-because numpy's per-call overhead on 2-, 3- and 4-vectors cost more than the arithmetic. Each op is the one the vector form did, so the closed loop's trajectories stay the
-same; these tests hold each piece to the plain numpy form (no MuJoCo but for the rpy test).
+The controller's per-MPC-step planning (body reference, measured state) runs in scalar
+arithmetic, or compiled (the reference's states, :mod:`gait_env.core.plan_kernels`), because
+numpy's per-call overhead on 2-, 3- and 4-vectors cost more than the arithmetic. Each op is the
+one the vector form did, so the closed loop's trajectories stay the same; these tests hold each
+piece to the plain numpy form (no MuJoCo but for the rpy test).
 
 To the bit where numpy's float64 sin, cos, arcsin and arctan2 are libm's (``math``), as on
 this project's x86-64 machines; where numpy has its own SIMD forms of them (AVX-512 builds)

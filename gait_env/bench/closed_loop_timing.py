@@ -24,6 +24,14 @@ def _real_time_factor(loop: Any, duration_s: float) -> float:
     return ticks * loop.leg_dt_s / (time.perf_counter() - start)
 
 
+def _load_kernels(gait: Any, command: Any) -> None:
+    """Tick a throwaway loop once, so that no timed run pays the first call of the compiled
+    kernels (numba loading them from its disk cache: some 0.3 s, a third of a 10 s run)."""
+    from gait_env.closed_loop import ClosedLoop
+
+    ClosedLoop(gait, command=command).tick()
+
+
 def section_whole_body(ctx: BenchContext) -> dict[str, Any]:
     """The bound's real-time factor with its whole-body stance map and without, alternating
     run by run in this process, and the map's cost per leg tick (median runs), ms."""
@@ -38,6 +46,7 @@ def section_whole_body(ctx: BenchContext) -> dict[str, Any]:
     without_map = replace(with_map, tuning=replace(with_map.tuning, whole_body=False))
     command = Command(vx=WHOLE_BODY_SPEED_M_S)
     factors: dict[bool, list[float]] = {True: [], False: []}
+    _load_kernels(with_map, command)
     for _ in range(ctx.closed_loop_runs):
         for on, gait in ((True, with_map), (False, without_map)):
             factors[on].append(_real_time_factor(ClosedLoop(gait, command=command), ctx.closed_loop_s))
@@ -63,6 +72,7 @@ def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
     """Real-time factor of the trot at the bench speed (simulated s per wall s)."""
     duration, runs = ctx.closed_loop_s, ctx.closed_loop_runs
     factors, failures, speeds, heights, mpc_ms = [], 0, [], [], []
+    trot_loop().tick()  # (see _load_kernels)
     for _ in range(runs):
         loop = trot_loop()
         robot, controller = loop.robot, loop.controller
