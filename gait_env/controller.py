@@ -32,7 +32,7 @@ from gait_env.core.footstep import FootstepConfig
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
-from gait_env.core.plan_kernels import footholds, stance_feet
+from gait_env.core.plan_kernels import footholds, stance_feet, touchdown_times
 from gait_env.core.reference import BodyReference, Command
 from gait_env.core.scheduler import GaitScheduler
 from gait_env.core.spatial import GRAVITY_M_S2
@@ -201,10 +201,21 @@ class LocomotionController:
         :func:`gait_env.core.plan_kernels.footholds`, the arithmetic of
         :func:`gait_env.core.footstep.plan_footholds`)."""
         robot, ref, data = self.robot, self.reference, self.robot.data
-        gait = scheduler.gait
-        # Time to touchdown: the mode's time left, plus the gait's swing for a foot in stance.
-        left = scheduler.time_left_in_mode_s()
-        to_touchdown = np.where(scheduler.contacts_view(), left + gait.swing_duration_s, left)
+        now, last = scheduler.clock_now, scheduler.next_clock
+        gait = now.gait
+        # Time to touchdown: the mode's time left, plus the gait's swing for a foot in stance;
+        # the stance after it, the next touchdown's gait's (scheduler.next_stance_duration_s).
+        to_touchdown, next_stance = np.empty(NUM_LEGS), np.empty(NUM_LEGS)
+        touchdown_times(
+            scheduler.time_left_in_mode_s(),
+            scheduler.contacts_view(),
+            now._duty,
+            gait.period_s,
+            last._duty,
+            last.gait.period_s,
+            to_touchdown,
+            next_stance,
+        )
         out = np.empty((NUM_LEGS, 3))
         footholds(
             self.hip_pos_body,
@@ -214,7 +225,7 @@ class LocomotionController:
             ref.vel_world(),
             ref.yaw_rate,
             to_touchdown,
-            scheduler.next_stance_duration_s(),
+            next_stance,
             self.ground_foot_z,
             self._footstep_settings(gait),
             out,

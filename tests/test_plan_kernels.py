@@ -10,7 +10,7 @@ from test_scalar_paths import assert_same
 
 from gait_env.core.footstep import FootstepConfig, plan_footholds
 from gait_env.core.gaits import default_library
-from gait_env.core.plan_kernels import clock_contact_plan, footholds, stance_feet
+from gait_env.core.plan_kernels import clock_contact_plan, footholds, stance_feet, touchdown_times
 from gait_env.core.scheduler import GaitScheduler
 
 LIBRARY = default_library()
@@ -96,3 +96,27 @@ def test_stance_feet_kernel_is_the_accumulated_where() -> None:
         got = np.empty((10, 4, 3))
         stance_feet(plan, holds, now, got)
         np.testing.assert_array_equal(got, expected)
+
+
+def test_touchdown_times_kernel_is_the_numpy_form() -> None:
+    """To touchdown: time left, plus the swing for a foot in stance; the next stance, the next
+    touchdown's gait's (GaitScheduler.next_stance_duration_s)."""
+    rng = np.random.default_rng(5)
+    names = sorted(LIBRARY)
+    for _ in range(100):
+        now, last = LIBRARY[str(rng.choice(names))], LIBRARY[str(rng.choice(names))]
+        left = np.where(rng.uniform(size=4) < 0.1, np.inf, rng.uniform(0.0, 0.3, 4))
+        stance = rng.uniform(size=4) < 0.5
+        to_touchdown, next_stance = np.empty(4), np.empty(4)
+        touchdown_times(
+            left,
+            stance,
+            now.duty_array,
+            now.period_s,
+            last.duty_array,
+            last.period_s,
+            to_touchdown,
+            next_stance,
+        )
+        np.testing.assert_array_equal(to_touchdown, np.where(stance, left + now.swing_duration_s, left))
+        np.testing.assert_array_equal(next_stance, last.stance_duration_s)

@@ -61,6 +61,31 @@ def clock_contact_plan(
 
 
 @njit(cache=True)
+def touchdown_times(
+    time_left_s: np.ndarray,
+    stance: np.ndarray,
+    duty: np.ndarray,
+    period_s: float,
+    next_duty: np.ndarray,
+    next_period_s: float,
+    to_touchdown_s: np.ndarray,
+    next_stance_s: np.ndarray,
+) -> None:
+    """Each foot's time to its next touchdown and the stance it lands into, s, for :func:`footholds`.
+
+    Args:
+        time_left_s: (4,) time left in each leg's mode, s (inf: never changes). stance: (4,)
+            bool, in stance now. duty, period_s: the gait in force (a foot in stance lands
+            after its swing, (1 - duty) period, more). next_duty, next_period_s: the gait of
+            the next touchdown (the last clock's). to_touchdown_s, next_stance_s: (4,) out.
+    """
+    for leg in range(time_left_s.shape[0]):
+        left = time_left_s[leg]
+        to_touchdown_s[leg] = left + (1.0 - duty[leg]) * period_s if stance[leg] else left
+        next_stance_s[leg] = next_duty[leg] * next_period_s
+
+
+@njit(cache=True)
 def footholds(
     hip_pos_body: np.ndarray,
     base_pos_world: np.ndarray,

@@ -250,6 +250,12 @@ class GaitScheduler:
         progress = np.where(np.isfinite(total) & (total > 0), elapsed / np.maximum(total, 1e-9), 0.0)
         return np.where(self._stance, 0.0, np.clip(progress, 0.0, 1.0))
 
+    @property
+    def next_clock(self) -> _Clock:
+        """The clock of the next touchdowns: a pending switch's, else the one in force
+        (read-only use: the controller's footholds)."""
+        return self._clocks[-1]
+
     def next_stance_duration_s(self) -> np.ndarray:
         """(4,) stance time each leg will get at its next touchdown, s (for the footstep planner)."""
         return self._clocks[-1].gait.stance_duration_s
