@@ -28,10 +28,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.footstep import FootstepConfig, plan_footholds
+from gait_env.core.footstep import FootstepConfig
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
+from gait_env.core.plan_kernels import footholds, stance_feet, touchdown_times
 from gait_env.core.reference import BodyReference, Command
 from gait_env.core.scheduler import GaitScheduler
 from gait_env.core.spatial import GRAVITY_M_S2
@@ -76,6 +77,7 @@ class LocomotionController:
         self._whole_body: WholeBodyStance | None = None
         self._leg_tick = LegTick(robot)
         self._footstep_configs: dict[float | None, FootstepConfig] = {}
+        self._footstep_arrays: dict[float | None, np.ndarray] = {}
         # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
         # records the problems with it); None: nothing.
         self.problem_hook: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None
@@ -127,12 +129,12 @@ class LocomotionController:
         linear velocity, and -g."""
         robot = self.robot
         x = np.empty(STATE_DIM)
-        rpy = robot.base_rpy()
-        x[0:2] = rpy[0:2]
-        x[2] = self.reference.unwrap_yaw(rpy[2])
-        x[3:6] = robot.base_pos_world()
+        roll, pitch, yaw = robot.base_rpy_floats()
+        x[0], x[1], x[2] = roll, pitch, self.reference.unwrap_yaw(yaw)
+        qvel = robot.data.qvel
+        x[3:6] = robot.data.qpos[0:3]
         x[6:9] = robot.base_ang_vel_world()
-        x[9:12] = robot.base_lin_vel_world()
+        x[9:12] = qvel[0:3]
         x[12] = -GRAVITY_M_S2
         return x
 
@@ -141,17 +143,20 @@ class LocomotionController:
         """One leg-control tick: maybe an MPC step, leg torques, and the simulation steps."""
         robot = self.robot
         robot.begin_step()
-        stance = self.scheduler.contacts()
-        # (4 bools: comparing their bytes costs a tenth of a numpy reduction.)
-        if stance.tobytes() != self._stance.tobytes():
-            changed = stance != self._stance
-            lifted = changed & ~stance
-            self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
-            if self._late_touchdown:
-                self._awaiting_touchdown |= changed & stance
-                self._awaiting_touchdown &= stance
+        # The scheduler's own array, not a copy: it replaces it at a mode change and never
+        # writes into it, so the same object means no change (4 bools otherwise: comparing
+        # their bytes costs a tenth of a numpy reduction).
+        stance = self.scheduler.contacts_view()
+        if stance is not self._stance:
+            if stance.tobytes() != self._stance.tobytes():
+                changed = stance != self._stance
+                lifted = changed & ~stance
+                self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
+                if self._late_touchdown:
+                    self._awaiting_touchdown |= changed & stance
+                    self._awaiting_touchdown &= stance
+                self._update_swing_timing()
             self._stance = stance
-            self._update_swing_timing()
         if self._late_touchdown and self._awaiting_touchdown.any():
             self._update_touchdowns()
         if self._tick % self._mpc_every_ticks == 0:
@@ -187,30 +192,58 @@ class LocomotionController:
         """
         plan = scheduler.contact_plan(horizon, self.config.mpc.dt_s)
         footholds = self.plan_footholds(scheduler)
-        lifted_before = np.logical_or.accumulate(~plan, axis=0)
-        feet = np.where(lifted_before[:, :, None], footholds[None], self.robot.feet_pos_world()[None])
+        feet = np.empty((horizon, NUM_LEGS, 3))
+        stance_feet(plan, footholds, self.robot.data.site_xpos[self.robot.foot_site_ids], feet)
         return plan, feet, footholds
 
     def plan_footholds(self, scheduler: GaitScheduler) -> np.ndarray:
-        """(4, 3) next touchdown point of each foot, world frame."""
-        robot, ref = self.robot, self.reference
-        stance = scheduler.contacts()
-        left = scheduler.time_left_in_mode_s()
-        swing_s = scheduler.gait.swing_duration_s
-        to_touchdown = np.where(stance, left + swing_s, left)
-        yaw = robot.base_rpy()[2]
-        return plan_footholds(
+        """(4, 3) next touchdown point of each foot, world frame (compiled:
+        :func:`gait_env.core.plan_kernels.footholds`, the arithmetic of
+        :func:`gait_env.core.footstep.plan_footholds`)."""
+        robot, ref, data = self.robot, self.reference, self.robot.data
+        now, last = scheduler.clock_now, scheduler.next_clock
+        gait = now.gait
+        # Time to touchdown: the mode's time left, plus the gait's swing for a foot in stance;
+        # the stance after it, the next touchdown's gait's (scheduler.next_stance_duration_s).
+        to_touchdown, next_stance = np.empty(NUM_LEGS), np.empty(NUM_LEGS)
+        touchdown_times(
+            scheduler.time_left_in_mode_s(),
+            scheduler.contacts_view(),
+            now._duty,
+            gait.period_s,
+            last._duty,
+            last.gait.period_s,
+            to_touchdown,
+            next_stance,
+        )
+        out = np.empty((NUM_LEGS, 3))
+        footholds(
             self.hip_pos_body,
-            robot.base_pos_world(),
-            yaw,
-            robot.base_lin_vel_world(),
+            data.qpos[0:3],
+            robot.base_yaw(),
+            data.qvel[0:3],
             ref.vel_world(),
             ref.yaw_rate,
             to_touchdown,
-            scheduler.next_stance_duration_s(),
+            next_stance,
             self.ground_foot_z,
-            self.footstep_config(scheduler.gait),
+            self._footstep_settings(gait),
+            out,
         )
+        return out
+
+    def _footstep_settings(self, gait: Gait) -> np.ndarray:
+        """(4,) the footstep settings of ``gait`` as :func:`gait_env.core.plan_kernels.footholds`
+        takes them (cached by the gait's override)."""
+        offset = gait.tuning.footstep_lateral_offset_m
+        settings = self._footstep_arrays.get(offset)
+        if settings is None:
+            cfg = self.footstep_config(gait)
+            settings = np.array(
+                [cfg.raibert_gain, cfg.max_offset_m, cfg.lateral_offset_m, float(cfg.use_centrifugal)]
+            )
+            self._footstep_arrays[offset] = settings
+        return settings
 
     def footstep_config(self, gait: Gait) -> FootstepConfig:
         """The footstep settings with ``gait``'s overrides (cached by override)."""

@@ -33,6 +33,10 @@ from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 
 _NEVER = -np.inf
+# advance() skips the stance evaluation until this long before the next possible mode change,
+# s: far wider than the rounding of the phase arithmetic (1e-12 s after hours of clock), far
+# narrower than a tick.
+_QUIET_MARGIN_S = 1e-6
 
 
 @dataclass
@@ -49,6 +53,28 @@ class _Clock:
         self._offsets = self.gait.offsets_array
         self._duty = self.gait.duty_array
 
+    def quiet_until_s(self, time_s: float) -> float:
+        """A time before which :meth:`contacts_now` keeps its value at ``time_s``, s.
+
+        The earliest of every leg's next crossing of its duty factor or of the cycle's end
+        and of every hold still to end, less :data:`_QUIET_MARGIN_S`: the per-tick path may
+        skip its evaluation until then. Conservative: a crossing that rounding puts at
+        ``time_s`` itself makes the answer ``time_s``, so nothing is skipped.
+        """
+        phase = (self.phase_at_start + (time_s - self.start_s) / self.gait.period_s) % 1.0
+        period = self.gait.period_s
+        until = np.inf
+        for leg in range(NUM_LEGS):
+            duty = self.gait.duty[leg]
+            if duty < 1.0:
+                progress = (phase - self.gait.offsets[leg]) % 1.0
+                left = (duty - progress) if progress < duty else (1.0 - progress)
+                until = min(until, time_s + left * period)
+            for hold in (self.swing_hold_until_s[leg], self.stance_hold_until_s[leg]):
+                if hold > time_s:
+                    until = min(until, float(hold))
+        return until - _QUIET_MARGIN_S
+
     def contacts_now(self, time_s: float) -> np.ndarray:
         """(4,) bool planned stance at one time: the per-tick fast path of :meth:`contacts`."""
         phase = (self.phase_at_start + (time_s - self.start_s) / self.gait.period_s) % 1.0
@@ -63,7 +89,8 @@ class _Clock:
     def contacts(self, time_s: float | np.ndarray) -> np.ndarray:
         """(..., 4) bool planned stance at absolute time(s) ``time_s``."""
         time_s = np.asarray(time_s, dtype=float)
-        stance = self.gait.contacts(self.phase(time_s))
+        # Gait.contacts, with the offsets and duties as arrays once.
+        stance = np.mod(self.phase(time_s)[..., None] - self._offsets, 1.0) < self._duty
         t = time_s[..., None]
         stance = np.where(t < self.swing_hold_until_s, False, stance)
         return np.where(t < self.stance_hold_until_s, True, stance)
@@ -73,9 +100,12 @@ class _Clock:
         duty = self.gait.duty[leg]
         if duty >= 1.0:
             return np.inf
-        progress = (self.phase(time_s) - self.gait.offsets[leg]) % 1.0
+        # phase() in float arithmetic (Python's % on floats is np.mod, bit for bit).
+        period = self.gait.period_s
+        phase = (self.phase_at_start + (time_s - self.start_s) / period) % 1.0
+        progress = (phase - self.gait.offsets[leg]) % 1.0
         left = (duty - progress) if progress < duty else (1.0 - progress)
-        return time_s + left * self.gait.period_s
+        return time_s + left * period
 
     def next_change_s(self, leg: int, time_s: float) -> float:
         """Absolute time at which ``leg`` next changes mode after ``time_s``, holds included."""
@@ -117,6 +147,12 @@ class GaitScheduler:
         self._clocks = [_Clock(gait, 0.0, phase % 1.0)]
         self._stance = self._clocks[0].contacts(0.0).copy()
         self._mode_start_s = np.zeros(NUM_LEGS)
+        # advance()'s shortcut: the clock list it was computed for, and the time up to which
+        # no leg can change mode and no switch start (see _Clock.quiet_until_s).
+        self._quiet_clocks: list[_Clock] | None = None
+        self._quiet_until_s = _NEVER
+        # time_left_in_mode_s()'s last answer: (time, the clock list, (4,) time left).
+        self._time_left: tuple[float, list[_Clock], np.ndarray] | None = None
 
     # --- queries -----------------------------------------------------------------
     @property
@@ -144,9 +180,17 @@ class GaitScheduler:
         """(4,) bool: planned stance of each leg now."""
         return self._stance.copy()
 
+    def contacts_view(self) -> np.ndarray:
+        """(4,) bool: :meth:`contacts` without the copy, for the per-tick path. Read only: the
+        scheduler replaces the array when a mode changes and never writes into it, so the same
+        object back means the same stance."""
+        return self._stance
+
     def contacts_at(self, times_s: np.ndarray) -> np.ndarray:
         """(n, 4) bool: planned stance at absolute times ``times_s`` (n,), switches included."""
         times_s = np.asarray(times_s, dtype=float)
+        if len(self._clocks) == 1 and times_s.ndim == 1:
+            return self._clocks[0].contacts(times_s)  # no switch pending: one clock answers all
         out = np.empty((times_s.size, NUM_LEGS), dtype=bool)
         bounds = [c.start_s for c in self._clocks[1:]] + [np.inf]
         lower = -np.inf
@@ -162,7 +206,27 @@ class GaitScheduler:
 
         Step k covers [t + k dt, t + (k + 1) dt) and is sampled at its midpoint.
         """
-        return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
+        if len(self._clocks) > 1:  # a switch pending: each step from the clock in force then
+            return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
+        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path). Imported
+        # here: the scheduler stays importable without numba's start-up.
+        from gait_env.core.plan_kernels import clock_contact_plan
+
+        clock = self._clocks[0]
+        plan = np.empty((horizon, NUM_LEGS), dtype=bool)
+        clock_contact_plan(
+            clock.phase_at_start,
+            clock.start_s,
+            clock.gait.period_s,
+            clock._offsets,
+            clock._duty,
+            clock.swing_hold_until_s,
+            clock.stance_hold_until_s,
+            self.time_s,
+            dt_s,
+            plan,
+        )
+        return plan
 
     def time_in_mode_s(self) -> np.ndarray:
         """(4,) time since each leg entered its current mode (stance or swing), s."""
@@ -170,7 +234,14 @@ class GaitScheduler:
 
     def time_left_in_mode_s(self) -> np.ndarray:
         """(4,) time until each leg next changes mode, s (inf for a leg that never lifts)."""
-        return np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
+        # An MPC step asks twice at one time (footholds, swing timing): the answer depends on the
+        # time and the clocks only, and a switch or a reset makes a new clock list.
+        cached = self._time_left
+        if cached is not None and cached[0] == self.time_s and cached[1] is self._clocks:
+            return cached[2].copy()
+        left = np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
+        self._time_left = (self.time_s, self._clocks, left)
+        return left.copy()
 
     def swing_progress(self) -> np.ndarray:
         """(4,) fraction of the current swing done, in [0, 1]; 0 for legs in stance."""
@@ -178,6 +249,12 @@ class GaitScheduler:
         total = elapsed + self.time_left_in_mode_s()
         progress = np.where(np.isfinite(total) & (total > 0), elapsed / np.maximum(total, 1e-9), 0.0)
         return np.where(self._stance, 0.0, np.clip(progress, 0.0, 1.0))
+
+    @property
+    def next_clock(self) -> _Clock:
+        """The clock of the next touchdowns: a pending switch's, else the one in force
+        (read-only use: the controller's footholds)."""
+        return self._clocks[-1]
 
     def next_stance_duration_s(self) -> np.ndarray:
         """(4,) stance time each leg will get at its next touchdown, s (for the footstep planner)."""
@@ -187,12 +264,23 @@ class GaitScheduler:
     def advance(self, dt_s: float) -> None:
         """Move the clock on by ``dt_s`` seconds."""
         self.time_s += dt_s
+        # Between mode changes (all but some 8 ticks of a gait cycle's 130) nothing can change:
+        # skip the evaluation, 15 us of numpy on 4-vectors. A switch or a reset makes a new
+        # clock list, which ends the shortcut.
+        if self.time_s < self._quiet_until_s and self._clocks is self._quiet_clocks:
+            return
         while len(self._clocks) > 1 and self._clocks[1].start_s <= self.time_s:
             self._clocks.pop(0)
-        stance = self._clocks[0].contacts_now(self.time_s)
-        changed = stance != self._stance
-        self._mode_start_s[changed] = self.time_s
-        self._stance = stance
+        clock = self._clocks[0]
+        stance = clock.contacts_now(self.time_s)
+        if stance.tobytes() != self._stance.tobytes():
+            self._mode_start_s[stance != self._stance] = self.time_s
+            self._stance = stance
+        until = clock.quiet_until_s(self.time_s)
+        if len(self._clocks) > 1:
+            until = min(until, self._clocks[1].start_s - _QUIET_MARGIN_S)
+        self._quiet_until_s = until
+        self._quiet_clocks = self._clocks
 
     def switch(self, target: Gait, entry_phase: float, delay_s: float = 0.0) -> None:
         """Switch to ``target`` entering it at ``entry_phase``, now or after ``delay_s``.
