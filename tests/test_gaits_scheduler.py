@@ -361,7 +361,8 @@ def test_unknown_gait_names_it() -> None:
         ("trot:\n  period_s: fast\n  offsets: [0, 0.5, 0.5, 0]\n  duty: 0.5\n", ["period_s", "trot"]),
         ("trot: 3\n", ["trot"]),
         (
-            "trot:\n  period_s: 0.26\n  offsets: [0, 0.5, 0.5, 0]\n  duty: 0.5\n  mirror_turning_left_rad_s: -1\n",
+            "trot:\n  period_s: 0.26\n  offsets: [0, 0.5, 0.5, 0]\n  duty: 0.5\n"
+            "  mirror_turning_left_rad_s: -1\n",
             ["mirror_turning_left_rad_s", "-1", "trot"],
         ),
     ],
