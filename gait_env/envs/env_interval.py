@@ -11,6 +11,7 @@ from gait_env.closed_loop import LoopSnapshot
 from gait_env.core.candidates import CandidateResult
 from gait_env.core.gaits import Gait
 from gait_env.envs.env_config import RewardConfig
+from gait_env.envs.episodes import CommandProfile
 
 # Below this travelled distance an interval's cost of transport is computed over this, m.
 MIN_COT_DISTANCE_M = 1e-3
@@ -46,6 +47,10 @@ class EnvSnapshot:
     last_switch_s: float
     prev_pos_xy: np.ndarray
     pending: Decision | None
+    # The episode's command profile (never changed in place, so held, not copied); None keeps
+    # the env's. Carried so that an env of the same config can take the snapshot up mid-episode
+    # (the oracle's workers: :mod:`gait_env.envs.portable_snapshot`).
+    profile: CommandProfile | None = None
 
 
 @dataclass

@@ -119,7 +119,11 @@ class IntervalSimulator:
     def snapshot(self) -> EnvSnapshot:
         """A copy of the whole simulation state (see :meth:`GaitTransitionEnv.snapshot`)."""
         return EnvSnapshot(
-            self.loop.snapshot(), self._last_switch_s, self._prev_pos_xy.copy(), copy.deepcopy(self.pending)
+            self.loop.snapshot(),
+            self._last_switch_s,
+            self._prev_pos_xy.copy(),
+            copy.deepcopy(self.pending),
+            self.profile,
         )
 
     def restore(self, snap: EnvSnapshot) -> None:
@@ -128,6 +132,8 @@ class IntervalSimulator:
         self._last_switch_s = snap.last_switch_s
         self._prev_pos_xy = snap.prev_pos_xy.copy()
         self.pending = copy.deepcopy(snap.pending)
+        if snap.profile is not None:
+            self.profile = snap.profile
 
     # ---- the interval ------------------------------------------------------------------------
     def _run(self, interval: Interval, max_ticks: int | None = None) -> None:
