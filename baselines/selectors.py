@@ -16,6 +16,7 @@ vectorized).
 - ``oracle``: tries every candidate in a copy of the simulation (MuJoCo data and controller
   state, restored exactly afterwards) up to the next decision point or ``window_s`` of
   simulated time, whichever comes first, and takes the least realized cost: the upper bound.
+  With ``workers`` > 1 the tries run in that many processes, with the same results.
 - ``random``: a uniformly random candidate (seeded).
 - ``fixed``: switch at once keeping the gait clock (Cheetah-Software's way): the candidate
   whose phase is nearest the current gait's phase.
@@ -100,13 +101,25 @@ class OracleSelector(Selector):
         env: the env to attach to (or attach later).
         window_s: each try runs up to the next decision point or this long, s (None: up to
             the next decision point, a fall or the episode's end).
+        workers: processes trying the candidates (1: here, one after another). With more, a
+            pool of that many spawned processes (at most one per candidate), each with an env
+            built once from the attached env's config, tries them
+            (:mod:`baselines.oracle_pool`): the same costs and choices to the bit, in less wall
+            time where cores are free. The pool starts at the first decision and lasts until
+            :meth:`close` (or the end of a ``with`` block, or the selector's garbage collection).
     """
 
     name = SelectorName.ORACLE
 
-    def __init__(self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S) -> None:
+    def __init__(
+        self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S, workers: int = 1
+    ) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"the oracle's workers must be an integer of at least 1, got {workers!r}")
         super().__init__(env)
         self.window_s = window_s
+        self.workers = workers
+        self._pool: Any = None  # an OraclePool, made at the first decision that needs it
         # (num_candidates,) the realized costs of the last decision's tries; None before one.
         self.last_costs: np.ndarray | None = None
 
@@ -115,8 +128,36 @@ class OracleSelector(Selector):
         self.last_costs = None
         if env.pending_decision is None:
             return 0
-        self.last_costs = np.array([env.rollout_cost(k, self.window_s) for k in range(env.num_candidates)])
+        if min(self.workers, env.num_candidates) > 1:
+            self.last_costs = self._pooled_costs(env)
+        else:
+            tries = range(env.num_candidates)
+            self.last_costs = np.array([env.rollout_cost(k, self.window_s) for k in tries])
         return int(np.argmin(self.last_costs))
+
+    def _pooled_costs(self, env: Any) -> np.ndarray:
+        """(K,) the tries' costs from the pool (made, or made anew for another config, here)."""
+        from baselines.oracle_pool import OraclePool
+        from gait_env.envs.portable_snapshot import export_snapshot
+
+        if self._pool is not None and (self._pool.closed or self._pool.config != env.config):
+            self.close()
+        if self._pool is None:
+            self._pool = OraclePool(env.config, min(self.workers, env.num_candidates))
+        snapshot = export_snapshot(env.snapshot(), env.robot)
+        return self._pool.rollout_costs(snapshot, range(env.num_candidates), self.window_s)
+
+    def close(self) -> None:
+        """Shut the worker processes down, if any (safe to call twice; a later decision starts them anew)."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+
+    def __enter__(self) -> OracleSelector:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
 
 
 class RandomSelector(Selector):
