@@ -14,7 +14,8 @@ from baselines.policies import PolicySpec, make_policy
 
 Job = tuple[int, int]  # (policy index, seed)
 Done = tuple[Job, EpisodeResult]
-WorkerArgs = tuple[str, dict[str, Any], list[PolicySpec]]  # (env id, env kwargs, policies)
+# (env id, env kwargs, policies, the oracle's worker processes)
+WorkerArgs = tuple[str, dict[str, Any], list[PolicySpec], int]
 
 
 @dataclass
@@ -25,16 +26,19 @@ class Worker:
     policies: list[Any]
 
 
-def build_worker(env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec]) -> Worker:
+def build_worker(
+    env_id: str, env_kwargs: dict[str, Any], specs: list[PolicySpec], oracle_workers: int = 1
+) -> Worker:
     """A fresh env of ``env_id`` and every policy of ``specs`` acting in it (a UsageError if a
-    model does not load or does not fit the env)."""
+    model does not load or does not fit the env); an oracle tries its candidates in
+    ``oracle_workers`` processes (started at its first decision)."""
     import gymnasium
 
     from gait_env.envs import register_envs
 
     register_envs()
     env = gymnasium.make(env_id, **env_kwargs)
-    return Worker(env, [make_policy(spec, env) for spec in specs])
+    return Worker(env, [make_policy(spec, env, oracle_workers) for spec in specs])
 
 
 def worker_episode(worker: Worker, job: Job) -> Done:

@@ -29,7 +29,13 @@ With ``workers`` > 1 the episodes run in a pool of spawned processes, each holdi
 and policies (a PPO model is loaded in each) with BLAS at one thread. Every episode depends only
 on its seed, so the results are those of one worker, seed for seed and ordered by seed, whatever
 the completion order; only the timings differ: the metrics named in ``timing_keys`` and the
-``timing`` block (backend, workers, wall time). :func:`without_timings` drops both, for comparisons.
+``timing`` block (backend, workers, oracle workers, wall time). :func:`without_timings` drops
+both, for comparisons.
+
+``oracle_workers`` > 1 has the oracle try each decision's candidates in that many processes of
+its own (:mod:`baselines.oracle_pool`), for the same results; None gives it the cores the
+episodes leave free: cores // ``workers``, so that an evaluation whose episodes use every core
+keeps the oracle serial (and 1 with Ray, whose actors each hold one CPU).
 
 ``backend="ray"`` spreads the episodes over a Ray cluster instead (``pip install gait_env[ray]``):
 one actor per worker, each holding its env and policies; ``address`` names the cluster (None:
@@ -65,6 +71,7 @@ from baselines.policies import (
     resolve_model_path,
 )
 from gait_env.config_loader import to_dict
+from gait_env.envs.bench_env import available_cores
 from gait_env.errors import UsageError
 from gait_env.io import json_ready
 
@@ -78,6 +85,7 @@ __all__ = [
     "EpisodeResult",
     "PolicySpec",
     "SB3Policy",
+    "default_oracle_workers",
     "episode_metrics",
     "episode_record",
     "evaluate",
@@ -94,6 +102,14 @@ __all__ = [
 BACKENDS: tuple[str, ...] = ("process", "ray")
 
 
+def default_oracle_workers(workers: int | None, backend: str = "process") -> int:
+    """The oracle's processes when none are asked for: the cores ``workers`` episode processes
+    leave free (cores // workers, at least 1); 1 with Ray (each actor holds one CPU)."""
+    if backend == "ray" or workers is None:
+        return 1
+    return max(1, available_cores() // workers)
+
+
 def evaluate(
     specs: list[PolicySpec],
     env_id: str = "GaitTransition-v0",
@@ -104,13 +120,15 @@ def evaluate(
     workers: int | None = 1,
     backend: str = "process",
     address: str | None = None,
+    oracle_workers: int | None = 1,
 ) -> dict[str, Any]:
     """Run every policy on episodes ``seed .. seed + episodes - 1`` of ``env_id``; JSON-ready results.
 
     ``workers``: processes (1: every episode here, one after another; None: 1, or with Ray one
     per CPU of the cluster). ``backend``: ``"process"`` (a local pool) or ``"ray"`` (``address``:
-    the cluster; None: a local one). The results depend on neither, apart from the keys of
-    ``timing_keys`` and the ``timing`` block.
+    the cluster; None: a local one). ``oracle_workers``: processes of each oracle's own pool
+    (None: :func:`default_oracle_workers`). The results depend on none of them, apart from the
+    keys of ``timing_keys`` and the ``timing`` block.
     """
     if backend not in BACKENDS:
         raise UsageError(f"unknown backend {backend!r}; known: {', '.join(BACKENDS)}")
@@ -120,6 +138,10 @@ def evaluate(
         workers = 1
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise UsageError(f"--workers must be an integer of at least 1, got {workers!r}")
+    if oracle_workers is None:
+        oracle_workers = default_oracle_workers(workers, backend)
+    if isinstance(oracle_workers, bool) or not isinstance(oracle_workers, int) or oracle_workers < 1:
+        raise UsageError(f"--oracle-workers must be an integer of at least 1, got {oracle_workers!r}")
     if backend == "ray" and address is not None:
         from baselines.ray_backend import check_address
 
@@ -145,7 +167,8 @@ def evaluate(
     jobs: list[Job] = [(i, s) for i in range(len(specs)) for s in seeds]
     start = time.perf_counter()
     try:
-        done, workers = run_jobs(jobs, (env_id, kwargs, list(specs)), workers, on_done, backend, address)
+        worker_args = (env_id, kwargs, list(specs), oracle_workers)
+        done, workers = run_jobs(jobs, worker_args, workers, on_done, backend, address)
     finally:
         if bar is not None:
             bar.close()
@@ -168,6 +191,11 @@ def evaluate(
             "timing_keys": list(TIMING_KEYS),
             "policies": results,
             "env_config": env_config,
-            "timing": {"backend": backend, "workers": workers, "wall_time_s": wall_s},
+            "timing": {
+                "backend": backend,
+                "workers": workers,
+                "oracle_workers": oracle_workers,
+                "wall_time_s": wall_s,
+            },
         }
     )

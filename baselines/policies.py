@@ -128,8 +128,10 @@ class SB3Policy:
         )
 
 
-def make_policy(spec: PolicySpec, env: Any) -> Selector | SB3Policy:
-    """The policy of ``spec``, acting in ``env``."""
+def make_policy(spec: PolicySpec, env: Any, oracle_workers: int = 1) -> Selector | SB3Policy:
+    """The policy of ``spec``, acting in ``env`` (the oracle with ``oracle_workers`` processes)."""
     if spec.path is not None:
         return SB3Policy(spec.path, env)
+    if spec.selector is SelectorName.ORACLE:
+        return selector(spec.selector, env, workers=oracle_workers)
     return selector(spec.selector, env)

@@ -49,9 +49,10 @@ class EpisodeActor:
     policies) built once, then one episode per :meth:`run`."""
 
     def __init__(self, worker_args_pickled: bytes, driver_code: tuple[str, str]) -> None:
-        """``worker_args_pickled``: ``pickle.dumps`` of (env id, env kwargs, policy specs). Bytes,
-        unpickled here, so that a node without gait_env fails in this check (the specs are
-        baselines' classes, pickled by reference) rather than before ``__init__`` runs."""
+        """``worker_args_pickled``: ``pickle.dumps`` of (env id, env kwargs, policy specs[, the
+        oracle's workers]). Bytes, unpickled here, so that a node without gait_env fails in this
+        check (the specs are baselines' classes, pickled by reference) rather than before
+        ``__init__`` runs."""
         self.worker: Any = None
         self.error: str | None = None
         node = socket.gethostname()

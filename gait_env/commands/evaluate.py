@@ -6,7 +6,9 @@ writes ``eval/evaluation.json`` and ``eval/evaluation.png`` and prints the table
 over the episodes of return, realized tracking cost, falls, cost of transport and wall time
 per decision). ``--workers N`` runs the episodes in N spawned processes: the same JSON as one
 worker, seed for seed, apart from the timings (the keys listed in its ``timing_keys``, and
-``timing``). ``--backend ray [--address ADDR]`` spreads them over a Ray cluster (with no
+``timing``). ``--oracle-workers N`` has the oracle try each decision's candidates in N processes
+(by default the cores the episode workers leave free: with ``--workers`` at the core count, the
+oracle stays serial). ``--backend ray [--address ADDR]`` spreads the episodes over a Ray cluster (with no
 address, a local one; ``pip install gait_env[ray]``). Bad input (an unknown policy, a missing
 model, a bad env id or config) ends with one error line and exit status 2, before anything is
 written.
@@ -45,6 +47,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "results do not depend on it, timings aside",
     )
     parser.add_argument(
+        "--oracle-workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="processes trying the oracle's candidates at each decision (default: the cores the "
+        "episode workers leave free, cores // --workers, so 1 - serial - when the episodes use "
+        "every core; 1 with Ray); results do not depend on it, timings aside",
+    )
+    parser.add_argument(
         "--backend",
         choices=("process", "ray"),
         default="process",
@@ -72,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if args.oracle_workers is not None and args.oracle_workers < 1:
+        raise UsageError(f"--oracle-workers must be at least 1, got {args.oracle_workers}")
     if args.address is not None and args.backend != "ray":
         raise UsageError("--address is for --backend ray")
     if args.backend == "ray":
@@ -97,6 +110,7 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         backend=args.backend,
         address=args.address,
+        oracle_workers=args.oracle_workers,
     )
     if args.config is not None:
         evaluation["env_kwargs"] = {"config": str(args.config)}

@@ -1,0 +1,116 @@
+"""The oracle's tries over worker processes: the serial oracle's costs and choices to the bit."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import pickle
+import signal
+
+import mujoco
+import numpy as np
+import pytest
+from short_env import SHORT
+
+from baselines.evaluate import default_oracle_workers, evaluate, parse_policies, without_timings
+from baselines.oracle_pool import OraclePool, OracleWorkerError
+from baselines.selectors import OracleSelector, selector
+from gait_env.cli import main
+from gait_env.envs.gait_transition import GaitTransitionEnv
+from gait_env.envs.portable_snapshot import export_snapshot, import_snapshot
+
+WINDOW_S = 0.3  # short tries: the episode below takes a few seconds serial
+
+
+def oracle_episode(workers: int, seed: int = 3) -> tuple[list[np.ndarray], list[int], list[float]]:
+    """(each decision's realized costs (K,), the actions, the rewards) of one SHORT episode."""
+    env = GaitTransitionEnv(SHORT)
+    costs, actions, rewards = [], [], []
+    with OracleSelector(env, window_s=WINDOW_S, workers=workers) as oracle:
+        obs, _ = env.reset(seed=seed)
+        done = False
+        while not done:
+            action, _ = oracle.predict(obs)
+            if oracle.last_costs is not None:
+                costs.append(oracle.last_costs.copy())
+            obs, reward, terminated, truncated, _ = env.step(action)
+            actions.append(int(action))
+            rewards.append(float(reward))
+            done = terminated or truncated
+    return costs, actions, rewards
+
+
+def test_a_portable_snapshot_continues_bit_for_bit_in_another_env() -> None:
+    source, other = GaitTransitionEnv(SHORT), GaitTransitionEnv(SHORT)
+    other.reset(seed=99)  # a history of its own: none of it may leak into the tries
+    source.reset(seed=5)
+    source.step(2)  # a decision past the first: a switch behind it, stats in the controller
+    portable = pickle.loads(pickle.dumps(export_snapshot(source.snapshot(), source.robot)))
+    assert len(portable.controller) < 64_000  # the MPC's tables stay home
+    other.restore(import_snapshot(portable, other.robot, mujoco.MjData(other.robot.model)))
+    expected = [source.rollout_cost(k, WINDOW_S) for k in range(source.num_candidates)]
+    assert [other.rollout_cost(k, WINDOW_S) for k in range(other.num_candidates)] == expected
+
+
+def test_the_parallel_oracle_gives_the_serial_oracles_costs_and_choices() -> None:
+    serial, parallel = oracle_episode(1), oracle_episode(2)
+    assert len(serial[0]) == len(parallel[0]) >= 2
+    for one, two in zip(serial[0], parallel[0], strict=True):
+        assert one.tobytes() == two.tobytes()  # exactly: every bit, inf included
+    assert serial[1] == parallel[1] and serial[2] == parallel[2]
+
+
+def test_a_dead_worker_is_a_clear_error_and_the_pool_closes() -> None:
+    env = GaitTransitionEnv(SHORT)
+    env.reset(seed=3)
+    snapshot = export_snapshot(env.snapshot(), env.robot)
+    pool = OraclePool(env.config, 2)
+    try:
+        assert pool.rollout_costs(snapshot, [0, 1], 0.05).shape == (2,)
+        os.kill(next(iter(pool._executor._processes)), signal.SIGKILL)
+        with pytest.raises(OracleWorkerError, match="died"):
+            pool.rollout_costs(snapshot, range(env.num_candidates), 0.05)
+        assert pool.closed
+        with pytest.raises(OracleWorkerError, match="closed"):
+            pool.rollout_costs(snapshot, [0], 0.05)
+    finally:
+        pool.close()
+    assert not multiprocessing.active_children()
+
+
+def test_bad_worker_counts_are_refused() -> None:
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="at least 1"):
+            selector("oracle", workers=bad)
+    with pytest.raises(ValueError, match="at least 2"):
+        OraclePool(SHORT, 1)
+
+
+def test_the_default_leaves_the_oracle_serial_when_the_episodes_use_every_core(monkeypatch) -> None:
+    monkeypatch.setattr("baselines.evaluate.available_cores", lambda: 2)
+    assert default_oracle_workers(1) == 2
+    assert default_oracle_workers(2) == default_oracle_workers(3) == 1
+    assert default_oracle_workers(1, backend="ray") == 1
+
+
+def test_evaluate_with_oracle_workers_gives_the_serial_results_and_leaves_no_process() -> None:
+    specs = parse_policies("oracle")
+    kwargs = {"config": SHORT, "episode_s": 1.8}  # the shortest SHORT allows: two decisions
+    runs = [
+        evaluate(specs, episodes=1, seed=100, env_kwargs=kwargs, progress=False, oracle_workers=n)
+        for n in (1, 2)
+    ]
+    assert runs[0]["policies"]["oracle"]["summary"]["decisions"] >= 1
+    assert [r["timing"]["oracle_workers"] for r in runs] == [1, 2]
+    assert json.dumps(without_timings(runs[0]), sort_keys=True) == json.dumps(
+        without_timings(runs[1]), sort_keys=True
+    )
+    assert not multiprocessing.active_children()  # the oracle's pool went with its worker
+
+
+def test_the_command_refuses_a_bad_oracle_worker_count(tmp_path, capsys) -> None:
+    out = tmp_path / "out"
+    assert main(["evaluate", "--oracle-workers", "0", "--out", str(out)]) == 2
+    assert "--oracle-workers must be at least 1" in capsys.readouterr().err
+    assert not out.exists()
