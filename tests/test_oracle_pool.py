@@ -114,3 +114,14 @@ def test_the_command_refuses_a_bad_oracle_worker_count(tmp_path, capsys) -> None
     assert main(["evaluate", "--oracle-workers", "0", "--out", str(out)]) == 2
     assert "--oracle-workers must be at least 1" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_oracle_bench_times_both_oracles_at_the_same_decisions() -> None:
+    from gait_env.bench.oracle_timing import oracle_bench
+
+    result = oracle_bench(decisions=2, config=SHORT, window_s=0.1)
+    bench = result["oracle_bench"]
+    assert bench["same_costs"] and len(bench["serial_s"]) == len(bench["pooled_s"]) == 2
+    for key in ("oracle_serial_s_per_decision", "oracle_workers2_s_per_decision", "oracle_workers2_speedup"):
+        assert result[key] > 0  # figures only: no timing is asserted
+    assert len(bench["load_average"]) == 2 and not multiprocessing.active_children()

@@ -21,16 +21,16 @@ problems are then replayed:
 - ``closed_loop``: real-time factor of a 1.0 m/s trot (simulated time / wall time).
 - ``whole_body``: a 1.5 m/s bound with its whole-body stance map and without, alternating in
   the same run: both real-time factors, their ratio and the map's cost per leg tick.
-<<<<<<< HEAD
 - ``leg_tick``: the leg-control tick's torque step, compiled (:mod:`gait_env.leg_tick`) against
   its numpy reference (:mod:`gait_env.leg_tick_reference`), timed tick by tick on the same
   states of a trot and a bound, with the ratio; and the trot's real-time factor with each.
-=======
 - ``env``: decisions per second of ``GaitTransition-v0`` in one process, in SB3's
   ``SubprocVecEnv`` and in gymnasium's ``AsyncVectorEnv`` with 2 workers, on the same episodes,
   alternating; the ratios, the bound uneven steps put on them, and a check that every variant
   saw the same observations (:mod:`gait_env.envs.bench_env`).
->>>>>>> h-vecenv
+- ``oracle``: the oracle's wall seconds per decision trying its candidates here one after
+  another and over 2 worker processes, at the same decisions, alternating; the ratio and the
+  load average (:mod:`gait_env.bench.oracle_timing`).
 
 Sections are functions ``fn(context) -> dict`` registered by name with
 :func:`register_section`; their dicts are merged into the top level of the JSON
@@ -85,6 +85,14 @@ def section_env(context: BenchContext) -> dict[str, Any]:
     return env_bench(decisions=8 if context.quick else 40, rounds=1 if context.quick else 3)
 
 
+def section_oracle(context: BenchContext) -> dict[str, Any]:
+    """The oracle's seconds per decision, serial and over 2 workers, at the same decisions (see
+    :mod:`gait_env.bench.oracle_timing`)."""
+    from gait_env.bench.oracle_timing import section_oracle as run
+
+    return run(context)
+
+
 register_section("mpc", section_mpc)
 register_section("solvers", section_solvers)
 register_section("closed_loop", section_closed_loop)
@@ -92,6 +100,7 @@ register_section("whole_body", section_whole_body)
 register_section("leg_tick", section_leg_tick)
 register_section("transition", section_transition)
 register_section("env", section_env)
+register_section("oracle", section_oracle)
 
 
 def machine_info() -> dict[str, Any]:
