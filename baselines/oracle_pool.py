@@ -13,7 +13,8 @@ thread in every worker as in the env's own calls (``tests/test_oracle_pool.py``)
 
 Processes start by ``spawn`` (as :mod:`gait_env.process_pool`'s: a forked child would inherit
 the parent's threads and MuJoCo mid-state). :meth:`OraclePool.close` (or ``with``) shuts them
-down; so does the pool's garbage collection and the interpreter's exit. A worker that dies
+down; so does the pool's garbage collection and the exit of its process (a worker process
+of ``evaluate --workers N`` included). A worker that dies
 (killed, out of memory) breaks the pool: the call raises :class:`OracleWorkerError` and the
 pool is closed.
 """
@@ -23,10 +24,10 @@ from __future__ import annotations
 import itertools
 import multiprocessing
 import pickle
-import weakref
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import util
 from typing import Any
 
 import numpy as np
@@ -59,8 +60,14 @@ class OraclePool:
             initializer=_start_worker,
             initargs=(config,),
         )
-        # Shut the processes down if the pool is dropped without close().
-        self._finalizer = weakref.finalize(self, _shutdown, self._executor)
+        # Shut the processes down if the pool is dropped without close(), and at the exit of the
+        # process that holds it. multiprocessing's Finalize, not weakref.finalize: a process that
+        # is itself a pool worker (an oracle inside an `evaluate --workers N` worker, kept there
+        # for all its episodes) ends in multiprocessing's exit function, which runs such
+        # finalizers (highest priority first), then joins every child process, and runs no
+        # atexit hook. Priority 20: before the call queue's own finalizer (10) stops the thread
+        # that would carry the shutdown to the workers; otherwise the exit waits forever.
+        self._finalizer = util.Finalize(self, _shutdown, args=(self._executor,), exitpriority=20)
 
     @property
     def closed(self) -> bool:
@@ -87,9 +94,8 @@ class OraclePool:
     def close(self) -> None:
         """Shut the worker processes down (waits for them; safe to call twice)."""
         if self._executor is not None:
-            self._finalizer.detach()
-            _shutdown(self._executor)
             self._executor = None
+            self._finalizer()  # runs _shutdown once, and unregisters it
 
     def __enter__(self) -> OraclePool:
         return self

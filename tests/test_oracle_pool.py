@@ -7,6 +7,9 @@ import multiprocessing
 import os
 import pickle
 import signal
+import subprocess
+import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -94,19 +97,65 @@ def test_the_default_leaves_the_oracle_serial_when_the_episodes_use_every_core(m
     assert default_oracle_workers(1, backend="ray") == 1
 
 
-def test_evaluate_with_oracle_workers_gives_the_serial_results_and_leaves_no_process() -> None:
-    specs = parse_policies("oracle")
-    kwargs = {"config": SHORT, "episode_s": 1.8}  # the shortest SHORT allows: two decisions
-    runs = [
-        evaluate(specs, episodes=1, seed=100, env_kwargs=kwargs, progress=False, oracle_workers=n)
-        for n in (1, 2)
-    ]
-    assert runs[0]["policies"]["oracle"]["summary"]["decisions"] >= 1
-    assert [r["timing"]["oracle_workers"] for r in runs] == [1, 2]
-    assert json.dumps(without_timings(runs[0]), sort_keys=True) == json.dumps(
-        without_timings(runs[1]), sort_keys=True
+# The shortest episodes SHORT allows: two decisions each.
+EVAL_KWARGS = {"config": SHORT, "episode_s": 1.8}
+
+
+@pytest.fixture(scope="module")
+def serial_evaluation() -> dict:
+    return evaluate(parse_policies("oracle"), episodes=2, seed=100, env_kwargs=EVAL_KWARGS, progress=False)
+
+
+def test_evaluate_with_oracle_workers_gives_the_serial_results_and_leaves_no_process(
+    serial_evaluation,
+) -> None:
+    pooled = evaluate(
+        parse_policies("oracle"),
+        episodes=2,
+        seed=100,
+        env_kwargs=EVAL_KWARGS,
+        progress=False,
+        oracle_workers=2,
+    )
+    assert serial_evaluation["policies"]["oracle"]["summary"]["decisions"] >= 2
+    assert (serial_evaluation["timing"]["oracle_workers"], pooled["timing"]["oracle_workers"]) == (1, 2)
+    assert json.dumps(without_timings(pooled), sort_keys=True) == json.dumps(
+        without_timings(serial_evaluation), sort_keys=True
     )
     assert not multiprocessing.active_children()  # the oracle's pool went with its worker
+
+
+def test_oracle_pools_inside_episode_workers_give_the_serial_results_and_let_them_exit(
+    serial_evaluation,
+) -> None:
+    # Each episode worker keeps its oracle (and its pool) for all its episodes; when the episode
+    # pool shuts down, those workers must close their own pools before their exit joins the
+    # children (it hung once). In a child process, so that a hang fails the test, not the run.
+    code = (
+        "import json, sys\n"
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from test_oracle_pool import EVAL_KWARGS\n"
+        "from baselines.evaluate import evaluate, parse_policies, without_timings\n"
+        "result = evaluate(parse_policies('oracle'), episodes=2, seed=100, env_kwargs=EVAL_KWARGS,\n"
+        "                  progress=False, workers=2, oracle_workers=2)\n"
+        "assert result['timing']['oracle_workers'] == 2\n"
+        "print(json.dumps(without_timings(result), sort_keys=True))\n"
+    )
+    child = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        out, err = child.communicate(timeout=300)
+    except subprocess.TimeoutExpired:
+        os.killpg(child.pid, signal.SIGKILL)  # the child and every worker under it
+        child.communicate()
+        pytest.fail("evaluate --workers 2 --oracle-workers 2 did not finish in 300 s")
+    assert child.returncode == 0, err
+    assert out.strip() == json.dumps(without_timings(serial_evaluation), sort_keys=True)
 
 
 def test_the_command_refuses_a_bad_oracle_worker_count(tmp_path, capsys) -> None:
