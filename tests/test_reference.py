@@ -36,8 +36,7 @@ def test_the_reference_ramps_at_its_limit_while_the_robot_follows() -> None:
 @pytest.mark.parametrize("yaw", [0.0, 1.1, -2.9])
 def test_the_reference_speed_stays_within_the_band_of_a_robot_that_lags(yaw: float) -> None:
     """A robot stuck at 1 m/s forward and 0.2 m/s to the right, whatever its heading: the
-    reference, commanded to 3 m/s, stops 0.3 m/s ahead; sideways it is pulled toward 0 from
-    -0.2 but no further than 0.3 from it."""
+    reference, commanded to 3 m/s, stops 0.3 m/s ahead; sideways it ramps to the command, 0."""
     ref = _reference(yaw)
     measured = _world(yaw, 1.0, -0.2)
     for _ in range(60):
@@ -48,6 +47,19 @@ def test_the_reference_speed_stays_within_the_band_of_a_robot_that_lags(yaw: flo
     for _ in range(60):
         free.update(DT_S, Command(vx=3.0), np.zeros(3), measured)
     np.testing.assert_allclose(free.vel_body, [3.0, 0.0], atol=1e-12)
+
+
+def test_the_reference_slows_down_at_its_limit_whatever_the_robot_does() -> None:
+    """A robot that keeps 2.5 m/s, commanded to 1 m/s: the band holds back no braking."""
+    ref = _reference(1.1)
+    ref.vel_body[:] = (2.5, 0.0)
+    for _ in range(10):
+        ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(1.1, 2.5))
+    assert ref.vel_body[0] == pytest.approx(2.5 - 10 * 2.0 * DT_S)
+    # Reversing: the reference may pass through zero and grow backwards up to the band.
+    for _ in range(60):
+        ref.update(DT_S, Command(vx=-1.0), np.zeros(3), _world(1.1, 0.0))
+    assert ref.vel_body[0] == pytest.approx(-0.3)
 
 
 def test_the_desired_position_stays_within_its_limit() -> None:

@@ -52,8 +52,9 @@ def _numpy_update(
     c, s = np.cos(ref.yaw), np.sin(ref.yaw)
     vx, vy = float(measured_vel[0]), float(measured_vel[1])
     measured_body = np.array([c * vx + s * vy, -s * vx + c * vy])
-    band = ref.config.max_speed_error_m_s
-    ref.vel_body = measured_body + np.clip(ref.vel_body - measured_body, -band, band)
+    # The speed's magnitude at most the band above the measured one's, per component.
+    limit = np.abs(measured_body) + ref.config.max_speed_error_m_s
+    ref.vel_body = np.clip(ref.vel_body, -limit, limit)
     yaw_step = ref.config.max_yaw_accel_rad_s2 * dt_s
     ref.yaw_rate += float(np.clip(command.yaw_rate - ref.yaw_rate, -yaw_step, yaw_step))
     c, s = np.cos(ref.yaw), np.sin(ref.yaw)

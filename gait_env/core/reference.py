@@ -4,10 +4,11 @@ The command is a body-frame forward and lateral speed and a yaw rate. The
 reference starts at the measured state and ramps to the command with bounded
 accelerations; its desired position integrates the reference velocity and is
 kept within ``max_position_error_m`` of the measured one, so that a push or a
-slip does not wind up a large position error. Its speed likewise stays within
-``max_speed_error_m_s`` of the measured speed: a reference that ramps on while the
-robot cannot follow makes the MPC push ever harder for a speed it cannot reach,
-and enters the next gait at a speed the robot does not have.
+slip does not wind up a large position error. Its speed likewise runs at most
+``max_speed_error_m_s`` ahead of the measured speed: a reference that ramps on while
+the robot cannot follow makes the MPC push ever harder for a speed it cannot reach.
+Slowing down is not held back: a reference held near a robot that brakes slowly kept
+it fast, and a gallop-to-trot switch fell.
 """
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ class ReferenceConfig:
         max_accel_m_s2: largest change of the reference speed, m/s^2.
         max_yaw_accel_rad_s2: largest change of the reference yaw rate, rad/s^2.
         max_position_error_m: the desired xy position stays within this of the measured one, m.
-        max_speed_error_m_s: the reference's forward and lateral speeds (yaw frame) stay within
-            this of the measured ones, m/s (100: in effect no limit).
+        max_speed_error_m_s: the reference's forward and lateral speeds (yaw frame) are at most
+            this larger in magnitude than the measured ones, m/s (100: in effect no limit).
     """
 
     max_accel_m_s2: float = 2.0
@@ -66,6 +67,12 @@ class ReferenceConfig:
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
     """Angle(s) wrapped to [-pi, pi)."""
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _ahead_at_most(reference: float, measured: float, band: float) -> float:
+    """``reference`` (a speed, m/s), its magnitude cut to at most ``band`` more than ``measured``'s."""
+    limit = abs(measured) + band
+    return min(max(reference, -limit), limit)
 
 
 class BodyReference:
@@ -126,9 +133,8 @@ class BodyReference:
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         mx, my = float(measured_vel_world[0]), float(measured_vel_world[1])
         measured_x, measured_y = c * mx + s * my, -s * mx + c * my
-        band = cfg.max_speed_error_m_s
-        vx = measured_x + min(max(vx - measured_x, -band), band)
-        vy = measured_y + min(max(vy - measured_y, -band), band)
+        vx = _ahead_at_most(vx, measured_x, cfg.max_speed_error_m_s)
+        vy = _ahead_at_most(vy, measured_y, cfg.max_speed_error_m_s)
         yaw_step = cfg.max_yaw_accel_rad_s2 * dt_s
         self.yaw_rate += min(max(command.yaw_rate - self.yaw_rate, -yaw_step), yaw_step)
         px, py = self.pos_xy.tolist()
