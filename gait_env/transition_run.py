@@ -239,8 +239,11 @@ def run_transition(
     target = get_gait(spec.to_gait)
     loop = ClosedLoop(spec.from_gait, ccfg, spec.seed, Command(vx=spec.speed_from, yaw_rate=spec.yaw_rate))
     robot, controller = loop.robot, loop.controller
-    # Allocate the evaluation MPC now, as a real-time system would, not in the switch step.
+    # Allocate the evaluation MPC now, as a real-time system would, not in the switch step; and
+    # score the candidates once (results dropped; nothing in the controller changes) so that
+    # numba's compiled kernels are loaded before the switch (their first call costs 30 ms).
     evaluation_mpc(controller, horizon_steps(target, ccfg.mpc.dt_s, config.horizon))
+    evaluate_candidates(controller, target, candidate_phases(target, config), config)
     n_ticks = round(spec.duration_s / ccfg.leg_dt_s)
     switch_at = switch_tick(spec.switch_time_s, ccfg)
     recorder = Recorder()
