@@ -27,10 +27,10 @@ from gait_env.core.candidates import (
     horizon_steps,
     rollout_feet,
 )
-from gait_env.core.footstep import plan_footholds
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus, stage_cost_terms
+from gait_env.core.plan_kernels import footholds as compiled_footholds
 from gait_env.core.scheduler import GaitScheduler
 from gait_env.core.switch_batch import switched_plans
 
@@ -103,18 +103,22 @@ def _plan_feet(
     stance_all[:] = stance_s
     hips = np.empty((k, NUM_LEGS, 3))
     hips[:] = controller.hip_pos_body
-    footholds = plan_footholds(
+    # The controller's own compiled planner, for all K x 4 legs at once.
+    footholds = np.empty((k * NUM_LEGS, 3))
+    compiled_footholds(
         hips.reshape(-1, 3),
         robot.base_pos_world(),
         robot.base_rpy()[2],
         robot.base_lin_vel_world(),
-        ref_vel_world,
+        np.asarray(ref_vel_world, dtype=float),
         ref_yaw_rate,
         to_touchdown.reshape(-1),
         stance_all.reshape(-1),
         controller.ground_foot_z,
-        controller.footstep_config(footstep_gait),
-    ).reshape(k, 1, NUM_LEGS, 3)
+        controller.footstep_settings(footstep_gait),
+        footholds,
+    )
+    footholds = footholds.reshape(k, 1, NUM_LEGS, 3)
     lifted_before = np.logical_or.accumulate(~plans, axis=1)
     return np.where(lifted_before[..., None], footholds, robot.feet_pos_world()[None, None])
 

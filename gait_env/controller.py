@@ -227,12 +227,12 @@ class LocomotionController:
             to_touchdown,
             next_stance,
             self.ground_foot_z,
-            self._footstep_settings(gait),
+            self.footstep_settings(gait),
             out,
         )
         return out
 
-    def _footstep_settings(self, gait: Gait) -> np.ndarray:
+    def footstep_settings(self, gait: Gait) -> np.ndarray:
         """(4,) the footstep settings of ``gait`` as :func:`gait_env.core.plan_kernels.footholds`
         takes them (cached by the gait's override)."""
         offset = gait.tuning.footstep_lateral_offset_m
