@@ -326,6 +326,22 @@ def step_terms_numpy(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -
     return StepTerms(free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y, tb)
 
 
+def kernel_tables(terms: StepTerms) -> tuple[np.ndarray, ...]:
+    """The arrays the plan kernels (:func:`mpc_kernels.plan_kernel`, ``batch_kernel``) take after
+    the plans and the feet, in their order."""
+    tb = terms.tables
+    return (
+        terms.origins,
+        terms.inertia_inv,
+        terms.weighted_ang,
+        terms.grad_ang,
+        terms.grad_lin_y,
+        tb.lin_y,
+        tb.arm_to_phi,
+        tb.force_reg_block,
+    )
+
+
 def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
     """The QP in y of one contact plan (h, 4) and its feet ((h, 4, 3) or (4, 3), world, m).
 
@@ -337,16 +353,7 @@ def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndar
     if feet.ndim == 2:
         feet = np.broadcast_to(feet, (tb.horizon, *feet.shape))
     hessian, gradient, step_of, ang = mpc_kernels.plan_kernel(
-        active,
-        np.ascontiguousarray(feet),
-        terms.origins,
-        terms.inertia_inv,
-        terms.weighted_ang,
-        terms.grad_ang,
-        terms.grad_lin_y,
-        tb.lin_y,
-        tb.arm_to_phi,
-        tb.force_reg_block,
+        active, np.ascontiguousarray(feet), *kernel_tables(terms)
     )
     return DenseProblem(
         hessian, gradient, terms.constant, active, step_of, ang, terms.free, terms.theta_gain, tb

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from gait_env.core import mpc_kernels
-from gait_env.core.mpc_dense import DenseProblem, StepTerms
+from gait_env.core.mpc_dense import DenseProblem, StepTerms, kernel_tables
 
 
 def plan_problems(terms: StepTerms, feet_world: np.ndarray, contact_plans: np.ndarray) -> list[DenseProblem]:
@@ -24,16 +24,7 @@ def plan_problems(terms: StepTerms, feet_world: np.ndarray, contact_plans: np.nd
     tb = terms.tables
     active = np.ascontiguousarray(contact_plans, dtype=bool)
     hessians, gradients, step_all, ang_all, counts = mpc_kernels.batch_kernel(
-        active,
-        np.ascontiguousarray(feet_world, dtype=float),
-        terms.origins,
-        terms.inertia_inv,
-        terms.weighted_ang,
-        terms.grad_ang,
-        terms.grad_lin_y,
-        tb.lin_y,
-        tb.arm_to_phi,
-        tb.force_reg_block,
+        active, np.ascontiguousarray(feet_world, dtype=float), *kernel_tables(terms)
     )
     problems = []
     first = at = 0
