@@ -104,7 +104,13 @@ class MiniCheetah:
         self._is_ground_geom = m.geom_bodyid == 0
         self._geom_foot_index = np.full(m.ngeom, -1)
         self._geom_foot_index[self._foot_geoms] = np.arange(NUM_LEGS)
+        # The same three as Python lists, for the per-contact loop of _ground_contact_feet.
+        self._is_robot_list: list[bool] = self._is_robot_geom.tolist()
+        self._is_ground_list: list[bool] = self._is_ground_geom.tolist()
+        self._foot_index_list: list[int] = self._geom_foot_index.tolist()
         self._full_mass = np.zeros((m.nv, m.nv))
+        # (data, data.actuator_force, data.qvel) for positive_joint_power_w, taken on first use.
+        self._power_views: tuple[mujoco.MjData, np.ndarray, np.ndarray] | None = None
         leg_dofs = _BASE_DOF + NUM_LEG_JOINTS * np.arange(NUM_LEGS)[:, None] + np.arange(NUM_LEG_JOINTS)
         # (4, 3) the dof (qvel) index of each leg joint.
         self.leg_dofs: np.ndarray = leg_dofs
@@ -321,29 +327,48 @@ class MiniCheetah:
         np.clip(np.reshape(tau, -1), self._ctrl_lo, self._ctrl_hi, out=self.data.ctrl)
 
     # ---- contacts ----
-    def _ground_contacts(self) -> np.ndarray:
-        """Robot geom ids of the active contacts between the robot and the ground, (k,)."""
-        geom = self.data.contact.geom
-        g1, g2 = geom[:, 0], geom[:, 1]
-        robot_first = self._is_robot_geom[g1] & self._is_ground_geom[g2]
-        robot_second = self._is_robot_geom[g2] & self._is_ground_geom[g1]
-        return np.concatenate([g1[robot_first], g2[robot_second]])
+    def _ground_contact_feet(self) -> list[int]:
+        """For each active contact between a robot geom and a ground geom, the robot geom's foot
+        index (0..3), or -1 if it is not a foot; in contact order.
+
+        A loop over Python lists: there are a handful of contacts, and the numpy form (boolean
+        masks, fancy indexing, a concatenate) cost 15 to 30 us a call on 2 contacts.
+        """
+        is_robot, is_ground, foot_index = self._is_robot_list, self._is_ground_list, self._foot_index_list
+        feet = []
+        for g1, g2 in self.data.contact.geom.tolist():
+            if is_robot[g1] and is_ground[g2]:
+                feet.append(foot_index[g1])
+            elif is_robot[g2] and is_ground[g1]:
+                feet.append(foot_index[g2])
+        return feet
 
     def feet_in_contact(self) -> np.ndarray:
         """Whether each foot sphere touches the ground, (4,) bool."""
         in_contact = np.zeros(NUM_LEGS, dtype=bool)
-        foot = self._geom_foot_index[self._ground_contacts()]
-        in_contact[foot[foot >= 0]] = True
+        for foot in self._ground_contact_feet():
+            if foot >= 0:
+                in_contact[foot] = True
         return in_contact
 
     def trunk_touches_ground(self) -> bool:
         """Whether any robot geom other than a foot touches the ground (a fall)."""
-        return bool(np.any(self._geom_foot_index[self._ground_contacts()] < 0))
+        return any(foot < 0 for foot in self._ground_contact_feet())
 
     def positive_joint_power_w(self) -> float:
         """Positive mechanical power of the joints now, sum_j max(tau_j qdot_j, 0), W."""
         # Compiled: the numpy form, np.maximum(force * qvel[6:], 0).sum(), cost ~5 us a tick.
-        return positive_power_w(self.data.actuator_force, self.data.qvel)
+        # The two arrays are views taken once per MjData (each attribute access makes a new one).
+        views = self._power_views
+        if views is None or views[0] is not self.data:
+            views = self._power_views = (self.data, self.data.actuator_force, self.data.qvel)
+        return positive_power_w(views[1], views[2])
+
+    def __getstate__(self) -> dict:
+        # A copy must take its own views of its own MjData (a copied view is a stale array).
+        state = dict(self.__dict__)
+        state["_power_views"] = None
+        return state
 
     # ---- mass properties ----
     def total_mass(self) -> float:

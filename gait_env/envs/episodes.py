@@ -14,6 +14,7 @@ so a seed fixes the episode.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,20 +122,26 @@ class CommandProfile:
 
     def value_at(self, time_s: float) -> np.ndarray:
         """(3,) command (vx, vy, yaw rate) at ``time_s`` (after a step: the new value)."""
-        times = self.times_s
-        i = int(np.searchsorted(times, time_s, side="right")) - 1
-        if i < 0:
-            return self.values[0].copy()
-        if i >= len(times) - 1:
-            return self.values[-1].copy()
-        t0, t1 = times[i], times[i + 1]
-        w = (time_s - t0) / (t1 - t0) if t1 > t0 else 1.0
-        return (1.0 - w) * self.values[i] + w * self.values[i + 1]
+        return np.array(self._values_at(time_s))
 
     def command_at(self, time_s: float) -> Command:
         """The :class:`Command` at ``time_s``."""
-        vx, vy, yaw_rate = self.value_at(time_s)
-        return Command(float(vx), float(vy), float(yaw_rate))
+        return Command(*self._values_at(time_s))
+
+    def _values_at(self, time_s: float) -> list[float]:
+        """:meth:`value_at` as three floats: (1 - w) v_i + w v_(i+1) entry by entry, the
+        operations numpy did on the (3,) rows (the same bits), without its per-call overhead
+        (15 us an MPC step on 3-vectors)."""
+        times = self.times_s.tolist()
+        i = bisect.bisect_right(times, time_s) - 1  # np.searchsorted(..., side="right") - 1
+        if i < 0:
+            return self.values[0].tolist()
+        if i >= len(times) - 1:
+            return self.values[-1].tolist()
+        t0, t1 = times[i], times[i + 1]
+        w = (time_s - t0) / (t1 - t0) if t1 > t0 else 1.0
+        here, after = self.values[i].tolist(), self.values[i + 1].tolist()
+        return [(1.0 - w) * a + w * b for a, b in zip(here, after, strict=True)]
 
 
 def generate_profile(
