@@ -91,14 +91,12 @@ class LegTick:
         state["_views"] = None
         return state
 
-    def _data_views(self, data: mujoco.MjData) -> tuple[np.ndarray, ...]:
-        """MjData's arrays the kernel reads (views, taken once per MjData: a fixed-size array
-        of MjData keeps its buffer, and each attribute access costs some 0.25 us)."""
-        views = self._views
-        if views is None or views[0] is not data:
-            arrays = (data.qpos, data.qvel, data.site_xpos, data.xmat, data.xanchor, data.xaxis)
-            views = self._views = (data, (*arrays, data.qfrc_bias, data.ctrl))
-        return views[1]
+    def _data_views(self, data: mujoco.MjData) -> tuple[mujoco.MjData, tuple[np.ndarray, ...]]:
+        """(data, MjData's arrays the kernel reads): views, taken once per MjData (a fixed-size
+        array of MjData keeps its buffer, and each attribute access costs some 0.25 us)."""
+        arrays = (data.qpos, data.qvel, data.site_xpos, data.xmat, data.xanchor, data.xaxis)
+        self._views = (data, (*arrays, data.qfrc_bias, data.ctrl))
+        return self._views
 
     def torques(self, controller: LocomotionController, stance: np.ndarray) -> np.ndarray:
         """(4, 3) joint torques, N m, unclipped, of the state after ``begin_step``: a buffer
@@ -112,10 +110,17 @@ class LegTick:
         self._run(controller, stance, True)
 
     def _run(self, controller: LocomotionController, stance: np.ndarray, to_ctrl: bool) -> None:
-        self._update_gains(controller)
+        # The gains' check inline (this runs every tick; the rebuild only at a gait change).
+        key = self._gains_for
+        if key is None or key[0] is not controller.scheduler.gait or key[1] is not controller._whole_body:
+            self._update_gains(controller)
         robot = controller.robot
-        qpos, qvel, site_xpos, xmat, xanchor, xaxis, qfrc_bias, ctrl = self._data_views(robot.data)
-        mujoco.mj_fullM(robot.model, robot.data, self._mass)
+        data = robot.data
+        views = self._views
+        if views is None or views[0] is not data:
+            views = self._data_views(data)
+        qpos, qvel, site_xpos, xmat, xanchor, xaxis, qfrc_bias, ctrl = views[1]
+        mujoco.mj_fullM(robot.model, data, self._mass)
         kernels.leg_tick(
             qpos,
             qvel,
@@ -127,7 +132,7 @@ class LegTick:
             self._mass,
             self._ids,
             stance,
-            controller.late_feet(),
+            controller._awaiting_touchdown,  # late_feet(), without the call
             controller.stance_forces,
             controller.liftoff_pos,
             controller.footholds,
