@@ -61,9 +61,12 @@ def perturb_initial_state(robot: MiniCheetah, seed: int) -> None:
 def fall_reason(robot: MiniCheetah) -> str | None:
     """Why the robot counts as fallen now (``"tilt"``, ``"height"``, ``"trunk contact"``), or
     None (needs fresh derived data: see :meth:`ClosedLoop.fall_check`)."""
-    if robot.base_rot_world()[2, 2] < FALL_UP_Z:
+    # The two scalars read in place (the same values as base_rot_world()[2, 2] and
+    # base_pos_world()[2], without their copies: this runs at every MPC step).
+    data = robot.data
+    if data.xmat[robot.trunk_id, 8] < FALL_UP_Z:
         return "tilt"
-    if robot.base_pos_world()[2] < FALL_HEIGHT_M:
+    if data.qpos[2] < FALL_HEIGHT_M:
         return "height"
     if robot.trunk_touches_ground():
         return "trunk contact"
