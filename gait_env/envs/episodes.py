@@ -122,11 +122,12 @@ class CommandProfile:
 
     def value_at(self, time_s: float) -> np.ndarray:
         """(3,) command (vx, vy, yaw rate) at ``time_s`` (after a step: the new value)."""
-        return np.array(self._values_at(time_s))
+        return np.array(self._values_at(time_s), dtype=self.values.dtype)
 
     def command_at(self, time_s: float) -> Command:
         """The :class:`Command` at ``time_s``."""
-        return Command(*self._values_at(time_s))
+        vx, vy, yaw_rate = self._values_at(time_s)
+        return Command(float(vx), float(vy), float(yaw_rate))
 
     def _values_at(self, time_s: float) -> list[float]:
         """:meth:`value_at` as three floats: (1 - w) v_i + w v_(i+1) entry by entry, the
