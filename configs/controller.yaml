@@ -21,6 +21,7 @@ footstep:
   raibert_gain: 0.03       # k of the Raibert heuristic, s: foothold += k (v - v_cmd)
   max_offset_m: 0.2        # foothold offset from the hip clipped to +- this, m
   use_centrifugal: true    # add the centrifugal term of the footstep planner (eq. 4)
+  centrifugal_gain: 0.5    # its factor of (h / g) v x w (the seed's 1/2; gaits.yaml: 1.0 for the gallop)
 
 legs:
   swing_apex_m: 0.06       # swing-foot rise at mid-swing, m

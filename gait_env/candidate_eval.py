@@ -140,8 +140,8 @@ def plan_candidates(
     copying a scheduler.
     """
     # Every candidate enters the same gait, so one set of footstep settings (the gait's) serves all.
-    offsets = {scheduler.gait.tuning.footstep_lateral_offset_m for scheduler in schedulers}
-    if len(offsets) > 1:
+    footstep_keys = {scheduler.gait.tuning.footstep_key for scheduler in schedulers}
+    if len(footstep_keys) > 1:
         raise ValueError("plan_candidates needs candidates that share their footstep settings")
     plans = np.array([scheduler.contact_plan(steps, controller.config.mpc.dt_s) for scheduler in schedulers])
     contacts = np.array([scheduler.contacts() for scheduler in schedulers])

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.footstep import FootstepConfig
+from gait_env.core.footstep import FootstepConfig, centrifugal_setting
 from gait_env.core.gaits import Gait
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
@@ -76,8 +76,8 @@ class LocomotionController:
         self._late_touchdown = cfg.legs.late_touchdown
         self._whole_body: WholeBodyStance | None = None
         self._leg_tick = LegTick(robot)
-        self._footstep_configs: dict[float | None, FootstepConfig] = {}
-        self._footstep_arrays: dict[float | None, np.ndarray] = {}
+        self._footstep_configs: dict[tuple[float | None, float | None], FootstepConfig] = {}
+        self._footstep_arrays: dict[tuple[float | None, float | None], np.ndarray] = {}
         # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
         # records the problems with it); None: nothing.
         self.problem_hook: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None
@@ -235,25 +235,23 @@ class LocomotionController:
     def footstep_settings(self, gait: Gait) -> np.ndarray:
         """(4,) the footstep settings of ``gait`` as :func:`gait_env.core.plan_kernels.footholds`
         takes them (cached by the gait's override)."""
-        offset = gait.tuning.footstep_lateral_offset_m
-        settings = self._footstep_arrays.get(offset)
+        key = gait.tuning.footstep_key
+        settings = self._footstep_arrays.get(key)
         if settings is None:
             cfg = self.footstep_config(gait)
             settings = np.array(
-                [cfg.raibert_gain, cfg.max_offset_m, cfg.lateral_offset_m, float(cfg.use_centrifugal)]
+                [cfg.raibert_gain, cfg.max_offset_m, cfg.lateral_offset_m, centrifugal_setting(cfg)]
             )
-            self._footstep_arrays[offset] = settings
+            self._footstep_arrays[key] = settings
         return settings
 
     def footstep_config(self, gait: Gait) -> FootstepConfig:
         """The footstep settings with ``gait``'s overrides (cached by override)."""
-        offset = gait.tuning.footstep_lateral_offset_m
-        config = self._footstep_configs.get(offset)
+        key = gait.tuning.footstep_key
+        config = self._footstep_configs.get(key)
         if config is None:
-            config = self.config.footstep
-            if offset is not None:
-                config = replace(config, lateral_offset_m=offset)
-            self._footstep_configs[offset] = config
+            config = replace(self.config.footstep, **gait.tuning.footstep_overrides())
+            self._footstep_configs[key] = config
         return config
 
     def mpc_step(self) -> MPCSolution:

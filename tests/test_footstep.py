@@ -92,14 +92,17 @@ def test_turning_rotates_the_hips_by_the_yaw_at_touchdown() -> None:
         np.testing.assert_allclose(feet[leg, :2], BASE[:2] + hip[:2], atol=1e-12)
 
 
-def test_centrifugal_term_steps_out_of_the_turn() -> None:
+@pytest.mark.parametrize("gain", [0.5, 1.0])
+def test_centrifugal_term_steps_out_of_the_turn(gain: float) -> None:
     # Forward (+x) while turning left (+yaw rate): eq. 4, v x w, puts the feet to the right (-y),
     # outboard, so that the legs push the body toward the centre of the turn.
-    with_term = plan(vel=(1.0, 0.0, 0.0), cmd=(1.0, 0.0, 0.0), yaw_rate=1.0)
+    with_term = plan(
+        vel=(1.0, 0.0, 0.0), cmd=(1.0, 0.0, 0.0), yaw_rate=1.0, config=FootstepConfig(centrifugal_gain=gain)
+    )
     no_term = FootstepConfig(use_centrifugal=False)
     without = plan(vel=(1.0, 0.0, 0.0), cmd=(1.0, 0.0, 0.0), yaw_rate=1.0, config=no_term)
     shift = with_term - without
-    np.testing.assert_allclose(shift[:, 1], -0.5 * (BASE[2] / 9.81) * 1.0 * 1.0, atol=1e-12)
+    np.testing.assert_allclose(shift[:, 1], -gain * (BASE[2] / 9.81) * 1.0 * 1.0, atol=1e-12)
     np.testing.assert_allclose(shift[:, 0], 0.0, atol=1e-12)
 
 
@@ -108,6 +111,8 @@ def test_footstep_config_rejects_out_of_range() -> None:
         from_dict(FootstepConfig, {"max_offset_m": 1.0})
     with pytest.raises(ConfigError, match="raibert_gain"):
         from_dict(FootstepConfig, {"raibert_gain": -0.1})
+    with pytest.raises(ConfigError, match="centrifugal_gain"):
+        from_dict(FootstepConfig, {"centrifugal_gain": 3.0})
 
 
 def test_zero_lateral_offset_steps_under_the_ab_ad_joints() -> None:

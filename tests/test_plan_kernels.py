@@ -8,7 +8,7 @@ import pytest
 from conftest import HIP_POS_BODY
 from test_scalar_paths import assert_same
 
-from gait_env.core.footstep import FootstepConfig, plan_footholds
+from gait_env.core.footstep import FootstepConfig, centrifugal_setting, plan_footholds
 from gait_env.core.gaits import default_library
 from gait_env.core.plan_kernels import clock_contact_plan, footholds, stance_feet, touchdown_times
 from gait_env.core.scheduler import GaitScheduler
@@ -18,7 +18,7 @@ LIBRARY = default_library()
 
 def _settings(config: FootstepConfig) -> np.ndarray:
     return np.array(
-        [config.raibert_gain, config.max_offset_m, config.lateral_offset_m, float(config.use_centrifugal)]
+        [config.raibert_gain, config.max_offset_m, config.lateral_offset_m, centrifugal_setting(config)]
     )
 
 
@@ -55,9 +55,14 @@ def test_contact_plan_kernel_is_contacts_at(name: str) -> None:
 
 @pytest.mark.parametrize("centrifugal", [True, False])
 @pytest.mark.parametrize("lateral_offset_m", [0.062, 0.0])
-def test_footholds_kernel_is_plan_footholds(centrifugal: bool, lateral_offset_m: float) -> None:
+@pytest.mark.parametrize("centrifugal_gain", [0.5, 1.0])
+def test_footholds_kernel_is_plan_footholds(
+    centrifugal: bool, lateral_offset_m: float, centrifugal_gain: float
+) -> None:
     rng = np.random.default_rng(1)
-    config = FootstepConfig(use_centrifugal=centrifugal, lateral_offset_m=lateral_offset_m)
+    config = FootstepConfig(
+        use_centrifugal=centrifugal, lateral_offset_m=lateral_offset_m, centrifugal_gain=centrifugal_gain
+    )
     for _ in range(200):
         args = (
             HIP_POS_BODY,

@@ -39,6 +39,8 @@ class FootstepConfig:
         raibert_gain: k of eq. 3, s.
         max_offset_m: the horizontal offset of a foothold from its hip is clipped to +- this, m.
         use_centrifugal: include eq. 4.
+        centrifugal_gain: the factor of eq. 4's (h / g) v x w, 1/2 in the seed paper and
+            Cheetah-Software (see :data:`CENTRIFUGAL_GAIN`).
         lateral_offset_m: the stance point of each leg lies this far outward of its ab/ad
             joint, m (the hip link; the home pose's feet).
     """
@@ -47,11 +49,18 @@ class FootstepConfig:
     max_offset_m: float = 0.2
     use_centrifugal: bool = True
     lateral_offset_m: float = 0.062
+    centrifugal_gain: float = 0.5
 
     def __post_init__(self) -> None:
         check_range("raibert_gain", self.raibert_gain, 0.0, 1.0)
         check_range("max_offset_m", self.max_offset_m, 0.0, 0.4)
         check_range("lateral_offset_m", self.lateral_offset_m, 0.0, 0.2)
+        check_range("centrifugal_gain", self.centrifugal_gain, 0.0, 2.0)
+
+
+def centrifugal_setting(config: FootstepConfig) -> float:
+    """The factor of eq. 4 as :func:`gait_env.core.plan_kernels.footholds` takes it (0.0: off)."""
+    return config.centrifugal_gain if config.use_centrifugal else 0.0
 
 
 def plan_footholds(
@@ -103,7 +112,7 @@ def plan_footholds(
         # the same products and differences as numpy's, so the same bits.
         vx, vy, r = vel_xy[0], vel_xy[1], yaw_rate_cmd
         turn = np.array([vy * r - 0.0 * 0.0, 0.0 * 0.0 - vx * r, vx * 0.0 - vy * 0.0])
-        offset += 0.5 * (height / GRAVITY_M_S2) * turn
+        offset += config.centrifugal_gain * (height / GRAVITY_M_S2) * turn
     footholds = hip_world + np.clip(offset, -config.max_offset_m, config.max_offset_m)
     footholds[:, 2] = ground_height_m
     return footholds

@@ -37,6 +37,8 @@ class GaitTuning:
             the ab/ad joints, m (see :class:`gait_env.core.footstep.FootstepConfig`).
         whole_body: stance torques through the whole robot's dynamics on or off (see
             :class:`gait_env.core.controller_config.LegControlConfig`).
+        footstep_centrifugal_gain: the factor of the footstep planner's centrifugal term
+            (see :class:`gait_env.core.footstep.FootstepConfig`).
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
@@ -44,6 +46,7 @@ class GaitTuning:
     swing_apex_m: float | None = None
     footstep_lateral_offset_m: float | None = None
     whole_body: bool | None = None
+    footstep_centrifugal_gain: float | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
@@ -55,6 +58,21 @@ class GaitTuning:
             check_range("swing_apex_m", self.swing_apex_m, 0.0, 0.2)
         if self.footstep_lateral_offset_m is not None:
             check_range("footstep_lateral_offset_m", self.footstep_lateral_offset_m, 0.0, 0.2)
+        if self.footstep_centrifugal_gain is not None:
+            check_range("footstep_centrifugal_gain", self.footstep_centrifugal_gain, 0.0, 2.0)
+
+    @property
+    def footstep_key(self) -> tuple[float | None, float | None]:
+        """The footstep overrides, hashable (the controller caches its settings by it)."""
+        return (self.footstep_lateral_offset_m, self.footstep_centrifugal_gain)
+
+    def footstep_overrides(self) -> dict[str, float]:
+        """The :class:`~gait_env.core.footstep.FootstepConfig` fields this gait sets."""
+        over = {
+            "lateral_offset_m": self.footstep_lateral_offset_m,
+            "centrifugal_gain": self.footstep_centrifugal_gain,
+        }
+        return {name: value for name, value in over.items() if value is not None}
 
 
 @dataclass(frozen=True)

@@ -104,17 +104,18 @@ def footholds(
     Args: as :func:`~gait_env.core.footstep.plan_footholds` (hip_pos_body (n, 3); the vectors
     (3,); time_to_touchdown_s and stance_duration_s (n,)), but for the settings: (4,) the
     Raibert gain, s, the largest offset, m, the lateral offset of the stance points, m, and
-    use_centrifugal (1.0 or 0.0).
+    the factor of eq. 4's centrifugal term (0.0: the term is off).
     """
-    gain, reach, lateral, centrifugal = settings[0], settings[1], settings[2], settings[3] != 0.0
+    gain, reach, lateral, turn_gain = settings[0], settings[1], settings[2], settings[3]
+    centrifugal = turn_gain != 0.0
     vx, vy, bz = base_vel_world[0], base_vel_world[1], base_pos_world[2]
     cx, cy = vel_cmd_world[0], vel_cmd_world[1]
     fb_x, fb_y = gain * (vx - cx), gain * (vy - cy)
     cf_x, cf_y = 0.0, 0.0
     if centrifugal:
-        # 0.5 (h / g) (v_xy, 0) x (0, 0, w), with np.cross's zero products.
+        # turn_gain (h / g) (v_xy, 0) x (0, 0, w), with np.cross's zero products.
         w = yaw_rate_cmd
-        scale = 0.5 * (max(bz, 0.05) / GRAVITY_M_S2)
+        scale = turn_gain * (max(bz, 0.05) / GRAVITY_M_S2)
         cf_x, cf_y = scale * (vy * w - 0.0 * 0.0), scale * (0.0 * 0.0 - vx * w)
     for i in range(hip_pos_body.shape[0]):
         t = time_to_touchdown_s[i]
