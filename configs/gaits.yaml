@@ -84,4 +84,16 @@ gallop:
   tuning:
     whole_body: true
     footstep_lateral_offset_m: 0.0
-    mpc_state_weights: [1, 1, 10, 2, 2, 200, 0, 0, 0.3, 1, 1, 0.1]
+    # Roll and pitch weighted 3, not 1: argmin on the env's episodes fell in 16 of 300 (seeds
+    # 10000 to 10299, 5, 5 and 6 per hundred) against 22 (8, 7 and 7); the envelope's gallop
+    # peak pitch at 2.5 m/s fell from 9.8 to 7.0 degrees. Weighting roll alone (5) fell in 13
+    # of the first hundred, the bound's roll and pitch at 3 as well in 12.
+    mpc_state_weights: [3, 3, 10, 2, 2, 200, 0, 0, 0.3, 1, 1, 0.1]
+    # The footstep planner's centrifugal term at its full (h / g) v x w, not half: with one or
+    # two feet down the lateral force must pass near the centre of mass, and at half the
+    # gallop slid outward in turns: mean body-frame drift 0.20 to 0.47 m/s at 0.75 rad/s and
+    # 1.5 to 3 m/s, 0.04 to 0.29 at 0.375 rad/s; at 1.0, 0.04 to 0.12 at all of them (the
+    # envelope, 5 starts of 10 s). Straight, it still drifts 0.09 to 0.14 m/s. The trot keeps
+    # 0.5: at 1.0 it rolled less turning at 1 m/s (0.4 degrees against 1.8) but fell in 26 of
+    # the envelope's 435 runs against 9, at 2.5 m/s turning at 0.75 rad/s.
+    footstep_centrifugal_gain: 1.0

@@ -114,3 +114,22 @@ def test_late_touchdown_gives_a_late_foot_no_force_and_reaches_down() -> None:
     default.set_command(Command(0.5))
     _run(default, 0.5)  # off by default: no foot is ever waited for, whatever the contacts
     assert not default.late_feet().any()
+
+
+def test_a_gaits_footstep_overrides_reach_its_planner() -> None:
+    """The gallop's tuning (stance points under the ab/ad joints, the full centrifugal term)
+    changes its footstep settings and no other gait's; the compiled planner's array agrees."""
+    robot = MiniCheetah()
+    robot.reset_home()
+    controller = LocomotionController(robot, get_gait("trot"))
+    gallop, trot = get_gait("gallop"), get_gait("trot")
+    assert gallop.tuning.footstep_overrides() == {"lateral_offset_m": 0.0, "centrifugal_gain": 1.0}
+    config = controller.footstep_config(gallop)
+    assert (config.lateral_offset_m, config.centrifugal_gain) == (0.0, 1.0)
+    assert (
+        controller.footstep_config(trot).centrifugal_gain
+        == controller.config.footstep.centrifugal_gain
+        == 0.5
+    )
+    np.testing.assert_array_equal(controller.footstep_settings(gallop)[2:], [0.0, 1.0])
+    np.testing.assert_array_equal(controller.footstep_settings(trot)[2:], [0.03, 0.5])
