@@ -53,6 +53,32 @@ def test_contact_plan_kernel_is_contacts_at(name: str) -> None:
             np.testing.assert_array_equal(sched.contact_plan(horizon, dt), sched.contacts_at(times))
 
 
+@pytest.mark.parametrize("name", sorted(LIBRARY))
+def test_time_left_kernel_is_the_plain_rules(name: str) -> None:
+    """The one-clock time left in mode (compiled) is the plain per-leg rules', to the bit, holds
+    included: at every tick of a cycle after an immediate switch and at the holds' own ends."""
+    rng = np.random.default_rng(5)
+    holds_seen = 0
+    for _ in range(12):
+        sched = GaitScheduler(LIBRARY[name], float(rng.uniform()), min_swing_fraction=0.9)
+        sched.advance(float(rng.uniform(0.0, 2.0)))
+        if rng.uniform() < 0.8:  # an immediate switch leaves one clock with holds
+            sched.switch(LIBRARY[str(rng.choice(sorted(LIBRARY)))], float(rng.uniform()))
+        clock = sched.clock_now
+        holds = np.concatenate([clock.swing_hold_until_s, clock.stance_hold_until_s])
+        holds_seen += int(np.sum(holds > sched.time_s))
+        for _ in range(int(clock.gait.period_s / 0.002) + 1):
+            assert len(sched._clocks) == 1
+            sched._time_left = None  # the compiled path, not the cached answer
+            np.testing.assert_array_equal(sched.time_left_in_mode_s(), sched.time_left_in_mode_plain_s())
+            sched.advance(0.002)
+        for hold in holds[np.isfinite(holds)]:  # exactly at a hold's end and just around it
+            for t in (hold - 1e-12, hold, hold + 1e-12):
+                sched.time_s, sched._time_left = float(t), None
+                np.testing.assert_array_equal(sched.time_left_in_mode_s(), sched.time_left_in_mode_plain_s())
+    assert holds_seen > 0 or LIBRARY[name].duty == (1.0,) * 4
+
+
 @pytest.mark.parametrize("centrifugal", [True, False])
 @pytest.mark.parametrize("lateral_offset_m", [0.062, 0.0])
 def test_footholds_kernel_is_plan_footholds(centrifugal: bool, lateral_offset_m: float) -> None:

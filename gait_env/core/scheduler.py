@@ -239,9 +239,33 @@ class GaitScheduler:
         cached = self._time_left
         if cached is not None and cached[0] == self.time_s and cached[1] is self._clocks:
             return cached[2].copy()
-        left = np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
+        if len(self._clocks) > 1:
+            left = self.time_left_in_mode_plain_s()  # a switch pending: rare, the plain rules
+        else:
+            # One clock: compiled, _Clock.next_change_s's arithmetic for all legs at once (the
+            # loop over legs cost 22 us an MPC step). Imported here as in contact_plan.
+            from gait_env.core.plan_kernels import clock_time_left
+
+            clock = self._clocks[0]
+            left = np.empty(NUM_LEGS)
+            clock_time_left(
+                clock.phase_at_start,
+                clock.start_s,
+                clock.gait.period_s,
+                clock._offsets,
+                clock._duty,
+                clock.swing_hold_until_s,
+                clock.stance_hold_until_s,
+                self.time_s,
+                left,
+            )
         self._time_left = (self.time_s, self._clocks, left)
         return left.copy()
+
+    def time_left_in_mode_plain_s(self) -> np.ndarray:
+        """(4,) :meth:`time_left_in_mode_s` by the plain rules (:meth:`_next_change_s` per leg),
+        uncached: the form the compiled one-clock path is tested against."""
+        return np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
 
     def swing_progress(self) -> np.ndarray:
         """(4,) fraction of the current swing done, in [0, 1]; 0 for legs in stance."""
