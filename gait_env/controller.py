@@ -260,15 +260,19 @@ class LocomotionController:
         """Advance the reference by one MPC step and solve the MPC from the measured state."""
         cfg = self.config.mpc
         robot = self.robot
-        self.reference.update(cfg.dt_s, self.command, robot.base_pos_world(), robot.base_lin_vel_world())
+        # Views, not base_pos_world()'s and base_lin_vel_world()'s copies: update reads two floats of each.
+        data = robot.data
+        self.reference.update(cfg.dt_s, self.command, data.qpos[0:3], data.qvel[0:3])
         x0 = self.measured_state()
         # How long a switch may keep a foot down: it falls behind its hip at this speed.
         speed = float(np.hypot(x0[9], x0[10]))
         self.scheduler.max_stance_s = self.config.switch_stance_travel_m / max(speed, 1e-6)
         x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
         plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
-        # A foot late to touch down cannot push in this step: plan it without force.
-        plan[0] &= ~self.late_feet()
+        # A foot late to touch down cannot push in this step: plan it without force. With
+        # legs.late_touchdown off no foot is ever waited for (late_feet() stays all False).
+        if self._late_touchdown:
+            plan[0] &= ~self.late_feet()
         if self.problem_hook is not None:
             self.problem_hook(x0, x_ref, feet, plan)
         solution = self.mpc.solve(x0, x_ref, feet, plan, self.scheduler.gait.tuning.mpc_state_weights)
