@@ -193,7 +193,8 @@ class LocomotionController:
         plan = scheduler.contact_plan(horizon, self.config.mpc.dt_s)
         footholds = self.plan_footholds(scheduler)
         feet = np.empty((horizon, NUM_LEGS, 3))
-        stance_feet(plan, footholds, self.robot.data.site_xpos[self.robot.foot_site_ids], feet)
+        # The feet now as a view where it can be (stance_feet copies what it reads).
+        stance_feet(plan, footholds, self.robot.data.site_xpos[self.robot.foot_site_rows], feet)
         return plan, feet, footholds
 
     def plan_footholds(self, scheduler: GaitScheduler) -> np.ndarray:

@@ -73,6 +73,12 @@ class MiniCheetah:
         self._foot_sites = _leg_ids(m, mujoco.mjtObj.mjOBJ_SITE, FOOT_SITE)
         # (4,) the foot sites' ids, in the leg order.
         self.foot_site_ids: np.ndarray = self._foot_sites
+        # The same rows of site_xpos as a slice where the ids are consecutive (the MJCF's only
+        # sites are the feet): ``site_xpos[foot_site_rows]`` is then a view, not the 2 us copy of
+        # a fancy index (for readers that copy what they read).
+        ids = self._foot_sites
+        consecutive = bool(np.all(np.diff(ids) == 1))
+        self.foot_site_rows: slice | np.ndarray = slice(int(ids[0]), int(ids[-1]) + 1) if consecutive else ids
         self._foot_geoms = _leg_ids(m, mujoco.mjtObj.mjOBJ_GEOM, FOOT_GEOM)
         # The accessors index qpos[7:19], qvel[6:18] and ctrl[0:12]: check the order once.
         n = NUM_LEGS * NUM_LEG_JOINTS

@@ -13,8 +13,10 @@ it fast, and a gallop-to-trot switch fell.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
@@ -62,6 +64,16 @@ class ReferenceConfig:
             max_position_error_m=(0.0, 10.0),
             max_speed_error_m_s=(0.0, 100.0),
         )
+
+
+@functools.cache
+def _plan_kernels() -> ModuleType:
+    """:mod:`gait_env.core.plan_kernels`, imported at the first trajectory (the settings here stay
+    importable without numba's start-up) and kept: a ``from ... import`` inside
+    :meth:`BodyReference.trajectory` cost 1.7 us a call."""
+    from gait_env.core import plan_kernels
+
+    return plan_kernels
 
 
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
@@ -161,9 +173,8 @@ class BodyReference:
         """
         vx, vy = self.vel_body.tolist()
         px, py = self.pos_xy.tolist()
-        # Imported here: the settings above stay importable without numba's start-up.
-        from gait_env.core.plan_kernels import reference_states
-
         ref = np.empty((horizon, STATE_DIM))
-        reference_states(self.yaw, self.yaw_rate, vx, vy, px, py, self.nominal_height_m, dt_s, ref)
+        _plan_kernels().reference_states(
+            self.yaw, self.yaw_rate, vx, vy, px, py, self.nominal_height_m, dt_s, ref
+        )
         return ref

@@ -25,7 +25,9 @@ the current gait until the switch and the target gait after it.
 from __future__ import annotations
 
 import copy
+import functools
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 
@@ -37,6 +39,16 @@ _NEVER = -np.inf
 # s: far wider than the rounding of the phase arithmetic (1e-12 s after hours of clock), far
 # narrower than a tick.
 _QUIET_MARGIN_S = 1e-6
+
+
+@functools.cache
+def _plan_kernels() -> ModuleType:
+    """:mod:`gait_env.core.plan_kernels`, imported at the first compiled query (the scheduler stays
+    importable without numba's start-up) and kept: a ``from ... import`` inside the query cost
+    1.7 us a call."""
+    from gait_env.core import plan_kernels
+
+    return plan_kernels
 
 
 @dataclass
@@ -208,13 +220,10 @@ class GaitScheduler:
         """
         if len(self._clocks) > 1:  # a switch pending: each step from the clock in force then
             return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
-        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path). Imported
-        # here: the scheduler stays importable without numba's start-up.
-        from gait_env.core.plan_kernels import clock_contact_plan
-
+        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path).
         clock = self._clocks[0]
         plan = np.empty((horizon, NUM_LEGS), dtype=bool)
-        clock_contact_plan(
+        _plan_kernels().clock_contact_plan(
             clock.phase_at_start,
             clock.start_s,
             clock.gait.period_s,
@@ -243,12 +252,10 @@ class GaitScheduler:
             left = self.time_left_in_mode_plain_s()  # a switch pending: rare, the plain rules
         else:
             # One clock: compiled, _Clock.next_change_s's arithmetic for all legs at once (the
-            # loop over legs cost 22 us an MPC step). Imported here as in contact_plan.
-            from gait_env.core.plan_kernels import clock_time_left
-
+            # loop over legs cost 22 us an MPC step).
             clock = self._clocks[0]
             left = np.empty(NUM_LEGS)
-            clock_time_left(
+            _plan_kernels().clock_time_left(
                 clock.phase_at_start,
                 clock.start_s,
                 clock.gait.period_s,
