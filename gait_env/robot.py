@@ -163,6 +163,24 @@ class MiniCheetah:
         """Recompute the derived data (kinematics, contacts) of the current state (mj_forward)."""
         mujoco.mj_forward(self.model, self.data)
 
+    def refresh_kinematics(self) -> None:
+        """Recompute the position- and velocity-dependent derived data of the current state:
+        mj_forward's first two stages (kinematics, contacts, constraints, inertia, bias forces,
+        and the position and velocity sensors), as mj_step1 runs them but without its checks.
+
+        Not the acceleration stage (actuation, the constraint solve: a third of mj_forward):
+        after this, qacc, efc_force, actuator_force and the acceleration sensors still hold the
+        last step's values. The next step recomputes all of them before use, and the stage
+        leaves nothing a step reads (the solver's warm start, qacc_warmstart, is saved by the
+        integrator; with no constraint, the step sets it itself), so a run with this at its
+        boundaries steps as one with :meth:`forward` there, bit for bit.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_sensorPos(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_sensorVel(m, d)
+
     def snapshot(self) -> mujoco.MjData:
         """A copy of all of the simulation's data, for :meth:`restore` (bit for bit)."""
         data = mujoco.MjData(self.model)

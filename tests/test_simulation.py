@@ -195,3 +195,28 @@ def test_trot_holds_from_perturbed_starts(speed: float, seed: int) -> None:
     assert not summary["fell"]
     assert summary["mean_speed_error"] < 0.1
     assert abs(summary["mean_height_m"] - summary["nominal_height_m"]) < 0.02
+
+
+@pytest.mark.parametrize(("gait", "speed"), [("trot", 1.0), ("pronk", 0.5), ("gallop", 2.0)])
+def test_fall_check_refresh_steps_as_mj_forward(gait: str, speed: float) -> None:
+    """The fall check refreshes the position and velocity stages only: the run steps on the
+    same, bit for bit, as with a full mj_forward at every boundary, and the data it reads is
+    mj_forward's."""
+    from gait_env.closed_loop import ClosedLoop
+
+    loops = [ClosedLoop(gait, seed=3, command=Command(speed)) for _ in range(2)]
+    partial, full = loops
+    for _ in range(round(0.8 / partial.leg_dt_s)):
+        if partial.at_mpc_step:
+            reason = partial.fall_check()
+            full.robot.forward()
+            assert reason == fall_reason(full.robot)
+            a, b = partial.robot.data, full.robot.data
+            for name in ("xpos", "xmat", "site_xpos", "qfrc_bias", "cvel", "cinert"):
+                np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+            assert a.ncon == b.ncon and a.nefc == b.nefc
+        for loop in loops:
+            loop.tick()
+    a, b = partial.robot.data, full.robot.data
+    for name in ("qpos", "qvel", "act", "qacc_warmstart", "ctrl"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
