@@ -367,6 +367,8 @@ class GaitScheduler:
 
     def _clock_at(self, time_s: float) -> _Clock:
         current = self._clocks[0]
+        if len(self._clocks) == 1:  # no switch pending (the leg tick asks for the gait every tick)
+            return current
         for clock in self._clocks[1:]:
             if clock.start_s <= time_s:
                 current = clock
