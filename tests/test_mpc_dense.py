@@ -170,3 +170,28 @@ def test_piqp_dense_alone_keeps_the_pyramid() -> None:
     f = t @ y
     assert f[1] == pytest.approx(0.4 * f[2], abs=1e-6)
     assert solver.second_solves == 1
+
+
+def test_horizon_tables_from_the_cache_are_a_fresh_build() -> None:
+    """A second MPC's tables (the inertia-free part from the process cache) are the first build's
+    bit for bit, arrays of their own (scratch buffers included), with this MPC's inertia."""
+    transform = mpc_dense.friction_transform(CONFIG.mu)
+    weights = tuple(CONFIG.state_weights)
+    mpc_dense._fixed_tables.cache_clear()
+    first = mpc_dense.HorizonTables(
+        10, weights, CONFIG.dt_s, MASS_KG, np.linalg.inv(INERTIA_BODY), 1e-5, transform
+    )
+    other_inertia = np.linalg.inv(INERTIA_BODY * 1.1)
+    second = mpc_dense.HorizonTables(10, weights, CONFIG.dt_s, MASS_KG, other_inertia, 1e-5, transform)
+    assert mpc_dense._fixed_tables.cache_info().hits == 1
+    fresh = mpc_dense.HorizonTables(10, weights, CONFIG.dt_s, MASS_KG, other_inertia, 1e-5, transform)
+    mpc_dense._fixed_tables.cache_clear()
+    rebuilt = mpc_dense.HorizonTables(10, weights, CONFIG.dt_s, MASS_KG, other_inertia, 1e-5, transform)
+    for name, value in vars(rebuilt).items():
+        if isinstance(value, np.ndarray) and name != "in_buffer":  # in_buffer: uninitialised scratch
+            np.testing.assert_array_equal(getattr(second, name), value)
+    cached = mpc_dense._fixed_tables(10, weights, CONFIG.dt_s, MASS_KG, 1e-5, transform.tobytes())
+    for name, table in cached.items():
+        assert not np.shares_memory(getattr(second, name), table)
+        assert not np.shares_memory(getattr(second, name), getattr(fresh, name))
+    assert not np.array_equal(first.inertia_basis, second.inertia_basis)

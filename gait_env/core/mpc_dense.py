@@ -40,6 +40,7 @@ constant with :meth:`ConvexMPC.build` to rounding.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -68,6 +69,77 @@ def friction_transform(mu: float, scale_n: float = FORCE_SCALE_N) -> np.ndarray:
     return scale_n * t
 
 
+@functools.lru_cache(maxsize=16)
+def _fixed_tables(
+    horizon: int,
+    state_weights: tuple[float, ...],
+    dt_s: float,
+    mass_kg: float,
+    force_weight: float,
+    transform_bytes: bytes,
+) -> dict[str, np.ndarray]:
+    """The part of :class:`HorizonTables` that the inertia leaves alone, by attribute name: made
+    once per process for each horizon, weight set, dt, mass, alpha and sigma T (its bytes), as a
+    reset's new MPC rebuilt it for 1 ms (the inertia, read at each reset's pose, is not in it)."""
+    h, dt, m = horizon, dt_s, mass_kg
+    transform = np.frombuffer(transform_bytes).reshape(3, 3)
+    t: dict[str, np.ndarray] = {}
+    # The factor 2 of H = 2 (...) and q = 2 (...) rides on these weights.
+    t["q2"] = 2.0 * np.append(np.asarray(state_weights, dtype=float), 0.0)  # (13,)
+    k = np.arange(h)
+    later = (k[:, None] >= k[None, :]).astype(float)  # [k, s]: x_{k+1} feels step s
+    eye3 = np.eye(3)
+    t["lower"] = later  # C_k = sum_{i <= k} R_z(psi_i)^T dt
+    t["later_theta"] = later[:, None, :, None]  # (k, ., s, .)
+    t["q2_theta"] = np.tile(t["q2"][0:3], h)[:, None]  # (3h, 1), rows (k, axis)
+    # omega_{k+1} = omega_0 + sum_{s <= k} dw_s: the same for every yaw.
+    t["omega_gain"] = np.kron(later, eye3)  # (3h, 3h)
+    t["omega_weighted"] = t["omega_gain"].T @ (np.tile(t["q2"][6:9], h)[:, None] * t["omega_gain"])
+    # Linear part: F_s moves p_{k+1} by (k - s) dt^2 / m and v_{k+1} by dt / m, k >= s.
+    p_gain = np.maximum(k[:, None] - k[None, :], 0) * (dt * dt / m)  # (k, s)
+    v_gain = later * (dt / m)
+    t["pv_gain"] = np.vstack([p_gain, v_gain])  # (2h, h)
+    qp, qv = t["q2"][3:6], t["q2"][9:12]
+    m_lin = np.einsum("ks,kt,a->sta", p_gain, p_gain, qp) + np.einsum("ks,kt,a->sta", v_gain, v_gain, qv)
+    # ... in y: (sigma T)^T diag(m_lin[s, t]) (sigma T), per (s, t) block: (3h, 3h).
+    t["lin_y"] = np.einsum("sta,ab,ac->sbtc", m_lin, transform, transform).reshape(3 * h, 3 * h)
+
+    # One matrix from (x0, x_ref) to [residual but C_k omega_0 (13h); arm origins (3h);
+    # (sigma T)^T times the linear part of the gradient per step (3h); its omega part (3h)].
+    n_in = STATE_DIM * (h + 1)
+    res = np.zeros((h, STATE_DIM, n_in))
+    k1 = (k + 1.0)[:, None, None]
+    res[:, 0:3, 0:3] = eye3  # Theta_0 (+ C_k omega_0, added per call)
+    res[:, 3:6, 3:6] = eye3
+    res[:, 3:6, 9:12] = k1 * dt * eye3
+    res[:, 5, 12] = (k * (k + 1) / 2.0) * dt * dt  # gravity, carried as state 12
+    res[:, 6:9, 6:9] = eye3
+    res[:, 9:12, 9:12] = eye3
+    res[:, 11, 12] = (k + 1.0) * dt
+    res[:, 12, 12] = 1.0
+    for i in range(h):  # minus x_ref
+        res[i, :, STATE_DIM * (i + 1) : STATE_DIM * (i + 2)] -= np.eye(STATE_DIM)
+    # Arm origins (mpc.linearization_positions): p_0, moved on by v_0 and the reference velocities.
+    org = np.zeros((h, 3, n_in))
+    org[:, :, 3:6] = eye3
+    for i in range(1, h):
+        org[i, 0:2, 9:11] += dt * np.eye(2)
+        for j in range(1, i):
+            org[i, 0:2, STATE_DIM * j + 9 : STATE_DIM * j + 11] += dt * np.eye(2)  # x_ref[j - 1]
+    glin = np.einsum("ks,a,kan->san", p_gain, qp, res[:, 3:6]) + np.einsum(
+        "ks,a,kan->san", v_gain, qv, res[:, 9:12]
+    )
+    glin_y = np.einsum("ab,san->sbn", transform, glin)  # (sigma T)^T g_lin
+    # The omega rows of the gradient per dw: sum_{k >= s} 2 Q_w (omega_0 - omega_ref,k).
+    gomega = np.einsum("ks,a,kan->san", later, t["q2"][6:9], res[:, 6:9])
+    t["affine"] = np.vstack([res.reshape(-1, n_in), org.reshape(-1, n_in), glin_y.reshape(-1, n_in)])
+    t["affine"] = np.vstack([t["affine"], gomega.reshape(-1, n_in)])
+    t["arm_to_phi"] = (_SKEW_BASIS.reshape(3, 3, 3) @ transform * dt).reshape(3, 9)
+    t["force_reg_block"] = 2.0 * force_weight * transform.T @ transform  # (3, 3) per force
+    t["rot_t_basis"] = np.swapaxes(_ROT_BASIS.reshape(3, 3, 3), 1, 2).reshape(3, 9) * dt
+    return t
+
+
 class HorizonTables:
     """Everything of the condensed QP that is fixed for one horizon and one weight set.
 
@@ -90,68 +162,25 @@ class HorizonTables:
         force_weight: float,
         transform: np.ndarray,
     ) -> None:
-        h, dt, m = horizon, dt_s, mass_kg
-        self.horizon, self.dt_s = h, dt
-        # The factor 2 of H = 2 (...) and q = 2 (...) rides on these weights.
-        self.q2 = 2.0 * np.append(np.asarray(state_weights, dtype=float), 0.0)  # (13,)
-        k = np.arange(h)
-        later = (k[:, None] >= k[None, :]).astype(float)  # [k, s]: x_{k+1} feels step s
-        eye3 = np.eye(3)
-        self.lower = later  # C_k = sum_{i <= k} R_z(psi_i)^T dt
-        self.later_theta = later[:, None, :, None]  # (k, ., s, .)
-        self.q2_theta = np.tile(self.q2[0:3], h)[:, None]  # (3h, 1), rows (k, axis)
-        # omega_{k+1} = omega_0 + sum_{s <= k} dw_s: the same for every yaw.
-        self.omega_gain = np.kron(later, eye3)  # (3h, 3h)
-        self.omega_weighted = self.omega_gain.T @ (np.tile(self.q2[6:9], h)[:, None] * self.omega_gain)
-        # Linear part: F_s moves p_{k+1} by (k - s) dt^2 / m and v_{k+1} by dt / m, k >= s.
-        p_gain = np.maximum(k[:, None] - k[None, :], 0) * (dt * dt / m)  # (k, s)
-        v_gain = later * (dt / m)
-        self.pv_gain = np.vstack([p_gain, v_gain])  # (2h, h)
-        qp, qv = self.q2[3:6], self.q2[9:12]
-        m_lin = np.einsum("ks,kt,a->sta", p_gain, p_gain, qp) + np.einsum("ks,kt,a->sta", v_gain, v_gain, qv)
-        # ... in y: (sigma T)^T diag(m_lin[s, t]) (sigma T), per (s, t) block: (3h, 3h).
-        self.lin_y = np.einsum("sta,ab,ac->sbtc", m_lin, transform, transform).reshape(3 * h, 3 * h)
-
-        # One matrix from (x0, x_ref) to [residual but C_k omega_0 (13h); arm origins (3h);
-        # (sigma T)^T times the linear part of the gradient per step (3h); its omega part (3h)].
-        n_in = STATE_DIM * (h + 1)
-        res = np.zeros((h, STATE_DIM, n_in))
-        k1 = (k + 1.0)[:, None, None]
-        res[:, 0:3, 0:3] = eye3  # Theta_0 (+ C_k omega_0, added per call)
-        res[:, 3:6, 3:6] = eye3
-        res[:, 3:6, 9:12] = k1 * dt * eye3
-        res[:, 5, 12] = (k * (k + 1) / 2.0) * dt * dt  # gravity, carried as state 12
-        res[:, 6:9, 6:9] = eye3
-        res[:, 9:12, 9:12] = eye3
-        res[:, 11, 12] = (k + 1.0) * dt
-        res[:, 12, 12] = 1.0
-        for i in range(h):  # minus x_ref
-            res[i, :, STATE_DIM * (i + 1) : STATE_DIM * (i + 2)] -= np.eye(STATE_DIM)
-        # Arm origins (mpc.linearization_positions): p_0, moved on by v_0 and the reference velocities.
-        org = np.zeros((h, 3, n_in))
-        org[:, :, 3:6] = eye3
-        for i in range(1, h):
-            org[i, 0:2, 9:11] += dt * np.eye(2)
-            for j in range(1, i):
-                org[i, 0:2, STATE_DIM * j + 9 : STATE_DIM * j + 11] += dt * np.eye(2)  # x_ref[j - 1]
-        glin = np.einsum("ks,a,kan->san", p_gain, qp, res[:, 3:6]) + np.einsum(
-            "ks,a,kan->san", v_gain, qv, res[:, 9:12]
+        self.horizon, self.dt_s = horizon, dt_s
+        fixed = _fixed_tables(
+            horizon,
+            tuple(state_weights),
+            dt_s,
+            mass_kg,
+            force_weight,
+            np.asarray(transform, dtype=float).tobytes(),
         )
-        glin_y = np.einsum("ab,san->sbn", transform, glin)  # (sigma T)^T g_lin
-        # The omega rows of the gradient per dw: sum_{k >= s} 2 Q_w (omega_0 - omega_ref,k).
-        gomega = np.einsum("ks,a,kan->san", later, self.q2[6:9], res[:, 6:9])
-        self.affine = np.vstack([res.reshape(-1, n_in), org.reshape(-1, n_in), glin_y.reshape(-1, n_in)])
-        self.affine = np.vstack([self.affine, gomega.reshape(-1, n_in)])
+        # Copies: the cache's arrays stay as made whatever a table's user does with its own.
+        for name, table in fixed.items():
+            setattr(self, name, table.copy())
         self.transform = transform
         self.inertia_inv = np.ascontiguousarray(inertia_inv, dtype=float)
-        self.arm_to_phi = (_SKEW_BASIS.reshape(3, 3, 3) @ transform * dt).reshape(3, 9)
-        self.force_reg_block = 2.0 * force_weight * transform.T @ transform  # (3, 3) per force
         rot = _ROT_BASIS.reshape(3, 3, 3)
-        self.rot_t_basis = np.swapaxes(rot, 1, 2).reshape(3, 9) * dt
         # I_w^-1 = R I^-1 R^T is quadratic in (cos, sin, 1): their products @ this.
         self.inertia_basis = np.einsum("iab,bc,jdc->ijad", rot, inertia_inv, rot).reshape(9, 9)
-        self.in_buffer = np.empty(n_in)
-        self.cs1 = np.ones((h, 3))
+        self.in_buffer = np.empty(STATE_DIM * (horizon + 1))
+        self.cs1 = np.ones((horizon, 3))
         self._gather: dict[bytes, np.ndarray] = {}
         self._reg: dict[int, np.ndarray] = {}
         self._per_step: dict[bytes, np.ndarray] = {}
