@@ -73,6 +73,12 @@ class MiniCheetah:
         self._foot_sites = _leg_ids(m, mujoco.mjtObj.mjOBJ_SITE, FOOT_SITE)
         # (4,) the foot sites' ids, in the leg order.
         self.foot_site_ids: np.ndarray = self._foot_sites
+        # The same rows of site_xpos as a slice where the ids are consecutive (the MJCF's only
+        # sites are the feet): ``site_xpos[foot_site_rows]`` is then a view, not the 2 us copy of
+        # a fancy index (for readers that copy what they read).
+        ids = self._foot_sites
+        consecutive = bool(np.all(np.diff(ids) == 1))
+        self.foot_site_rows: slice | np.ndarray = slice(int(ids[0]), int(ids[-1]) + 1) if consecutive else ids
         self._foot_geoms = _leg_ids(m, mujoco.mjtObj.mjOBJ_GEOM, FOOT_GEOM)
         # The accessors index qpos[7:19], qvel[6:18] and ctrl[0:12]: check the order once.
         n = NUM_LEGS * NUM_LEG_JOINTS
@@ -156,6 +162,24 @@ class MiniCheetah:
     def forward(self) -> None:
         """Recompute the derived data (kinematics, contacts) of the current state (mj_forward)."""
         mujoco.mj_forward(self.model, self.data)
+
+    def refresh_kinematics(self) -> None:
+        """Recompute the position- and velocity-dependent derived data of the current state:
+        mj_forward's first two stages (kinematics, contacts, constraints, inertia, bias forces,
+        and the position and velocity sensors), as mj_step1 runs them but without its checks.
+
+        Not the acceleration stage (actuation, the constraint solve: a third of mj_forward):
+        after this, qacc, efc_force, actuator_force and the acceleration sensors still hold the
+        last step's values. The next step recomputes all of them before use, and the stage
+        leaves nothing a step reads (the solver's warm start, qacc_warmstart, is saved by the
+        integrator; with no constraint, the step sets it itself), so a run with this at its
+        boundaries steps as one with :meth:`forward` there, bit for bit.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_sensorPos(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_sensorVel(m, d)
 
     def snapshot(self) -> mujoco.MjData:
         """A copy of all of the simulation's data, for :meth:`restore` (bit for bit)."""

@@ -25,7 +25,9 @@ the current gait until the switch and the target gait after it.
 from __future__ import annotations
 
 import copy
+import functools
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 
@@ -37,6 +39,16 @@ _NEVER = -np.inf
 # s: far wider than the rounding of the phase arithmetic (1e-12 s after hours of clock), far
 # narrower than a tick.
 _QUIET_MARGIN_S = 1e-6
+
+
+@functools.cache
+def _plan_kernels() -> ModuleType:
+    """:mod:`gait_env.core.plan_kernels`, imported at the first compiled query (the scheduler stays
+    importable without numba's start-up) and kept: a ``from ... import`` inside the query cost
+    1.7 us a call."""
+    from gait_env.core import plan_kernels
+
+    return plan_kernels
 
 
 @dataclass
@@ -208,13 +220,10 @@ class GaitScheduler:
         """
         if len(self._clocks) > 1:  # a switch pending: each step from the clock in force then
             return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
-        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path). Imported
-        # here: the scheduler stays importable without numba's start-up.
-        from gait_env.core.plan_kernels import clock_contact_plan
-
+        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path).
         clock = self._clocks[0]
         plan = np.empty((horizon, NUM_LEGS), dtype=bool)
-        clock_contact_plan(
+        _plan_kernels().clock_contact_plan(
             clock.phase_at_start,
             clock.start_s,
             clock.gait.period_s,
@@ -239,9 +248,31 @@ class GaitScheduler:
         cached = self._time_left
         if cached is not None and cached[0] == self.time_s and cached[1] is self._clocks:
             return cached[2].copy()
-        left = np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
+        if len(self._clocks) > 1:
+            left = self.time_left_in_mode_plain_s()  # a switch pending: rare, the plain rules
+        else:
+            # One clock: compiled, _Clock.next_change_s's arithmetic for all legs at once (the
+            # loop over legs cost 22 us an MPC step).
+            clock = self._clocks[0]
+            left = np.empty(NUM_LEGS)
+            _plan_kernels().clock_time_left(
+                clock.phase_at_start,
+                clock.start_s,
+                clock.gait.period_s,
+                clock._offsets,
+                clock._duty,
+                clock.swing_hold_until_s,
+                clock.stance_hold_until_s,
+                self.time_s,
+                left,
+            )
         self._time_left = (self.time_s, self._clocks, left)
         return left.copy()
+
+    def time_left_in_mode_plain_s(self) -> np.ndarray:
+        """(4,) :meth:`time_left_in_mode_s` by the plain rules (:meth:`_next_change_s` per leg),
+        uncached: the form the compiled one-clock path is tested against."""
+        return np.array([self._next_change_s(leg, self.time_s) for leg in range(NUM_LEGS)]) - self.time_s
 
     def swing_progress(self) -> np.ndarray:
         """(4,) fraction of the current swing done, in [0, 1]; 0 for legs in stance."""
@@ -336,6 +367,8 @@ class GaitScheduler:
 
     def _clock_at(self, time_s: float) -> _Clock:
         current = self._clocks[0]
+        if len(self._clocks) == 1:  # no switch pending (the leg tick asks for the gait every tick)
+            return current
         for clock in self._clocks[1:]:
             if clock.start_s <= time_s:
                 current = clock
