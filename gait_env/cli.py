@@ -30,6 +30,7 @@ COMMANDS: dict[str, str] = {
     "train": "Train a PPO agent on a GaitTransition env with stable-baselines3.",
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
     "video": "Record a video of one episode under a policy.",
+    "trace": "Record one episode under a policy every leg tick; plot how it ended (a fall from the inside).",
 }
 
 

@@ -141,6 +141,7 @@ SMALLEST: dict[str, list[str]] = {
         "evaluate", "--policies", "argmin,ppo:ppo", "--episodes", "1", "--seed", "10000", "--out", "eval",
     ],
     "video": ["video", "--policy", "argmin", "--out", "episode.mp4"],
+    "trace": ["trace", "--seed", "1", "--window", "1", "--out", "trace"],
 }  # fmt: skip
 # What each run must leave behind.
 OUTPUTS: dict[str, list[str]] = {
@@ -152,6 +153,7 @@ OUTPUTS: dict[str, list[str]] = {
     "train": ["ppo/model.zip", "ppo/summary.json"],
     "evaluate": ["eval/evaluation.json", "eval/evaluation.png"],
     "video": ["episode.mp4"],
+    "trace": ["trace/trace.json", "trace/trace.png"],
 }
 # The README's own first command, exactly.
 README_EVALUATE = "gait-env evaluate --policies argmin,oracle,random,fixed --episodes 3 --out runs/eval"
