@@ -137,6 +137,27 @@ def test_the_feet_jacobians_and_their_rates_are_mujocos():
             np.testing.assert_allclose(bias, jdot @ data.qvel, rtol=1e-12, atol=1e-12)
 
 
+def test_the_kernels_mass_matrix_is_mj_fullMs_and_a_copy_has_its_own_workspace():
+    """The packed kernel copies MjData.M to the dense mass matrix as mj_fullM does, bit for
+    bit; a deep copy of the tick (the controller's snapshot) keeps its views in its own
+    workspace, not the original's."""
+    loop = ClosedLoop("bound", seed=3, command=Command(vx=1.5))
+    for _ in range(40):
+        loop.tick()
+    robot, controller = loop.robot, loop.controller
+    tick = controller._leg_tick
+    robot.begin_step()
+    tick.torques(controller, controller.scheduler.contacts_view())
+    expected = np.zeros((robot.model.nv, robot.model.nv))
+    mujoco.mj_fullM(robot.model, robot.data, expected)
+    assert tick._mass.tobytes() == expected.tobytes()
+    twin = copy.deepcopy(tick)
+    for name in ("_gains", "jac", "feet_vel", "tau", "_mass"):
+        assert np.shares_memory(getattr(twin, name), twin._work), name
+        assert not np.shares_memory(getattr(twin, name), tick._work), name
+        assert getattr(twin, name).tobytes() == getattr(tick, name).tobytes(), name
+
+
 # Keys of the summary that are wall-clock times, not the run's.
 _TIMING_KEYS = {"mpc_solve_ms", "mpc_build_ms", "mpc_qp_ms", "real_time_factor", "wall_time_s"}
 

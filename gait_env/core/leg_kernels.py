@@ -255,6 +255,110 @@ def leg_tick(
             ctrl[j] = v
 
 
+# Layout of the int array ``layout`` of :func:`packed_leg_tick`. Its first 17 entries are the
+# ``ids`` of :func:`leg_tick`: the trunk's body id, the foot sites' (4) and the leg joints' (12).
+LAYOUT_IDS = 17
+# Where each MjData array the tick reads starts in the one float64 view of MjData's buffer
+# (``mjdata`` of :func:`packed_leg_tick`), in float64 entries; a 2-d array's rows follow.
+LAYOUT_QPOS = 17
+LAYOUT_QVEL = 18
+LAYOUT_SITE_XPOS = 19
+LAYOUT_XMAT = 20
+LAYOUT_XANCHOR = 21
+LAYOUT_XAXIS = 22
+LAYOUT_QFRC_BIAS = 23
+LAYOUT_CTRL = 24
+LAYOUT_M = 25  # the sparse mass matrix, MjData.M (what mj_fullM reads)
+# The model's sizes: nq, nv, nsite, nbody, njnt, nu.
+LAYOUT_NQ = 26
+LAYOUT_NV = 27
+LAYOUT_NSITE = 28
+LAYOUT_NBODY = 29
+LAYOUT_NJNT = 30
+LAYOUT_NU = 31
+# The gait's switches (0 or 1): the swing feed-forward, the whole-body map.
+LAYOUT_FEEDFORWARD = 32
+LAYOUT_WHOLE_BODY = 33
+# nv * nv entries, row-major: 1 + the index in MjData.M of the dense mass matrix's entry
+# (i, j), or 0 where it is a structural zero (mj_fullM's own scatter, recorded once).
+LAYOUT_MASS_INDEX = 34
+
+
+def layout_size(nv: int) -> int:
+    """Length of the ``layout`` array of a model with ``nv`` dofs."""
+    return LAYOUT_MASS_INDEX + nv * nv
+
+
+def workspace_size(nv: int) -> int:
+    """Length of the float64 ``work`` array of :func:`packed_leg_tick`: the gains
+    (:data:`NUM_GAINS`), then the feet's Jacobians (4, 3, nv), their velocities (4, 3), the
+    torques (4, 3) and the dense mass matrix (nv, nv), each row-major."""
+    return NUM_GAINS + _NUM_LEGS * 3 * nv + 2 * _NUM_LEGS * 3 + nv * nv
+
+
+@njit(cache=True)
+def _rows(buf: np.ndarray, start: int, n: int, width: int) -> np.ndarray:
+    """(n, width) view of ``buf[start:]``."""
+    return buf[start : start + n * width].reshape((n, width))
+
+
+@njit(cache=True)
+def packed_leg_tick(
+    mjdata: np.ndarray,
+    layout: np.ndarray,
+    work: np.ndarray,
+    stance: np.ndarray,
+    late: np.ndarray,
+    stance_forces: np.ndarray,
+    liftoff: np.ndarray,
+    footholds: np.ndarray,
+    swing_start: np.ndarray,
+    swing_end: np.ndarray,
+    time_s: float,
+    to_ctrl: bool,
+) -> None:
+    """:func:`leg_tick` with MuJoCo's arrays and the scratch packed: half the arguments (numba's
+    dispatcher unboxes each at some 0.1 us a call), and the dense mass matrix filled here from
+    ``MjData.M`` instead of by a call of mj_fullM (an exact copy either way).
+
+    Args:
+        mjdata: (n,) float64 view of MjData's buffer, from its first array the tick reads to
+            the end of its last (see the ``LAYOUT_*`` offsets; nothing else in it is read).
+        layout: (:func:`layout_size`,) int64, the ``LAYOUT_*`` layout.
+        work: (:func:`workspace_size`,) float64: the gains (in), the Jacobians, feet
+            velocities (scratch, out), the torques (out, N m, unclipped) and the mass matrix.
+        stance ... time_s: as :func:`leg_tick`.
+        to_ctrl: also write the clipped torques into MjData.ctrl.
+    """
+    nq, nv, nu = layout[LAYOUT_NQ], layout[LAYOUT_NV], layout[LAYOUT_NU]
+    qpos = mjdata[layout[LAYOUT_QPOS] : layout[LAYOUT_QPOS] + nq]
+    qvel = mjdata[layout[LAYOUT_QVEL] : layout[LAYOUT_QVEL] + nv]
+    site_xpos = _rows(mjdata, layout[LAYOUT_SITE_XPOS], layout[LAYOUT_NSITE], 3)
+    xmat = _rows(mjdata, layout[LAYOUT_XMAT], layout[LAYOUT_NBODY], 9)
+    xanchor = _rows(mjdata, layout[LAYOUT_XANCHOR], layout[LAYOUT_NJNT], 3)
+    xaxis = _rows(mjdata, layout[LAYOUT_XAXIS], layout[LAYOUT_NJNT], 3)
+    qfrc_bias = mjdata[layout[LAYOUT_QFRC_BIAS] : layout[LAYOUT_QFRC_BIAS] + nv]
+    ctrl = mjdata[layout[LAYOUT_CTRL] : layout[LAYOUT_CTRL] + (nu if to_ctrl else 0)]
+    gains = work[:NUM_GAINS]
+    at = NUM_GAINS
+    jac = work[at : at + _NUM_LEGS * 3 * nv].reshape((_NUM_LEGS, 3, nv))
+    at += _NUM_LEGS * 3 * nv
+    feet_vel = _rows(work, at, _NUM_LEGS, 3)
+    tau = _rows(work, at + _NUM_LEGS * 3, _NUM_LEGS, 3)
+    mass = _rows(work, at + 2 * _NUM_LEGS * 3, nv, nv)
+    # mj_fullM's copy: every entry of the dense matrix from its place in M, or zero.
+    m_start = layout[LAYOUT_M]
+    for i in range(nv):
+        for j in range(nv):
+            k = layout[LAYOUT_MASS_INDEX + i * nv + j]
+            mass[i, j] = mjdata[m_start + k - 1] if k > 0 else 0.0
+    leg_tick(
+        qpos, qvel, site_xpos, xmat, xanchor, xaxis, qfrc_bias, mass, layout[:LAYOUT_IDS], stance, late,
+        stance_forces, liftoff, footholds, swing_start, swing_end, time_s, gains,
+        layout[LAYOUT_FEEDFORWARD] != 0, layout[LAYOUT_WHOLE_BODY] != 0, jac, feet_vel, tau, ctrl,
+    )  # fmt: skip
+
+
 @njit(cache=True)
 def positive_power_w(actuator_force: np.ndarray, qvel: np.ndarray) -> float:
     """sum_j max(tau_j qdot_j, 0) over the leg joints, W: actuator_force (12,) N m, qvel (nv,)
