@@ -96,8 +96,9 @@ def test_prediction_and_solution_kernels_equal_numpy(
         y = rng.normal(0.0, 0.05, 3 * problem.num_forces)
         stance = problem.forces(y)
         _close(problem.predict(y, stance), problem.predict_numpy(y, stance))
-        forces, got_stance, cost, finite = mpc_kernels.solution_kernel(
-            y, problem.hessian, problem.gradient, problem.active, tables.transform
+        forces, got_stance = np.zeros((horizon, 4, 3)), np.empty((problem.num_forces, 3))
+        cost, finite = mpc_kernels.solution_kernel(
+            y, problem.hessian, problem.gradient, problem.active, tables.transform, forces, got_stance
         )
         assert finite
         np.testing.assert_allclose(got_stance, stance, rtol=1e-14, atol=1e-12)
@@ -108,8 +109,8 @@ def test_prediction_and_solution_kernels_equal_numpy(
         assert cost == pytest.approx(want_cost, rel=1e-12)
         y[1] = np.nan
         assert not mpc_kernels.solution_kernel(
-            y, problem.hessian, problem.gradient, problem.active, tables.transform
-        )[3]
+            y, problem.hessian, problem.gradient, problem.active, tables.transform, forces, got_stance
+        )[1]
 
 
 def test_relaxed_inside_equals_the_numpy_check(rng: np.random.Generator) -> None:

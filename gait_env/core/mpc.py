@@ -304,8 +304,9 @@ class ConvexMPC:
         y = solver.solve(problem.hessian, problem.gradient)
         if y is not None:
             # One compiled call: the forces (all steps and legs, and in stance), the cost, the check.
-            forces, stance, cost, finite = mpc_kernels.solution_kernel(
-                y, problem.hessian, problem.gradient, problem.active, problem.tables.transform
+            forces, stance = np.zeros((h, NUM_LEGS, 3)), np.empty((problem.num_forces, 3))
+            cost, finite = mpc_kernels.solution_kernel(
+                y, problem.hessian, problem.gradient, problem.active, problem.tables.transform, forces, stance
             )
         if y is None or not finite:
             return self._failed(h, build_ms, 1e3 * (time.perf_counter() - start))

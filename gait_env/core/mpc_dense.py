@@ -307,7 +307,13 @@ def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> Step
     Compiled (:func:`mpc_kernels.step_terms_kernel`); :func:`step_terms_numpy` is the same in numpy.
     """
     tb = tables
-    out = mpc_kernels.step_terms_kernel(
+    h = tb.horizon
+    # Fresh arrays each step (a StepTerms may be kept), filled by the kernel: zeroed where it
+    # writes the nonzero blocks only.
+    free, origins, inertia_inv = np.empty((h, STATE_DIM)), np.empty((h, 3)), np.empty((h, 3, 3))
+    theta, weighted_ang = np.zeros((3 * h, 3 * h)), np.zeros((3 * h, 3 * h))
+    grad_ang, grad_lin_y = np.empty(3 * h), np.zeros((h, 3))
+    constant = mpc_kernels.step_terms_kernel(
         np.ascontiguousarray(x0, dtype=float),
         np.ascontiguousarray(x_ref, dtype=float),
         tb.dt_s,
@@ -315,8 +321,14 @@ def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> Step
         tb.inertia_inv,
         tb.pv_gain,
         tb.transform,
+        free,
+        origins,
+        inertia_inv,
+        theta,
+        weighted_ang,
+        grad_ang,
+        grad_lin_y,
     )
-    free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y = out
     return StepTerms(free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y, tb)
 
 
@@ -381,8 +393,11 @@ def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndar
     feet = np.asarray(feet_world, dtype=float)
     if feet.ndim == 2:
         feet = np.broadcast_to(feet, (tb.horizon, *feet.shape))
-    hessian, gradient, step_of, ang = mpc_kernels.plan_kernel(
-        active, np.ascontiguousarray(feet), *kernel_tables(terms)
+    n = int(np.count_nonzero(active))
+    hessian, gradient = np.empty((3 * n, 3 * n)), np.empty(3 * n)
+    step_of, ang = np.empty(n, dtype=np.int64), np.empty((n, 3, 3))
+    mpc_kernels.plan_kernel(
+        active, np.ascontiguousarray(feet), *kernel_tables(terms), hessian, gradient, step_of, ang
     )
     return DenseProblem(
         hessian, gradient, terms.constant, active, step_of, ang, terms.free, terms.theta_gain, tb

@@ -38,8 +38,25 @@ _STATE_DIM = 13  # lumped_model.STATE_DIM (not imported: numba caches against th
 
 
 @njit(cache=True)
-def step_terms_kernel(x0, x_ref, dt, q2, inertia_inv, pv_gain, transform):
-    """The part of the QP set by the state, the reference and the yaw (``mpc_dense.step_terms``).
+def step_terms_kernel(
+    x0,
+    x_ref,
+    dt,
+    q2,
+    inertia_inv,
+    pv_gain,
+    transform,
+    free,
+    origins,
+    inertia_w,
+    theta,
+    weighted,
+    grad_ang,
+    grad_lin_y,
+):
+    """The part of the QP set by the state, the reference and the yaw (``mpc_dense.step_terms``),
+    into the caller's arrays (numba's boxing of a returned array costs some 1 us; a fresh
+    ``np.empty`` passed in, a fifth of that).
 
     Args:
         x0: (13,) measured state; x_ref: (h, 13) reference x_1 .. x_h.
@@ -48,15 +65,17 @@ def step_terms_kernel(x0, x_ref, dt, q2, inertia_inv, pv_gain, transform):
         pv_gain: (2h, h) ``HorizonTables.pv_gain`` (p then v rows per force sum of step s).
         transform: (3, 3) sigma T.
 
+        free (h, 13), origins (h, 3) m, inertia_w (h, 3, 3) world frame, theta (3h, 3h),
+            weighted (3h, 3h), grad_ang (3h,), grad_lin_y (h, 3): out, the fields of
+            ``mpc_dense.StepTerms``; theta, weighted and grad_lin_y must come zeroed (only their
+            nonzero blocks are written), the others are written whole.
+
     Returns:
-        free (h, 13), constant, origins (h, 3) m, inertia_w (h, 3, 3) world frame,
-        theta (3h, 3h), weighted_ang (3h, 3h), grad_ang (3h,), grad_lin_y (h, 3): the fields
-        of ``mpc_dense.StepTerms``.
+        constant: the QP's constant term.
     """
     h = x_ref.shape[0]
     # C_k = dt sum_{i <= k} R_z(psi_i)^T, yaw: the measured one, then the reference's.
     cum = np.zeros((h, 3, 3))
-    inertia_w = np.empty((h, 3, 3))
     rot = np.zeros((3, 3))
     rot[2, 2] = 1.0
     tmp = np.empty((3, 3))
@@ -109,7 +128,6 @@ def step_terms_kernel(x0, x_ref, dt, q2, inertia_inv, pv_gain, transform):
     constant *= 0.5
 
     # Arm origins: p_0, moved on in x, y by v_0 and the reference velocities of the steps before.
-    origins = np.empty((h, 3))
     ox, oy = x0[3], x0[4]
     for k in range(h):
         if k == 1:
@@ -121,7 +139,6 @@ def step_terms_kernel(x0, x_ref, dt, q2, inertia_inv, pv_gain, transform):
         origins[k, 0], origins[k, 1], origins[k, 2] = ox, oy, x0[5]
 
     # (sigma T)^T times the linear part of the gradient, per step s.
-    grad_lin_y = np.zeros((h, 3))
     glin = np.empty(3)
     for s in range(h):
         for a in range(3):
@@ -137,14 +154,12 @@ def step_terms_kernel(x0, x_ref, dt, q2, inertia_inv, pv_gain, transform):
             grad_lin_y[s, b] = acc
 
     # Theta_{k+1} per dw_s: C_k - C_s for k >= s (zero blocks above the diagonal).
-    theta = np.zeros((3 * h, 3 * h))
     for k in range(h):
         for s in range(k + 1):
             for a in range(3):
                 for b in range(3):
                     theta[3 * k + a, 3 * s + b] = cum[k, a, b] - cum[s, a, b]
     # 2 M_w = Theta^T 2Q_Theta Theta + the omega part (count of k >= max(s, t) times 2 Q_w).
-    weighted = np.zeros((3 * h, 3 * h))
     for s in range(h):
         for t in range(s, h):
             for b in range(3):
@@ -157,7 +172,6 @@ def step_terms_kernel(x0, x_ref, dt, q2, inertia_inv, pv_gain, transform):
                         acc += (h - t) * q2[6 + b]
                     weighted[3 * s + b, 3 * t + c] = acc
                     weighted[3 * t + c, 3 * s + b] = acc
-    grad_ang = np.empty(3 * h)
     for s in range(h):
         for b in range(3):
             acc = 0.0
@@ -168,8 +182,10 @@ def step_terms_kernel(x0, x_ref, dt, q2, inertia_inv, pv_gain, transform):
             for k in range(s, h):
                 omega += q2[6 + b] * res[k, 6 + b]
             grad_ang[3 * s + b] = acc + omega
-    free = res + x_ref
-    return free, constant, origins, inertia_w, theta, weighted, grad_ang, grad_lin_y
+    for k in range(h):
+        for i in range(_STATE_DIM):
+            free[k, i] = res[k, i] + x_ref[k, i]
+    return constant
 
 
 @njit(cache=True)
@@ -231,8 +247,24 @@ def _fill_plan(
 
 
 @njit(cache=True)
-def plan_kernel(plan, feet, origins, inertia_w, weighted, grad_ang, grad_lin_y, lin_y, arm_to_phi, reg):
-    """The QP in y of one contact plan (``mpc_dense.plan_problem``).
+def plan_kernel(
+    plan,
+    feet,
+    origins,
+    inertia_w,
+    weighted,
+    grad_ang,
+    grad_lin_y,
+    lin_y,
+    arm_to_phi,
+    reg,
+    hessian,
+    gradient,
+    step_of,
+    ang,
+):
+    """The QP in y of one contact plan (``mpc_dense.plan_problem``), into the caller's arrays
+    (fresh ones: see :func:`step_terms_kernel`), n the plan's count of stance entries.
 
     Args:
         plan: (h, 4) bool contact plan; feet: (h, 4, 3) stance points, world, m.
@@ -240,17 +272,11 @@ def plan_kernel(plan, feet, origins, inertia_w, weighted, grad_ang, grad_lin_y, 
         lin_y: (3h, 3h) the linear blocks in y; arm_to_phi: (3, 9) r -> [r]_x dt sigma T
             flattened; reg: (3, 3) 2 alpha (sigma T)^T (sigma T).
 
-    Returns:
-        hessian (3n, 3n), gradient (3n,), step_of (n,) int64, ang (n, 3, 3) S_j; forces in
-        the order of ``np.nonzero(plan)`` (step, then leg).
+        hessian (3n, 3n), gradient (3n,), step_of (n,) int64, ang (n, 3, 3) S_j: out, each
+            written whole; forces in the order of ``np.nonzero(plan)`` (step, then leg).
     """
     h = plan.shape[0]
-    n = 0
-    for k in range(h):
-        for leg in range(4):
-            if plan[k, leg]:
-                n += 1
-    step_of = np.empty(n, dtype=np.int64)
+    n = step_of.shape[0]
     stance = np.empty((n, 3))
     j = 0
     for k in range(h):
@@ -259,14 +285,10 @@ def plan_kernel(plan, feet, origins, inertia_w, weighted, grad_ang, grad_lin_y, 
                 step_of[j] = k
                 stance[j] = feet[k, leg]
                 j += 1
-    hessian = np.empty((3 * n, 3 * n))
-    gradient = np.empty(3 * n)
-    ang = np.empty((n, 3, 3))
     _fill_plan(
         step_of, stance, origins, inertia_w, weighted, grad_ang, grad_lin_y, lin_y, arm_to_phi, reg,
         hessian, gradient, ang,
     )  # fmt: skip
-    return hessian, gradient, step_of, ang
 
 
 @njit(cache=True)
@@ -372,12 +394,16 @@ def quadratic_cost(hessian, gradient, y):
 
 
 @njit(cache=True)
-def solution_kernel(y, hessian, gradient, plan, transform):
-    """What a solve gives back (``ConvexMPC.solve_problem``) from piqp's y (3n,).
+def solution_kernel(y, hessian, gradient, plan, transform, forces, stance):
+    """What a solve gives back (``ConvexMPC.solve_problem``) from piqp's y (3n,), the arrays
+    into the caller's (fresh ones: see :func:`step_terms_kernel`).
+
+    Args:
+        forces: (h, 4, 3) zeroed, out: world frame, N, zero in swing (only stance entries are
+            written). stance: (n, 3) out: the same in the order of y.
 
     Returns:
-        forces (h, 4, 3) world frame, N, zero in swing; stance (n, 3) the same in the order of
-        y; the cost without its constant (:func:`quadratic_cost`); whether y is all finite.
+        the cost without its constant (:func:`quadratic_cost`); whether y is all finite.
     """
     h = plan.shape[0]
     n = y.shape[0] // 3
@@ -385,8 +411,6 @@ def solution_kernel(y, hessian, gradient, plan, transform):
     for i in range(3 * n):
         if not math.isfinite(y[i]):
             finite = False
-    forces = np.zeros((h, 4, 3))
-    stance = np.empty((n, 3))
     j = 0
     for k in range(h):
         for leg in range(4):
@@ -397,7 +421,7 @@ def solution_kernel(y, hessian, gradient, plan, transform):
                     stance[j, a] = f
                     forces[k, leg, a] = f
                 j += 1
-    return forces, stance, quadratic_cost(hessian, gradient, y), finite
+    return quadratic_cost(hessian, gradient, y), finite
 
 
 @njit(cache=True)
