@@ -3,8 +3,9 @@
 :class:`LegTick` holds what the kernel needs besides the state: the model's ids, the scratch
 arrays, and the gains of the current gait (rebuilt only when the gait or the whole-body map's
 settings change, not every tick). Each tick it reads MuJoCo's arrays as mj_step1 left them
-(nothing is recomputed but the full mass matrix, ``mj_fullM``, a sparse-to-dense copy) and the
-controller's plan (MPC forces, footholds, swing timing), and writes the torques.
+(nothing is recomputed; the dense mass matrix is copied in the kernel from ``MjData.M`` as
+``mj_fullM`` copies it) and the controller's plan (MPC forces, footholds, swing timing), and
+writes the torques.
 """
 
 from __future__ import annotations
