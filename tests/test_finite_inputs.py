@@ -42,6 +42,7 @@ VALID_ARGV: dict[str, list[str]] = {
         "transition", "--from", "trot", "--to", "gallop", "--speed-from", "1.8", "--speed-to", "2.4",
         "--at", "10",
     ],
+    "trace": ["trace", "--seed", "1"],
 }  # fmt: skip
 FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("run", "--speed"),
@@ -53,6 +54,7 @@ FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("transition", "--at"),
     ("transition", "--duration"),
     ("envelope", "--duration"),
+    ("trace", "--window"),
 ]
 
 

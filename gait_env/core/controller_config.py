@@ -37,8 +37,8 @@ class LegControlConfig:
             (:mod:`gait_env.whole_body`), so that the trunk gets the acceleration the MPC
             predicted although the legs, 60 % of the mass, move. Off by default; the bound,
             gallop and pronk turn it on in ``configs/gaits.yaml`` (it makes the trot fall at
-            2 m/s). Compiled with the leg tick it costs about 0.005 ms per leg tick (a 1.5 m/s
-            bound: 12.5x real time against 12.9x without, alternating in one run,
+            2 m/s). Compiled with the leg tick it costs about 0.006 ms per leg tick (a 1.5 m/s
+            bound: 27.2x real time against 29.5x without, alternating in one run,
             ``gait-env bench --sections whole_body``); its numpy form cost 0.3 ms.
         whole_body_accel_weight: in that map, the weight of a trunk-acceleration error against
             a force change, accelerations scaled by mass and inertia to forces. argmin on 100
