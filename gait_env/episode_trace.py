@@ -51,8 +51,6 @@ class EpisodeTrace:
         speed_m_s: (n, 3) body-frame linear velocity, m/s.
         command: (n, 3) the episode's command: forward and lateral speed, m/s, yaw rate, rad/s.
         forces_n: (n, 4, 3) the MPC's foot forces the legs apply, world frame, N.
-        friction_use: (n, 4) max(|f_x|, |f_y|) / (mu f_z) of each foot's MPC force, the share of
-            the friction pyramid it uses (at most 1 inside it); NaN where f_z < 1 N.
         torque_use: (n, 3) the largest |torque| / limit over the four legs, per joint (ab/ad,
             hip, knee); 1 is saturation.
         decisions: every decision of the episode.
@@ -71,12 +69,16 @@ class EpisodeTrace:
     speed_m_s: np.ndarray
     command: np.ndarray
     forces_n: np.ndarray
-    friction_use: np.ndarray
     torque_use: np.ndarray
     decisions: list[TraceDecision] = field(default_factory=list)
     fell: bool = False
     fall_reason: str = ""
     mu: float = 0.0
+
+    @property
+    def friction_use(self) -> np.ndarray:
+        """(n, 4) each foot's share of the MPC's friction pyramid (:func:`friction_use`)."""
+        return friction_use(self.forces_n, self.mu)
 
     def window(self, start_s: float, end_s: float) -> EpisodeTrace:
         """The samples with ``start_s <= time_s <= end_s`` (decisions in that span too)."""
@@ -96,6 +98,7 @@ class EpisodeTrace:
         """A JSON-ready dict of everything (arrays as nested lists, NaN as None by the writer)."""
         data: dict[str, Any] = {name: getattr(self, name) for name in _ARRAY_FIELDS}
         data.update(
+            friction_use=self.friction_use,
             gait_names=self.gait_names,
             decisions=[vars(d) for d in self.decisions],
             fell=self.fell,
@@ -116,7 +119,6 @@ _ARRAY_FIELDS = (
     "speed_m_s",
     "command",
     "forces_n",
-    "friction_use",
     "torque_use",
 )
 
@@ -139,7 +141,7 @@ class _Recorder:
     """The env's frame callback: appends one row per call."""
 
     def __init__(self, torque_limits: np.ndarray) -> None:
-        self.rows: dict[str, list[Any]] = {name: [] for name in _ARRAY_FIELDS if name != "friction_use"}
+        self.rows: dict[str, list[Any]] = {name: [] for name in _ARRAY_FIELDS}
         self.gait_names: list[str] = []
         self._limits = torque_limits.reshape(NUM_LEGS, 3)
 
@@ -190,15 +192,13 @@ def record_episode(env: Any, policy: Any, seed: int) -> EpisodeTrace:
         base.set_frame_callback(None)
     rows = recorder.rows
     arrays = {name: np.asarray(values) for name, values in rows.items()}
-    mu = float(base.controller.config.mpc.mu)
     return EpisodeTrace(
         **arrays,
-        friction_use=friction_use(arrays["forces_n"], mu),
         gait_names=recorder.gait_names,
         decisions=decisions,
         fell=bool(info["fell"]),
         fall_reason=str(info.get("fall_reason") or ""),
-        mu=mu,
+        mu=float(base.controller.config.mpc.mu),
     )
 
 

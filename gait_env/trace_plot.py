@@ -62,8 +62,9 @@ def plot_trace(trace: EpisodeTrace, path: str | Path, title: str = "") -> Path:
     contacts.set_xlabel("")
     _mark(contacts, marks, label=False)
 
+    use = trace.friction_use
     for leg, name in enumerate(LEG_NAMES):
-        friction.plot(t, trace.friction_use[:, leg], label=name, lw=0.9)
+        friction.plot(t, use[:, leg], label=name, lw=0.9)
     friction.axhline(1.0, color="k", lw=0.8, ls="--")
     friction.set_ylabel(f"max |f_xy| / (mu f_z)\n(mu {trace.mu:g})")
     friction.legend(loc="upper left", fontsize=8, ncols=4)

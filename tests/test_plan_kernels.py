@@ -37,18 +37,7 @@ def test_contact_plan_kernel_is_contacts_at(name: str) -> None:
             times = sched.time_s + (np.arange(horizon) + 0.5) * dt
             expected = clock.contacts(times)
             got = np.empty((horizon, 4), dtype=bool)
-            clock_contact_plan(
-                clock.phase_at_start,
-                clock.start_s,
-                clock.gait.period_s,
-                clock._offsets,
-                clock._duty,
-                clock.swing_hold_until_s,
-                clock.stance_hold_until_s,
-                sched.time_s,
-                dt,
-                got,
-            )
+            clock_contact_plan(*clock.kernel_args(), sched.time_s, dt, got)
             np.testing.assert_array_equal(got, expected)
             np.testing.assert_array_equal(sched.contact_plan(horizon, dt), sched.contacts_at(times))
 

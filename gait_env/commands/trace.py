@@ -18,6 +18,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+from gait_env.commands.episode_options import add_episode_arguments, check_seed, resolve_episode
 from gait_env.commands.options import finite_float
 from gait_env.errors import UsageError
 from gait_env.io import write_json
@@ -27,10 +28,7 @@ DEFAULT_WINDOW_S = 2.0
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The command's options."""
-    parser.add_argument(
-        "--policy", default="argmin", help="argmin, oracle, random, fixed or ppo:PATH (default argmin)"
-    )
-    parser.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    add_episode_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     parser.add_argument(
         "--window",
@@ -39,13 +37,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help=f"simulated seconds before the episode's end to write and plot (default {DEFAULT_WINDOW_S:g})",
     )
-    parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
-    parser.add_argument("--config", type=Path, default=None, help="env settings YAML (e.g. configs/env.yaml)")
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.seed < 0:
-        raise UsageError(f"--seed must be non-negative, got {args.seed}")
+    check_seed(args)
     if args.window <= 0.0:
         raise UsageError(f"--window must be positive, got {args.window:g}")
     if args.out.exists() and not args.out.is_dir():
@@ -53,24 +48,18 @@ def run(args: argparse.Namespace) -> int:
 
     import gymnasium
 
-    from baselines.evaluate import make_policy, parse_policies
-    from gait_env.envs import register_envs
-    from gait_env.envs.env_config import EnvConfig, load_env_config
+    from baselines.evaluate import make_policy
+    from gait_env.envs.env_config import EnvConfig
     from gait_env.episode_trace import TRACE_FPS, record_episode
     from gait_env.trace_plot import plot_trace
 
-    register_envs()
-    specs = parse_policies(args.policy)
-    if len(specs) != 1:
-        raise UsageError(f"--policy takes one policy, got {args.policy!r}")
-    if args.env not in gymnasium.registry:
-        raise UsageError(f"unknown env id {args.env!r}")
-    config = EnvConfig() if args.config is None else load_env_config(args.config)
+    choice = resolve_episode(args)
+    config = EnvConfig() if choice.config is None else choice.config
     # Frames at every leg tick: the trace's samples (the simulation is the same at any rate).
     config = dataclasses.replace(config, render=dataclasses.replace(config.render, fps=TRACE_FPS))
-    env = gymnasium.make(args.env, config=config)
+    env = gymnasium.make(choice.env_id, config=config)
     try:
-        policy = make_policy(specs[0], env)
+        policy = make_policy(choice.policy, env)
         trace = record_episode(env, policy, args.seed)
     finally:
         env.close()
@@ -80,10 +69,15 @@ def run(args: argparse.Namespace) -> int:
         f"fell ({trace.fall_reason}) at {end_s:.2f} s" if trace.fell else f"ran to the end, {end_s:.2f} s"
     )
     args.out.mkdir(parents=True, exist_ok=True)
-    data = {"env_id": args.env, "policy": specs[0].label, "seed": args.seed, "window_s": args.window}
+    data = {
+        "env_id": choice.env_id,
+        "policy": choice.policy.label,
+        "seed": args.seed,
+        "window_s": args.window,
+    }
     data.update(shown.to_json(), decisions=[vars(d) for d in trace.decisions])
     write_json(data, args.out / "trace.json")
-    title = f"{args.env}, {specs[0].label}, seed {args.seed}: {ending}"
+    title = f"{choice.env_id}, {choice.policy.label}, seed {args.seed}: {ending}"
     plot_trace(shown, args.out / "trace.png", title=title)
     print(f"{title}; {len(trace.decisions)} decisions")
     for d in trace.decisions:

@@ -14,17 +14,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from gait_env.commands.episode_options import add_episode_arguments, check_seed, resolve_episode
 from gait_env.errors import UsageError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--policy", default="argmin", help="argmin, oracle, random, fixed or ppo:PATH (default argmin)"
-    )
+    add_episode_arguments(parser)
     parser.add_argument("--out", type=Path, required=True, help="output file, .mp4 or .gif")
-    parser.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
-    parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
-    parser.add_argument("--config", type=Path, default=None, help="env settings YAML (e.g. configs/env.yaml)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,8 +29,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out.suffix.lower() not in VIDEO_SUFFIXES:
         raise UsageError(f"--out must end in .mp4 or .gif, got {args.out}")
-    if args.seed < 0:
-        raise UsageError(f"--seed must be non-negative, got {args.seed}")
+    check_seed(args)
     if not args.out.parent.is_dir():
         raise UsageError(f"directory of --out does not exist: {args.out.parent}")
     try:
@@ -44,20 +39,13 @@ def run(args: argparse.Namespace) -> int:
 
     import gymnasium
 
-    from baselines.evaluate import make_policy, parse_policies
-    from gait_env.envs import register_envs
-    from gait_env.envs.env_config import load_env_config
+    from baselines.evaluate import make_policy
     from gait_env.video_frames import annotate, write_video
 
-    register_envs()
-    specs = parse_policies(args.policy)
-    if len(specs) != 1:
-        raise UsageError(f"--policy takes one policy, got {args.policy!r}")
-    if args.env not in gymnasium.registry:
-        raise UsageError(f"unknown env id {args.env!r}")
-    kwargs = {} if args.config is None else {"config": load_env_config(args.config)}
-    env = gymnasium.make(args.env, render_mode="rgb_array", **kwargs)
-    policy = make_policy(specs[0], env)
+    choice = resolve_episode(args)
+    kwargs = {} if choice.config is None else {"config": choice.config}
+    env = gymnasium.make(choice.env_id, render_mode="rgb_array", **kwargs)
+    policy = make_policy(choice.policy, env)
     base = env.unwrapped
     frames = []
 
@@ -67,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         lines = [
             f"t {e.robot.time:5.2f} s   gait {scheduler.gait.name}   phase {scheduler.phase:.2f}",
             f"command vx {vx:+.2f} m/s  vy {vy:+.2f} m/s  yaw {wz:+.2f} rad/s",
-            f"speed {e.robot.base_lin_vel_body()[0]:+.2f} m/s   policy {specs[0].label}",
+            f"speed {e.robot.base_lin_vel_body()[0]:+.2f} m/s   policy {choice.policy.label}",
         ]
         frames.append(annotate(e.render(), lines))
 

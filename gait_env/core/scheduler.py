@@ -65,6 +65,20 @@ class _Clock:
         self._offsets = self.gait.offsets_array
         self._duty = self.gait.duty_array
 
+    def kernel_args(self) -> tuple[float, float, float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The clock as :mod:`gait_env.core.plan_kernels`' clock kernels take it: its phase at
+        ``start_s``, ``start_s`` (s), the gait's period (s), offsets and duty (4,), and the swing
+        and stance holds (4,), s."""
+        return (
+            self.phase_at_start,
+            self.start_s,
+            self.gait.period_s,
+            self._offsets,
+            self._duty,
+            self.swing_hold_until_s,
+            self.stance_hold_until_s,
+        )
+
     def quiet_until_s(self, time_s: float) -> float:
         """A time before which :meth:`contacts_now` keeps its value at ``time_s``, s.
 
@@ -223,18 +237,7 @@ class GaitScheduler:
         # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path).
         clock = self._clocks[0]
         plan = np.empty((horizon, NUM_LEGS), dtype=bool)
-        _plan_kernels().clock_contact_plan(
-            clock.phase_at_start,
-            clock.start_s,
-            clock.gait.period_s,
-            clock._offsets,
-            clock._duty,
-            clock.swing_hold_until_s,
-            clock.stance_hold_until_s,
-            self.time_s,
-            dt_s,
-            plan,
-        )
+        _plan_kernels().clock_contact_plan(*clock.kernel_args(), self.time_s, dt_s, plan)
         return plan
 
     def time_in_mode_s(self) -> np.ndarray:
@@ -255,17 +258,7 @@ class GaitScheduler:
             # loop over legs cost 22 us an MPC step).
             clock = self._clocks[0]
             left = np.empty(NUM_LEGS)
-            _plan_kernels().clock_time_left(
-                clock.phase_at_start,
-                clock.start_s,
-                clock.gait.period_s,
-                clock._offsets,
-                clock._duty,
-                clock.swing_hold_until_s,
-                clock.stance_hold_until_s,
-                self.time_s,
-                left,
-            )
+            _plan_kernels().clock_time_left(*clock.kernel_args(), self.time_s, left)
         self._time_left = (self.time_s, self._clocks, left)
         return left.copy()
 
