@@ -15,7 +15,7 @@ mpc:
   # Diagonal of Q, order: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz.
   state_weights: [0.25, 0.25, 10.0, 5.0, 5.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1]
   force_weight: 4.0e-05    # alpha of R = alpha I, 1/N^2
-  solver: piqp             # piqp, daqp, proxqp, clarabel, quadprog or osqp (qpsolvers names)
+  solver: daqp             # daqp or piqp: their own dense path; proxqp, clarabel, quadprog, osqp: through qpsolvers
 
 footstep:
   raibert_gain: 0.03       # k of the Raibert heuristic, s: foothold += k (v - v_cmd)

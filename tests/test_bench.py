@@ -20,6 +20,9 @@ REQUIRED_KEYS = (
     "mpc_h16_build_ms",
     "mpc_h16_solve_ms",
     "mpc_h10_build_ms_2threads",
+    "mpc_h10_piqp_ms",
+    "mpc_h16_piqp_ms",
+    "mpc_h10_qpsolvers_ms",
     "trot_real_time_factor",
 )
 
@@ -48,7 +51,13 @@ def test_bench_writes_every_figure(tiny_run: tuple[Path, dict]) -> None:
         written["mpc_h10_build_ms"] + written["mpc_h10_solve_ms"], rel=0.5
     )
     machine = written["machine"]
-    assert machine["cpu_count"] >= 1 and machine["numpy"] and machine["mujoco"] and machine["piqp"]
+    assert (
+        machine["cpu_count"] >= 1
+        and machine["numpy"]
+        and machine["mujoco"]
+        and machine["piqp"]
+        and machine["daqp"]
+    )
     assert written["threads"]["blas_threads"] == 1
     assert written["mpc"]["h10"]["problems"] > 0 and written["mpc"]["h16"]["problems"] > 0
     assert written["mpc"]["h16"]["mean_stance_forces"] > written["mpc"]["h10"]["mean_stance_forces"]
@@ -56,7 +65,7 @@ def test_bench_writes_every_figure(tiny_run: tuple[Path, dict]) -> None:
 
 def test_bench_compares_the_solvers(tiny_run: tuple[Path, dict]) -> None:
     solvers = json.loads(tiny_run[0].read_text())["solvers"]
-    for name in ("piqp", "piqp_direct", "piqp_pinned"):
+    for name in ("piqp", "piqp_direct", "piqp_pinned", "daqp_dense_path", "piqp_dense_path"):
         row = solvers[name]
         assert _positive(row["solve_ms"]["median"]) and _positive(row["solve_ms"]["p95"])
         assert row["failures"] == 0

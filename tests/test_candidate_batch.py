@@ -152,13 +152,13 @@ def test_candidate_scores_equal_the_reference_path(source: str, target: str, spe
             controller.tick()
 
 
-@pytest.mark.parametrize("piqp_dense", [True, False])
-def test_score_equals_solve_per_plan(piqp_dense: bool) -> None:
+@pytest.mark.parametrize("dense", [True, False])
+def test_score_equals_solve_per_plan(dense: bool) -> None:
     """SharedCondensation.score of K plans (one without stance) equals a solve per plan: on
     piqp's dense path (a batched build) SharedCondensation.solve's; on the qpsolvers path, where
     score calls that solve per plan, the plain ConvexMPC.solve of a separately made MPC (its own
     build, not the unit-feet basis)."""
-    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, MPCConfig(), piqp_dense=piqp_dense)
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, MPCConfig(), dense=dense)
     rng = np.random.default_rng(5)
     problems = [random_problem(rng, 10) for _ in range(4)]
     x0, x_ref = problems[0].x0, problems[0].x_ref
@@ -167,9 +167,9 @@ def test_score_equals_solve_per_plan(piqp_dense: bool) -> None:
     plans[1] = False
     shared = SharedCondensation(mpc, x0, x_ref)
     scores = shared.score(feet, plans)
-    fresh = ConvexMPC(MASS_KG, INERTIA_BODY, MPCConfig(), piqp_dense=False)
+    fresh = ConvexMPC(MASS_KG, INERTIA_BODY, MPCConfig(), dense=False)
     for i in range(len(plans)):
-        one = shared.solve(feet[i], plans[i]) if piqp_dense else fresh.solve(x0, x_ref, feet[i], plans[i])
+        one = shared.solve(feet[i], plans[i]) if dense else fresh.solve(x0, x_ref, feet[i], plans[i])
         assert scores.statuses[i] is one.status
         assert scores.costs[i] == pytest.approx(one.cost, rel=1e-9)
         scale = np.abs(one.forces).max()

@@ -41,7 +41,7 @@ def test_run_writes_summary_config_and_figure(tmp_path: Path, capsys: pytest.Cap
     assert summary["duration_s"] == pytest.approx(1.5) and summary["fell"] is False
     assert (out / "tracking.png").read_bytes()[:4] == b"\x89PNG"
     resolved = yaml.safe_load((out / "config.yaml").read_text())
-    assert resolved["mpc"]["solver"] == summary["solver"] == "piqp"
+    assert resolved["mpc"]["solver"] == summary["solver"] == "daqp"
     assert sorted(p.name for p in out.iterdir()) == ["config.yaml", "summary.json", "tracking.png"]
 
 

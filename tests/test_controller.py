@@ -7,8 +7,8 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from gait_env.controller import LocomotionController
+from gait_env.core.daqp_dense import DaqpDense
 from gait_env.core.gaits import get_gait
-from gait_env.core.piqp_dense import PiqpDense
 from gait_env.core.reference import Command
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.robot import MiniCheetah
@@ -22,9 +22,9 @@ def _run(controller: LocomotionController, seconds: float) -> None:
 
 @pytest.fixture()
 def failing_solver(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
-    """Make every third QP solve fail (piqp, the default solver, returns no solution)."""
+    """Make every third QP solve fail (daqp, the default solver, returns no solution)."""
     calls = {"n": 0, "failed": 0}
-    solve = PiqpDense.solve
+    solve = DaqpDense.solve
 
     def sometimes_failing(self, *args, **kwargs):
         calls["n"] += 1
@@ -33,7 +33,7 @@ def failing_solver(monkeypatch: pytest.MonkeyPatch) -> dict[str, int]:
             return None
         return solve(self, *args, **kwargs)
 
-    monkeypatch.setattr(PiqpDense, "solve", sometimes_failing)
+    monkeypatch.setattr(DaqpDense, "solve", sometimes_failing)
     return calls
 
 
@@ -51,7 +51,7 @@ def test_failed_solves_are_counted_and_the_trot_holds(failing_solver: dict[str, 
 
 
 def test_with_no_plan_at_all_the_safe_command_carries_the_weight(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(PiqpDense, "solve", lambda *a, **k: None)
+    monkeypatch.setattr(DaqpDense, "solve", lambda *a, **k: None)
     robot = MiniCheetah()
     robot.reset_home()
     controller = LocomotionController(robot, get_gait("stand"))

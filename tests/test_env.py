@@ -415,7 +415,7 @@ def test_a_non_integer_grid_size_raises(grid_size):
 
 
 def test_candidate_failures_are_counted_in_info(monkeypatch):
-    from gait_env.core.piqp_dense import PiqpDense
+    from gait_env.core.daqp_dense import DaqpDense
 
     env = make_short()
     env.reset(seed=1)
@@ -425,7 +425,7 @@ def test_candidate_failures_are_counted_in_info(monkeypatch):
     env = make_short_blind()
     _obs, info = env.reset(seed=1)
     assert info["decision"]
-    monkeypatch.setattr(PiqpDense, "solve", lambda *a, **k: None)  # piqp, the default solver, fails
+    monkeypatch.setattr(DaqpDense, "solve", lambda *a, **k: None)  # daqp, the default solver, fails
     assert np.isinf(env.candidate_costs()).all()
     _, _, _, _, info = env.step(0)
     assert info["candidate_failures"] == env.num_candidates

@@ -10,6 +10,7 @@ import qpsolvers
 from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, standing_state
 
 from gait_env.config_loader import from_dict
+from gait_env.core.daqp_dense import DaqpDense
 from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCConfig, SolveStatus, rollout
 from gait_env.core.piqp_dense import PiqpDense
 from gait_env.core.spatial import GRAVITY_M_S2
@@ -121,17 +122,19 @@ def _clarabel(hessian: np.ndarray, gradient: np.ndarray, g, h_vec, lb, ub) -> np
     return forces
 
 
-@needs_solvers("clarabel", "daqp")
-def test_optimum_agrees_with_clarabel(mpc: ConvexMPC, rng: np.random.Generator) -> None:
-    """piqp reaches clarabel's optimum; its forces match to a few hundredths of a newton.
+@needs_solvers("clarabel")
+@pytest.mark.parametrize("solver", ["daqp", "piqp"])
+def test_optimum_agrees_with_clarabel(solver: str, rng: np.random.Generator) -> None:
+    """daqp and piqp reach clarabel's optimum; the forces match to a few hundredths of a newton.
 
     The Hessian's smallest eigenvalue is only 2 alpha = 8e-5, so an objective within delta of
     the optimum leaves forces up to sqrt(delta / alpha) off along the flattest directions:
     piqp's dense path stops at a gap of 1e-8, which bounds them by 0.016 N
     (tests/test_mpc_dense.py holds it to that), while the objective agrees to 1e-7. The
-    active-set solver daqp, exact at its solution, agrees with clarabel to 1e-3 N: the gap is
-    the interior-point tolerance, not the formulation.
+    active-set solver daqp (the default), exact at its solution, agrees with clarabel to 1e-3 N
+    through qpsolvers too: the gap is the interior-point tolerance, not the formulation.
     """
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver=solver))
     for _ in range(20):
         p = random_problem(rng)
         qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
@@ -217,7 +220,7 @@ def test_failing_solver_is_failed_status(
         return None
 
     monkeypatch.setattr(qpsolvers, "solve_qp", broken)
-    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=False)
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, dense=False)
     p = random_problem(rng)
     sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
     assert sol.status is SolveStatus.FAILED
@@ -228,16 +231,19 @@ def test_failing_solver_is_failed_status(
 
 @pytest.mark.parametrize("failure", ["none", "nan"])
 @pytest.mark.parametrize("entry", ["solve", "solve_qp"])
-def test_failing_dense_piqp_is_failed_status(
-    mpc: ConvexMPC, rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str, entry: str
+@pytest.mark.parametrize("kind", [DaqpDense, PiqpDense], ids=["daqp", "piqp"])
+def test_failing_dense_solver_is_failed_status(
+    rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str, entry: str, kind: type
 ) -> None:
-    """piqp's dense path: no solution (piqp's status not solved) or a non-finite one."""
-    assert mpc.piqp_dense
+    """A dense path: no solution (the solver's status not solved) or a non-finite one."""
+    solver = "daqp" if kind is DaqpDense else "piqp"
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver=solver))
+    assert mpc.dense and isinstance(mpc.dense_solver, kind)
 
     def broken(self, hessian, gradient):
         return None if failure == "none" else np.full(len(gradient), np.nan)
 
-    monkeypatch.setattr(PiqpDense, "solve", broken)
+    monkeypatch.setattr(kind, "solve", broken)
     p = random_problem(rng)
     if entry == "solve":
         sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
@@ -260,10 +266,10 @@ def test_anything_but_a_solver_failure_propagates(
         raise error
 
     if dense:
-        monkeypatch.setattr(PiqpDense, "solve", broken)
+        monkeypatch.setattr(DaqpDense, "solve", broken)  # the default solver's dense path
     else:
         monkeypatch.setattr(qpsolvers, "solve_qp", broken)
-    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=dense)
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, dense=dense)
     p = random_problem(rng)
     with pytest.raises(type(error)):
         mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
@@ -279,7 +285,7 @@ def test_every_supported_solver_finds_the_optimum(rng: np.random.Generator) -> N
         sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
         assert sol.status is SolveStatus.OPTIMAL, solver
         costs[solver] = sol.cost
-    through_qpsolvers = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=False)
+    through_qpsolvers = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, dense=False)
     costs["qpsolvers piqp"] = through_qpsolvers.solve(p.x0, p.x_ref, p.feet, p.plan).cost
     assert "piqp" in costs
     assert max(costs.values()) - min(costs.values()) <= 1e-5 * max(abs(c) for c in costs.values())

@@ -1,4 +1,5 @@
-"""piqp's dense path: the same QP as ConvexMPC.build, forces within the stated bound of clarabel's."""
+"""The dense paths (daqp's, the default, and piqp's): the same QP as ConvexMPC.build, forces
+within the stated bound of clarabel's."""
 
 from __future__ import annotations
 
@@ -12,12 +13,19 @@ import qpsolvers
 from conftest import INERTIA_BODY, MASS_KG, random_problem, standing_state
 
 from gait_env.core import mpc_dense
+from gait_env.core.daqp_dense import DaqpDense
 from gait_env.core.gaits import default_library
 from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus
 from gait_env.core.mpc_dense import condense
 from gait_env.core.piqp_dense import FORCE_BOUND_N, PiqpDense
 
 CONFIG = MPCConfig()
+PIQP_CONFIG = dataclasses.replace(CONFIG, solver="piqp")
+# daqp ends on an exact optimum of its active set: its forces lie within clarabel's own error at
+# 1e-12 (sqrt(1e-12 / alpha) = 1.6e-4 N along the flattest direction; measured 1.4e-5 N on 100
+# of these problems).
+DAQP_FORCE_BOUND_N = 1e-4
+FORCE_BOUNDS_N = {"daqp": DAQP_FORCE_BOUND_N, "piqp": FORCE_BOUND_N}
 CLARABEL_TIGHT = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12}
 needs_clarabel = pytest.mark.skipif(
     "clarabel" not in qpsolvers.available_solvers,
@@ -28,6 +36,22 @@ needs_clarabel = pytest.mark.skipif(
 @pytest.fixture()
 def mpc() -> ConvexMPC:
     return ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG)
+
+
+@pytest.fixture()
+def piqp_mpc() -> ConvexMPC:
+    return ConvexMPC(MASS_KG, INERTIA_BODY, PIQP_CONFIG)
+
+
+@pytest.fixture(params=["daqp", "piqp"])
+def dense_mpc(request: pytest.FixtureRequest) -> ConvexMPC:
+    """The MPC on each dense path (``.config.solver`` names it)."""
+    return ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver=request.param))
+
+
+def test_the_default_is_daqps_dense_path(mpc: ConvexMPC) -> None:
+    assert mpc.dense and isinstance(mpc.dense_solver, DaqpDense)
+    assert mpc.cost_solver is mpc.dense_solver  # exact to rounding: no tighter solver for the cost
 
 
 def _weights_of_every_gait() -> list[tuple[float, ...] | None]:
@@ -71,10 +95,12 @@ def test_feet_given_once_for_the_horizon(mpc: ConvexMPC, rng: np.random.Generato
 @needs_clarabel
 @pytest.mark.parametrize("horizon", [10, 16])
 def test_forces_within_the_stated_bound_of_clarabel(
-    mpc: ConvexMPC, rng: np.random.Generator, horizon: int
+    dense_mpc: ConvexMPC, rng: np.random.Generator, horizon: int
 ) -> None:
-    """The dense path's forces lie within FORCE_BOUND_N (2-norm) of clarabel's at 1e-12; the
+    """Each dense path's forces lie within its bound (2-norm) of clarabel's at 1e-12; the
     pyramid and the bounds hold to 1e-6 N; the cost agrees to 1e-7."""
+    mpc = dense_mpc
+    bound = FORCE_BOUNDS_N[mpc.config.solver]
     mu, fz_max = CONFIG.mu, CONFIG.fz_max_n
     for _ in range(25):
         p = random_problem(rng, horizon=horizon)
@@ -86,7 +112,7 @@ def test_forces_within_the_stated_bound_of_clarabel(
             qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver="clarabel", **CLARABEL_TIGHT
         )
         mine = sol.forces[p.plan].reshape(-1)
-        assert np.linalg.norm(mine - reference) <= FORCE_BOUND_N
+        assert np.linalg.norm(mine - reference) <= bound
         assert sol.cost == pytest.approx(qp.cost(reference), rel=1e-7, abs=1e-9)
         f = sol.forces
         assert np.all(np.abs(f[..., :2]) <= mu * f[..., 2:] + 1e-6)
@@ -95,9 +121,12 @@ def test_forces_within_the_stated_bound_of_clarabel(
 
 
 @needs_clarabel
-def test_a_binding_dropped_face_is_solved_again_with_its_rows(mpc: ConvexMPC) -> None:
-    """Braking hard (reference at rest, body at 1.5 m/s) presses f_x = -mu f_z, a face the
-    relaxed solve drops: the second solve with the rows gives clarabel's optimum."""
+@pytest.mark.parametrize("solver", ["daqp", "piqp"])
+def test_a_binding_dropped_face_is_solved_again_with_its_rows(solver: str) -> None:
+    """Braking hard (reference at rest, body at 1.5 m/s) presses f_x = -mu f_z, a face that is a
+    row, not a bound: piqp's relaxed solve drops it and solves again with the rows; both
+    dense paths give clarabel's optimum."""
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver=solver))
     x0 = standing_state()
     x0[9] = 1.5
     h = CONFIG.horizon_steps
@@ -109,7 +138,7 @@ def test_a_binding_dropped_face_is_solved_again_with_its_rows(mpc: ConvexMPC) ->
     plan = np.ones((h, 4), dtype=bool)
     before = mpc.dense_solver.second_solves
     sol = mpc.solve(x0, x_ref, feet, plan)
-    assert mpc.dense_solver.second_solves == before + 1
+    assert mpc.dense_solver.second_solves == before + (solver == "piqp")
     f = sol.forces
     assert np.isclose(f[..., 0], -CONFIG.mu * f[..., 2], atol=1e-4).any()  # the face binds
     assert np.all(np.abs(f[..., 0]) <= CONFIG.mu * f[..., 2] + 1e-6)
@@ -118,12 +147,28 @@ def test_a_binding_dropped_face_is_solved_again_with_its_rows(mpc: ConvexMPC) ->
     reference = qpsolvers.solve_qp(
         qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver="clarabel", **CLARABEL_TIGHT
     )
-    assert np.linalg.norm(f[plan].reshape(-1) - reference) <= FORCE_BOUND_N
+    assert np.linalg.norm(f[plan].reshape(-1) - reference) <= FORCE_BOUNDS_N[solver]
 
 
-def test_one_solver_per_problem_size_and_no_history(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+def test_daqp_solve_depends_on_its_qp_only(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+    """daqp starts each solve afresh: the same problem after others, or on a copy or a pickled
+    MPC, gives the same bits."""
+    p = random_problem(rng)
+    first = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
+    for _ in range(3):
+        other = random_problem(rng)
+        mpc.solve(other.x0, other.x_ref, other.feet, other.plan)
+    np.testing.assert_array_equal(mpc.solve(p.x0, p.x_ref, p.feet, p.plan).forces, first.forces)
+    copied = copy.deepcopy(mpc)
+    np.testing.assert_array_equal(copied.solve(p.x0, p.x_ref, p.feet, p.plan).forces, first.forces)
+    restored = pickle.loads(pickle.dumps(mpc))
+    np.testing.assert_array_equal(restored.solve(p.x0, p.x_ref, p.feet, p.plan).forces, first.forces)
+
+
+def test_one_solver_per_problem_size_and_no_history(piqp_mpc: ConvexMPC, rng: np.random.Generator) -> None:
     """piqp's solver objects are kept per number of stance forces, and a solve depends on its
     QP only: the same problem after others, or on a copy of the MPC, gives the same bits."""
+    mpc = piqp_mpc
     p = random_problem(rng)
     first = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
     size = 3 * int(p.plan.sum())
@@ -140,36 +185,55 @@ def test_one_solver_per_problem_size_and_no_history(mpc: ConvexMPC, rng: np.rand
     np.testing.assert_array_equal(restored.solve(p.x0, p.x_ref, p.feet, p.plan).forces, first.forces)
 
 
-def test_solve_qp_of_a_built_qp_matches_solve(mpc: ConvexMPC, rng: np.random.Generator) -> None:
+def test_solve_qp_of_a_built_qp_matches_solve(dense_mpc: ConvexMPC, rng: np.random.Generator) -> None:
     """A CondensedQP (the candidates' shared condensation) goes through the same dense solver."""
+    mpc = dense_mpc
     for _ in range(5):
         p = random_problem(rng)
         a = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
         b = mpc.solve_qp(mpc.build(p.x0, p.x_ref, p.feet, p.plan))
         assert b.status is SolveStatus.OPTIMAL
         assert b.cost == pytest.approx(a.cost, rel=1e-7)
-        assert np.linalg.norm((a.forces - b.forces).reshape(-1)) <= 2 * FORCE_BOUND_N
+        assert np.linalg.norm((a.forces - b.forces).reshape(-1)) <= 2 * FORCE_BOUNDS_N[mpc.config.solver]
 
 
 def test_the_qpsolvers_path_stays_available(rng: np.random.Generator) -> None:
-    through = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, piqp_dense=False)
-    assert not through.piqp_dense
-    other = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver="daqp"))
-    assert not other.piqp_dense  # only piqp has the dense path
+    through = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, dense=False)
+    assert not through.dense
+    other = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver="clarabel"))
+    assert not other.dense  # only daqp and piqp have a dense path
     p = random_problem(rng)
     assert through.solve(p.x0, p.x_ref, p.feet, p.plan).status is SolveStatus.OPTIMAL
 
 
-def test_piqp_dense_alone_keeps_the_pyramid() -> None:
-    """PiqpDense on a tiny QP: one foot pushed sideways hard ends on the face f_y = mu f_z."""
-    solver = PiqpDense(mu=0.4, fz_max_n=100.0)
+@pytest.mark.parametrize("kind", [DaqpDense, PiqpDense])
+def test_a_dense_solver_alone_keeps_the_pyramid(kind: type) -> None:
+    """One foot pushed sideways hard ends on the face f_y = mu f_z (a row in y), at the point of
+    that face nearest the unconstrained optimum (a known answer: the projection of (0, 80, 50)
+    onto the plane f_y = 0.4 f_z, whose normal is (0, 1, -0.4))."""
+    solver = kind(mu=0.4, fz_max_n=100.0)
     t = mpc_dense.friction_transform(0.4)
     hessian_f = np.eye(3)
-    gradient_f = -np.array([0.0, 80.0, 50.0])  # unconstrained optimum f = (0, 80, 50)
-    y = solver.solve(t.T @ hessian_f @ t, t.T @ gradient_f)
+    target = np.array([0.0, 80.0, 50.0])  # the unconstrained optimum
+    y = solver.solve(t.T @ hessian_f @ t, -t.T @ target)
     f = t @ y
+    normal = np.array([0.0, 1.0, -0.4])
+    expected = target - (target @ normal) / (normal @ normal) * normal
+    np.testing.assert_allclose(f, expected, atol=1e-4)
     assert f[1] == pytest.approx(0.4 * f[2], abs=1e-6)
-    assert solver.second_solves == 1
+    assert solver.second_solves == (kind is PiqpDense)
+
+
+def test_daqp_dense_caps_the_normal_force() -> None:
+    """A foot pushed down harder than f_max stops at f_max (a bound in y), and a QP whose optimum
+    is inside the pyramid is solved exactly (the known answer, to rounding)."""
+    solver = DaqpDense(mu=0.4, fz_max_n=100.0)
+    t = mpc_dense.friction_transform(0.4)
+    h_y = t.T @ t
+    f = t @ solver.solve(h_y, -t.T @ np.array([10.0, -5.0, 300.0]))
+    np.testing.assert_allclose(f, [10.0, -5.0, 100.0], atol=1e-6)
+    f = t @ solver.solve(h_y, -t.T @ np.array([10.0, -5.0, 60.0]))
+    np.testing.assert_allclose(f, [10.0, -5.0, 60.0], rtol=0, atol=1e-9)
 
 
 def test_horizon_tables_from_the_cache_are_a_fresh_build() -> None:

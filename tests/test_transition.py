@@ -31,9 +31,9 @@ from gait_env.core.candidates import (
     count_failures,
     horizon_steps,
 )
+from gait_env.core.daqp_dense import DaqpDense
 from gait_env.core.gaits import get_gait
 from gait_env.core.mpc import SolveStatus
-from gait_env.core.piqp_dense import PiqpDense
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
 from gait_env.robot import MiniCheetah
@@ -214,7 +214,7 @@ def test_evaluate_costs_equal_from_scratch_costs(trotting: LocomotionController)
 def test_candidate_costs_equal_clarabels_optimum_of_each_fresh_qp(
     trotting: LocomotionController, target: str
 ) -> None:
-    """The candidates' costs (piqp's dense path, shared condensation) equal the optimum of each
+    """The candidates' costs (daqp's dense path, shared condensation) equal the optimum of each
     candidate's QP built from scratch and solved by clarabel at 1e-13, to 1e-9 relative."""
     gait = get_gait(target)
     config = TransitionConfig()
@@ -273,8 +273,8 @@ def test_rollout_method_returns_finite_costs(trotting: LocomotionController) -> 
 def test_a_solver_failure_is_a_counted_failed_candidate(
     trotting: LocomotionController, monkeypatch: pytest.MonkeyPatch, method: EvalMethod
 ) -> None:
-    # piqp, the default solver, reports no solution (the qpsolvers path: tests/test_mpc.py).
-    monkeypatch.setattr(PiqpDense, "solve", lambda *a, **k: None)
+    # daqp, the default solver, reports no solution (the qpsolvers path: tests/test_mpc.py).
+    monkeypatch.setattr(DaqpDense, "solve", lambda *a, **k: None)
     config = TransitionConfig(method=method, candidates=CandidateMode.OFFSETS)
     target = get_gait("gallop")
     results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
@@ -296,19 +296,19 @@ def _raise_bug(*args, **kwargs):
     [
         (EvalMethod.QP, "condense"),
         (EvalMethod.QP, "plan_switches"),
-        (EvalMethod.QP, "piqp"),
+        (EvalMethod.QP, "solver"),
         (EvalMethod.ROLLOUT, "rollout_feet"),
-        (EvalMethod.ROLLOUT, "piqp"),
+        (EvalMethod.ROLLOUT, "solver"),
     ],
 )
 def test_a_programming_error_in_candidate_evaluation_raises(
     trotting: LocomotionController, monkeypatch: pytest.MonkeyPatch, method: EvalMethod, where: str
 ) -> None:
     """Only a solver's own failure is a FAILED candidate; a bug must not become "cost inf"."""
-    if where == "condense":  # the candidates' batched condensation on piqp's dense path, the default
+    if where == "condense":  # the candidates' batched condensation on the default dense path
         monkeypatch.setattr(gait_env.core.mpc_dense_batch, "plan_problems", _raise_bug)
-    elif where == "piqp":
-        monkeypatch.setattr(PiqpDense, "solve", _raise_bug)
+    elif where == "solver":  # the default solver's dense path
+        monkeypatch.setattr(DaqpDense, "solve", _raise_bug)
     else:
         monkeypatch.setattr(gait_env.candidate_eval, where, _raise_bug)
     config = TransitionConfig(method=method)

@@ -39,6 +39,7 @@ file, which keeps every key it already holds from other sections or other tools.
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import os
 import platform
@@ -115,6 +116,7 @@ def machine_info() -> dict[str, Any]:
         "numpy": np.__version__,
         "mujoco": mujoco.__version__,
         "piqp": piqp.__version__,
+        "daqp": importlib.metadata.version("daqp"),
         "qpsolvers": qpsolvers.__version__,
     }
 

@@ -21,8 +21,9 @@ from gait_env.bench.recording import (
     stats_ms,
     timed,
 )
+from gait_env.core.daqp_dense import DAQP_PRIMAL_TOL_N
 from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCSolution
-from gait_env.core.piqp_dense import FORCE_BOUND_N
+from gait_env.core.piqp_dense import FORCE_BOUND_N, PiqpDense
 
 # qpsolvers names compared in the solvers section (those installed are used).
 COMPARED_SOLVERS: tuple[str, ...] = ("piqp", "daqp", "proxqp", "clarabel", "quadprog")
@@ -38,13 +39,11 @@ def _violation(
     return float(max(0.0, (g @ qp_forces - h_vec).max(), (lb - qp_forces).max(), (qp_forces - ub).max()))
 
 
-def _mpc_for(
-    recording: Recording, horizon: int, solver: str | None = None, piqp_dense: bool = True
-) -> ConvexMPC:
+def _mpc_for(recording: Recording, horizon: int, solver: str | None = None, dense: bool = True) -> ConvexMPC:
     config = dataclasses.replace(recording.mpc_config, horizon_steps=horizon)
     if solver is not None:
         config = dataclasses.replace(config, solver=solver)
-    return ConvexMPC(recording.mass_kg, recording.inertia_body, config, piqp_dense=piqp_dense)
+    return ConvexMPC(recording.mass_kg, recording.inertia_body, config, dense=dense)
 
 
 def _with_prediction(solution: MPCSolution) -> MPCSolution:
@@ -52,38 +51,41 @@ def _with_prediction(solution: MPCSolution) -> MPCSolution:
     return solution
 
 
-def _time_both(fast: ConvexMPC, baseline: ConvexMPC, problems: list[RecordedProblem], repeats: int):
-    """The dense path (``solve``, timed from outside; its own build/solve split) and the
-    qpsolvers+piqp baseline, alternating problem by problem so both see the same machine.
+def _time_alternating(
+    mpcs: dict[str, ConvexMPC], problems: list[RecordedProblem], repeats: int
+) -> dict[str, dict[str, Any]]:
+    """Build and solve time of each MPC on the same problems, alternating problem by problem so
+    that all see the same machine: ``{name: {build_ms, solve_ms, total_ms, failures}}``.
 
-    Both include the predicted states (the dense path makes them on first access, outside
-    its solve_ms), so that the two do the same work."""
-    total, build, solve, base_build, base_solve, base_total = [], [], [], [], [], []
-    failures = base_failures = 0
+    Timed from outside (``total_ms``), with each solution's own build/solve split. Every one
+    includes the predicted states (the dense path makes them on first access, outside its
+    solve_ms), so that all do the same work."""
+    samples = {name: ([], [], []) for name in mpcs}
+    failures = dict.fromkeys(mpcs, 0)
     for _ in range(repeats):
         for p in problems:
-            sol, elapsed = timed(lambda p=p: _with_prediction(fast.solve(p.x0, p.x_ref, p.feet, p.plan)))
-            failures += not sol.ok
-            total.append(elapsed)
-            build.append(1e-3 * sol.build_ms)
-            solve.append(1e-3 * sol.solve_ms)
-            qp, t_build = timed(lambda p=p: baseline.build(p.x0, p.x_ref, p.feet, p.plan))
-            base, t_solve = timed(lambda qp=qp: baseline.solve_qp(qp))
-            base_failures += not base.ok
-            base_build.append(t_build)
-            base_solve.append(t_solve)
-            base_total.append(t_build + t_solve)
-    fast_stats = {"build_ms": stats_ms(build), "solve_ms": stats_ms(solve), "total_ms": stats_ms(total)}
-    base_stats = {
-        "build_ms": stats_ms(base_build),
-        "solve_ms": stats_ms(base_solve),
-        "total_ms": stats_ms(base_total),
+            for name, mpc in mpcs.items():
+                sol, elapsed = timed(
+                    lambda p=p, mpc=mpc: _with_prediction(mpc.solve(p.x0, p.x_ref, p.feet, p.plan))
+                )
+                failures[name] += not sol.ok
+                build, solve, total = samples[name]
+                build.append(1e-3 * sol.build_ms)
+                solve.append(1e-3 * sol.solve_ms)
+                total.append(elapsed)
+    return {
+        name: {
+            "build_ms": stats_ms(build),
+            "solve_ms": stats_ms(solve),
+            "total_ms": stats_ms(total),
+            "failures": failures[name],
+        }
+        for name, (build, solve, total) in samples.items()
     }
-    return fast_stats, failures, base_stats, base_failures
 
 
 def _force_accuracy(mpc: ConvexMPC, problems: list[RecordedProblem]) -> dict[str, Any]:
-    """The dense path's forces against clarabel at 1e-12: largest entry and 2-norm differences, N."""
+    """A dense path's forces against clarabel at 1e-12: largest entry and 2-norm differences, N."""
     if "clarabel" not in qpsolvers.available_solvers:
         return {"available": False}
     entry, norm = [], []
@@ -100,41 +102,55 @@ def _force_accuracy(mpc: ConvexMPC, problems: list[RecordedProblem]) -> dict[str
     return {
         "max_force_diff_n": max(entry),
         "max_force_diff_2norm_n": max(norm),
-        "stated_bound_2norm_n": FORCE_BOUND_N,
+        # piqp stops on a duality gap that bounds the forces; daqp ends on an exact optimum of
+        # its active set, held to a primal tolerance.
+        **(
+            {"stated_bound_2norm_n": FORCE_BOUND_N}
+            if isinstance(mpc.dense_solver, PiqpDense)
+            else {"primal_tol_n": DAQP_PRIMAL_TOL_N}
+        ),
         "problems": len(entry),
     }
 
 
 def section_mpc(ctx: BenchContext) -> dict[str, Any]:
-    """Build and solve time of the MPC per iteration at horizons 10 and 16 (ms): piqp's dense
-    path (the controller's) and qpsolvers+piqp from :meth:`ConvexMPC.build`, measured
-    alternately in the same run, with the ratio; the dense path's force accuracy."""
+    """Build and solve time of the MPC per iteration at horizons 10 and 16 (ms): the controller's
+    path (daqp's dense path, the default), piqp's dense path, and qpsolvers+piqp from
+    :meth:`ConvexMPC.build`, measured alternately in the same run, with the ratios; the dense
+    paths' force accuracy against clarabel."""
     rec = ctx.recording
     out: dict[str, Any] = {}
     details: dict[str, Any] = {}
     for horizon in sorted(rec.problems):
         problems = rec.problems[horizon]
-        mpc = _mpc_for(rec, horizon)
-        baseline = _mpc_for(rec, horizon, piqp_dense=False)
-        fast, failures, base, base_failures = _time_both(mpc, baseline, problems, ctx.repeats)
+        variants = {
+            "controller": _mpc_for(rec, horizon),
+            "piqp_dense": _mpc_for(rec, horizon, solver="piqp"),
+            "qpsolvers_piqp": _mpc_for(rec, horizon, solver="piqp", dense=False),
+        }
+        timing = _time_alternating(variants, problems, ctx.repeats)
+        fast, piqp_fast, base = timing["controller"], timing["piqp_dense"], timing["qpsolvers_piqp"]
         key = f"mpc_h{horizon}"
         out[f"{key}_ms"] = fast["total_ms"]["median"]
         out[f"{key}_build_ms"] = fast["build_ms"]["median"]
         out[f"{key}_solve_ms"] = fast["solve_ms"]["median"]
         out[f"{key}_p95_ms"] = fast["total_ms"]["p95"]
+        out[f"{key}_piqp_ms"] = piqp_fast["total_ms"]["median"]
+        out[f"{key}_piqp_solve_ms"] = piqp_fast["solve_ms"]["median"]
         out[f"{key}_qpsolvers_ms"] = base["total_ms"]["median"]
         out[f"{key}_speedup"] = base["total_ms"]["median"] / fast["total_ms"]["median"]
+        out[f"{key}_piqp_speedup"] = base["total_ms"]["median"] / piqp_fast["total_ms"]["median"]
         details[f"h{horizon}"] = {
             "problems": len(problems),
             "mean_stance_forces": float(np.mean([p.plan.sum() for p in problems])),
             **fast,
-            "failures": failures,
         }
-        if mpc.dense_solver is not None:  # a fresh MPC: its counts are this timing's
-            share = mpc.dense_solver.second_solves / max(mpc.dense_solver.solves, 1)
-            details[f"h{horizon}"]["second_solve_share"] = share
-        details[f"h{horizon}_qpsolvers_piqp"] = {**base, "failures": base_failures}
-        details[f"h{horizon}_accuracy"] = _force_accuracy(mpc, problems)
+        piqp_solver = variants["piqp_dense"].dense_solver  # fresh: its counts are this timing's
+        piqp_fast["second_solve_share"] = piqp_solver.second_solves / max(piqp_solver.solves, 1)
+        details[f"h{horizon}_piqp_dense"] = piqp_fast
+        details[f"h{horizon}_qpsolvers_piqp"] = base
+        details[f"h{horizon}_accuracy"] = _force_accuracy(variants["controller"], problems)
+        details[f"h{horizon}_piqp_accuracy"] = _force_accuracy(variants["piqp_dense"], problems)
     if 10 in rec.problems:
         mpc = _mpc_for(rec, 10)
         builds, totals = [], []
@@ -147,10 +163,11 @@ def section_mpc(ctx: BenchContext) -> dict[str, Any]:
         out["mpc_h10_build_ms_2threads"] = stats_ms(builds)["median"]
         details["h10"]["build_ms_2threads"] = stats_ms(builds)
         details["h10"]["total_ms_2threads"] = stats_ms(totals)
+    solver = rec.mpc_config.solver
     out["mpc"] = {
-        "solver": rec.mpc_config.solver,
-        "path": "piqp dense (gait_env.core.mpc_dense)" if _mpc_for(rec, 10).piqp_dense else "qpsolvers",
-        "baseline": "qpsolvers + piqp from ConvexMPC.build, alternating with the dense path",
+        "solver": solver,
+        "path": f"{solver} dense (gait_env.core.mpc_dense)" if _mpc_for(rec, 10).dense else "qpsolvers",
+        "baseline": "qpsolvers + piqp from ConvexMPC.build, alternating with the dense paths",
         "gait": BENCH_GAIT,
         "speed_m_s": BENCH_SPEED_M_S,
         **details,
@@ -222,7 +239,7 @@ def section_solvers(ctx: BenchContext) -> dict[str, Any]:
     """piqp against the other solvers of qpsolvers, and the dropped against the pinned form."""
     rec = ctx.recording
     problems = rec.problems[rec.mpc_config.horizon_steps]
-    mpc = _mpc_for(rec, rec.mpc_config.horizon_steps, piqp_dense=False)
+    mpc = _mpc_for(rec, rec.mpc_config.horizon_steps, dense=False)
     qps = []
     for p in problems:
         qp = mpc.build(p.x0, p.x_ref, p.feet, p.plan)
@@ -248,10 +265,12 @@ def section_solvers(ctx: BenchContext) -> dict[str, Any]:
         results["piqp_direct"] = _compare(
             lambda qp, c: _piqp_direct(qp, c, SOLVER_OPTIONS["piqp"]), qps, references, ctx.repeats
         )
-        # The controller's path on the same built QPs: friction coordinates, one solver updated.
-        dense = _mpc_for(rec, rec.mpc_config.horizon_steps, solver="piqp")
-        results["piqp_dense_path"] = _compare(
-            lambda qp, c: dense.solve_qp(qp).forces[qp.active].reshape(-1), qps, references, ctx.repeats
+    # The dense paths on the same built QPs: friction coordinates, the solver called directly
+    # (daqp's is the controller's).
+    for name in ("daqp", "piqp"):
+        dense = _mpc_for(rec, rec.mpc_config.horizon_steps, solver=name)
+        results[f"{name}_dense_path"] = _compare(
+            lambda qp, c, d=dense: d.solve_qp(qp).forces[qp.active].reshape(-1), qps, references, ctx.repeats
         )
 
     # The pinned form: every (step, foot) owns a force; swing forces are bounded to zero.

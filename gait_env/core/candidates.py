@@ -28,7 +28,7 @@ own contact plan and foot positions (which do differ: a leg that lifts earlier l
 its foothold earlier, and the footholds depend on the time to touchdown), the gather of
 its columns, H = 2 (B^T Q B + alpha I), q = 2 B^T Q (A_qp x0 - X_ref), and one solve. This
 is exact up to rounding (the tests compare it with a from-scratch build of each
-candidate to 1e-9); nothing is approximated. With piqp's dense path (the default) the
+candidate to 1e-9); nothing is approximated. On a dense path (daqp's, the default, or piqp's) the
 same sharing is done in its friction coordinates (:class:`SharedCondensation`), and the
 costs agree with clarabel's optimum of each from-scratch QP to 1e-9 relative. All K candidates
 at once (:meth:`SharedCondensation.score`): their QPs are built in one batch
@@ -182,10 +182,11 @@ class CandidateScores:
 class SharedCondensation:
     """The condensed QP of every contact plan over one horizon from one state (see module docstring).
 
-    With piqp's dense path (the default) each candidate is scored by :meth:`solve`: the part of
+    On a dense path (daqp's, the default, or piqp's) each candidate is scored by :meth:`solve`: the part of
     the QP set by the state, the reference and the yaw (:func:`mpc_dense.step_terms`) is made
-    once, each plan adds its forces' blocks (:func:`mpc_dense.plan_problem`), and piqp solves
-    with the tolerance set for the cost (:data:`piqp_dense.COST_GAP_ABS`). :meth:`condense`
+    once, each plan adds its forces' blocks (:func:`mpc_dense.plan_problem`), and the MPC's
+    ``cost_solver`` solves it (daqp: exact to rounding; piqp: at the gap set for the cost,
+    :data:`piqp_dense.COST_GAP_ABS`). :meth:`condense`
     gives a plan's QP in the force variables, as :meth:`ConvexMPC.build` does, from the
     unit-feet basis (made on first use).
 
@@ -200,7 +201,7 @@ class SharedCondensation:
         self.x0 = np.asarray(x0, dtype=float)
         self.x_ref = np.asarray(x_ref, dtype=float)
         self._terms = None
-        if mpc.piqp_dense:
+        if mpc.dense:
             tables = mpc.horizon_tables(len(self.x_ref))
             self._terms = mpc_dense.step_terms(tables, self.x0, self.x_ref)
         self._basis_made = False
@@ -222,9 +223,9 @@ class SharedCondensation:
         """Score K contact plans (K, h, 4) with stance feet (K, h, 4, 3), world, m, together.
 
         The same QPs and solver as :meth:`solve` per plan, built in one batch
-        (:func:`mpc_dense_batch.plan_problems`) and solved one after the other (piqp solves
+        (:func:`mpc_dense_batch.plan_problems`) and solved one after the other (the solvers take
         one QP per call); only the cost and the forces are kept (no MPCSolution, no
-        prediction). Without piqp's dense path, :meth:`solve` per plan.
+        prediction). Without a dense path, :meth:`solve` per plan.
         """
         k, h = contact_plans.shape[:2]
         costs = np.full(k, np.nan)

@@ -35,7 +35,7 @@ only stance feet), which makes it several times smaller than the pinned form.
 
 Here: :func:`condense_qp` builds H, q and the constant in closed form (a :class:`CondensedQP`),
 and :class:`FrictionPyramid` gives the constraints in qpsolvers' form. The solvers are in
-:mod:`gait_env.core.mpc`; :mod:`gait_env.core.mpc_dense` poses the same QP for piqp's dense path.
+:mod:`gait_env.core.mpc`; :mod:`gait_env.core.mpc_dense` poses the same QP for the dense paths (daqp, piqp).
 """
 
 from __future__ import annotations

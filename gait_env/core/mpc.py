@@ -5,14 +5,14 @@ to 15), is stated in :mod:`gait_env.core.condensed_qp`; its settings are
 :class:`~gait_env.core.mpc_config.MPCConfig`. Here: :class:`ConvexMPC`, which solves it, and
 the result of a solve (:class:`MPCSolution`, :class:`SolveStatus`).
 
-The solver is named explicitly; every solve returns a status. The default, ``piqp``,
-takes a fast path: the same QP written in friction coordinates and condensed from
-tables kept per horizon (:mod:`gait_env.core.mpc_dense`), solved by piqp's dense solver
-kept per problem size and set up with each step's matrices
-(:mod:`gait_env.core.piqp_dense`). Its tolerance leaves
-the forces within 0.016 N of the optimum (``piqp_dense.FORCE_BOUND_N``; measured against
-clarabel on a recorded trot: 5e-5 N). Every other solver, and piqp with
-``piqp_dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
+The solver is named explicitly; every solve returns a status. The default, ``daqp``, and
+``piqp`` take a fast path: the same QP written in friction coordinates and condensed from
+tables kept per horizon (:mod:`gait_env.core.mpc_dense`), passed to the solver directly.
+daqp's dual active-set method (:mod:`gait_env.core.daqp_dense`) ends on an exact optimum, its
+forces within 1.4e-5 N of clarabel's at 1e-12, and takes 0.03 ms at horizon 10 where piqp's
+dense interior point (:mod:`gait_env.core.piqp_dense`, within its stated 0.016 N,
+``piqp_dense.FORCE_BOUND_N``) takes 0.18 ms. Every other solver, and either of these with
+``dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import qpsolvers
 
 from gait_env.core import mpc_kernels
 from gait_env.core.condensed_qp import CondensedQP, FrictionPyramid, condense_qp
+from gait_env.core.daqp_dense import DaqpDense
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.lumped_model import (
     STATE_DIM,
@@ -38,6 +39,10 @@ from gait_env.core.lumped_model import (
 from gait_env.core.mpc_config import CHEETAH_STATE_WEIGHTS, DEFAULT_STATE_WEIGHTS, SOLVER_OPTIONS, MPCConfig
 from gait_env.core.mpc_dense import DenseProblem, HorizonTables, condense, friction_transform
 from gait_env.core.piqp_dense import COST_GAP_ABS, PiqpDense
+
+# Solvers with a dense path of their own (ConvexMPC's ``dense``): any other goes through qpsolvers.
+DENSE_SOLVERS = ("daqp", "piqp")
+DenseSolver = DaqpDense | PiqpDense
 
 # The lumped model's definitions, the settings and the condensed QP are imported from here
 # across the project.
@@ -110,24 +115,31 @@ class ConvexMPC:
         mass_kg: lumped mass, kg (read from the robot model).
         inertia_body: (3, 3) lumped rotational inertia about the COM, body frame, kg m^2.
         config: MPC settings.
-        piqp_dense: with solver ``piqp``, solve through piqp's dense interface
-            (:mod:`gait_env.core.mpc_dense`); False: through qpsolvers like every other
+        dense: with solver ``daqp`` or ``piqp``, pose the QP in friction coordinates from
+            tables kept per horizon (:mod:`gait_env.core.mpc_dense`) and call the solver
+            directly (:mod:`gait_env.core.daqp_dense`, :mod:`gait_env.core.piqp_dense`);
+            False: build with :meth:`build` and solve through qpsolvers like every other
             solver (the bench's baseline).
     """
 
     def __init__(
-        self, mass_kg: float, inertia_body: np.ndarray, config: MPCConfig, *, piqp_dense: bool = True
+        self, mass_kg: float, inertia_body: np.ndarray, config: MPCConfig, *, dense: bool = True
     ) -> None:
         self.mass_kg = float(mass_kg)
         self.inertia_body = np.asarray(inertia_body, dtype=float)
         self.config = config
-        self.piqp_dense = piqp_dense and config.solver == "piqp"
-        self.dense_solver: PiqpDense | None = None  # piqp's solvers, with their solve counts
-        self.cost_solver: PiqpDense | None = None  # the same, where the cost is the result
-        if self.piqp_dense:
+        self.dense = dense and config.solver in DENSE_SOLVERS
+        self.dense_solver: DenseSolver | None = None  # the dense path's solver, with its solve counts
+        self.cost_solver: DenseSolver | None = None  # the same, where the cost is the result
+        if self.dense:
             self._transform = friction_transform(config.mu)
-            self.dense_solver = PiqpDense(config.mu, config.fz_max_n)
-            self.cost_solver = PiqpDense(config.mu, config.fz_max_n, gap_abs=COST_GAP_ABS, relax_first=False)
+            if config.solver == "daqp":  # exact to rounding: one solver serves both
+                self.dense_solver = self.cost_solver = DaqpDense(config.mu, config.fz_max_n)
+            else:
+                self.dense_solver = PiqpDense(config.mu, config.fz_max_n)
+                self.cost_solver = PiqpDense(
+                    config.mu, config.fz_max_n, gap_abs=COST_GAP_ABS, relax_first=False
+                )
             self._tables: dict[tuple[int, tuple[float, ...]], HorizonTables] = {}
         h = config.horizon_steps
         self._q_diag = np.tile(np.append(np.asarray(config.state_weights, dtype=float), 0.0), h)
@@ -191,7 +203,7 @@ class ConvexMPC:
                 0.0,
                 qp.predict(zero),
             )
-        if self.piqp_dense:
+        if self.dense:
             return self._solve_qp_dense(qp, build_ms)
         g, h_vec, lb, ub = self.constraints(n)
         start = time.perf_counter()
@@ -237,7 +249,7 @@ class ConvexMPC:
         )
 
     def _solve_qp_dense(self, qp: CondensedQP, build_ms: float) -> MPCSolution:
-        """A built QP through piqp's dense solver, in friction coordinates (H_y = T^T H T)."""
+        """A built QP through the dense path's solver, in friction coordinates (H_y = T^T H T)."""
         start = time.perf_counter()
         n = qp.num_forces
         t = self._transform
@@ -272,7 +284,7 @@ class ConvexMPC:
         contact_plan: np.ndarray,
         state_weights: tuple[float, ...] | None,
     ) -> MPCSolution:
-        """Build in friction coordinates and solve with piqp's dense solver (mpc_dense)."""
+        """Build in friction coordinates (mpc_dense) and solve with the dense path's solver."""
         start = time.perf_counter()
         x_ref = np.asarray(x_ref, dtype=float)
         h = len(x_ref)
@@ -286,16 +298,16 @@ class ConvexMPC:
         return self.solve_problem(problem, 1e3 * (time.perf_counter() - start))
 
     def solve_problem(
-        self, problem: DenseProblem, build_ms: float = 0.0, solver: PiqpDense | None = None
+        self, problem: DenseProblem, build_ms: float = 0.0, solver: DenseSolver | None = None
     ) -> MPCSolution:
         """Solve a QP built in friction coordinates (:mod:`gait_env.core.mpc_dense`).
 
-        ``solver``: the piqp solvers to use (default :attr:`dense_solver`; the candidates
+        ``solver``: the dense solver to use (default :attr:`dense_solver`; the candidates
         score with :attr:`cost_solver`, whose tolerance is set for the cost).
         """
         solver = self.dense_solver if solver is None else solver
         if solver is None:
-            raise ValueError("solve_problem needs the piqp dense path (solver piqp, piqp_dense=True)")
+            raise ValueError("solve_problem needs the dense path (solver daqp or piqp, dense=True)")
         start = time.perf_counter()
         h = len(problem.free)
         if problem.num_forces == 0:
@@ -325,7 +337,7 @@ class ConvexMPC:
         state_weights: tuple[float, ...] | None = None,
     ) -> MPCSolution:
         """Build and solve; see :meth:`build` for the arguments."""
-        if self.piqp_dense:
+        if self.dense:
             return self._solve_dense(x0, x_ref, feet_world, contact_plan, state_weights)
         start = time.perf_counter()
         qp = self.build(x0, x_ref, feet_world, contact_plan, state_weights)

@@ -55,7 +55,7 @@ class MPCConfig:
     fz_max_n: float = 180.0
     state_weights: tuple[float, ...] = DEFAULT_STATE_WEIGHTS
     force_weight: float = 4e-5
-    solver: str = "piqp"
+    solver: str = "daqp"
 
     def __post_init__(self) -> None:
         check_range("horizon_steps", self.horizon_steps, 1, 100)

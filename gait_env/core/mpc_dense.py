@@ -1,8 +1,9 @@
-r"""The MPC's QP posed for piqp's dense solver: friction coordinates, tables per horizon.
+r"""The MPC's QP posed for a dense solver: friction coordinates, tables per horizon.
 
 The QP is the one of :mod:`gait_env.core.condensed_qp` (same cost, same constraints, same optimum);
-this module poses it so that it builds and solves faster, for the default solver ``piqp``
-(the solver itself: :mod:`gait_env.core.piqp_dense`):
+this module poses it so that it builds and solves faster, for the default solver ``daqp``
+and for ``piqp`` (the solvers themselves: :mod:`gait_env.core.daqp_dense`,
+:mod:`gait_env.core.piqp_dense`):
 
 **Friction coordinates.** Each stance force f = (f_x, f_y, f_z), N, world frame, is
 written through y = (s, a, c) / sigma (see Units):

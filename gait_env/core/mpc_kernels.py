@@ -395,7 +395,7 @@ def quadratic_cost(hessian, gradient, y):
 
 @njit(cache=True)
 def solution_kernel(y, hessian, gradient, plan, transform, forces, stance):
-    """What a solve gives back (``ConvexMPC.solve_problem``) from piqp's y (3n,), the arrays
+    """What a solve gives back (``ConvexMPC.solve_problem``) from the solver's y (3n,), the arrays
     into the caller's (fresh ones: see :func:`step_terms_kernel`).
 
     Args:

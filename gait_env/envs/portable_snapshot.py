@@ -41,7 +41,7 @@ MJ_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 _ROBOT = "robot"  # the pickle's name for the loading env's robot
 
 # ConvexMPC's attributes, all set by its constructor from (mass_kg, inertia_body, config,
-# piqp_dense) or caches of them; dense_solver and cost_solver hold only piqp objects (dropped by
+# dense) or caches of them; dense_solver and cost_solver hold only solver objects (piqp's dropped by
 # their own pickling too) and solve counts, which are statistics, not state a solve reads. An
 # attribute not listed fails the export, so that a new one is not silently lost.
 _MPC_REBUILT = frozenset(
@@ -49,7 +49,7 @@ _MPC_REBUILT = frozenset(
         "mass_kg",
         "inertia_body",
         "config",
-        "piqp_dense",
+        "dense",
         "dense_solver",
         "cost_solver",
         "_transform",
@@ -144,7 +144,7 @@ class _SnapshotPickler(pickle.Pickler):
                     "constructor rebuilds them, else carry them"
                 )
             tables = tuple(getattr(obj, "_tables", ()))  # the (horizon, weights) keys built so far
-            return _rebuilt_mpc, (obj.mass_kg, obj.inertia_body, obj.config, obj.piqp_dense, tables)
+            return _rebuilt_mpc, (obj.mass_kg, obj.inertia_body, obj.config, obj.dense, tables)
         if isinstance(obj, MPCSolution):
             # The dense path computes the predicted states on first access, from a closure;
             # computing them now gives the very floats a later access would.
@@ -170,16 +170,16 @@ def _rebuilt_mpc(
     mass_kg: float,
     inertia_body: np.ndarray,
     config: Any,
-    piqp_dense: bool,
+    dense: bool,
     tables: tuple[tuple[int, tuple[float, ...]], ...],
 ) -> ConvexMPC:
     """The MPC of these arguments, built once per process and episode, with the parent's
     ``tables`` made (the snapshot's controller is a template that ``restore`` deep-copies, MPC
     included: tables made in a rollout die with it, so the template must hold them already)."""
-    key = pickle.dumps((mass_kg, inertia_body, config, piqp_dense))
+    key = pickle.dumps((mass_kg, inertia_body, config, dense))
     mpc = _MPC_CACHE.get(key)
     if mpc is None:
-        mpc = ConvexMPC(mass_kg, inertia_body, config, piqp_dense=piqp_dense)
+        mpc = ConvexMPC(mass_kg, inertia_body, config, dense=dense)
         while len(_MPC_CACHE) >= _MPC_CACHE_SIZE:
             _MPC_CACHE.pop(next(iter(_MPC_CACHE)))
         _MPC_CACHE[key] = mpc
