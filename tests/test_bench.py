@@ -24,6 +24,7 @@ REQUIRED_KEYS = (
     "mpc_h16_piqp_ms",
     "mpc_h10_qpsolvers_ms",
     "trot_real_time_factor",
+    "trot_real_time_factor_piqp",
 )
 
 

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from gait_env.bench.recording import BENCH_GAIT, BENCH_SPEED_M_S, BenchContext, stats_ms, trot_loop
+from gait_env.core.mpc_config import MPCConfig
 
 # The whole_body section's bound: a gait that uses the map, at a speed inside its envelope.
 WHOLE_BODY_GAIT = "bound"
@@ -68,11 +69,24 @@ def section_whole_body(ctx: BenchContext) -> dict[str, Any]:
     }
 
 
+def _piqp_config() -> Any:
+    """The default controller settings with the MPC on piqp's dense path instead of daqp's."""
+    from dataclasses import replace
+
+    from gait_env.core.controller_config import ControllerConfig
+
+    config = ControllerConfig()
+    return replace(config, mpc=replace(config.mpc, solver="piqp"))
+
+
 def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
-    """Real-time factor of the trot at the bench speed (simulated s per wall s)."""
+    """Real-time factor of the trot at the bench speed (simulated s per wall s), with the
+    default solver (daqp) and, alternating run by run, with piqp's dense path."""
     duration, runs = ctx.closed_loop_s, ctx.closed_loop_runs
-    factors, failures, speeds, heights, mpc_ms = [], 0, [], [], []
+    factors, failures, speeds, heights, mpc_ms, piqp_factors = [], 0, [], [], [], []
+    piqp_config = _piqp_config()
     trot_loop().tick()  # (see _load_kernels)
+    trot_loop(piqp_config).tick()
     for _ in range(runs):
         loop = trot_loop()
         robot, controller = loop.robot, loop.controller
@@ -82,14 +96,18 @@ def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
         speeds.append((robot.base_pos_world()[0] - start_x) / duration)
         heights.append(float(robot.base_pos_world()[2]))
         mpc_ms.extend(controller.stats.mpc_ms)
+        piqp_factors.append(_real_time_factor(trot_loop(piqp_config), duration))
     return {
         "trot_real_time_factor": float(np.median(factors)),
+        "trot_real_time_factor_piqp": float(np.median(piqp_factors)),
         "closed_loop": {
             "gait": BENCH_GAIT,
             "speed_cmd_m_s": BENCH_SPEED_M_S,
             "duration_s": duration,
             "runs": runs,
+            "solver": MPCConfig().solver,
             "real_time_factors": factors,
+            "real_time_factors_piqp": piqp_factors,
             "mean_speed_m_s": speeds,
             "final_height_m": heights,
             "mpc_failures": failures,

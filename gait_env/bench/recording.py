@@ -42,12 +42,13 @@ class Recording:
     problems: dict[int, list[RecordedProblem]] = field(default_factory=dict)
 
 
-def trot_loop():
-    """A robot at home and a trot controller commanded to the bench speed (imports MuJoCo)."""
+def trot_loop(config: Any = None):
+    """A robot at home and a trot controller commanded to the bench speed (imports MuJoCo);
+    ``config``: a ``ControllerConfig`` (None: the defaults)."""
     from gait_env.closed_loop import ClosedLoop
     from gait_env.core.reference import Command
 
-    return ClosedLoop(BENCH_GAIT, command=Command(vx=BENCH_SPEED_M_S))
+    return ClosedLoop(BENCH_GAIT, config, command=Command(vx=BENCH_SPEED_M_S))
 
 
 def record_trot(duration_s: float, horizons: Sequence[int] = (10, LONG_HORIZON)) -> Recording:
