@@ -31,6 +31,10 @@ class EpisodeResult:
     # where the observation's info holds no predicted costs).
     realized_candidate_costs: list[list[float]] = field(default_factory=list)
     predicted_argmin: list[int] = field(default_factory=list)
+    # Per decision, the switch it decides ("bound->gallop"); the switch of the decision whose
+    # interval ended in the fall (None: no fall, or a fall before the first decision).
+    transitions: list[str] = field(default_factory=list)
+    fall_transition: str | None = None
 
 
 def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
@@ -42,6 +46,8 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
     while not done:
         decision = bool(info.get("decision", True))
         predicted = info.get("candidate_costs")
+        if decision:
+            result.transitions.append(f"{info.get('current_gait')}->{info.get('target_gait')}")
         start = time.perf_counter()
         action, _ = policy.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
@@ -54,7 +60,9 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
         result.distance_m += info["distance_m"]
         result.mpc_failures += info["mpc_failures"]
         result.candidate_failures += info["candidate_failures"]
-        result.fell = result.fell or bool(info["fell"])
+        if info["fell"] and not result.fell:
+            result.fell = True
+            result.fall_transition = result.transitions[-1] if result.transitions else None
         if decision:
             result.decisions += 1
             result.wall_s += elapsed

@@ -151,6 +151,7 @@ def evaluate(
     # Load (and check) every model before any episode; this env also gives m g and the settings.
     env = build_worker(env_id, kwargs, specs).env
     weight_n = env.unwrapped.weight_n
+    fall_cost = env.unwrapped.config.reward.fall_penalty  # a realized cost this high is a fall
     env_config = to_dict(env.unwrapped.config)
     bar = None
     if progress:
@@ -178,7 +179,7 @@ def evaluate(
     for i, spec in enumerate(specs):
         runs = [done[(i, s)] for s in seeds]  # by seed, whatever the completion order
         results[spec.label] = {
-            "summary": summarize(runs, weight_n),
+            "summary": summarize(runs, weight_n, fall_cost),
             "episodes": [episode_record(e, weight_n) for e in runs],
         }
     return json_ready(

@@ -37,8 +37,11 @@ def episode_metrics(e: EpisodeResult, weight_n: float) -> dict[str, float]:
     }
 
 
-def summarize(episodes: list[EpisodeResult], weight_n: float) -> dict[str, Any]:
-    """Mean and standard deviation of each metric over the episodes (nan-aware), and counts."""
+def summarize(
+    episodes: list[EpisodeResult], weight_n: float, fall_cost: float | None = None
+) -> dict[str, Any]:
+    """Mean and standard deviation of each metric over the episodes (nan-aware), counts, and
+    the counts per switch (:func:`by_transition`; ``fall_cost``: the env's fall penalty)."""
     table = {m: np.array([episode_metrics(e, weight_n)[m] for e in episodes], dtype=float) for m in METRICS}
     summary: dict[str, Any] = {}
     for name, values in table.items():
@@ -55,7 +58,39 @@ def summarize(episodes: list[EpisodeResult], weight_n: float) -> dict[str, Any]:
     spread = candidate_spread(episodes)
     if spread is not None:
         summary["candidate_spread"] = spread
+    summary["by_transition"] = by_transition(episodes, fall_cost)
     return summary
+
+
+def by_transition(episodes: list[EpisodeResult], fall_cost: float | None = None) -> dict[str, dict[str, Any]]:
+    """Per switch ("bound->gallop"), in order of first appearance: its decisions, and the falls
+    that came in the interval after one of them. Where every candidate was tried (the oracle)
+    and ``fall_cost`` is given, also: the decisions where some candidate fell (a realized cost
+    of at least ``fall_cost``, the fall penalty), the share of candidates that fell, and the
+    decisions where eq. 16's candidate (the least predicted cost) fell: where the choice
+    decides whether the robot stays up."""
+    table: dict[str, dict[str, Any]] = {}
+    for e in episodes:
+        tried = e.realized_candidate_costs if fall_cost is not None else []
+        for j, name in enumerate(e.transitions):
+            row = table.setdefault(name, {"decisions": 0, "falls": 0})
+            row["decisions"] += 1
+            if j < len(tried):
+                costs = np.asarray(tried[j], dtype=float)
+                fell = costs >= fall_cost
+                row["with_falling_candidate"] = row.get("with_falling_candidate", 0) + int(fell.any())
+                row["falling_candidates"] = row.get("falling_candidates", 0) + int(fell.sum())
+                row["candidates"] = row.get("candidates", 0) + len(costs)
+                pick = e.predicted_argmin[j]
+                row["argmin_candidate_falls"] = row.get("argmin_candidate_falls", 0) + int(
+                    pick >= 0 and fell[pick]
+                )
+        if e.fall_transition is not None:
+            table.setdefault(e.fall_transition, {"decisions": 0, "falls": 0})["falls"] += 1
+    for row in table.values():
+        if row.get("candidates"):
+            row["falling_candidate_share"] = row["falling_candidates"] / row["candidates"]
+    return table
 
 
 def candidate_spread(episodes: list[EpisodeResult]) -> dict[str, Any] | None:
@@ -97,6 +132,8 @@ def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
         "actions": e.chosen_actions,
         "realized_candidate_costs": e.realized_candidate_costs,
         "predicted_argmin": e.predicted_argmin,
+        "transitions": e.transitions,
+        "fall_transition": e.fall_transition,
     }
 
 

@@ -11,7 +11,7 @@ from test_env import SHORT, make_short, make_short_blind
 from baselines.evaluate import evaluate, parse_policies, write_outputs
 from baselines.selectors import SelectorName, selector
 from gait_env.cli import main
-from gait_env.commands.evaluate import format_table
+from gait_env.commands.evaluate import format_table, format_transitions
 from gait_env.errors import UsageError
 
 
@@ -131,3 +131,65 @@ def test_the_oracle_records_every_candidates_realized_cost_and_the_spread_is_sum
     assert spread["median_range"] == pytest.approx(np.median([max(c) - min(c) for c in costs]))
     # Policies that do not try the candidates record nothing and report no spread.
     assert "candidate_spread" not in result["policies"]["argmin"]["summary"]
+    # Per switch: the decisions and falls add up, and the falling candidates recounted from the
+    # realized costs (a fall costs at least the env's fall penalty).
+    penalty = result["env_config"]["reward"]["fall_penalty"]
+    for label, policy in result["policies"].items():
+        table = policy["summary"]["by_transition"]
+        assert sum(row["decisions"] for row in table.values()) == policy["summary"]["decisions"], label
+        assert sum(row["falls"] for row in table.values()) <= policy["summary"]["fall_count"]
+        for e in policy["episodes"]:
+            assert len(e["transitions"]) == e["decisions"]
+            assert all("->" in name for name in e["transitions"])
+    names = [n for e in oracle["episodes"] for n in e["transitions"]]
+    for name, row in oracle["summary"]["by_transition"].items():
+        mine = [np.asarray(c) for c, n in zip(costs, names, strict=True) if n == name]
+        assert row["with_falling_candidate"] == sum(bool((c >= penalty).any()) for c in mine)
+        assert row["falling_candidate_share"] == pytest.approx(np.mean([c >= penalty for c in mine]))
+        picked = [c[i] >= penalty for c, i, n in zip(costs, picks, names, strict=True) if n == name]
+        assert row["argmin_candidate_falls"] == sum(picked)
+    assert "switch" in format_transitions(
+        result
+    ) and "decisions with a falling candidate" in format_transitions(result)
+
+
+class _ScriptedEnv:
+    """An env that replays fixed infos: decisions trot->bound then bound->gallop, a fall after the second."""
+
+    STEPS = (
+        ({"current_gait": "bound", "target_gait": "gallop", "decision": True}, False),
+        ({"current_gait": "gallop", "target_gait": "gallop", "decision": False, "time_s": 3.0}, True),
+    )
+
+    def reset(self, seed=None):
+        self._step = 0
+        return np.zeros(1), {"current_gait": "trot", "target_gait": "bound", "decision": True}
+
+    def step(self, action):
+        info, fell = self.STEPS[self._step]
+        self._step += 1
+        info = {**info, "cost_tracking": 1.0, "cost_force": 0.0, "energy_j": 0.0, "distance_m": 1.0}
+        info |= {"mpc_failures": 0, "candidate_failures": 0, "fell": fell, "time_s": info.get("time_s", 1.0)}
+        return np.zeros(1), -1.0, fell, False, info
+
+
+class _FirstAction:
+    def reset(self, seed=None):
+        pass
+
+    def predict(self, obs, deterministic=True):
+        return 0, None
+
+
+def test_a_fall_is_charged_to_the_switch_of_the_interval_it_ended():
+    from baselines.episode_runner import run_episode
+    from baselines.evaluation_report import by_transition
+
+    result = run_episode(_ScriptedEnv(), _FirstAction(), seed=0)
+    assert result.transitions == ["trot->bound", "bound->gallop"]
+    assert result.fell and result.fall_transition == "bound->gallop"
+    table = by_transition([result])
+    assert table == {
+        "trot->bound": {"decisions": 1, "falls": 0},
+        "bound->gallop": {"decisions": 1, "falls": 1},
+    }

@@ -116,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
         evaluation["env_kwargs"] = {"config": str(args.config)}
     json_path, png_path = write_outputs(evaluation, args.out)
     print(format_table(evaluation))
+    print()
+    print(format_transitions(evaluation))
     print(f"wrote {json_path} and {png_path}")
     return 0
 
@@ -133,7 +135,40 @@ def format_table(evaluation: dict[str, Any]) -> str:
             mean, std = cell["mean"], cell["std"]
             row.append("n/a" if mean is None else f"{mean:.4g} ± {std:.2g}")
         rows.append(row)
-    widths = [max(len(r[i]) for r in rows) for i in range(len(header))]
+    return _aligned(rows)
+
+
+def format_transitions(evaluation: dict[str, Any]) -> str:
+    """A text table per switch: each policy's falls after it, and, for a policy that tried every
+    candidate (the oracle), the decisions where some candidate fell and the share that fell."""
+    policies = evaluation["policies"]
+    names: list[str] = []
+    for result in policies.values():
+        names += [n for n in result["summary"]["by_transition"] if n not in names]
+    tried = [label for label, r in policies.items() if "candidate_spread" in r["summary"]]
+    header = ["switch", *(f"{label} falls" for label in policies)]
+    header += [f"{label}: decisions with a falling candidate" for label in tried]
+    rows = [header]
+    for name in names:
+        row = [name]
+        for result in policies.values():
+            row.append(str(result["summary"]["by_transition"].get(name, {}).get("falls", 0)))
+        for label in tried:
+            cell = policies[label]["summary"]["by_transition"].get(name, {})
+            if "candidates" in cell:
+                share = cell["falling_candidates"] / cell["candidates"]
+                row.append(
+                    f"{cell['with_falling_candidate']} of {cell['decisions']} ({share:.0%} of candidates)"
+                )
+            else:
+                row.append("n/a")
+        rows.append(row)
+    return _aligned(rows)
+
+
+def _aligned(rows: list[list[str]]) -> str:
+    """Rows of cells as plain aligned text, a rule under the first."""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
