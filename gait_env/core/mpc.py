@@ -23,7 +23,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import qpsolvers
 
 from gait_env.core import mpc_kernels
 from gait_env.core.condensed_qp import CondensedQP, FrictionPyramid, condense_qp
@@ -205,6 +204,10 @@ class ConvexMPC:
             )
         if self.dense:
             return self._solve_qp_dense(qp, build_ms)
+        # Imported here, not at the top: qpsolvers (with scipy.sparse) costs 0.28 s at import,
+        # and the default dense path never calls it (every process start pays an import).
+        import qpsolvers
+
         g, h_vec, lb, ub = self.constraints(n)
         start = time.perf_counter()
         try:
