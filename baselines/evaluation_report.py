@@ -62,6 +62,10 @@ def summarize(
     return summary
 
 
+# by_transition's row for falls that came before any decision.
+BEFORE_FIRST_DECISION = "before the first decision"
+
+
 def by_transition(episodes: list[EpisodeResult], fall_cost: float | None = None) -> dict[str, dict[str, Any]]:
     """Per switch ("bound->gallop"), in order of first appearance: its decisions, and the falls
     that came in the interval after one of them. Where every candidate was tried (the oracle)
@@ -70,8 +74,11 @@ def by_transition(episodes: list[EpisodeResult], fall_cost: float | None = None)
     decisions where eq. 16's candidate (the least predicted cost) fell: where the choice
     decides whether the robot stays up."""
     table: dict[str, dict[str, Any]] = {}
+    # A cost this high is a fall: surviving a 1 s window costs some 5 to 20 here, a fall at
+    # least the penalty. With no penalty, no cost tells a fall, and none is counted.
+    counted = fall_cost is not None and fall_cost > 0
     for e in episodes:
-        tried = e.realized_candidate_costs if fall_cost is not None else []
+        tried = e.realized_candidate_costs if counted else []
         for j, name in enumerate(e.transitions):
             row = table.setdefault(name, {"decisions": 0, "falls": 0})
             row["decisions"] += 1
@@ -85,8 +92,9 @@ def by_transition(episodes: list[EpisodeResult], fall_cost: float | None = None)
                 row["argmin_candidate_falls"] = row.get("argmin_candidate_falls", 0) + int(
                     pick >= 0 and fell[pick]
                 )
-        if e.fall_transition is not None:
-            table.setdefault(e.fall_transition, {"decisions": 0, "falls": 0})["falls"] += 1
+        if e.fell:
+            where = e.fall_transition or BEFORE_FIRST_DECISION
+            table.setdefault(where, {"decisions": 0, "falls": 0})["falls"] += 1
     for row in table.values():
         if row.get("candidates"):
             row["falling_candidate_share"] = row["falling_candidates"] / row["candidates"]

@@ -154,16 +154,20 @@ def test_the_oracle_records_every_candidates_realized_cost_and_the_spread_is_sum
 
 
 class _ScriptedEnv:
-    """An env that replays fixed infos: decisions trot->bound then bound->gallop, a fall after the second."""
+    """An env that replays fixed infos: decisions trot->bound then bound->gallop, a fall after the
+    second (``first_decision=False``: no decision at the reset, so the fall comes before any)."""
 
     STEPS = (
         ({"current_gait": "bound", "target_gait": "gallop", "decision": True}, False),
         ({"current_gait": "gallop", "target_gait": "gallop", "decision": False, "time_s": 3.0}, True),
     )
 
+    def __init__(self, first_decision: bool = True) -> None:
+        self.first_decision = first_decision
+
     def reset(self, seed=None):
         self._step = 0
-        return np.zeros(1), {"current_gait": "trot", "target_gait": "bound", "decision": True}
+        return np.zeros(1), {"current_gait": "trot", "target_gait": "bound", "decision": self.first_decision}
 
     def step(self, action):
         info, fell = self.STEPS[self._step]
@@ -193,3 +197,15 @@ def test_a_fall_is_charged_to_the_switch_of_the_interval_it_ended():
         "trot->bound": {"decisions": 1, "falls": 0},
         "bound->gallop": {"decisions": 1, "falls": 1},
     }
+
+
+def test_a_fall_before_any_decision_has_a_row_of_its_own():
+    from baselines.episode_runner import run_episode
+    from baselines.evaluation_report import BEFORE_FIRST_DECISION, by_transition
+
+    class FallsAtOnce(_ScriptedEnv):
+        STEPS = ((_ScriptedEnv.STEPS[1][0], True),)
+
+    result = run_episode(FallsAtOnce(first_decision=False), _FirstAction(), seed=0)
+    assert result.fell and result.transitions == [] and result.fall_transition is None
+    assert by_transition([result]) == {BEFORE_FIRST_DECISION: {"decisions": 0, "falls": 1}}

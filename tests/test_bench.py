@@ -62,6 +62,10 @@ def test_bench_writes_every_figure(tiny_run: tuple[Path, dict]) -> None:
     assert written["threads"]["blas_threads"] == 1
     assert written["mpc"]["h10"]["problems"] > 0 and written["mpc"]["h16"]["problems"] > 0
     assert written["mpc"]["h16"]["mean_stance_forces"] > written["mpc"]["h10"]["mean_stance_forces"]
+    # The trot is timed on the default solver and on piqp's dense path.
+    assert written["closed_loop"]["solver"] == "daqp"
+    assert written["closed_loop"]["solver_of_piqp_runs"] == "piqp"
+    assert len(written["closed_loop"]["real_time_factors_piqp"]) == written["closed_loop"]["runs"]
 
 
 def test_bench_compares_the_solvers(tiny_run: tuple[Path, dict]) -> None:

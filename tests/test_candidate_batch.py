@@ -155,7 +155,7 @@ def test_candidate_scores_equal_the_reference_path(source: str, target: str, spe
 @pytest.mark.parametrize("dense", [True, False])
 def test_score_equals_solve_per_plan(dense: bool) -> None:
     """SharedCondensation.score of K plans (one without stance) equals a solve per plan: on
-    piqp's dense path (a batched build) SharedCondensation.solve's; on the qpsolvers path, where
+    the default dense path (a batched build) SharedCondensation.solve's; on the qpsolvers path, where
     score calls that solve per plan, the plain ConvexMPC.solve of a separately made MPC (its own
     build, not the unit-feet basis)."""
     mpc = ConvexMPC(MASS_KG, INERTIA_BODY, MPCConfig(), dense=dense)

@@ -143,7 +143,8 @@ def test_optimum_agrees_with_clarabel(solver: str, rng: np.random.Generator) -> 
         ref_cost = qp.cost(reference)
         sol = mpc.solve_qp(qp)
         assert abs(sol.cost - ref_cost) <= 1e-6 * max(abs(ref_cost), 1.0)
-        np.testing.assert_allclose(sol.forces[p.plan].reshape(-1), reference, rtol=0.0, atol=0.05)
+        atol = 1e-3 if solver == "daqp" else 0.05  # daqp: exact; piqp: within its gap's bound
+        np.testing.assert_allclose(sol.forces[p.plan].reshape(-1), reference, rtol=0.0, atol=atol)
         g, h_vec, lb, ub = constraints
         exact = qpsolvers.solve_qp(qp.hessian, qp.gradient, g, h_vec, lb=lb, ub=ub, solver="daqp")
         np.testing.assert_allclose(exact, reference, rtol=0.0, atol=1e-3)
@@ -205,7 +206,7 @@ def test_no_foot_in_stance_is_no_contact(mpc: ConvexMPC, rng: np.random.Generato
 def test_failing_solver_is_failed_status(
     rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, failure: str
 ) -> None:
-    """Through qpsolvers (piqp without its dense path, or any other solver)."""
+    """Through qpsolvers (daqp or piqp without its dense path, or any other solver)."""
 
     def broken(*args, **kwargs):
         if failure == "solver_error":
@@ -285,8 +286,10 @@ def test_every_supported_solver_finds_the_optimum(rng: np.random.Generator) -> N
         sol = mpc.solve(p.x0, p.x_ref, p.feet, p.plan)
         assert sol.status is SolveStatus.OPTIMAL, solver
         costs[solver] = sol.cost
-    through_qpsolvers = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, dense=False)
-    costs["qpsolvers piqp"] = through_qpsolvers.solve(p.x0, p.x_ref, p.feet, p.plan).cost
+    for solver in ("daqp", "piqp"):
+        through = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver=solver), dense=False)
+        assert not through.dense
+        costs[f"qpsolvers {solver}"] = through.solve(p.x0, p.x_ref, p.feet, p.plan).cost
     assert "piqp" in costs
     assert max(costs.values()) - min(costs.values()) <= 1e-5 * max(abs(c) for c in costs.values())
 

@@ -7,18 +7,22 @@ same instant planned further ahead by the scheduler and the reference). The
 problems are then replayed:
 
 - ``mpc``: build and solve time of :class:`ConvexMPC` per iteration, ms (median, p95),
-  at horizons 10 and 16, on the controller's path (piqp's dense interface,
-  :mod:`gait_env.core.mpc_dense`) and on qpsolvers+piqp from ``ConvexMPC.build`` (the
-  baseline), the two alternating problem by problem in the same run, with the ratio
-  (``mpc_h*_speedup``); the dense path's forces against clarabel at 1e-12 (``*_accuracy``);
-  plus the build time with 2 BLAS threads, once, to show why every loop runs on one.
+  at horizons 10 and 16, on the controller's path (``mpc_h*_ms``: daqp's dense path since it
+  became the default; piqp's before), on piqp's dense path (``mpc_h*_piqp_ms``) and on
+  qpsolvers+piqp from ``ConvexMPC.build`` (the baseline), the three alternating problem by
+  problem in the same run, with the ratios to the baseline (``mpc_h*_speedup``,
+  ``mpc_h*_piqp_speedup``); each dense path's forces against clarabel at 1e-12
+  (``h*_accuracy``, ``h*_piqp_accuracy``); plus the build time with 2 BLAS threads, once, to
+  show why every loop runs on one.
 - ``solvers``: the same horizon-10 QPs through qpsolvers with piqp, daqp, proxqp,
   clarabel and quadprog (time per solve, largest friction-pyramid or bound violation,
   largest objective difference from clarabel at a tight tolerance, failures); piqp's
-  dense solver called directly (no qpsolvers conversions, set up per QP); the
-  controller's dense path on the same built QPs (``piqp_dense_path``); and the "pinned" form (all
-  4 feet as variables at every step, swing forces bounded to zero: 120 variables).
-- ``closed_loop``: real-time factor of a 1.0 m/s trot (simulated time / wall time).
+  dense solver called directly (no qpsolvers conversions, set up per QP); both dense paths on
+  the same built QPs (``daqp_dense_path``, the controller's, and ``piqp_dense_path``); and the
+  "pinned" form (all 4 feet as variables at every step, swing forces bounded to zero: 120
+  variables).
+- ``closed_loop``: real-time factor of a 1.0 m/s trot (simulated time / wall time), with the
+  default solver and, alternating run by run, with piqp's dense path.
 - ``whole_body``: a 1.5 m/s bound with its whole-body stance map and without, alternating in
   the same run: both real-time factors, their ratio and the map's cost per leg tick.
 - ``leg_tick``: the leg-control tick's torque step, compiled (:mod:`gait_env.leg_tick`) against

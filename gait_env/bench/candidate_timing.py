@@ -76,7 +76,7 @@ class Timing:
 def measure(controller: LocomotionController, horizon: EvalHorizon, repeats: int) -> Timing:
     """Time one evaluation of every grid candidate to gallop on the controller's path and on the
     reference path, alternating (so that both see the same machine load), then the candidates'
-    QPs' piqp solves alone (the QPs built once). The CPU times leave out what the machine's
+    QPs' solves alone (the MPC's cost solver; the QPs built once). The CPU times leave out what the machine's
     other work takes from the wall time."""
     target = get_gait(TO_GAIT)
     config = TransitionConfig(horizon=horizon)
@@ -102,7 +102,7 @@ def measure(controller: LocomotionController, horizon: EvalHorizon, repeats: int
 def _time_solves(
     controller: LocomotionController, target: Gait, phases: np.ndarray, steps: int, repeats: int
 ) -> tuple[float, float]:
-    """Median wall and CPU ms of the K candidates' piqp solves, their QPs built once."""
+    """Median wall and CPU ms of the K candidates' solves (the MPC's cost solver), their QPs built once."""
     mpc = evaluation_mpc(controller, steps)
     x_ref, ref_vel, ref_yaw_rate = coming_reference(controller, steps)
     terms = mpc_dense.step_terms(mpc.horizon_tables(steps), controller.measured_state(), x_ref)

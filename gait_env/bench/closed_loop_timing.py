@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from gait_env.bench.recording import BENCH_GAIT, BENCH_SPEED_M_S, BenchContext, stats_ms, trot_loop
-from gait_env.core.mpc_config import MPCConfig
 
 # The whole_body section's bound: a gait that uses the map, at a speed inside its envelope.
 WHOLE_BODY_GAIT = "bound"
@@ -85,6 +84,7 @@ def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
     duration, runs = ctx.closed_loop_s, ctx.closed_loop_runs
     factors, failures, speeds, heights, mpc_ms, piqp_factors = [], 0, [], [], [], []
     piqp_config = _piqp_config()
+    solver = trot_loop().controller.config.mpc.solver  # what the timed loops run on
     trot_loop().tick()  # (see _load_kernels)
     trot_loop(piqp_config).tick()
     for _ in range(runs):
@@ -105,7 +105,8 @@ def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
             "speed_cmd_m_s": BENCH_SPEED_M_S,
             "duration_s": duration,
             "runs": runs,
-            "solver": MPCConfig().solver,
+            "solver": solver,
+            "solver_of_piqp_runs": piqp_config.mpc.solver,
             "real_time_factors": factors,
             "real_time_factors_piqp": piqp_factors,
             "mean_speed_m_s": speeds,

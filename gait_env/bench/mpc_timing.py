@@ -21,7 +21,7 @@ from gait_env.bench.recording import (
     stats_ms,
     timed,
 )
-from gait_env.core.daqp_dense import DAQP_PRIMAL_TOL_N
+from gait_env.core.daqp_dense import DAQP_PRIMAL_TOL_N, DaqpDense
 from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCSolution
 from gait_env.core.piqp_dense import FORCE_BOUND_N, PiqpDense
 
@@ -104,11 +104,8 @@ def _force_accuracy(mpc: ConvexMPC, problems: list[RecordedProblem]) -> dict[str
         "max_force_diff_2norm_n": max(norm),
         # piqp stops on a duality gap that bounds the forces; daqp ends on an exact optimum of
         # its active set, held to a primal tolerance.
-        **(
-            {"stated_bound_2norm_n": FORCE_BOUND_N}
-            if isinstance(mpc.dense_solver, PiqpDense)
-            else {"primal_tol_n": DAQP_PRIMAL_TOL_N}
-        ),
+        **({"stated_bound_2norm_n": FORCE_BOUND_N} if isinstance(mpc.dense_solver, PiqpDense) else {}),
+        **({"primal_tol_n": DAQP_PRIMAL_TOL_N} if isinstance(mpc.dense_solver, DaqpDense) else {}),
         "problems": len(entry),
     }
 

@@ -210,7 +210,8 @@ class SharedCondensation:
         """Score one contact plan (h, 4) with stance feet (h, 4, 3), world, m: the QP's optimum.
 
         Equals ``mpc.solve(x0, x_ref, feet_world, contact_plan)`` up to the solver's tolerance
-        (tighter here, for the cost); a solver failure is status FAILED.
+        (the MPC's ``cost_solver``: daqp's exact optimum, or piqp at a tighter gap); a solver
+        failure is status FAILED.
         """
         if self._terms is None:
             return self.mpc.solve_qp(self.condense(feet_world, contact_plan))

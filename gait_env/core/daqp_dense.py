@@ -3,9 +3,10 @@ r"""daqp's dual active-set solver for the MPC's QP in friction coordinates (:mod
 The controller's default solver. The MPC's QP is small and dense (3 n variables for n stance
 forces: 60 in a trot at horizon 10, 96 at 16) and few of its constraints bind, the case an
 active-set method is made for: Cheetah-Software solves the same QP with qpOASES. On the bench's
-recorded 1 m/s trot, ``daqp.solve`` takes 1 to 2 iterations (4 at most) and 0.03 ms at horizon 10,
-0.09 ms at 16, where piqp's interior point (:mod:`gait_env.core.piqp_dense`) takes 0.18 and
-0.37 ms on the same built QPs.
+recorded 1 m/s trot ``daqp.solve`` takes 1 to 2 iterations (4 at most); the solve (with the
+forces' unpacking, ``gait-env bench``'s ``mpc_h*_solve_ms``) takes 0.041 ms at horizon 10 and
+0.094 ms at 16, where piqp's dense interior point (:mod:`gait_env.core.piqp_dense`) takes 0.118
+and 0.242 ms in the same run (build and solve: 0.082 against 0.146 ms at horizon 10).
 
 **The constraints.** In y the pyramid is the bounds 0 <= s <= 2 mu f_max / sigma, a >= 0,
 c >= 0, which daqp takes as simple bounds (the first 3 n entries of its bound vectors), and the
@@ -20,8 +21,9 @@ last active set over: the forces then differ by 1e-15 N with the history, and on
 **Accuracy.** An active-set solver ends on an exact optimum of the active set it found, up to
 rounding: no gap tolerance. Its primal tolerance is :data:`DAQP_PRIMAL_TOL_N` newtons (passed in
 y units), the 1e-6 N the friction pyramid is held to everywhere. On the bench's recorded trot the
-forces lie within 3e-6 N of clarabel's at 1e-12 (the ``mpc`` section's ``*_accuracy`` rows), and
-the optimal cost, which scores transition candidates (eq. 16), is exact to rounding.
+forces lie within 3.3e-6 N of clarabel's at 1e-12 at horizon 10 and 1.5e-5 N at 16 (2-norm; the
+``mpc`` section's ``h*_accuracy`` rows), and the optimal cost, which scores transition
+candidates (eq. 16), is exact to rounding.
 """
 
 from __future__ import annotations

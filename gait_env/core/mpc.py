@@ -9,10 +9,10 @@ The solver is named explicitly; every solve returns a status. The default, ``daq
 ``piqp`` take a fast path: the same QP written in friction coordinates and condensed from
 tables kept per horizon (:mod:`gait_env.core.mpc_dense`), passed to the solver directly.
 daqp's dual active-set method (:mod:`gait_env.core.daqp_dense`) ends on an exact optimum, its
-forces within 1.4e-5 N of clarabel's at 1e-12, and takes 0.03 ms at horizon 10 where piqp's
+forces within 1.4e-5 N of clarabel's at 1e-12, and solves in 0.041 ms at horizon 10 where piqp's
 dense interior point (:mod:`gait_env.core.piqp_dense`, within its stated 0.016 N,
-``piqp_dense.FORCE_BOUND_N``) takes 0.18 ms. Every other solver, and either of these with
-``dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
+``piqp_dense.FORCE_BOUND_N``) takes 0.118 ms (the bench, same run). Every other solver, and
+either of these with ``dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
 """
 
 from __future__ import annotations

@@ -19,7 +19,8 @@ CHEETAH_STATE_WEIGHTS = (0.25, 0.25, 10.0, 2.0, 2.0, 50.0, 0.0, 0.0, 0.3, 0.2, 0
 DEFAULT_STATE_WEIGHTS = (0.25, 0.25, 10.0, 5.0, 5.0, 200.0, 0.0, 0.0, 0.3, 0.2, 0.2, 0.1)
 
 # Solver options through qpsolvers: tight enough for the friction pyramid to hold to 1e-6 N.
-# (piqp's own dense path sets its tolerance in gait_env.core.piqp_dense.)
+# (The dense paths of daqp and piqp, the default, set theirs in gait_env.core.daqp_dense and
+# gait_env.core.piqp_dense; these apply where ConvexMPC goes through qpsolvers.)
 SOLVER_OPTIONS: dict[str, dict[str, object]] = {
     "piqp": {"backend": "dense", "eps_abs": 1e-7, "eps_rel": 1e-7},
     "daqp": {},
@@ -41,7 +42,8 @@ class MPCConfig:
         fz_max_n: largest normal force of one foot, N.
         state_weights: (12,) diagonal of Q, order roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz.
         force_weight: alpha, R = alpha I, 1/N^2.
-        solver: a qpsolvers solver name (piqp, daqp, proxqp, clarabel, quadprog, osqp).
+        solver: daqp (the default) or piqp, which take their own dense path, or another
+            qpsolvers solver name (proxqp, clarabel, quadprog, osqp).
     """
 
     horizon_steps: int = 10

@@ -30,7 +30,7 @@ sqrt(delta / alpha) from it (2-norm): with delta = 1e-8 and alpha = 4e-5, 0.016 
 from 1e-5 down to 1e-8 piqp takes the same iterations (it converges fast enough to
 overshoot any of them) and the forces the same error, so the tightest of them is free. At
 1e-8, on the bench's recorded 1 m/s trot (116 QPs per horizon; the ``mpc`` section's
-``*_accuracy`` rows), the forces lie within 1.1e-6 N (2-norm) of clarabel's at horizon 10
+``h*_piqp_accuracy`` rows), the forces lie within 1.1e-6 N (2-norm) of clarabel's at horizon 10
 and 1.5e-5 N at horizon 16; on 150 generated problems of every gait, 3.1e-3 N.
 ``tests/test_mpc_dense.py`` holds generated problems to the stated bound.
 """
