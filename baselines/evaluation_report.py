@@ -83,15 +83,15 @@ def by_transition(episodes: list[EpisodeResult], fall_cost: float | None = None)
             row = table.setdefault(name, {"decisions": 0, "falls": 0})
             row["decisions"] += 1
             if j < len(tried):
-                costs = np.asarray(tried[j], dtype=float)
-                fell = costs >= fall_cost
-                row["with_falling_candidate"] = row.get("with_falling_candidate", 0) + int(fell.any())
-                row["falling_candidates"] = row.get("falling_candidates", 0) + int(fell.sum())
-                row["candidates"] = row.get("candidates", 0) + len(costs)
+                fell = np.asarray(tried[j], dtype=float) >= fall_cost
                 pick = e.predicted_argmin[j]
-                row["argmin_candidate_falls"] = row.get("argmin_candidate_falls", 0) + int(
-                    pick >= 0 and fell[pick]
-                )
+                for key, count in (
+                    ("with_falling_candidate", int(fell.any())),
+                    ("falling_candidates", int(fell.sum())),
+                    ("candidates", len(fell)),
+                    ("argmin_candidate_falls", int(pick >= 0 and fell[pick])),
+                ):
+                    row[key] = row.get(key, 0) + count
         if e.fell:
             where = e.fall_transition or BEFORE_FIRST_DECISION
             table.setdefault(where, {"decisions": 0, "falls": 0})["falls"] += 1

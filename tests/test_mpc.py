@@ -259,18 +259,21 @@ def test_failing_dense_solver_is_failed_status(
     [TypeError("a bug"), RuntimeError("not the solver's"), qpsolvers.ProblemError("inconsistent arguments")],
     ids=["TypeError", "RuntimeError", "unchained ProblemError"],
 )
-@pytest.mark.parametrize("dense", [True, False], ids=["dense", "qpsolvers"])
+@pytest.mark.parametrize("path", ["daqp", "piqp", "qpsolvers"])
 def test_anything_but_a_solver_failure_propagates(
-    rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, error: Exception, dense: bool
+    rng: np.random.Generator, monkeypatch: pytest.MonkeyPatch, error: Exception, path: str
 ) -> None:
     def broken(*args, **kwargs):
         raise error
 
-    if dense:
-        monkeypatch.setattr(DaqpDense, "solve", broken)  # the default solver's dense path
+    dense_kinds = {"daqp": DaqpDense, "piqp": PiqpDense}
+    if path in dense_kinds:
+        monkeypatch.setattr(dense_kinds[path], "solve", broken)
     else:
         monkeypatch.setattr(qpsolvers, "solve_qp", broken)
-    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, CONFIG, dense=dense)
+    solver = path if path in dense_kinds else CONFIG.solver
+    config = dataclasses.replace(CONFIG, solver=solver)
+    mpc = ConvexMPC(MASS_KG, INERTIA_BODY, config, dense=path in dense_kinds)
     p = random_problem(rng)
     with pytest.raises(type(error)):
         mpc.solve(p.x0, p.x_ref, p.feet, p.plan)

@@ -136,7 +136,7 @@ def test_a_binding_dropped_face_is_solved_again_with_its_rows(solver: str) -> No
     )
     feet[:, 2] = 0.0
     plan = np.ones((h, 4), dtype=bool)
-    before = mpc.dense_solver.second_solves
+    before = mpc.dense_solver.second_solves if solver == "piqp" else None
     sol = mpc.solve(x0, x_ref, feet, plan)
     if solver == "piqp":  # its relaxed solve missed the face (daqp has the rows from the start)
         assert mpc.dense_solver.second_solves == before + 1
@@ -222,7 +222,8 @@ def test_a_dense_solver_alone_keeps_the_pyramid(kind: type) -> None:
     expected = target - (target @ normal) / (normal @ normal) * normal
     np.testing.assert_allclose(f, expected, atol=1e-4)
     assert f[1] == pytest.approx(0.4 * f[2], abs=1e-6)
-    assert solver.second_solves == (kind is PiqpDense)
+    if kind is PiqpDense:  # the relaxed solve left the face: solved again with the rows
+        assert solver.second_solves == 1
 
 
 def test_daqp_dense_caps_the_normal_force() -> None:

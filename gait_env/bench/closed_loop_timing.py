@@ -84,13 +84,13 @@ def section_closed_loop(ctx: BenchContext) -> dict[str, Any]:
     duration, runs = ctx.closed_loop_s, ctx.closed_loop_runs
     factors, failures, speeds, heights, mpc_ms, piqp_factors = [], 0, [], [], [], []
     piqp_config = _piqp_config()
-    solver = trot_loop().controller.config.mpc.solver  # what the timed loops run on
     trot_loop().tick()  # (see _load_kernels)
     trot_loop(piqp_config).tick()
     for _ in range(runs):
         loop = trot_loop()
         robot, controller = loop.robot, loop.controller
         start_x = robot.base_pos_world()[0]
+        solver = controller.config.mpc.solver  # what the timed loops run on
         factors.append(_real_time_factor(loop, duration))
         failures += controller.stats.mpc_failures
         speeds.append((robot.base_pos_world()[0] - start_x) / duration)

@@ -155,8 +155,8 @@ def format_transitions(evaluation: dict[str, Any]) -> str:
             row.append(str(result["summary"]["by_transition"].get(name, {}).get("falls", 0)))
         for label in tried:
             cell = policies[label]["summary"]["by_transition"].get(name, {})
-            if "candidates" in cell:
-                share = cell["falling_candidates"] / cell["candidates"]
+            if "falling_candidate_share" in cell:
+                share = cell["falling_candidate_share"]
                 row.append(
                     f"{cell['with_falling_candidate']} of {cell['decisions']} ({share:.0%} of candidates)"
                 )

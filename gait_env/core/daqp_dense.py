@@ -43,8 +43,8 @@ _NO_BOUND = 1e30
 class DaqpDense:
     """``daqp.solve`` on the QP in friction coordinates, with its constant rows kept per size.
 
-    The same interface as :class:`gait_env.core.piqp_dense.PiqpDense`: ``solve(H, q)`` gives y
-    or None, and ``solves`` / ``second_solves`` count the QPs (daqp never needs a second solve).
+    The interface of :class:`gait_env.core.piqp_dense.PiqpDense`'s ``solve``: ``solve(H, q)``
+    gives y or None (daqp takes the rows from the start: no second solve to count).
 
     Args:
         mu, fz_max_n: the friction pyramid (see :func:`friction_constraints`).
@@ -55,8 +55,6 @@ class DaqpDense:
         self.mu, self.fz_max_n, self.scale_n = mu, fz_max_n, scale_n
         self.primal_tol = DAQP_PRIMAL_TOL_N / scale_n
         self._constant: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self.solves = 0  # QPs asked for
-        self.second_solves = 0  # always 0: kept for the counts PiqpDense reports
 
     def _rows(self, n3: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(A (2n, 3n), upper (5n,), lower (5n,)): the bounds on y first, then the rows."""
@@ -73,7 +71,6 @@ class DaqpDense:
 
         ``hessian`` (3n, 3n) symmetric positive definite, C-ordered.
         """
-        self.solves += 1
         a, upper, lower = self._rows(len(gradient))
         y, _, flag, _ = daqp.solve(hessian, gradient, a, upper, lower, primal_tol=self.primal_tol)
         return y if flag == DAQP_SOLVED else None
