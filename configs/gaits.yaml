@@ -97,3 +97,10 @@ gallop:
     # 0.5: at 1.0 it rolled less turning at 1 m/s (0.4 degrees against 1.8) but fell in 26 of
     # the envelope's 435 runs against 9, at 2.5 m/s turning at 0.75 rad/s.
     footstep_centrifugal_gain: 1.0
+    # The MPC's first-step normal forces capped by what each leg's joints can push in its pose,
+    # at 75% of their torque limits over the whole friction pyramid (gait_env.core.torque_caps).
+    # Without it the gallop fell in 16 of the envelope's 125 runs, all at 3.5 m/s turning, where
+    # stance joints sat at their torque limits; with it in 0 of 250 (10 starts a point). At 0.8,
+    # 11 of 250 fell; at 0.6 it could not hold 3 m/s turning at 0.375 rad/s. argmin on the env's
+    # episodes: 13 falls of 300 against 15 (seeds 10000 to 10299).
+    stance_torque_margin: 0.75

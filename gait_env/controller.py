@@ -4,7 +4,9 @@ Composed like Cheetah-Software's ConvexMPCLocomotion. Each leg-control tick
 (``leg_dt_s``, 500 Hz by default):
 
 1. every ``mpc_every_ticks`` ticks: advance the body reference, take the contact plan
-   from the scheduler, plan the footholds, and solve the MPC from the measured state;
+   from the scheduler, plan the footholds, and solve the MPC from the measured state (where
+   the gait asks for it, ``stance_torque_margin``, with the first step's normal forces capped
+   by what each leg's joints can push in its pose: :mod:`gait_env.core.torque_caps`);
 2. stance legs apply the MPC force of step 0 through the foot Jacobian,
    tau = -J^T f + bias (f is the ground's force on the foot, world frame);
 3. swing legs follow a Bezier from lift-off to the foothold under Cartesian PD,
@@ -36,6 +38,7 @@ from gait_env.core.plan_kernels import footholds, stance_feet, touchdown_times
 from gait_env.core.reference import BodyReference, Command
 from gait_env.core.scheduler import GaitScheduler
 from gait_env.core.spatial import GRAVITY_M_S2
+from gait_env.core.torque_caps import stance_force_caps
 from gait_env.leg_tick import LegTick
 from gait_env.robot import MiniCheetah
 from gait_env.whole_body import WholeBodyStance
@@ -274,9 +277,21 @@ class LocomotionController:
             plan[0] &= ~self.late_feet()
         if self.problem_hook is not None:
             self.problem_hook(x0, x_ref, feet, plan)
-        solution = self.mpc.solve(x0, x_ref, feet, plan, self.scheduler.gait.tuning.mpc_state_weights)
+        tuning = self.scheduler.gait.tuning
+        solution = self.mpc.solve(
+            x0, x_ref, feet, plan, tuning.mpc_state_weights, self.first_step_caps(tuning.stance_torque_margin)
+        )
         self._record(solution)
         return solution
+
+    def first_step_caps(self, margin: float | None) -> np.ndarray | None:
+        """(4,) the feet's normal-force caps for the MPC's first step in the pose now, N
+        (:func:`gait_env.core.torque_caps.stance_force_caps`), or None where ``margin`` is."""
+        if margin is None:
+            return None
+        cfg = self.config.mpc
+        jacobians = self.robot.foot_jacobians_world()
+        return stance_force_caps(jacobians, self.robot.torque_limits(), cfg.mu, margin, cfg.fz_max_n)
 
     def _update_swing_timing(self) -> None:
         """Cache each swing's start and end times (they change only at mode changes and

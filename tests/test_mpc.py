@@ -241,7 +241,7 @@ def test_failing_dense_solver_is_failed_status(
     mpc = ConvexMPC(MASS_KG, INERTIA_BODY, dataclasses.replace(CONFIG, solver=solver))
     assert mpc.dense and isinstance(mpc.dense_solver, kind)
 
-    def broken(self, hessian, gradient):
+    def broken(self, hessian, gradient, fz_caps=None):
         return None if failure == "none" else np.full(len(gradient), np.nan)
 
     monkeypatch.setattr(kind, "solve", broken)

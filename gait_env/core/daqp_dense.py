@@ -66,11 +66,18 @@ class DaqpDense:
             entry = self._constant[n3] = (np.ascontiguousarray(g), upper, lower)
         return entry
 
-    def solve(self, hessian: np.ndarray, gradient: np.ndarray) -> np.ndarray | None:
+    def solve(
+        self, hessian: np.ndarray, gradient: np.ndarray, fz_caps: np.ndarray | None = None
+    ) -> np.ndarray | None:
         """y (3n,) minimizing 1/2 y^T H y + q^T y in the friction pyramid, or None if daqp fails.
 
-        ``hessian`` (3n, 3n) symmetric positive definite, C-ordered.
+        ``hessian`` (3n, 3n) symmetric positive definite, C-ordered. ``fz_caps``: (n,) each
+        force's own normal-force cap, N, in place of ``fz_max_n`` (None: ``fz_max_n`` for all;
+        :func:`gait_env.core.torque_caps.first_step_caps`).
         """
         a, upper, lower = self._rows(len(gradient))
+        if fz_caps is not None:
+            upper = upper.copy()  # the cached bounds serve every solve of this size
+            upper[0 : len(gradient) : 3] = 2.0 * self.mu * np.minimum(fz_caps, self.fz_max_n) / self.scale_n
         y, _, flag, _ = daqp.solve(hessian, gradient, a, upper, lower, primal_tol=self.primal_tol)
         return y if flag == DAQP_SOLVED else None

@@ -39,6 +39,10 @@ class GaitTuning:
             :class:`gait_env.core.controller_config.LegControlConfig`).
         footstep_centrifugal_gain: the factor of the footstep planner's centrifugal term
             (see :class:`gait_env.core.footstep.FootstepConfig`).
+        stance_torque_margin: cap each stance foot's normal force in the MPC's first step so
+            that no force of its friction pyramid loads a joint of its leg beyond this share of
+            the joint's torque limit, in (0, 1] (:mod:`gait_env.core.torque_caps`); None: no
+            cap but the MPC's ``fz_max_n``.
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
@@ -47,6 +51,7 @@ class GaitTuning:
     footstep_lateral_offset_m: float | None = None
     whole_body: bool | None = None
     footstep_centrifugal_gain: float | None = None
+    stance_torque_margin: float | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
@@ -60,6 +65,8 @@ class GaitTuning:
             check_range("footstep_lateral_offset_m", self.footstep_lateral_offset_m, 0.0, 0.2)
         if self.footstep_centrifugal_gain is not None:
             check_range("footstep_centrifugal_gain", self.footstep_centrifugal_gain, 0.0, 2.0)
+        if self.stance_torque_margin is not None:
+            check_range("stance_torque_margin", self.stance_torque_margin, 0.05, 1.0)
 
     @property
     def footstep_key(self) -> tuple[float | None, float | None]:

@@ -38,6 +38,7 @@ from gait_env.core.lumped_model import (
 from gait_env.core.mpc_config import CHEETAH_STATE_WEIGHTS, DEFAULT_STATE_WEIGHTS, SOLVER_OPTIONS, MPCConfig
 from gait_env.core.mpc_dense import DenseProblem, HorizonTables, condense, friction_transform
 from gait_env.core.piqp_dense import COST_GAP_ABS, PiqpDense
+from gait_env.core.torque_caps import first_step_caps
 
 # Solvers with a dense path of their own (ConvexMPC's ``dense``): any other goes through qpsolvers.
 DENSE_SOLVERS = ("daqp", "piqp")
@@ -188,8 +189,14 @@ class ConvexMPC:
         (:meth:`~gait_env.core.condensed_qp.FrictionPyramid.constraints`)."""
         return self._pyramid.constraints(num_forces)
 
-    def solve_qp(self, qp: CondensedQP, build_ms: float = 0.0) -> MPCSolution:
-        """Solve a built QP with the configured solver."""
+    def solve_qp(
+        self, qp: CondensedQP, build_ms: float = 0.0, fz_caps: np.ndarray | None = None
+    ) -> MPCSolution:
+        """Solve a built QP with the configured solver.
+
+        ``fz_caps``: (n,) each stance force's own normal-force cap, N, in place of
+        ``fz_max_n`` (None: ``fz_max_n`` for all; :func:`gait_env.core.torque_caps.first_step_caps`).
+        """
         h = len(qp.x_ref)
         n = qp.num_forces
         if n == 0:
@@ -203,12 +210,18 @@ class ConvexMPC:
                 qp.predict(zero),
             )
         if self.dense:
-            return self._solve_qp_dense(qp, build_ms)
+            return self._solve_qp_dense(qp, build_ms, fz_caps)
         # Imported here, not at the top: qpsolvers (with scipy.sparse) costs 0.28 s at import,
         # and the default dense path never calls it (every process start pays an import).
         import qpsolvers
 
         g, h_vec, lb, ub = self.constraints(n)
+        if fz_caps is not None:
+            caps = np.minimum(fz_caps, self.config.fz_max_n)
+            lb, ub = lb.copy(), ub.copy()  # the pyramid's cached bounds serve every solve of this size
+            ub[2::3] = caps
+            ub[0::3] = ub[1::3] = self.config.mu * caps
+            lb[0::3] = lb[1::3] = -self.config.mu * caps
         start = time.perf_counter()
         try:
             forces_flat = qpsolvers.solve_qp(
@@ -251,14 +264,14 @@ class ConvexMPC:
             np.full((horizon, STATE_DIM), np.nan),
         )
 
-    def _solve_qp_dense(self, qp: CondensedQP, build_ms: float) -> MPCSolution:
+    def _solve_qp_dense(self, qp: CondensedQP, build_ms: float, fz_caps: np.ndarray | None) -> MPCSolution:
         """A built QP through the dense path's solver, in friction coordinates (H_y = T^T H T)."""
         start = time.perf_counter()
         n = qp.num_forces
         t = self._transform
         h_t = (qp.hessian.reshape(3 * n, n, 3) @ t).reshape(3 * n, 3 * n)  # H T, T block-diagonal
         hessian = (t.T @ h_t.reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
-        y = self.dense_solver.solve(hessian, (qp.gradient.reshape(n, 3) @ t).reshape(-1))
+        y = self.dense_solver.solve(hessian, (qp.gradient.reshape(n, 3) @ t).reshape(-1), fz_caps)
         h = len(qp.x_ref)
         if y is None or not np.all(np.isfinite(y)):
             return self._failed(h, build_ms, 1e3 * (time.perf_counter() - start))
@@ -286,6 +299,7 @@ class ConvexMPC:
         feet_world: np.ndarray,
         contact_plan: np.ndarray,
         state_weights: tuple[float, ...] | None,
+        fz_caps: np.ndarray | None,
     ) -> MPCSolution:
         """Build in friction coordinates (mpc_dense) and solve with the dense path's solver."""
         start = time.perf_counter()
@@ -298,15 +312,20 @@ class ConvexMPC:
             np.asarray(feet_world, dtype=float),
             contact_plan,
         )
-        return self.solve_problem(problem, 1e3 * (time.perf_counter() - start))
+        return self.solve_problem(problem, 1e3 * (time.perf_counter() - start), fz_caps=fz_caps)
 
     def solve_problem(
-        self, problem: DenseProblem, build_ms: float = 0.0, solver: DenseSolver | None = None
+        self,
+        problem: DenseProblem,
+        build_ms: float = 0.0,
+        solver: DenseSolver | None = None,
+        fz_caps: np.ndarray | None = None,
     ) -> MPCSolution:
         """Solve a QP built in friction coordinates (:mod:`gait_env.core.mpc_dense`).
 
         ``solver``: the dense solver to use (default :attr:`dense_solver`; the candidates
-        score with :attr:`cost_solver`, whose tolerance is set for the cost).
+        score with :attr:`cost_solver`, whose tolerance is set for the cost). ``fz_caps``: as
+        in :meth:`solve_qp`.
         """
         solver = self.dense_solver if solver is None else solver
         if solver is None:
@@ -316,7 +335,7 @@ class ConvexMPC:
         if problem.num_forces == 0:
             zero = np.zeros((h, NUM_LEGS, 3))
             return MPCSolution(zero, problem.constant, SolveStatus.NO_CONTACT, build_ms, 0.0, problem.free)
-        y = solver.solve(problem.hessian, problem.gradient)
+        y = solver.solve(problem.hessian, problem.gradient, fz_caps)
         if y is not None:
             # One compiled call: the forces (all steps and legs, and in stance), the cost, the check.
             forces, stance = np.zeros((h, NUM_LEGS, 3)), np.empty((problem.num_forces, 3))
@@ -338,11 +357,20 @@ class ConvexMPC:
         feet_world: np.ndarray,
         contact_plan: np.ndarray,
         state_weights: tuple[float, ...] | None = None,
+        first_step_fz_max: np.ndarray | None = None,
     ) -> MPCSolution:
-        """Build and solve; see :meth:`build` for the arguments."""
+        """Build and solve; see :meth:`build` for the arguments.
+
+        ``first_step_fz_max``: (4,) normal-force caps of the first step's feet, N, below
+        ``fz_max_n`` (:func:`gait_env.core.torque_caps.stance_force_caps`; None: ``fz_max_n``).
+        The later steps keep ``fz_max_n``: only the first step's forces are applied.
+        """
+        caps = None
+        if first_step_fz_max is not None:
+            caps = first_step_caps(contact_plan, first_step_fz_max, self.config.fz_max_n)
         if self.dense:
-            return self._solve_dense(x0, x_ref, feet_world, contact_plan, state_weights)
+            return self._solve_dense(x0, x_ref, feet_world, contact_plan, state_weights, caps)
         start = time.perf_counter()
         qp = self.build(x0, x_ref, feet_world, contact_plan, state_weights)
         build_ms = 1e3 * (time.perf_counter() - start)
-        return self.solve_qp(qp, build_ms)
+        return self.solve_qp(qp, build_ms, caps)

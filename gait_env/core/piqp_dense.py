@@ -129,23 +129,33 @@ class PiqpDense:
             entry = solvers[n3] = (solver, constant)
         return entry
 
-    def _run(self, hessian: np.ndarray, gradient: np.ndarray, rows: bool) -> np.ndarray | None:
+    def _run(
+        self, hessian: np.ndarray, gradient: np.ndarray, rows: bool, fz_caps: np.ndarray | None
+    ) -> np.ndarray | None:
         solver, constant = self._solver(len(gradient), rows)
+        if fz_caps is not None:
+            upper = constant[-1].copy()  # the cached bounds serve every solve of this size
+            upper[0 : len(gradient) : 3] = 2.0 * self.mu * np.minimum(fz_caps, self.fz_max_n) / self.scale_n
+            constant = (*constant[:-1], upper)
         solver.setup(hessian.T, gradient, *constant)
         if solver.solve() != piqp.PIQP_SOLVED:
             return None
         return solver.result.x.copy()
 
-    def solve(self, hessian: np.ndarray, gradient: np.ndarray) -> np.ndarray | None:
+    def solve(
+        self, hessian: np.ndarray, gradient: np.ndarray, fz_caps: np.ndarray | None = None
+    ) -> np.ndarray | None:
         """y (3n,) minimizing 1/2 y^T H y + q^T y in the friction pyramid, or None if piqp fails.
 
         ``hessian`` (3n, 3n) symmetric, C-ordered (its transpose is passed, F-ordered, no copy).
+        ``fz_caps``: (n,) each force's own normal-force cap, N, in place of ``fz_max_n`` (None:
+        ``fz_max_n`` for all; :func:`gait_env.core.torque_caps.first_step_caps`).
         """
         self.solves += 1
         if not self.relax_first:
-            return self._run(hessian, gradient, rows=True)
-        y = self._run(hessian, gradient, rows=False)
+            return self._run(hessian, gradient, True, fz_caps)
+        y = self._run(hessian, gradient, False, fz_caps)
         if y is not None and relaxed_inside(y, RELAXED_SLACK_N / self.scale_n):
             return y
         self.second_solves += 1
-        return self._run(hessian, gradient, rows=True)
+        return self._run(hessian, gradient, True, fz_caps)
