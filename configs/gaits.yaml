@@ -42,6 +42,11 @@ trot:
     # 1 m/s turning at 1 rad/s it rolls 2.5 degrees against 1.4 and drifts 0.03 m/s against
     # 0.02 (8 s, 2 starts); the env's argmin falls in 10 of 100 episodes against 9.
     footstep_lateral_offset_m: 0.03
+    # Lateral integral action (gait_env.core.reference): at 2.5 m/s turning at 0.75 rad/s with
+    # a lateral command outward of the turn the trot slid outward at 0.36 to 0.42 m/s and fell
+    # in 9 of 10 runs; with a gain of 1/s 3 of 10 (the envelope's fast trot, 165 runs: 4 falls
+    # against 10; at 2/s, 7). argmin on the env's episodes: 11 of 300 falls against 13.
+    lateral_integral_gain_per_s: 1.0
 trot_running:
   period_s: 0.26
   offsets: [0.0, 0.5, 0.5, 0.0]
@@ -104,3 +109,9 @@ gallop:
     # 11 of 250 fell; at 0.6 it could not hold 3 m/s turning at 0.375 rad/s. argmin on the env's
     # episodes: 13 falls of 300 against 15 (seeds 10000 to 10299).
     stance_torque_margin: 0.75
+    # Lateral integral action (gait_env.core.reference), as the trot: straight, the gallop drifted
+    # sideways at 0.09 to 0.16 m/s from 1.5 to 3.5 m/s (its footfalls are not symmetric); with a
+    # gain of 1/s at 0.002 to 0.034 (0.063 at most turning; the envelope, 5 starts of 10 s), and
+    # no run of it fell. argmin
+    # on the env's episodes: 9 of 300 falls against 11 (1, 2 and 6 per hundred).
+    lateral_integral_gain_per_s: 1.0

@@ -177,8 +177,9 @@ class ClosedLoop:
         return state
 
     def reference_next(self) -> np.ndarray:
-        """(13,) the reference one MPC step on from the last MPC step (the first state of its plan)."""
-        return self.controller.reference.trajectory(1, self.config.mpc.dt_s)[0]
+        """(13,) the reference one MPC step on from the last MPC step (the first state of its
+        plan, without the lateral trim: the command's reference, which costs are measured against)."""
+        return self.controller.reference.trajectory(1, self.config.mpc.dt_s, trimmed=False)[0]
 
     def stage_cost(self, state: np.ndarray, reference: np.ndarray) -> tuple[float, float]:
         """(||x - x_ref||_Q^2, alpha ||f||^2) of ``state`` against ``reference`` with the forces

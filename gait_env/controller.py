@@ -264,6 +264,9 @@ class LocomotionController:
         robot = self.robot
         # Views, not base_pos_world()'s and base_lin_vel_world()'s copies: update reads two floats of each.
         data = robot.data
+        gait = self.scheduler.gait
+        # Each gait (and mirror image, whose offsets differ) integrates its own lateral trim.
+        self.reference.set_lateral_trim((gait.name, gait.offsets), gait.tuning.lateral_integral_gain_per_s)
         self.reference.update(cfg.dt_s, self.command, data.qpos[0:3], data.qvel[0:3])
         x0 = self.measured_state()
         # How long a switch may keep a foot down: it falls behind its hip at this speed.
@@ -277,7 +280,7 @@ class LocomotionController:
             plan[0] &= ~self.late_feet()
         if self.problem_hook is not None:
             self.problem_hook(x0, x_ref, feet, plan)
-        tuning = self.scheduler.gait.tuning
+        tuning = gait.tuning
         solution = self.mpc.solve(
             x0, x_ref, feet, plan, tuning.mpc_state_weights, self.first_step_caps(tuning.stance_torque_margin)
         )

@@ -6,11 +6,15 @@ slow-marked tests); these runs catch a controller change that breaks a gait outr
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import gymnasium
 import numpy as np
 import pytest
 
 import gait_env  # noqa: F401  (registers the env ids)
+from gait_env.closed_loop import ClosedLoop
+from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.gait_run import RunSpec, run_closed_loop
 
@@ -70,3 +74,21 @@ def test_one_episode_of_the_shipped_env_under_argmin_runs_to_its_end() -> None:
     env.close()
     assert truncated and not terminated
     assert switches >= 3
+
+
+def test_the_gallops_straight_slide_is_integrated_away() -> None:
+    """Straight at 2.5 m/s the gallop slides sideways without its lateral gain (its footfalls
+    are not symmetric) and not with it: the mean body-frame lateral speed over seconds 3 to 6."""
+    gallop = get_gait("gallop")
+    assert gallop.tuning.lateral_integral_gain_per_s == 1.0
+    without = replace(gallop, tuning=replace(gallop.tuning, lateral_integral_gain_per_s=0.0))
+    slides = []
+    for gait in (gallop, without):
+        loop = ClosedLoop(gait, seed=1, command=Command(vx=2.5))
+        speeds = []
+        for tick in range(int(6.0 / loop.leg_dt_s)):
+            loop.tick()
+            if tick * loop.leg_dt_s >= 3.0:
+                speeds.append(loop.robot.base_lin_vel_body()[1])
+        slides.append(abs(float(np.mean(speeds))))
+    assert slides[0] < 0.05 < 0.08 < slides[1]

@@ -1,4 +1,5 @@
-"""The body reference: its ramp, and its position and speed kept near the measured ones."""
+"""The body reference: its ramp, its position and speed kept near the measured ones, and its
+lateral integral action."""
 
 from __future__ import annotations
 
@@ -7,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from gait_env.core.reference import BodyReference, Command, ReferenceConfig
+from gait_env.core.gaits import GaitTuning
+from gait_env.core.reference import LATERAL_TRIM_MAX_M_S, BodyReference, Command, ReferenceConfig
 from gait_env.errors import ConfigError
 
 DT_S = 0.026
@@ -72,3 +74,57 @@ def test_the_desired_position_stays_within_its_limit() -> None:
 def test_a_negative_band_is_refused_by_name() -> None:
     with pytest.raises(ConfigError, match="max_speed_error_m_s"):
         ReferenceConfig(max_speed_error_m_s=-0.1)
+
+
+# --- lateral integral action ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize("yaw", [0.0, 2.0])
+def test_the_lateral_trim_integrates_a_steady_slide_and_stops_at_its_bound(yaw: float) -> None:
+    """A robot sliding left at 0.1 m/s past a straight command: the trim grows by gain x dt x
+    0.1 a step (the known answer), the MPC's lateral speed is lowered by it, the command's
+    reference (trimmed=False) is not; past LATERAL_TRIM_MAX_M_S it stops."""
+    ref = _reference(yaw, lateral_integral_gain_per_s=2.0)
+    for step in range(1, 11):
+        ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(yaw, ref.vel_body[0], 0.1))
+        assert ref.lateral_trim == pytest.approx(step * 2.0 * DT_S * 0.1)
+    mpc, command = ref.trajectory(3, DT_S), ref.trajectory(3, DT_S, trimmed=False)
+    left = np.array([-math.sin(yaw), math.cos(yaw)])  # the yaw frame's lateral axis, world
+    np.testing.assert_allclose((mpc[:, 9:11] - command[:, 9:11]) @ left, -ref.lateral_trim, atol=1e-12)
+    np.testing.assert_allclose(command[:, 9:11] @ left, ref.vel_body[1], atol=1e-12)
+    for _ in range(2000):
+        ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(yaw, ref.vel_body[0], 0.5))
+    assert ref.lateral_trim == pytest.approx(LATERAL_TRIM_MAX_M_S)
+
+
+def test_each_gait_keeps_its_own_trim_and_a_gait_without_a_gain_none() -> None:
+    ref = _reference()
+    slide = _world(0.0, 0.0, -0.1)
+    ref.set_lateral_trim("gallop", 1.0)
+    for _ in range(5):
+        ref.update(DT_S, Command(), np.zeros(3), slide)
+    gallop_trim = ref.lateral_trim
+    assert gallop_trim == pytest.approx(-5 * DT_S * 0.1)
+    ref.set_lateral_trim("bound", 0.0)
+    ref.update(DT_S, Command(), np.zeros(3), slide)
+    assert ref.lateral_trim == 0.0
+    ref.set_lateral_trim("trot", 1.0)  # a fresh trim for a gait not seen before
+    ref.update(DT_S, Command(), np.zeros(3), slide)
+    assert ref.lateral_trim == pytest.approx(-DT_S * 0.1)
+    copy = ref.copy()
+    ref.set_lateral_trim("gallop", 1.0)  # back in the gallop: its trim goes on from where it was
+    ref.update(DT_S, Command(), np.zeros(3), slide)
+    assert ref.lateral_trim == pytest.approx(gallop_trim - DT_S * 0.1)
+    copy.set_lateral_trim("gallop", 1.0)  # the copy's trims are its own
+    copy.update(DT_S, Command(), np.zeros(3), np.zeros(3))
+    assert copy.lateral_trim == pytest.approx(gallop_trim)
+    ref.reset(np.zeros(3), 0.0, np.zeros(2), 0.0)
+    ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
+    assert ref.lateral_trim == 0.0
+
+
+def test_a_negative_lateral_gain_is_refused_by_name() -> None:
+    with pytest.raises(ConfigError, match="lateral_integral_gain_per_s"):
+        ReferenceConfig(lateral_integral_gain_per_s=-1.0)
+    with pytest.raises(ConfigError, match="lateral_integral_gain_per_s"):
+        GaitTuning(lateral_integral_gain_per_s=-1.0)

@@ -43,6 +43,8 @@ class GaitTuning:
             that no force of its friction pyramid loads a joint of its leg beyond this share of
             the joint's torque limit, in (0, 1] (:mod:`gait_env.core.torque_caps`); None: no
             cap but the MPC's ``fz_max_n``.
+        lateral_integral_gain_per_s: the body reference's lateral integral action's gain, 1/s
+            (:mod:`gait_env.core.reference`); None: the reference's own.
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
@@ -52,6 +54,7 @@ class GaitTuning:
     whole_body: bool | None = None
     footstep_centrifugal_gain: float | None = None
     stance_torque_margin: float | None = None
+    lateral_integral_gain_per_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
@@ -67,6 +70,8 @@ class GaitTuning:
             check_range("footstep_centrifugal_gain", self.footstep_centrifugal_gain, 0.0, 2.0)
         if self.stance_torque_margin is not None:
             check_range("stance_torque_margin", self.stance_torque_margin, 0.05, 1.0)
+        if self.lateral_integral_gain_per_s is not None:
+            check_range("lateral_integral_gain_per_s", self.lateral_integral_gain_per_s, 0.0, 100.0)
 
     @property
     def footstep_key(self) -> tuple[float | None, float | None]:

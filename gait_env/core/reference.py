@@ -9,6 +9,16 @@ slip does not wind up a large position error. Its speed likewise runs at most
 the robot cannot follow makes the MPC push ever harder for a speed it cannot reach.
 Slowing down is not held back: a reference held near a robot that brakes slowly kept
 it fast, and a gallop-to-trot switch fell.
+
+**Lateral integral action.** A gait may carry a steady sideways speed error the MPC's lumped
+model does not explain (the trot at 2.5 m/s turning with a lateral command slid outward at
+0.4 m/s). With a lateral integral gain (the gait's ``lateral_integral_gain_per_s``, or the
+reference's own), the reference integrates the measured lateral speed's error against it and
+hands the MPC a lateral speed lowered by that integral (the *trim*, yaw frame, at most
+:data:`LATERAL_TRIM_MAX_M_S`): offset-free tracking of the lateral speed. Each gait (and
+mirror image) keeps its own trim, since each has its own bias; a gait without a gain uses
+none. The trim changes what the MPC tracks (:meth:`BodyReference.trajectory`), not the
+reference the env's tracking cost is measured against (``trajectory(..., trimmed=False)``).
 """
 
 from __future__ import annotations
@@ -22,6 +32,10 @@ import numpy as np
 
 from gait_env.config_loader import check_fields
 from gait_env.core.mpc import STATE_DIM
+
+# The lateral trim's largest magnitude, m/s: the size of a bias worth cancelling (the trot's
+# 0.4 m/s slide above needed 0.2 to 0.3), not of a command.
+LATERAL_TRIM_MAX_M_S = 0.3
 
 
 @dataclass(frozen=True)
@@ -49,12 +63,15 @@ class ReferenceConfig:
         max_position_error_m: the desired xy position stays within this of the measured one, m.
         max_speed_error_m_s: the reference's forward and lateral speeds (yaw frame) are at most
             this larger in magnitude than the measured ones, m/s (100: in effect no limit).
+        lateral_integral_gain_per_s: the lateral integral action's gain, 1/s (0: off; a gait's
+            ``lateral_integral_gain_per_s`` overrides it while the gait is in force).
     """
 
     max_accel_m_s2: float = 2.0
     max_yaw_accel_rad_s2: float = 4.0
     max_position_error_m: float = 0.1
     max_speed_error_m_s: float = 0.3
+    lateral_integral_gain_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(
@@ -63,6 +80,7 @@ class ReferenceConfig:
             max_yaw_accel_rad_s2=(0.01, 100.0),
             max_position_error_m=(0.0, 10.0),
             max_speed_error_m_s=(0.0, 100.0),
+            lateral_integral_gain_per_s=(0.0, 100.0),
         )
 
 
@@ -102,6 +120,10 @@ class BodyReference:
         self.yaw_rate = 0.0
         self.yaw = 0.0
         self.pos_xy = np.zeros(2)
+        self.trim_key: object = None  # whose trim integrates (the gait in force)
+        self.trim_gain_per_s = config.lateral_integral_gain_per_s
+        self.lateral_trim = 0.0  # m/s, yaw frame: the MPC tracks vel_body[1] - this
+        self._trims: dict[object, float] = {}
 
     def reset(self, pos_world: np.ndarray, yaw: float, vel_body_xy: np.ndarray, yaw_rate: float) -> None:
         """Start the reference at the measured state."""
@@ -109,12 +131,21 @@ class BodyReference:
         self.yaw = float(yaw)
         self.vel_body = np.array(vel_body_xy[:2], dtype=float)
         self.yaw_rate = float(yaw_rate)
+        self.lateral_trim = 0.0
+        self._trims = {}
+
+    def set_lateral_trim(self, key: object, gain_per_s: float | None) -> None:
+        """Integrate ``key``'s trim (a gait's) with ``gain_per_s`` from the next update on
+        (None: the reference's own gain; 0: no trim)."""
+        self.trim_key = key
+        self.trim_gain_per_s = self.config.lateral_integral_gain_per_s if gain_per_s is None else gain_per_s
 
     def copy(self) -> BodyReference:
         """An independent copy (the config is frozen and shared): a deepcopy's result, cheaply."""
         other = object.__new__(type(self))
         other.__dict__.update(self.__dict__)
         other.vel_body, other.pos_xy = self.vel_body.copy(), self.pos_xy.copy()
+        other._trims = dict(self._trims)
         return other
 
     def unwrap_yaw(self, measured_yaw: float) -> float:
@@ -147,6 +178,12 @@ class BodyReference:
         measured_x, measured_y = c * mx + s * my, -s * mx + c * my
         vx = _ahead_at_most(vx, measured_x, cfg.max_speed_error_m_s)
         vy = _ahead_at_most(vy, measured_y, cfg.max_speed_error_m_s)
+        if self.trim_gain_per_s > 0.0:
+            trim = self._trims.get(self.trim_key, 0.0) + self.trim_gain_per_s * dt_s * (measured_y - vy)
+            trim = min(max(trim, -LATERAL_TRIM_MAX_M_S), LATERAL_TRIM_MAX_M_S)
+            self.lateral_trim = self._trims[self.trim_key] = trim
+        else:
+            self.lateral_trim = 0.0
         yaw_step = cfg.max_yaw_accel_rad_s2 * dt_s
         self.yaw_rate += min(max(command.yaw_rate - self.yaw_rate, -yaw_step), yaw_step)
         px, py = self.pos_xy.tolist()
@@ -164,14 +201,17 @@ class BodyReference:
         vx, vy = self.vel_body.tolist()
         return np.array([c * vx - s * vy, s * vx + c * vy, 0.0])
 
-    def trajectory(self, horizon: int, dt_s: float) -> np.ndarray:
-        """(horizon, 13) reference states x_1 .. x_h (roll = pitch = 0, height nominal).
+    def trajectory(self, horizon: int, dt_s: float, trimmed: bool = True) -> np.ndarray:
+        """(horizon, 13) reference states x_1 .. x_h (roll = pitch = 0, height nominal): the
+        MPC's, with the lateral trim taken off the lateral speed (``trimmed=False``: without).
 
         Compiled (:func:`gait_env.core.plan_kernels.reference_states`), each op the one the
         (h,)-vector form did (``arange * dt``, the sequential cumsum of the positions): numpy's
         per-call overhead on 10 entries cost 70 us an MPC step.
         """
         vx, vy = self.vel_body.tolist()
+        if trimmed:
+            vy -= self.lateral_trim
         px, py = self.pos_xy.tolist()
         ref = np.empty((horizon, STATE_DIM))
         _plan_kernels().reference_states(
