@@ -44,8 +44,9 @@ trot:
     footstep_lateral_offset_m: 0.03
     # Lateral integral action (gait_env.core.reference): at 2.5 m/s turning at 0.75 rad/s with
     # a lateral command outward of the turn the trot slid outward at 0.36 to 0.42 m/s and fell
-    # in 9 of 10 runs; with a gain of 1/s 3 of 10 (the envelope's fast trot, 165 runs: 4 falls
-    # against 10; at 2/s, 7). argmin on the env's episodes: 11 of 300 falls against 13.
+    # in 9 of 10 runs; with a gain of 1/s 5 of 10 (the envelope's fast trot, 165 runs: 6 falls
+    # against 10; 4 with the MPC's trim not rate-limited, which made argmin's phase fall in the
+    # switch table; at 2/s, 7).
     lateral_integral_gain_per_s: 1.0
 trot_running:
   period_s: 0.26
@@ -112,6 +113,6 @@ gallop:
     # Lateral integral action (gait_env.core.reference), as the trot: straight, the gallop drifted
     # sideways at 0.09 to 0.16 m/s from 1.5 to 3.5 m/s (its footfalls are not symmetric); with a
     # gain of 1/s at 0.002 to 0.034 (0.063 at most turning; the envelope, 5 starts of 10 s), and
-    # no run of it fell. argmin
-    # on the env's episodes: 9 of 300 falls against 11 (1, 2 and 6 per hundred).
+    # no run of it fell. argmin on the env's episodes, with the trot's: 13 falls of 300 (4, 2
+    # and 7 per hundred), as with the gallop's cap alone.
     lateral_integral_gain_per_s: 1.0

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from gait_env.core.gaits import GaitTuning
-from gait_env.core.reference import LATERAL_TRIM_MAX_M_S, BodyReference, Command, ReferenceConfig
+from gait_env.core.reference import (
+    LATERAL_TRIM_MAX_M_S,
+    LATERAL_TRIM_RATE_M_S2,
+    BodyReference,
+    Command,
+    ReferenceConfig,
+)
 from gait_env.errors import ConfigError
 
 DT_S = 0.026
@@ -82,8 +88,9 @@ def test_a_negative_band_is_refused_by_name() -> None:
 @pytest.mark.parametrize("yaw", [0.0, 2.0])
 def test_the_lateral_trim_integrates_a_steady_slide_and_stops_at_its_bound(yaw: float) -> None:
     """A robot sliding left at 0.1 m/s past a straight command: the trim grows by gain x dt x
-    0.1 a step (the known answer), the MPC's lateral speed is lowered by it, the command's
-    reference (trimmed=False) is not; past LATERAL_TRIM_MAX_M_S it stops."""
+    0.1 a step (the known answer; slower than its rate limit), the MPC's lateral speed is
+    lowered by it, the command's reference (trimmed=False) is not; past LATERAL_TRIM_MAX_M_S
+    it stops."""
     ref = _reference(yaw, lateral_integral_gain_per_s=2.0)
     for step in range(1, 11):
         ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(yaw, ref.vel_body[0], 0.1))
@@ -97,30 +104,31 @@ def test_the_lateral_trim_integrates_a_steady_slide_and_stops_at_its_bound(yaw: 
     assert ref.lateral_trim == pytest.approx(LATERAL_TRIM_MAX_M_S)
 
 
-def test_each_gait_keeps_its_own_trim_and_a_gait_without_a_gain_none() -> None:
+def test_each_gait_keeps_its_own_trim_and_the_mpcs_trim_follows_at_a_bounded_rate() -> None:
+    """Per gait: its trim integrates while it is in force and is kept while it is not; a gait
+    without a gain has none. The trim handed to the MPC moves to the gait's at most
+    LATERAL_TRIM_RATE_M_S2 x dt a step, so a switch does not step it."""
     ref = _reference()
-    slide = _world(0.0, 0.0, -0.1)
     ref.set_lateral_trim("gallop", 1.0)
-    for _ in range(5):
-        ref.update(DT_S, Command(), np.zeros(3), slide)
-    gallop_trim = ref.lateral_trim
-    assert gallop_trim == pytest.approx(-5 * DT_S * 0.1)
-    ref.set_lateral_trim("bound", 0.0)
-    ref.update(DT_S, Command(), np.zeros(3), slide)
+    for _ in range(40):
+        ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, -0.2))
+    gallop_trim = ref.gait_trim("gallop")
+    assert gallop_trim == pytest.approx(-40 * DT_S * 0.2)
+    assert ref.lateral_trim == pytest.approx(gallop_trim)  # 0.2 m/s^2: under the rate limit
+    ref.set_lateral_trim("bound", 0.0)  # no gain: the MPC's trim heads for 0, one step at a time
+    ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
+    assert ref.lateral_trim == pytest.approx(gallop_trim + LATERAL_TRIM_RATE_M_S2 * DT_S)
+    for _ in range(26):  # 0.208 m/s at 0.3 m/s^2: 27 steps of 0.026 s
+        ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
     assert ref.lateral_trim == 0.0
-    ref.set_lateral_trim("trot", 1.0)  # a fresh trim for a gait not seen before
-    ref.update(DT_S, Command(), np.zeros(3), slide)
-    assert ref.lateral_trim == pytest.approx(-DT_S * 0.1)
+    assert ref.gait_trim("bound") == 0.0 and ref.gait_trim("gallop") == gallop_trim
     copy = ref.copy()
     ref.set_lateral_trim("gallop", 1.0)  # back in the gallop: its trim goes on from where it was
-    ref.update(DT_S, Command(), np.zeros(3), slide)
-    assert ref.lateral_trim == pytest.approx(gallop_trim - DT_S * 0.1)
-    copy.set_lateral_trim("gallop", 1.0)  # the copy's trims are its own
-    copy.update(DT_S, Command(), np.zeros(3), np.zeros(3))
-    assert copy.lateral_trim == pytest.approx(gallop_trim)
+    ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, -0.2))
+    assert ref.gait_trim("gallop") == pytest.approx(gallop_trim - DT_S * 0.2)
+    assert copy.gait_trim("gallop") == gallop_trim  # the copy's trims are its own
     ref.reset(np.zeros(3), 0.0, np.zeros(2), 0.0)
-    ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
-    assert ref.lateral_trim == 0.0
+    assert ref.lateral_trim == 0.0 and ref.gait_trim("gallop") == 0.0
 
 
 def test_a_negative_lateral_gain_is_refused_by_name() -> None:

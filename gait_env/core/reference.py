@@ -17,8 +17,11 @@ reference's own), the reference integrates the measured lateral speed's error ag
 hands the MPC a lateral speed lowered by that integral (the *trim*, yaw frame, at most
 :data:`LATERAL_TRIM_MAX_M_S`): offset-free tracking of the lateral speed. Each gait (and
 mirror image) keeps its own trim, since each has its own bias; a gait without a gain uses
-none. The trim changes what the MPC tracks (:meth:`BodyReference.trajectory`), not the
-reference the env's tracking cost is measured against (``trajectory(..., trimmed=False)``).
+none. The trim the MPC is handed moves toward the gait's at most :data:`LATERAL_TRIM_RATE_M_S2`
+fast, so that a gait switch does not step the MPC's lateral speed (stepped, argmin's phase
+fell in the switch table's gallop to trot turning left). The trim changes what the MPC tracks
+(:meth:`BodyReference.trajectory`), not the reference the env's tracking cost is measured
+against (``trajectory(..., trimmed=False)``).
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ from gait_env.core.mpc import STATE_DIM
 # The lateral trim's largest magnitude, m/s: the size of a bias worth cancelling (the trot's
 # 0.4 m/s slide above needed 0.2 to 0.3), not of a command.
 LATERAL_TRIM_MAX_M_S = 0.3
+# How fast the trim handed to the MPC may change, m/s per s: above the integral's own pace on a
+# steady bias (gain 1/s times 0.1 to 0.3 m/s), below a step at a gait switch.
+LATERAL_TRIM_RATE_M_S2 = 0.3
 
 
 @dataclass(frozen=True)
@@ -134,6 +140,10 @@ class BodyReference:
         self.lateral_trim = 0.0
         self._trims = {}
 
+    def gait_trim(self, key: object) -> float:
+        """``key``'s own integrated trim, m/s (0 before it integrated)."""
+        return self._trims.get(key, 0.0)
+
     def set_lateral_trim(self, key: object, gain_per_s: float | None) -> None:
         """Integrate ``key``'s trim (a gait's) with ``gain_per_s`` from the next update on
         (None: the reference's own gain; 0: no trim)."""
@@ -178,12 +188,13 @@ class BodyReference:
         measured_x, measured_y = c * mx + s * my, -s * mx + c * my
         vx = _ahead_at_most(vx, measured_x, cfg.max_speed_error_m_s)
         vy = _ahead_at_most(vy, measured_y, cfg.max_speed_error_m_s)
+        target = 0.0  # the gait's own trim, integrated; none without a gain
         if self.trim_gain_per_s > 0.0:
-            trim = self._trims.get(self.trim_key, 0.0) + self.trim_gain_per_s * dt_s * (measured_y - vy)
-            trim = min(max(trim, -LATERAL_TRIM_MAX_M_S), LATERAL_TRIM_MAX_M_S)
-            self.lateral_trim = self._trims[self.trim_key] = trim
-        else:
-            self.lateral_trim = 0.0
+            target = self._trims.get(self.trim_key, 0.0) + self.trim_gain_per_s * dt_s * (measured_y - vy)
+            target = min(max(target, -LATERAL_TRIM_MAX_M_S), LATERAL_TRIM_MAX_M_S)
+            self._trims[self.trim_key] = target
+        step = LATERAL_TRIM_RATE_M_S2 * dt_s
+        self.lateral_trim += min(max(target - self.lateral_trim, -step), step)
         yaw_step = cfg.max_yaw_accel_rad_s2 * dt_s
         self.yaw_rate += min(max(command.yaw_rate - self.yaw_rate, -yaw_step), yaw_step)
         px, py = self.pos_xy.tolist()
