@@ -91,4 +91,5 @@ def test_the_gallops_straight_slide_is_integrated_away() -> None:
             if tick * loop.leg_dt_s >= 3.0:
                 speeds.append(loop.robot.base_lin_vel_body()[1])
         slides.append(abs(float(np.mean(speeds))))
-    assert slides[0] < 0.05 < 0.08 < slides[1]
+    assert slides[0] < 0.05, slides
+    assert slides[1] > 0.08, slides

@@ -39,8 +39,10 @@ from gait_env.core.mpc import STATE_DIM
 # The lateral trim's largest magnitude, m/s: the size of a bias worth cancelling (the trot's
 # 0.4 m/s slide above needed 0.2 to 0.3), not of a command.
 LATERAL_TRIM_MAX_M_S = 0.3
-# How fast the trim handed to the MPC may change, m/s per s: above the integral's own pace on a
-# steady bias (gain 1/s times 0.1 to 0.3 m/s), below a step at a gait switch.
+# How fast the trim handed to the MPC may change, m/s per s: the integral's own pace on a bias of
+# 0.3 m/s at a gain of 1/s, far below a step at a gait switch. While the MPC's trim slews (after
+# a switch, or behind a faster-growing integral) the gait's own trim does not integrate: the
+# error then is the switch's transient, not the gait's bias (anti-windup).
 LATERAL_TRIM_RATE_M_S2 = 0.3
 
 
@@ -188,12 +190,15 @@ class BodyReference:
         measured_x, measured_y = c * mx + s * my, -s * mx + c * my
         vx = _ahead_at_most(vx, measured_x, cfg.max_speed_error_m_s)
         vy = _ahead_at_most(vy, measured_y, cfg.max_speed_error_m_s)
-        target = 0.0  # the gait's own trim, integrated; none without a gain
-        if self.trim_gain_per_s > 0.0:
-            target = self._trims.get(self.trim_key, 0.0) + self.trim_gain_per_s * dt_s * (measured_y - vy)
-            target = min(max(target, -LATERAL_TRIM_MAX_M_S), LATERAL_TRIM_MAX_M_S)
-            self._trims[self.trim_key] = target
         step = LATERAL_TRIM_RATE_M_S2 * dt_s
+        target = 0.0  # the gait's own trim; none without a gain
+        if self.trim_gain_per_s > 0.0:
+            target = self._trims.get(self.trim_key, 0.0)
+            # Integrate only while the MPC's trim is the gait's (not slewing to it after a switch).
+            if abs(target - self.lateral_trim) <= step:
+                target += self.trim_gain_per_s * dt_s * (measured_y - vy)
+                target = min(max(target, -LATERAL_TRIM_MAX_M_S), LATERAL_TRIM_MAX_M_S)
+                self._trims[self.trim_key] = target
         self.lateral_trim += min(max(target - self.lateral_trim, -step), step)
         yaw_step = cfg.max_yaw_accel_rad_s2 * dt_s
         self.yaw_rate += min(max(command.yaw_rate - self.yaw_rate, -yaw_step), yaw_step)
