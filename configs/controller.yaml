@@ -37,7 +37,7 @@ legs:
 reference:
   max_accel_m_s2: 2.0      # ramp of the reference speed toward the command, m/s^2
   max_speed_error_m_s: 0.3  # the reference speed stays within this of the measured speed, m/s
-  lateral_integral_gain_per_s: 0.0  # lateral integral action, 1/s (0: off; gaits.yaml: 1.0 for the trot)
+  lateral_integral_gain_per_s: 0.0  # lateral integral action, 1/s (0: off; gaits.yaml: 1.0 for the trot and gallop)
 
 # Gait switches (gait_env.core.scheduler.GaitScheduler.switch): a leg in stance whose swing
 # left in the target gait is short stays down through it, if its whole stance then lets the

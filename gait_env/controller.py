@@ -82,7 +82,8 @@ class LocomotionController:
         self._footstep_configs: dict[tuple[float | None, float | None], FootstepConfig] = {}
         self._footstep_arrays: dict[tuple[float | None, float | None], np.ndarray] = {}
         # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
-        # records the problems with it); None: nothing.
+        # records the problems with it; a gait's first-step caps, first_step_caps(), are not
+        # passed: the recorded trot has none); None: nothing.
         self.problem_hook: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None
         self.reset(gait)
 
@@ -281,9 +282,8 @@ class LocomotionController:
         if self.problem_hook is not None:
             self.problem_hook(x0, x_ref, feet, plan)
         tuning = gait.tuning
-        solution = self.mpc.solve(
-            x0, x_ref, feet, plan, tuning.mpc_state_weights, self.first_step_caps(tuning.stance_torque_margin)
-        )
+        caps = self.first_step_caps(tuning.stance_torque_margin)
+        solution = self.mpc.solve(x0, x_ref, feet, plan, tuning.mpc_state_weights, first_step_fz_max=caps)
         self._record(solution)
         return solution
 

@@ -105,10 +105,13 @@ def test_the_mpcs_first_step_keeps_its_caps_on_every_solver_path(solver: str) ->
         capped = _mpc(solver).solve(p.x0, p.x_ref, p.feet, p.plan, first_step_fz_max=caps)
         assert capped.ok
         assert np.all(capped.forces[0, :, 2] <= caps + 1e-6)
-        reference = _mpc("daqp").solve(p.x0, p.x_ref, p.feet, p.plan, first_step_fz_max=caps)
+        # Checked against another path: clarabel (through qpsolvers' bounds) for the dense paths.
+        other = "clarabel" if solver != "clarabel" else "daqp"
+        reference = _mpc(other).solve(p.x0, p.x_ref, p.feet, p.plan, first_step_fz_max=caps)
         np.testing.assert_allclose(capped.cost, reference.cost, rtol=1e-6)
-        if solver != "clarabel":
-            np.testing.assert_allclose(capped.forces, reference.forces, atol=1e-3)
+        if solver == "piqp":
+            dense = _mpc("daqp").solve(p.x0, p.x_ref, p.feet, p.plan, first_step_fz_max=caps)
+            np.testing.assert_allclose(capped.forces, dense.forces, atol=1e-3)
         # Where a stance foot had pushed more than 2 N, the cap (half of that) binds.
         binding = p.plan[0] & (fz_free > 2.0)
         np.testing.assert_allclose(capped.forces[0, binding, 2], caps[binding], atol=1e-5)
@@ -121,26 +124,34 @@ def test_a_gait_tuning_margin_out_of_range_is_an_error_naming_it() -> None:
         GaitTuning(stance_torque_margin=0.0)
 
 
-def test_the_gallop_caps_its_first_step_and_the_trot_does_not() -> None:
-    """In a gallop at 3 m/s the applied (first-step) normal forces stay within the caps of
-    the pose at each MPC step; the trot runs with no cap."""
-    assert get_gait("trot").tuning.stance_torque_margin is None
-    margin = get_gait("gallop").tuning.stance_torque_margin
-    assert margin is not None
-    loop = ClosedLoop("gallop", seed=1, command=Command(vx=3.0))
-    controller = loop.controller
-    seen = []
+def _first_step_solves(gait: str, speed: float) -> tuple[list, float]:
+    """The caps the controller hands its MPC at each step of 1.5 s of ``gait`` at ``speed`` (None
+    or (4,)), each with the first step's normal forces the MPC answered (4,); and its fz_max_n."""
+    loop = ClosedLoop(gait, seed=1, command=Command(vx=speed))
+    mpc = loop.controller.mpc
+    solve, asked = mpc.solve, []
 
-    def hook(x0, x_ref, feet, plan):  # the controller's problem hook, called before each solve
-        seen.append(controller.first_step_caps(margin))
+    def spy(*args, first_step_fz_max=None, **kwargs):
+        solution = solve(*args, first_step_fz_max=first_step_fz_max, **kwargs)
+        asked.append((first_step_fz_max, solution.forces[0, :, 2] if solution.ok else None))
+        return solution
 
-    controller.problem_hook = hook
-    worst = 0.0
+    mpc.solve = spy
     for _ in range(int(1.5 / loop.leg_dt_s)):
-        solves = controller.stats.mpc_solves
         loop.tick()
-        if controller.stats.mpc_solves > solves and controller.last_solution is not None:
-            fz = controller.last_solution.forces[0, :, 2]
-            worst = max(worst, float(np.max(fz - seen[-1])))
-    assert len(seen) > 50
-    assert worst <= 1e-6
+    return asked, mpc.config.fz_max_n
+
+
+def test_the_gallop_caps_its_first_step_and_the_trot_does_not() -> None:
+    """The controller hands the MPC its pose's caps in the gallop and none in the trot; in a
+    3 m/s gallop the MPC's first-step normal forces stay within the caps, and the caps bind."""
+    assert get_gait("trot").tuning.stance_torque_margin is None
+    trot, _ = _first_step_solves("trot", 1.0)
+    assert len(trot) > 50 and all(caps is None for caps, _ in trot)
+    gallop, fz_max = _first_step_solves("gallop", 3.0)
+    assert len(gallop) > 50 and all(caps is not None and fz is not None for caps, fz in gallop)
+    caps = np.array([c for c, _ in gallop])
+    fz = np.array([f for _, f in gallop])
+    assert np.all(fz <= caps + 1e-6)
+    assert np.all(caps < fz_max)
+    assert np.isclose(fz, caps, atol=1e-4).sum() > 10  # the caps bind in the gallop

@@ -4,9 +4,10 @@ The controller's default solver. The MPC's QP is small and dense (3 n variables 
 forces: 60 in a trot at horizon 10, 96 at 16) and few of its constraints bind, the case an
 active-set method is made for: Cheetah-Software solves the same QP with qpOASES. On the bench's
 recorded 1 m/s trot ``daqp.solve`` takes 1 to 2 iterations (4 at most); the solve (with the
-forces' unpacking, ``gait-env bench``'s ``mpc_h*_solve_ms``) takes 0.041 ms at horizon 10 and
-0.094 ms at 16, where piqp's dense interior point (:mod:`gait_env.core.piqp_dense`) takes 0.118
-and 0.242 ms in the same run (build and solve: 0.082 against 0.146 ms at horizon 10).
+forces' unpacking, ``gait-env bench``'s ``mpc_h*_solve_ms``) took 0.041 ms at horizon 10 and
+0.094 ms at 16, where piqp's dense interior point (:mod:`gait_env.core.piqp_dense`) took 0.118
+and 0.242 ms in the same run (build and solve: 0.082 against 0.146 ms at horizon 10; a run on a
+slower hour of the machine measured 0.070 against 0.193 ms a solve, ``docs/bench.json``).
 
 **The constraints.** In y the pyramid is the bounds 0 <= s <= 2 mu f_max / sigma, a >= 0,
 c >= 0, which daqp takes as simple bounds (the first 3 n entries of its bound vectors), and the
@@ -21,7 +22,8 @@ last active set over: the forces then differ by 1e-15 N with the history, and on
 **Accuracy.** An active-set solver ends on an exact optimum of the active set it found, up to
 rounding: no gap tolerance. Its primal tolerance is :data:`DAQP_PRIMAL_TOL_N` newtons (passed in
 y units), the 1e-6 N the friction pyramid is held to everywhere. On the bench's recorded trot the
-forces lie within 3.3e-6 N of clarabel's at 1e-12 at horizon 10 and 1.5e-5 N at 16 (2-norm; the
+forces lie within 3.3e-6 N (6.1e-7 in the latest run) of clarabel's at 1e-12 at horizon 10 and
+1.5e-5 N at 16 (2-norm; the
 ``mpc`` section's ``h*_accuracy`` rows), and the optimal cost, which scores transition
 candidates (eq. 16), is exact to rounding.
 """
@@ -43,8 +45,8 @@ _NO_BOUND = 1e30
 class DaqpDense:
     """``daqp.solve`` on the QP in friction coordinates, with its constant rows kept per size.
 
-    The interface of :class:`gait_env.core.piqp_dense.PiqpDense`'s ``solve``: ``solve(H, q)``
-    gives y or None (daqp takes the rows from the start: no second solve to count).
+    The interface of :class:`gait_env.core.piqp_dense.PiqpDense`'s ``solve``: ``solve(H, q,
+    fz_caps=None)`` gives y or None (daqp takes the rows from the start: no second solve to count).
 
     Args:
         mu, fz_max_n: the friction pyramid (see :func:`friction_constraints`).

@@ -41,8 +41,8 @@ class GaitTuning:
             (see :class:`gait_env.core.footstep.FootstepConfig`).
         stance_torque_margin: cap each stance foot's normal force in the MPC's first step so
             that no force of its friction pyramid loads a joint of its leg beyond this share of
-            the joint's torque limit, in (0, 1] (:mod:`gait_env.core.torque_caps`); None: no
-            cap but the MPC's ``fz_max_n``.
+            the joint's torque limit, in [0.05, 1] (:mod:`gait_env.core.torque_caps`); None: no
+            cap but the MPC's ``fz_max_n`` (it has no controller-wide setting).
         lateral_integral_gain_per_s: the body reference's lateral integral action's gain, 1/s
             (:mod:`gait_env.core.reference`); None: the reference's own.
     """

@@ -21,7 +21,8 @@ pyramid whose signs match the binding joint's Jacobian row, that joint reaches e
 maps the forces through the whole robot's dynamics (:mod:`gait_env.whole_body`) the map moves
 the forces and adds the legs' own inertial and bias torques, and the force is held for an MPC
 step while the leg moves. The margin leaves that room. Measured on the gallop's envelope
-(``gait-env envelope --gaits gallop``, 10 s a run):
+(``gait-env envelope --gaits gallop``, 10 s a run), before the gallop's lateral trim
+(:mod:`gait_env.core.reference`), which keeps these 0 falls:
 
 - no cap: 16 of 125 runs fell (5 starts a point), all at 3.5 m/s turning, where the stance
   joints sat at their torque limits in 2 to 6% of the ticks (8 s at 0.75 rad/s);
@@ -56,6 +57,8 @@ def stance_force_caps(
         margin: the share of each limit the forces may use, in (0, 1].
         fz_max_n: the MPC's own cap, N.
     """
+    if not 0.0 < margin <= 1.0:
+        raise ValueError(f"margin must be in (0, 1], got {margin}")
     jac = np.asarray(jacobians_world, dtype=float).reshape(NUM_LEGS, 3, 3)
     limits = np.asarray(torque_limits, dtype=float).reshape(NUM_LEGS, 3)
     # Per leg and joint (4, 3): the torque one newton of f_z can make at the pyramid's worst corner.
