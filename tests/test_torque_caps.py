@@ -155,3 +155,9 @@ def test_the_gallop_caps_its_first_step_and_the_trot_does_not() -> None:
     assert np.all(fz <= caps + 1e-6)
     assert np.all(caps < fz_max)
     assert np.isclose(fz, caps, atol=1e-4).sum() > 10  # the caps bind in the gallop
+
+
+@pytest.mark.parametrize("margin", [0.0, -0.5, 1.2])
+def test_a_margin_outside_its_range_is_refused(margin: float) -> None:
+    with pytest.raises(ValueError, match="margin"):
+        stance_force_caps(np.zeros((4, 3, 3)), np.ones((4, 3)), MU, margin, fz_max_n=180.0)
