@@ -71,9 +71,9 @@ def test_the_mpc_starts_from_the_measured_state() -> None:
     seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     solve = controller.mpc.solve
 
-    def recording_solve(x0, x_ref, *args):
+    def recording_solve(x0, x_ref, *args, **kwargs):
         seen.append((x0.copy(), x_ref[0].copy(), controller.measured_state()))
-        return solve(x0, x_ref, *args)
+        return solve(x0, x_ref, *args, **kwargs)
 
     controller.mpc.solve = recording_solve
     _run(controller, 0.5)
