@@ -112,8 +112,7 @@ gallop:
     stance_torque_margin: 0.75
     # Lateral integral action (gait_env.core.reference), as the trot: straight, the gallop drifted
     # sideways at 0.09 to 0.15 m/s from 1.5 to 3.5 m/s with its cap and no integral (its footfalls
-    # are not symmetric); with a
-    # gain of 1/s at 0.002 to 0.034 (0.063 at most turning; the envelope, 5 starts of 10 s), and
-    # no run of it fell. argmin on the env's episodes, with the trot's: 13 falls of 300 (4, 2
-    # and 7 per hundred), as with the gallop's cap alone.
+    # are not symmetric); with a gain of 1/s at 0.002 to 0.034 (0.063 at most turning; the
+    # envelope, 5 starts of 10 s), and no run of it fell. argmin on the env's episodes, with the
+    # trot's: 13 falls of 300 (4, 2 and 7 per hundred), as with the gallop's cap alone.
     lateral_integral_gain_per_s: 1.0

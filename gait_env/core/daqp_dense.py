@@ -34,7 +34,7 @@ import daqp
 import numpy as np
 
 from gait_env.core.mpc_dense import FORCE_SCALE_N
-from gait_env.core.piqp_dense import friction_constraints
+from gait_env.core.piqp_dense import capped_upper, friction_constraints
 
 DAQP_PRIMAL_TOL_N = 1e-6  # passed to daqp in y units, divided by sigma
 DAQP_SOLVED = 1  # daqp's exit flag of an optimal solve (2: optimal, but a soft constraint is violated)
@@ -74,12 +74,11 @@ class DaqpDense:
         """y (3n,) minimizing 1/2 y^T H y + q^T y in the friction pyramid, or None if daqp fails.
 
         ``hessian`` (3n, 3n) symmetric positive definite, C-ordered. ``fz_caps``: (n,) each
-        force's own normal-force cap, N, in place of ``fz_max_n`` (None: ``fz_max_n`` for all;
+        force's own normal-force cap, N, at most ``fz_max_n`` (None: ``fz_max_n`` for all;
         :func:`gait_env.core.torque_caps.first_step_caps`).
         """
         a, upper, lower = self._rows(len(gradient))
         if fz_caps is not None:
-            upper = upper.copy()  # the cached bounds serve every solve of this size
-            upper[0 : len(gradient) : 3] = 2.0 * self.mu * np.minimum(fz_caps, self.fz_max_n) / self.scale_n
+            upper = capped_upper(upper, fz_caps, self.mu, self.scale_n)
         y, _, flag, _ = daqp.solve(hessian, gradient, a, upper, lower, primal_tol=self.primal_tol)
         return y if flag == DAQP_SOLVED else None

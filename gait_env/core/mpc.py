@@ -194,8 +194,8 @@ class ConvexMPC:
     ) -> MPCSolution:
         """Solve a built QP with the configured solver.
 
-        ``fz_caps``: (n,) each stance force's own normal-force cap, N, in place of
-        ``fz_max_n`` (None: ``fz_max_n`` for all; :func:`gait_env.core.torque_caps.first_step_caps`).
+        ``fz_caps``: (n,) each stance force's own normal-force cap, N, at most ``fz_max_n``
+        (None: ``fz_max_n`` for all; :func:`gait_env.core.torque_caps.first_step_caps`).
         """
         h = len(qp.x_ref)
         n = qp.num_forces
@@ -217,11 +217,10 @@ class ConvexMPC:
 
         g, h_vec, lb, ub = self.constraints(n)
         if fz_caps is not None:
-            caps = np.minimum(fz_caps, self.config.fz_max_n)
             lb, ub = lb.copy(), ub.copy()  # the pyramid's cached bounds serve every solve of this size
-            ub[2::3] = caps
-            ub[0::3] = ub[1::3] = self.config.mu * caps
-            lb[0::3] = lb[1::3] = -self.config.mu * caps
+            ub[2::3] = fz_caps
+            ub[0::3] = ub[1::3] = self.config.mu * fz_caps
+            lb[0::3] = lb[1::3] = -self.config.mu * fz_caps
         start = time.perf_counter()
         try:
             forces_flat = qpsolvers.solve_qp(

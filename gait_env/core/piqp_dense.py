@@ -67,6 +67,16 @@ def friction_constraints(
     return g, np.zeros(2 * num_forces), lower, upper
 
 
+def capped_upper(upper: np.ndarray, fz_caps: np.ndarray, mu: float, scale_n: float) -> np.ndarray:
+    """A copy of the bounds ``upper`` (3 n, or longer with rows after them) of
+    :func:`friction_constraints` with each force's own normal-force cap ``fz_caps`` (n,), N,
+    each at most the pyramid's ``fz_max_n``: the bound of s = 2 mu f_z / sigma, the first of
+    each force's three entries. The cached bounds serve every solve of this size: not changed."""
+    out = upper.copy()
+    out[0 : 3 * len(fz_caps) : 3] = 2.0 * mu * np.asarray(fz_caps) / scale_n
+    return out
+
+
 class PiqpDense:
     """piqp's dense solver, one per number of stance forces, set up with each step's P and c.
 
@@ -134,9 +144,7 @@ class PiqpDense:
     ) -> np.ndarray | None:
         solver, constant = self._solver(len(gradient), rows)
         if fz_caps is not None:
-            upper = constant[-1].copy()  # the cached bounds serve every solve of this size
-            upper[0 : len(gradient) : 3] = 2.0 * self.mu * np.minimum(fz_caps, self.fz_max_n) / self.scale_n
-            constant = (*constant[:-1], upper)
+            constant = (*constant[:-1], capped_upper(constant[-1], fz_caps, self.mu, self.scale_n))
         solver.setup(hessian.T, gradient, *constant)
         if solver.solve() != piqp.PIQP_SOLVED:
             return None
@@ -148,7 +156,7 @@ class PiqpDense:
         """y (3n,) minimizing 1/2 y^T H y + q^T y in the friction pyramid, or None if piqp fails.
 
         ``hessian`` (3n, 3n) symmetric, C-ordered (its transpose is passed, F-ordered, no copy).
-        ``fz_caps``: (n,) each force's own normal-force cap, N, in place of ``fz_max_n`` (None:
+        ``fz_caps``: (n,) each force's own normal-force cap, N, at most ``fz_max_n`` (None:
         ``fz_max_n`` for all; :func:`gait_env.core.torque_caps.first_step_caps`).
         """
         self.solves += 1
