@@ -38,6 +38,8 @@ reference:
   max_accel_m_s2: 2.0      # ramp of the reference speed toward the command, m/s^2
   max_speed_error_m_s: 0.3  # the reference speed stays within this of the measured speed, m/s
   lateral_integral_gain_per_s: 0.0  # lateral integral action, 1/s (0: off; gaits.yaml: 1.0 for the trot and gallop)
+  roll_integral_gain_per_s: 0.0   # roll compensation, 1/s (0: off; gaits.yaml sets it per gait)
+  pitch_integral_gain_per_s: 0.0  # pitch compensation, 1/s (0: off; gaits.yaml sets it per gait)
 
 # Gait switches (gait_env.core.scheduler.GaitScheduler.switch): a leg in stance whose swing
 # left in the target gait is short stays down through it, if its whole stance then lets the

@@ -48,6 +48,13 @@ trot:
     # against 10; 4 with the MPC's trim not rate-limited, which made argmin's phase fall in the
     # switch table; at 2/s, 7).
     lateral_integral_gain_per_s: 1.0
+    # Roll compensation (gait_env.core.reference): turning, the trot rolled outward steadily (mean
+    # |roll| 1.3 to 1.8 degrees at 1 m/s and 0.75 to 1.5 rad/s, 2.6 at 2 m/s and 0.75 rad/s, 9.8
+    # at 2.5 m/s against a lateral command outward of the turn); with a gain of 3/s 0.2, 0.45,
+    # 0.4 and 4.6 (the envelope, 5 starts of 10 s). Its falls at 2.5 m/s turning at 0.75 rad/s: 7
+    # of 30 against 6. argmin on the env's episodes, with the bound's pitch compensation: 9 falls
+    # of 300 (3, 2 and 4 per hundred; seeds 10000 to 10299) against 13 with the bound's alone.
+    roll_integral_gain_per_s: 3.0
 trot_running:
   period_s: 0.26
   offsets: [0.0, 0.5, 0.5, 0.0]
@@ -65,6 +72,15 @@ bound:
   tuning:
     whole_body: true
     mpc_state_weights: [1, 1, 10, 5, 5, 200, 0, 0, 0.3, 0.2, 0.2, 0.1]
+    # Pitch compensation (gait_env.core.reference): the bound rode nose down, mean pitch 5.4
+    # degrees at 2.5 m/s straight and 6.5 turning at 0.75 rad/s (seconds 3 to 6, seed 1), peak
+    # 25 to 27 at 2.5 m/s turning at 0.75 rad/s over the envelope; with a gain of 3/s the mean is
+    # 0.1 and -0.05, and the envelope's peak pitch 13.2 at most wherever the bound holds. At 3
+    # m/s turning at 0.75 rad/s it fell in 4 of 10 runs against 6. argmin on the env's
+    # episodes: 13 falls of 300 as without (with the trot's roll compensation 9). The gallop
+    # keeps none: with the same gain it fell in 3 of its 75 fast envelope runs (against 0) and
+    # slid outward at 0.25 to 0.28 m/s turning at 0.375 rad/s.
+    pitch_integral_gain_per_s: 3.0
 pronk:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]

@@ -74,7 +74,9 @@ def coming_reference(controller: LocomotionController, steps: int) -> tuple[np.n
     dt = controller.config.mpc.dt_s
     reference = controller.reference.copy()
     robot = controller.robot
-    reference.update(dt, controller.command, robot.base_pos_world(), robot.base_lin_vel_world())
+    roll, pitch, _ = robot.base_rpy_floats()
+    attitude = (roll, pitch)
+    reference.update(dt, controller.command, robot.base_pos_world(), robot.base_lin_vel_world(), attitude)
     return reference.trajectory(steps, dt), reference.vel_world(), reference.yaw_rate
 
 

@@ -178,7 +178,8 @@ class ClosedLoop:
 
     def reference_next(self) -> np.ndarray:
         """(13,) the reference one MPC step on from the last MPC step (the first state of its
-        plan, without the lateral trim: the command's reference, which costs are measured against)."""
+        plan, without the lateral and attitude trims: the command's reference, which costs are
+        measured against)."""
         return self.controller.reference.trajectory(1, self.config.mpc.dt_s, trimmed=False)[0]
 
     def stage_cost(self, state: np.ndarray, reference: np.ndarray) -> tuple[float, float]:

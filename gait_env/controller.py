@@ -266,9 +266,16 @@ class LocomotionController:
         # Views, not base_pos_world()'s and base_lin_vel_world()'s copies: update reads two floats of each.
         data = robot.data
         gait = self.scheduler.gait
-        # Each gait (and mirror image, whose offsets differ) integrates its own lateral trim.
-        self.reference.set_lateral_trim((gait.name, gait.offsets), gait.tuning.lateral_integral_gain_per_s)
-        self.reference.update(cfg.dt_s, self.command, data.qpos[0:3], data.qvel[0:3])
+        # Each gait (and mirror image, whose offsets differ) integrates its own trims.
+        tuning = gait.tuning
+        self.reference.set_trim_gains(
+            (gait.name, gait.offsets),
+            tuning.lateral_integral_gain_per_s,
+            tuning.roll_integral_gain_per_s,
+            tuning.pitch_integral_gain_per_s,
+        )
+        roll, pitch, _ = robot.base_rpy_floats()
+        self.reference.update(cfg.dt_s, self.command, data.qpos[0:3], data.qvel[0:3], (roll, pitch))
         x0 = self.measured_state()
         # How long a switch may keep a foot down: it falls behind its hip at this speed.
         speed = float(np.hypot(x0[9], x0[10]))
@@ -281,7 +288,6 @@ class LocomotionController:
             plan[0] &= ~self.late_feet()
         if self.problem_hook is not None:
             self.problem_hook(x0, x_ref, feet, plan)
-        tuning = gait.tuning
         caps = self.first_step_caps(tuning.stance_torque_margin)
         solution = self.mpc.solve(x0, x_ref, feet, plan, tuning.mpc_state_weights, first_step_fz_max=caps)
         self._record(solution)

@@ -93,3 +93,25 @@ def test_the_gallops_straight_slide_is_integrated_away() -> None:
         slides.append(abs(float(np.mean(speeds))))
     assert slides[0] < 0.05, slides
     assert slides[1] > 0.08, slides
+
+
+@pytest.mark.parametrize("yaw_rate", [0.0, 0.75])
+def test_the_bounds_nose_down_pitch_is_compensated(yaw_rate: float) -> None:
+    """At 2.5 m/s, straight and turning at 0.75 rad/s, the bound rides nose down without its
+    pitch gain (mean pitch over seconds 3 to 6 above 3 degrees) and level with it (under 1),
+    its peak pitch then under the envelope's 15 degrees."""
+    bound = get_gait("bound")
+    assert bound.tuning.pitch_integral_gain_per_s == 3.0
+    without = replace(bound, tuning=replace(bound.tuning, pitch_integral_gain_per_s=0.0))
+    pitches = []
+    for gait in (bound, without):
+        loop = ClosedLoop(gait, seed=1, command=Command(vx=2.5, yaw_rate=yaw_rate))
+        pitch = []
+        for tick in range(int(6.0 / loop.leg_dt_s)):
+            loop.tick()
+            if tick * loop.leg_dt_s >= 3.0:
+                pitch.append(loop.robot.base_rpy()[1])
+        assert loop.fall_check() is None
+        pitches.append(np.degrees(pitch))
+    assert abs(np.mean(pitches[0])) < 1.0 and np.max(np.abs(pitches[0])) < 15.0, pitches[0]
+    assert np.mean(pitches[1]) > 3.0, np.mean(pitches[1])

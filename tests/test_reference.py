@@ -1,5 +1,5 @@
-"""The body reference: its ramp, its position and speed kept near the measured ones, and its
-lateral integral action."""
+"""The body reference: its ramp, its position and speed kept near the measured ones, its
+lateral integral action and its pitch compensation."""
 
 from __future__ import annotations
 
@@ -10,6 +10,9 @@ import pytest
 
 from gait_env.core.gaits import GaitTuning
 from gait_env.core.reference import (
+    ATTITUDE_TRIM_MAX_RAD,
+    ATTITUDE_TRIM_MIN_SPEED_M_S,
+    ATTITUDE_TRIM_RATE_RAD_S,
     LATERAL_TRIM_MAX_M_S,
     LATERAL_TRIM_RATE_M_S2,
     BodyReference,
@@ -110,20 +113,20 @@ def test_each_gait_keeps_its_own_trim_and_the_mpcs_trim_follows_at_a_bounded_rat
     LATERAL_TRIM_RATE_M_S2 x dt a step, so a switch does not step it, and while it slews the
     gait's own trim does not integrate (the error is then the switch's, not the gait's)."""
     ref = _reference()
-    ref.set_lateral_trim("gallop", 1.0)
+    ref.set_trim_gains("gallop", 1.0, 0.0)
     for _ in range(40):
         ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, -0.2))
     gallop_trim = ref.gait_trim("gallop")
     assert gallop_trim == pytest.approx(-40 * DT_S * 0.2)
     assert ref.lateral_trim == pytest.approx(gallop_trim)  # 0.2 m/s^2: under the rate limit
-    ref.set_lateral_trim("bound", 0.0)  # no gain: the MPC's trim heads for 0, one step at a time
+    ref.set_trim_gains("bound", 0.0, 0.0)  # no gain: the MPC's trim heads for 0, one step at a time
     ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
     assert ref.lateral_trim == pytest.approx(gallop_trim + LATERAL_TRIM_RATE_M_S2 * DT_S)
     for _ in range(26):  # 0.208 m/s at 0.3 m/s^2: 27 steps of 0.026 s
         ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
     assert ref.lateral_trim == 0.0
     copy = ref.copy()
-    ref.set_lateral_trim("gallop", 1.0)  # back in the gallop: the MPC's trim slews back first
+    ref.set_trim_gains("gallop", 1.0, 0.0)  # back in the gallop: the MPC's trim slews back first
     for _ in range(26):
         ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, -0.2))
         assert ref.gait_trim("gallop") == gallop_trim  # no integration while it slews
@@ -136,10 +139,10 @@ def test_each_gait_keeps_its_own_trim_and_the_mpcs_trim_follows_at_a_bounded_rat
 
 def test_a_gait_without_its_own_gain_takes_the_references() -> None:
     ref = _reference(lateral_integral_gain_per_s=2.0)
-    ref.set_lateral_trim("walk", None)
+    ref.set_trim_gains("walk", None, 0.0)
     ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, 0.1))
     assert ref.gait_trim("walk") == pytest.approx(2.0 * DT_S * 0.1)
-    ref.set_lateral_trim("walk", 0.0)  # its own gain of 0 turns it off
+    ref.set_trim_gains("walk", 0.0, 0.0)  # its own gain of 0 turns it off
     ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, 0.1))
     assert ref.gait_trim("walk") == pytest.approx(2.0 * DT_S * 0.1)
 
@@ -149,3 +152,78 @@ def test_a_negative_lateral_gain_is_refused_by_name() -> None:
         ReferenceConfig(lateral_integral_gain_per_s=-1.0)
     with pytest.raises(ConfigError, match="lateral_integral_gain_per_s"):
         GaitTuning(lateral_integral_gain_per_s=-1.0)
+
+
+def test_the_attitude_trims_integrate_a_steady_tilt_and_stop_at_their_bound() -> None:
+    """A robot running forward pitched 0.05 rad nose down and rolled 0.02 rad: each gait's trim
+    falls by gain x dt x its angle a step (the known answer; slower than the rate limit), the
+    MPC's roll and pitch references are the trims on every step of the horizon, the
+    command's (trimmed=False) are 0; past ATTITUDE_TRIM_MAX_RAD they stop. A gain of 0 keeps
+    its axis level."""
+    ref = _reference(roll_integral_gain_per_s=2.0, pitch_integral_gain_per_s=3.0)
+    for step in range(1, 11):
+        ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(0.0, 1.0), (0.02, 0.05))
+        assert ref.pitch_trim == pytest.approx(-step * 3.0 * DT_S * 0.05)
+        assert ref.roll_trim == pytest.approx(-step * 2.0 * DT_S * 0.02)
+    mpc, command = ref.trajectory(4, DT_S), ref.trajectory(4, DT_S, trimmed=False)
+    np.testing.assert_array_equal(mpc[:, 0], ref.roll_trim)
+    np.testing.assert_array_equal(mpc[:, 1], ref.pitch_trim)
+    np.testing.assert_array_equal(command[:, 0:2], 0.0)
+    np.testing.assert_array_equal(np.delete(mpc, [0, 1], axis=1), np.delete(command, [0, 1], axis=1))
+    for _ in range(2000):
+        ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(0.0, 1.0), (-0.3, 0.3))
+    assert ref.pitch_trim == pytest.approx(-ATTITUDE_TRIM_MAX_RAD)
+    assert ref.roll_trim == pytest.approx(ATTITUDE_TRIM_MAX_RAD)
+    pitch_only = _reference(pitch_integral_gain_per_s=3.0)
+    pitch_only.update(DT_S, Command(vx=1.0), np.zeros(3), _world(0.0, 1.0), (0.02, 0.05))
+    assert pitch_only.roll_trim == 0.0 and pitch_only.pitch_trim < 0.0
+
+
+def test_the_pitch_trim_holds_when_slow_or_unmeasured_and_is_off_by_default() -> None:
+    """Below ATTITUDE_TRIM_MIN_SPEED_M_S, or without a measured attitude, the trim holds its
+    value; the reference's default gains are 0 (no trim at all)."""
+    ref = _reference(pitch_integral_gain_per_s=3.0)
+    ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(0.0, 1.0), (0.0, 0.05))
+    held = ref.pitch_trim
+    assert held < 0.0
+    slow = 0.5 * ATTITUDE_TRIM_MIN_SPEED_M_S
+    ref.update(DT_S, Command(vx=slow), np.zeros(3), _world(0.0, slow), (0.0, 0.05))
+    ref.update(DT_S, Command(vx=1.0), np.zeros(3), _world(0.0, 1.0), None)
+    assert ref.pitch_trim == held
+    default = _reference()
+    default.update(DT_S, Command(vx=1.0), np.zeros(3), _world(0.0, 1.0), (0.0, 0.05))
+    assert default.pitch_trim == 0.0 and default.roll_trim == 0.0
+    np.testing.assert_array_equal(default.trajectory(3, DT_S)[:, 0:2], 0.0)
+
+
+def test_each_gait_keeps_its_own_pitch_trim_and_the_mpcs_follows_at_a_bounded_rate() -> None:
+    """The bound's pitch trim is kept while the gallop (no gain) is in force; the MPC's pitch
+    reference moves to 0 at ATTITUDE_TRIM_RATE_RAD_S x dt a step, not at once, and back."""
+    ref = _reference()
+    ref.set_trim_gains("bound", 0.0, 0.0, 3.0)
+    for _ in range(20):
+        ref.update(DT_S, Command(vx=2.0), np.zeros(3), _world(0.0, 2.0), (0.0, 0.1))
+    bound_trim = ref.gait_attitude_trim("bound")[1]
+    assert bound_trim == pytest.approx(-20 * 3.0 * DT_S * 0.1)
+    assert ref.pitch_trim == pytest.approx(bound_trim)
+    ref.set_trim_gains("gallop", 0.0, 0.0, 0.0)
+    ref.update(DT_S, Command(vx=2.0), np.zeros(3), _world(0.0, 2.0), (0.0, 0.1))
+    assert ref.pitch_trim == pytest.approx(bound_trim + ATTITUDE_TRIM_RATE_RAD_S * DT_S)
+    for _ in range(20):
+        ref.update(DT_S, Command(vx=2.0), np.zeros(3), _world(0.0, 2.0), (0.0, 0.1))
+    assert ref.pitch_trim == 0.0 and ref.gait_attitude_trim("gallop")[1] == 0.0
+    assert ref.gait_attitude_trim("bound")[1] == bound_trim
+    copy = ref.copy()
+    ref.set_trim_gains("bound", 0.0, 0.0, 3.0)
+    ref.update(DT_S, Command(vx=2.0), np.zeros(3), _world(0.0, 2.0), (0.0, 0.1))
+    assert ref.pitch_trim == pytest.approx(-ATTITUDE_TRIM_RATE_RAD_S * DT_S)
+    assert ref.gait_attitude_trim("bound")[1] == bound_trim  # no integration while it slews
+    assert copy.pitch_trim == 0.0
+
+
+@pytest.mark.parametrize("name", ["roll_integral_gain_per_s", "pitch_integral_gain_per_s"])
+def test_a_negative_attitude_gain_is_refused_by_name(name: str) -> None:
+    with pytest.raises(ConfigError, match=name):
+        ReferenceConfig(**{name: -1.0})
+    with pytest.raises(ConfigError, match=name):
+        GaitTuning(**{name: -1.0})

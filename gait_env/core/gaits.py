@@ -45,6 +45,8 @@ class GaitTuning:
             cap but the MPC's ``fz_max_n`` (it has no controller-wide setting).
         lateral_integral_gain_per_s: the body reference's lateral integral action's gain, 1/s
             (:mod:`gait_env.core.reference`); None: the reference's own.
+        roll_integral_gain_per_s, pitch_integral_gain_per_s: the body reference's roll and pitch
+            compensation's gains, 1/s (:mod:`gait_env.core.reference`); None: the reference's own.
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
@@ -55,6 +57,8 @@ class GaitTuning:
     footstep_centrifugal_gain: float | None = None
     stance_torque_margin: float | None = None
     lateral_integral_gain_per_s: float | None = None
+    roll_integral_gain_per_s: float | None = None
+    pitch_integral_gain_per_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
@@ -70,8 +74,9 @@ class GaitTuning:
             check_range("footstep_centrifugal_gain", self.footstep_centrifugal_gain, 0.0, 2.0)
         if self.stance_torque_margin is not None:
             check_range("stance_torque_margin", self.stance_torque_margin, 0.05, 1.0)
-        if self.lateral_integral_gain_per_s is not None:
-            check_range("lateral_integral_gain_per_s", self.lateral_integral_gain_per_s, 0.0, 100.0)
+        for name in ("lateral_integral_gain_per_s", "roll_integral_gain_per_s", "pitch_integral_gain_per_s"):
+            if getattr(self, name) is not None:
+                check_range(name, getattr(self, name), 0.0, 100.0)
 
     @property
     def footstep_key(self) -> tuple[float | None, float | None]:

@@ -25,6 +25,20 @@ against (``trajectory(..., trimmed=False)``). The transition candidates' predict
 are taken against the trimmed reference, the one the MPC tracks, on a copy that integrates the
 trim of the gait in force (after a switch the MPC's trim differs from it by at most one rate
 step, 0.008 m/s); the footstep planner uses the untrimmed reference velocity.
+
+**Roll and pitch compensation** (Cheetah-Software's, see ``../shared/reference/facts.md``). The
+bound rides nose down on average (pitch -3 to +13 degrees at 2.5 m/s straight, up to 28
+turning at 0.75 rad/s), and the fast trot turning rolls outward (9.8 degrees on average at
+2.5 m/s and 0.75 rad/s with 0.4 m/s outward): the MPC's lumped model does not explain the legs'
+moments. With an attitude integral gain (the gait's ``roll_integral_gain_per_s`` and
+``pitch_integral_gain_per_s``, or the reference's own), the reference integrates the measured
+roll and pitch against the MPC's references of 0 and hands the MPC references of minus those
+integrals (the *attitude trims*, at most :data:`ATTITUDE_TRIM_MAX_RAD`), so the attitude
+averages level. They integrate only while the measured forward speed exceeds
+:data:`ATTITUDE_TRIM_MIN_SPEED_M_S` (Cheetah-Software gates its pitch term so). Each gait keeps
+its own, the trims handed to the MPC move toward them at most :data:`ATTITUDE_TRIM_RATE_RAD_S`
+fast, and they integrate only once the MPC's have caught up, as the lateral trim does. The env's
+tracking cost is measured against a level trunk (``trajectory(..., trimmed=False)``).
 """
 
 from __future__ import annotations
@@ -47,6 +61,14 @@ LATERAL_TRIM_MAX_M_S = 0.3
 # a switch, or behind a faster-growing integral) the gait's own trim does not integrate: the
 # error then is the switch's transient, not the gait's bias (anti-windup).
 LATERAL_TRIM_RATE_M_S2 = 0.3
+# An attitude trim's largest magnitude, rad (11.5 degrees): about twice the mean tilts it
+# cancels (5 to 8 degrees); Cheetah-Software clamps its integral at 0.25 rad s/m x v.
+ATTITUDE_TRIM_MAX_RAD = 0.2
+# How fast an attitude trim handed to the MPC may change, rad/s: the bound's pitch trim of
+# 0.09 rad reaches 0 in 0.2 s after a switch to a gait without one, instead of stepping.
+ATTITUDE_TRIM_RATE_RAD_S = 0.5
+# The attitude trims integrate only above this measured forward speed, m/s (Cheetah-Software's).
+ATTITUDE_TRIM_MIN_SPEED_M_S = 0.2
 
 
 @dataclass(frozen=True)
@@ -76,6 +98,8 @@ class ReferenceConfig:
             this larger in magnitude than the measured ones, m/s (100: in effect no limit).
         lateral_integral_gain_per_s: the lateral integral action's gain, 1/s (0: off; a gait's
             ``lateral_integral_gain_per_s`` overrides it while the gait is in force).
+        roll_integral_gain_per_s, pitch_integral_gain_per_s: the attitude compensation's gains,
+            1/s (0: off; a gait's own override them while the gait is in force).
     """
 
     max_accel_m_s2: float = 2.0
@@ -83,6 +107,8 @@ class ReferenceConfig:
     max_position_error_m: float = 0.1
     max_speed_error_m_s: float = 0.3
     lateral_integral_gain_per_s: float = 0.0
+    roll_integral_gain_per_s: float = 0.0
+    pitch_integral_gain_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_fields(
@@ -92,6 +118,8 @@ class ReferenceConfig:
             max_position_error_m=(0.0, 10.0),
             max_speed_error_m_s=(0.0, 100.0),
             lateral_integral_gain_per_s=(0.0, 100.0),
+            roll_integral_gain_per_s=(0.0, 100.0),
+            pitch_integral_gain_per_s=(0.0, 100.0),
         )
 
 
@@ -116,6 +144,41 @@ def _ahead_at_most(reference: float, measured: float, band: float) -> float:
     return min(max(reference, -limit), limit)
 
 
+class _Trim:
+    """One integral trim: each gait's own (by key), and the one handed to the MPC.
+
+    Args:
+        limit: the largest magnitude of a gait's trim.
+        rate_per_s: how fast the handed trim may move toward the gait's, per s.
+    """
+
+    def __init__(self, limit: float, rate_per_s: float) -> None:
+        self.limit = limit
+        self.rate_per_s = rate_per_s
+        self.handed = 0.0
+        self.own: dict[object, float] = {}
+
+    def copy(self) -> _Trim:
+        other = object.__new__(_Trim)
+        other.__dict__.update(self.__dict__)
+        other.own = dict(self.own)
+        return other
+
+    def update(self, key: object, gain_per_s: float, dt_s: float, error: float | None) -> None:
+        """Integrate ``key``'s trim by ``gain_per_s x dt_s x error`` (None: hold it) while the
+        handed trim is within one rate step of it (anti-windup), then move the handed trim
+        toward it by at most one rate step. A gait without a gain has no trim (0)."""
+        step = self.rate_per_s * dt_s
+        target = 0.0
+        if gain_per_s > 0.0:
+            target = self.own.get(key, 0.0)
+            if error is not None and abs(target - self.handed) <= step:
+                target += gain_per_s * dt_s * error
+                target = min(max(target, -self.limit), self.limit)
+                self.own[key] = target
+        self.handed += min(max(target - self.handed, -step), step)
+
+
 class BodyReference:
     """The reference trajectory of the lumped body over the MPC horizon.
 
@@ -131,10 +194,28 @@ class BodyReference:
         self.yaw_rate = 0.0
         self.yaw = 0.0
         self.pos_xy = np.zeros(2)
-        self.trim_key: object = None  # whose trim integrates (the gait in force)
+        self.trim_key: object = None  # whose trims integrate (the gait in force)
         self.trim_gain_per_s = config.lateral_integral_gain_per_s
-        self.lateral_trim = 0.0  # m/s, yaw frame: the MPC tracks vel_body[1] - this
-        self._trims: dict[object, float] = {}
+        self.roll_gain_per_s = config.roll_integral_gain_per_s
+        self.pitch_gain_per_s = config.pitch_integral_gain_per_s
+        self._lateral = _Trim(LATERAL_TRIM_MAX_M_S, LATERAL_TRIM_RATE_M_S2)
+        self._roll = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
+        self._pitch = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
+
+    @property
+    def lateral_trim(self) -> float:
+        """The lateral trim handed to the MPC, m/s, yaw frame: it tracks ``vel_body[1]`` less this."""
+        return self._lateral.handed
+
+    @property
+    def roll_trim(self) -> float:
+        """The roll reference handed to the MPC, rad (positive left side up, as the MPC's roll)."""
+        return self._roll.handed
+
+    @property
+    def pitch_trim(self) -> float:
+        """The pitch reference handed to the MPC, rad (positive nose down, as the MPC's pitch)."""
+        return self._pitch.handed
 
     def reset(self, pos_world: np.ndarray, yaw: float, vel_body_xy: np.ndarray, yaw_rate: float) -> None:
         """Start the reference at the measured state."""
@@ -142,25 +223,44 @@ class BodyReference:
         self.yaw = float(yaw)
         self.vel_body = np.array(vel_body_xy[:2], dtype=float)
         self.yaw_rate = float(yaw_rate)
-        self.lateral_trim = 0.0
-        self._trims = {}
+        self._lateral = _Trim(LATERAL_TRIM_MAX_M_S, LATERAL_TRIM_RATE_M_S2)
+        self._roll = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
+        self._pitch = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
 
     def gait_trim(self, key: object) -> float:
-        """``key``'s own integrated trim, m/s (0 before it integrated)."""
-        return self._trims.get(key, 0.0)
+        """``key``'s own integrated lateral trim, m/s (0 before it integrated)."""
+        return self._lateral.own.get(key, 0.0)
 
-    def set_lateral_trim(self, key: object, gain_per_s: float | None) -> None:
-        """Integrate ``key``'s trim (a gait's) with ``gain_per_s`` from the next update on
+    def gait_attitude_trim(self, key: object) -> tuple[float, float]:
+        """``key``'s own integrated roll and pitch trims, rad (0 before they integrated)."""
+        return self._roll.own.get(key, 0.0), self._pitch.own.get(key, 0.0)
+
+    def set_trim_gains(
+        self,
+        key: object,
+        lateral_gain_per_s: float | None,
+        roll_gain_per_s: float | None = 0.0,
+        pitch_gain_per_s: float | None = 0.0,
+    ) -> None:
+        """Integrate ``key``'s trims (a gait's) with these gains, 1/s, from the next update on
         (None: the reference's own gain; 0: no trim)."""
+        cfg = self.config
+
+        def gain(own: float | None, default: float) -> float:
+            return default if own is None else own
+
         self.trim_key = key
-        self.trim_gain_per_s = self.config.lateral_integral_gain_per_s if gain_per_s is None else gain_per_s
+        self.trim_gain_per_s = gain(lateral_gain_per_s, cfg.lateral_integral_gain_per_s)
+        self.roll_gain_per_s = gain(roll_gain_per_s, cfg.roll_integral_gain_per_s)
+        self.pitch_gain_per_s = gain(pitch_gain_per_s, cfg.pitch_integral_gain_per_s)
 
     def copy(self) -> BodyReference:
         """An independent copy (the config is frozen and shared): a deepcopy's result, cheaply."""
         other = object.__new__(type(self))
         other.__dict__.update(self.__dict__)
         other.vel_body, other.pos_xy = self.vel_body.copy(), self.pos_xy.copy()
-        other._trims = dict(self._trims)
+        other._lateral = self._lateral.copy()
+        other._roll, other._pitch = self._roll.copy(), self._pitch.copy()
         return other
 
     def unwrap_yaw(self, measured_yaw: float) -> float:
@@ -169,9 +269,14 @@ class BodyReference:
         return self.yaw + ((float(measured_yaw) - self.yaw + math.pi) % (2.0 * math.pi) - math.pi)
 
     def update(
-        self, dt_s: float, command: Command, measured_pos_world: np.ndarray, measured_vel_world: np.ndarray
+        self,
+        dt_s: float,
+        command: Command,
+        measured_pos_world: np.ndarray,
+        measured_vel_world: np.ndarray,
+        measured_roll_pitch_rad: tuple[float, float] | None = None,
     ) -> None:
-        """Ramp toward ``command`` and integrate the desired pose over ``dt_s``.
+        """Ramp toward ``command``, integrate the desired pose over ``dt_s``, and the trims.
 
         Scalar arithmetic, op for op what the (2,)-vector form did (np.clip is min(max)):
         numpy's per-call overhead on 2-vectors cost 50 us an MPC step.
@@ -181,6 +286,8 @@ class BodyReference:
             command: the velocity command to ramp to.
             measured_pos_world: (3,) measured body position, world frame, m.
             measured_vel_world: (3,) measured body velocity, world frame, m/s.
+            measured_roll_pitch_rad: the trunk's measured roll and pitch, rad (the MPC's signs);
+                None: the attitude trims do not integrate.
         """
         cfg = self.config
         vx, vy = self.vel_body.tolist()
@@ -193,16 +300,12 @@ class BodyReference:
         measured_x, measured_y = c * mx + s * my, -s * mx + c * my
         vx = _ahead_at_most(vx, measured_x, cfg.max_speed_error_m_s)
         vy = _ahead_at_most(vy, measured_y, cfg.max_speed_error_m_s)
-        step = LATERAL_TRIM_RATE_M_S2 * dt_s
-        target = 0.0  # the gait's own trim; none without a gain
-        if self.trim_gain_per_s > 0.0:
-            target = self._trims.get(self.trim_key, 0.0)
-            # Integrate only while the MPC's trim is the gait's (not slewing to it after a switch).
-            if abs(target - self.lateral_trim) <= step:
-                target += self.trim_gain_per_s * dt_s * (measured_y - vy)
-                target = min(max(target, -LATERAL_TRIM_MAX_M_S), LATERAL_TRIM_MAX_M_S)
-                self._trims[self.trim_key] = target
-        self.lateral_trim += min(max(target - self.lateral_trim, -step), step)
+        self._lateral.update(self.trim_key, self.trim_gain_per_s, dt_s, measured_y - vy)
+        roll_error = pitch_error = None
+        if measured_roll_pitch_rad is not None and abs(measured_x) > ATTITUDE_TRIM_MIN_SPEED_M_S:
+            roll_error, pitch_error = -float(measured_roll_pitch_rad[0]), -float(measured_roll_pitch_rad[1])
+        self._roll.update(self.trim_key, self.roll_gain_per_s, dt_s, roll_error)
+        self._pitch.update(self.trim_key, self.pitch_gain_per_s, dt_s, pitch_error)
         yaw_step = cfg.max_yaw_accel_rad_s2 * dt_s
         self.yaw_rate += min(max(command.yaw_rate - self.yaw_rate, -yaw_step), yaw_step)
         px, py = self.pos_xy.tolist()
@@ -221,8 +324,9 @@ class BodyReference:
         return np.array([c * vx - s * vy, s * vx + c * vy, 0.0])
 
     def trajectory(self, horizon: int, dt_s: float, trimmed: bool = True) -> np.ndarray:
-        """(horizon, 13) reference states x_1 .. x_h (roll = pitch = 0, height nominal): the
-        MPC's, with the lateral trim taken off the lateral speed (``trimmed=False``: without).
+        """(horizon, 13) reference states x_1 .. x_h (height nominal): the MPC's, with the
+        lateral trim taken off the lateral speed and the attitude trims as the roll and pitch
+        (``trimmed=False``: without the trims, roll and pitch 0).
 
         Compiled (:func:`gait_env.core.plan_kernels.reference_states`), each op the one the
         (h,)-vector form did (``arange * dt``, the sequential cumsum of the positions): numpy's
@@ -236,4 +340,9 @@ class BodyReference:
         _plan_kernels().reference_states(
             self.yaw, self.yaw_rate, vx, vy, px, py, self.nominal_height_m, dt_s, ref
         )
+        if trimmed:
+            if self._roll.handed != 0.0:
+                ref[:, 0] = self._roll.handed
+            if self._pitch.handed != 0.0:
+                ref[:, 1] = self._pitch.handed
         return ref
