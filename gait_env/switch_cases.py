@@ -118,27 +118,38 @@ def load_switch_config(path: str | Path | None = None) -> SwitchTableConfig:
 # ---- cases ----------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SwitchCase:
-    """One row of the table: a switch at one yaw rate (see :class:`SwitchEntry`)."""
+    """One row of the table: a switch at one yaw rate (see :class:`SwitchEntry`), decided
+    ``switch_step`` MPC steps after the table's switch time (each step finds the from-gait at
+    another phase of its cycle, as the env's decisions do)."""
 
     from_gait: str
     to_gait: str
     speed_from: float
     speed_to: float
     yaw_rate: float = 0.0
+    switch_step: int = 0
 
     @property
-    def name(self) -> str:
+    def switch_name(self) -> str:
         """``FROM-TO``, with ``-yaw+W`` or ``-yaw-W`` when turning (e.g. ``trot-bound-yaw+0.5``)."""
         turn = f"-yaw{self.yaw_rate:+g}" if self.yaw_rate else ""
         return f"{self.from_gait}-{self.to_gait}{turn}"
 
+    @property
+    def name(self) -> str:
+        """:attr:`switch_name`, with ``@+K`` for a switch K MPC steps later (``bound-gallop@+3``)."""
+        later = f"@+{self.switch_step}" if self.switch_step else ""
+        return f"{self.switch_name}{later}"
 
-def expand_cases(switches: Sequence[SwitchEntry]) -> list[SwitchCase]:
-    """One case per entry and yaw rate, in the file's order."""
+
+def expand_cases(switches: Sequence[SwitchEntry], switch_steps: int = 1) -> list[SwitchCase]:
+    """One case per entry, yaw rate and switch step (0 to ``switch_steps - 1``), in the file's
+    order, the steps of a switch together."""
     return [
-        SwitchCase(e.from_gait, e.to_gait, e.speed_from, e.speed_to, float(rate))
+        SwitchCase(e.from_gait, e.to_gait, e.speed_from, e.speed_to, float(rate), step)
         for e in switches
         for rate in e.yaw_rates_rad_s
+        for step in range(switch_steps)
     ]
 
 
@@ -167,12 +178,13 @@ def check_schedule(cases: Sequence[SwitchCase], schedule: SpeedGaitSchedule) -> 
 
 
 def select_cases(cases: Sequence[SwitchCase], patterns: Sequence[str]) -> list[SwitchCase]:
-    """The cases whose names match any of the shell-style ``patterns`` (file order kept).
+    """The cases whose switch names (:attr:`SwitchCase.switch_name`: every switch step of a
+    switch) match any of the shell-style ``patterns`` (file order kept).
 
     A pattern that matches no case is a ConfigError listing the cases.
     """
-    names = [c.name for c in cases]
+    names = list(dict.fromkeys(c.switch_name for c in cases))
     for pattern in patterns:
         if not fnmatch.filter(names, pattern):
             raise ConfigError(f"--cases: {pattern!r} matches no case; cases: {', '.join(names)}")
-    return [c for c in cases if any(fnmatch.fnmatchcase(c.name, p) for p in patterns)]
+    return [c for c in cases if any(fnmatch.fnmatchcase(c.switch_name, p) for p in patterns)]

@@ -21,7 +21,8 @@ def plot_table(table: dict[str, Any], path: str | Path, columns: int = 6) -> Pat
     Phases that fell are x marks along the top of their panel (at their predicted cost); the
     argmin phase is circled; each title has the case and its rank correlation.
     """
-    cases = table["cases"]
+    # One panel per switch: a table run at several switch steps shows its first step's cases.
+    cases = [c for c in table["cases"] if not c.get("switch_step")]
     n = max(len(cases), 1)
     cols = min(columns, n)
     rows = math.ceil(n / cols)

@@ -140,6 +140,8 @@ def summarize_case(case: SwitchCase, runs: list[dict[str, Any]], phases: Sequenc
     falls = sum(row["fell"] for row in after)
     return {
         "name": case.name,
+        "switch": case.switch_name,
+        "switch_step": case.switch_step,
         "from": case.from_gait,
         "to": case.to_gait,
         "speed_from": case.speed_from,
@@ -193,7 +195,32 @@ def summarize_table(cases: list[dict[str, Any]]) -> dict[str, Any]:
         "spearman_median": float(np.median(rhos)) if rhos else math.nan,
         "spearman_cases": len(rhos),
         "spearman_positive": sum(r > 0 for r in rhos),
+        "by_switch": summarize_switches(cases),
     }
+
+
+def summarize_switches(cases: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per switch (a case at every switch step): in how many steps argmin's phase fell, how many
+    phases fell in all, and the median rank correlation over the steps, in the cases' order."""
+    by_switch: dict[str, list[dict[str, Any]]] = {}
+    for case in cases:
+        by_switch.setdefault(case["switch"], []).append(case)
+    rows = []
+    for name, steps in by_switch.items():
+        rhos = [c["spearman"] for c in steps if math.isfinite(c["spearman"])]
+        rows.append(
+            {
+                "switch": name,
+                "steps": len(steps),
+                "argmin_run": sum(c["argmin_run"] for c in steps),
+                "argmin_falls": sum(bool(c["argmin_fell"]) for c in steps),
+                "argmin_fall_steps": [c["switch_step"] for c in steps if c["argmin_fell"]],
+                "phases_switched": sum(c["phases_switched"] for c in steps),
+                "phases_fell": sum(c["falls"] for c in steps),
+                "spearman_median": float(np.median(rhos)) if rhos else math.nan,
+            }
+        )
+    return rows
 
 
 @dataclass(frozen=True)
@@ -218,17 +245,22 @@ def plan_table(
     quick: bool = False,
     patterns: Sequence[str] | None = None,
     source: str = "",
+    switch_steps: int = 1,
 ) -> TablePlan:
     """The cases and runs of a table; every bad input is a ConfigError before any run.
 
     ``quick`` takes ``config.quick``'s cases and candidate indices; ``patterns`` (shell-style)
     then filter the cases by name. Every case must be a switch the env asks for
     (:func:`check_schedule`). Errors about the cases name ``source`` (the config file).
+    ``switch_steps`` runs each switch decided at that many successive MPC steps from the
+    table's switch time (:attr:`SwitchCase.switch_step`; 10 steps span one 0.26 s gait period).
     """
     where = f"{source}: " if source else ""
     if transition.candidates.value != "grid":
         raise ConfigError("transition.candidates must be 'grid': the table runs every phase of the grid")
-    cases = expand_cases(config.switches)
+    if isinstance(switch_steps, bool) or not isinstance(switch_steps, int) or not 1 <= switch_steps <= 100:
+        raise ConfigError(f"switch steps = {switch_steps!r} must be a whole number from 1 to 100")
+    cases = expand_cases(config.switches, switch_steps)
     try:
         check_schedule(cases, schedule)
     except ConfigError as exc:
@@ -238,7 +270,7 @@ def plan_table(
     if quick:
         if not config.quick.cases or not config.quick.phases:
             raise ConfigError(f"{where}--quick: the config's quick section names no cases or no phases")
-        cases = [c for c in cases if c.name in config.quick.cases]
+        cases = [c for c in cases if c.switch_name in config.quick.cases]
         indices = tuple(sorted(config.quick.phases))
         if indices[-1] >= grid:
             raise ConfigError(
@@ -246,16 +278,18 @@ def plan_table(
             )
     if patterns:
         cases = select_cases(cases, patterns)
-    duration = config.switch_time_s + REALIZED_WINDOW_S + 2.0 * controller.mpc.dt_s
     tasks = []
     for ci, case in enumerate(cases):
+        # Whole MPC steps later: the run moves each to its own step (switch_tick rounds first).
+        switch_s = config.switch_time_s + case.switch_step * controller.mpc.dt_s
+        duration = switch_s + REALIZED_WINDOW_S + 2.0 * controller.mpc.dt_s
         for k in indices:
             spec = TransitionSpec(
                 from_gait=case.from_gait,
                 to_gait=case.to_gait,
                 speed_from=case.speed_from,
                 speed_to=case.speed_to,
-                switch_time_s=config.switch_time_s,
+                switch_time_s=switch_s,
                 phase_choice=k,
                 duration_s=duration,
                 seed=0,
@@ -300,6 +334,7 @@ def run_table(
     return {
         "settings": {
             "switch_time_s": plan.config.switch_time_s,
+            "switch_steps": 1 + max((c.switch_step for c in plan.cases), default=0),
             "realized_window_s": REALIZED_WINDOW_S,
             "phase_indices": list(plan.phase_indices),
             "phases": plan.phases,

@@ -29,13 +29,14 @@ from gait_env.switch_cases import (
     select_cases,
 )
 from gait_env.switch_table import average_ranks, plan_table, spearman, summarize_case, summarize_table
+from gait_env.transition_run import switch_tick
 
 ENV_GAITS = ("trot", "bound", "gallop")
 CASE_KEYS = {
-    "name", "from", "to", "speed_from", "speed_to", "yaw_rate", "switch_time_s", "fell_before_switch",
-    "predicted_costs", "predicted_status", "predicted_consistent", "argmin_index", "argmin_phase",
-    "argmin_run", "argmin_fell", "argmin_realized_cost", "phases_run", "phases_switched", "falls",
-    "fall_share", "spearman", "spearman_points", "realized_min", "realized_max", "phases",
+    "name", "switch", "switch_step", "from", "to", "speed_from", "speed_to", "yaw_rate", "switch_time_s",
+    "fell_before_switch", "predicted_costs", "predicted_status", "predicted_consistent", "argmin_index",
+    "argmin_phase", "argmin_run", "argmin_fell", "argmin_realized_cost", "phases_run", "phases_switched",
+    "falls", "fall_share", "spearman", "spearman_points", "realized_min", "realized_max", "phases",
 }  # fmt: skip
 PHASE_KEYS = {
     "index", "switched", "phase", "predicted_cost", "fell", "fall_reason", "fall_after_switch_s",
@@ -44,7 +45,7 @@ PHASE_KEYS = {
 SUMMARY_KEYS = {
     "cases", "argmin_run", "argmin_falls", "argmin_fall_cases", "phases_run", "phases_switched",
     "phases_fell", "fall_share", "cases_with_a_fall", "fell_before_switch", "spearman_mean",
-    "spearman_median", "spearman_cases", "spearman_positive",
+    "spearman_median", "spearman_cases", "spearman_positive", "by_switch",
 }  # fmt: skip
 
 
@@ -129,6 +130,32 @@ def test_plan_runs_every_phase_and_the_whole_window() -> None:
     assert [c.name for c in picked][-1] == "walk-trot" and len(picked) == 7
 
 
+def test_switch_steps_decide_each_switch_at_successive_mpc_steps() -> None:
+    """With 3 switch steps every switch is a case at the table's MPC step and the 2 after it
+    (names @+1, @+2), each run long enough for its window; step 0 is the default table's."""
+    env = EnvConfig()
+    config = load_switch_config()
+    default = plan_table(config, env.transition, env.controller, env.schedule)
+    plan = plan_table(config, env.transition, env.controller, env.schedule, switch_steps=3)
+    assert len(plan.cases) == 3 * len(default.cases) and len(plan.tasks) == 3 * len(default.tasks)
+    assert [c.name for c in plan.cases[:3]] == ["trot-bound", "trot-bound@+1", "trot-bound@+2"]
+    assert {c.switch_name for c in plan.cases} == {c.name for c in default.cases}
+    ctl = env.controller
+    first = switch_tick(config.switch_time_s, ctl)
+    for task in plan.tasks:
+        step = plan.cases[task.case_index].switch_step
+        assert switch_tick(task.spec.switch_time_s, ctl) == first + step * ctl.mpc_every_ticks
+        assert task.spec.duration_s >= (first * ctl.leg_dt_s + step * ctl.mpc.dt_s) + 1.0
+    assert [t.spec for t in plan.tasks if plan.cases[t.case_index].switch_step == 0] == [
+        t.spec for t in default.tasks
+    ]
+    quick = plan_table(config, env.transition, env.controller, env.schedule, quick=True, switch_steps=2)
+    assert [c.name for c in quick.cases] == ["trot-bound", "trot-bound@+1", "trot-pace", "trot-pace@+1"]
+    for bad in (0, 101, 2.5, True):
+        with pytest.raises(ConfigError, match="switch steps"):
+            plan_table(config, env.transition, env.controller, env.schedule, switch_steps=bad)
+
+
 def test_a_case_the_env_would_not_ask_for_is_an_error() -> None:
     schedule = EnvConfig().schedule
     with pytest.raises(ConfigError, match="asks for trot, not bound"):
@@ -174,6 +201,24 @@ def test_case_summary_of_known_runs() -> None:
     assert total["argmin_run"] == 1 and total["fell_before_switch"] == ["gallop-trot-yaw-0.5"]
     assert (total["phases_run"], total["phases_switched"], total["phases_fell"]) == (10, 5, 1)
     assert total["fall_share"] == pytest.approx(0.2) and total["spearman_cases"] == 1
+    assert [row["switch"] for row in total["by_switch"]] == ["gallop-bound-yaw+0.5", "gallop-trot-yaw-0.5"]
+
+
+def test_per_switch_summary_over_its_steps() -> None:
+    """A switch at two steps, its argmin falling at the second: the roll-up counts it once, at +1."""
+    predicted = [4.0, 1.0, 3.0, 2.0, 5.0]
+    phases = [k / 5 for k in range(5)]
+    held = [_record(k, predicted, False, 10.0 + k) for k in range(5)]
+    later = [_record(k, predicted, k == 1, math.nan if k == 1 else 10.0 + k) for k in range(5)]
+    cases = [
+        summarize_case(SwitchCase("bound", "gallop", 2.1, 2.5, 0.0, step), runs, phases)
+        for step, runs in ((0, held), (1, later))
+    ]
+    assert [c["name"] for c in cases] == ["bound-gallop", "bound-gallop@+1"]
+    (row,) = summarize_table(cases)["by_switch"]
+    assert row["switch"] == "bound-gallop" and row["steps"] == 2
+    assert (row["argmin_run"], row["argmin_falls"], row["argmin_fall_steps"]) == (2, 1, [1])
+    assert (row["phases_fell"], row["phases_switched"]) == (1, 10)
 
 
 # ---- bad input: one line, exit 2, nothing written -----------------------------------------------------
@@ -197,6 +242,7 @@ def _entry(**change: Any) -> list[dict[str, Any]]:
         (["--workers", "two"], None, "invalid int value"),
         (["--cases", "trot-nowhere"], None, "'trot-nowhere' matches no case"),
         (["--cases", "trot-pace,"], None, "an empty name"),
+        (["--switch-steps", "0"], None, "switch steps = 0 must be a whole number from 1 to 100"),
         ([], {"switch_tme_s": 3.0}, "unknown key 'switch_tme_s'"),
         ([], {"switch_time_s": 0.2}, "switch_time_s = 0.2 is out of range"),
         ([], {"switches": _entry(speed_to=9.0)}, "speed_to = 9.0 is out of range"),
@@ -301,6 +347,23 @@ def test_quick_table_prints_the_table_and_summary(tmp_path: Path, capsys: pytest
     assert "| trot-pace | 0.5 to 0.5 |" in printed
     assert "phases fell" in printed and "argmin fell in" in printed
     assert sorted(p.name for p in out.iterdir()) == ["switches.json"]
+
+
+def test_a_quick_table_at_two_switch_steps(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The second step decides one MPC step later, from another state: other predicted costs;
+    the per-switch table is printed."""
+    argv = ["switches", "--quick", "--cases", "trot-pace", "--switch-steps", "2", "--workers", "2"]
+    assert main([*argv, "--no-progress", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "| switch | steps | argmin fell (steps) | phases fell |" in printed
+    assert "| trot-pace | 2 |" in printed
+    table = json.loads((tmp_path / "switches.json").read_text())
+    first, second = table["cases"]
+    assert (first["name"], second["name"]) == ("trot-pace", "trot-pace@+1")
+    assert (first["switch_step"], second["switch_step"]) == (0, 1)
+    assert second["switch_time_s"] == pytest.approx(first["switch_time_s"] + 0.026)
+    assert first["predicted_costs"] != second["predicted_costs"]
+    assert table["settings"]["switch_steps"] == 2 and len(table["summary"]["by_switch"]) == 1
 
 
 # ---- the acceptance test ---------------------------------------------------------------------------------

@@ -46,6 +46,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="EnvConfig YAML (configs/env.yaml): schedule, candidate grid and controller (default the env's)",
     )
+    parser.add_argument(
+        "--switch-steps",
+        type=int,
+        default=1,
+        metavar="N",
+        help="decide each switch at N successive MPC steps (10: over one gait period, the from-gait "
+        "at each phase of its cycle, as the env's decisions find it; default 1)",
+    )
     parser.add_argument("--no-plot", action="store_true", help="skip switches.png")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -82,12 +90,14 @@ def run(args: argparse.Namespace) -> int:
         quick=args.quick,
         patterns=_patterns(args.cases),
         source=source,
+        switch_steps=args.switch_steps,
     )
     if not plan.tasks:
         raise ConfigError("no case to run")
+    steps = f" and at each of the {args.switch_steps - 1} MPC steps after" if args.switch_steps > 1 else ""
     print(
         f"{len(plan.cases)} cases x {len(plan.phase_indices)} phases = {len(plan.tasks)} closed-loop runs "
-        f"(switch at {config.switch_time_s:g} s, {workers} workers) ...",
+        f"(switch at {config.switch_time_s:g} s{steps}, {workers} workers) ...",
         flush=True,
     )
     bar = None
@@ -107,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_plot:
         written.append(plot_table(table, out / "switches.png"))
     print(format_table(table))
+    if args.switch_steps > 1:
+        print(format_by_switch(table))
     print(format_summary(table))
     print(f"wrote {' and '.join(str(p) for p in written)}")
     return 0
@@ -135,6 +147,22 @@ def format_table(table: dict[str, Any]) -> str:
             f"| {c['name']}{note} | {c['speed_from']:g} to {c['speed_to']:g} | {phase} | {fell} "
             f"| {falls} | {_num(c['spearman'], '+.2f')} ({c['spearman_points']}) "
             f"| {span} |"
+        )
+    return "\n".join(lines)
+
+
+def format_by_switch(table: dict[str, Any]) -> str:
+    """Per switch over its switch steps, as a Markdown table: argmin falls, phases fallen, the
+    median rank correlation."""
+    lines = [
+        "| switch | steps | argmin fell (steps) | phases fell | median rank corr. |",
+        "|---|---|---|---|---|",
+    ]
+    for row in table["summary"]["by_switch"]:
+        at = f" ({', '.join(f'+{k}' for k in row['argmin_fall_steps'])})" if row["argmin_fall_steps"] else ""
+        lines.append(
+            f"| {row['switch']} | {row['steps']} | {row['argmin_falls']}/{row['argmin_run']}{at} "
+            f"| {row['phases_fell']}/{row['phases_switched']} | {_num(row['spearman_median'], '+.2f')} |"
         )
     return "\n".join(lines)
 
