@@ -132,6 +132,8 @@ SMALLEST: dict[str, list[str]] = {
     ],
     "figures": ["figures", "--quick", "--out", "figures"],
     "survey": ["survey", "--only", "transitions", "--out", "survey"],
+    "envelope": ["envelope", "--quick", "--gaits", "pace", "--workers", "1", "--out", "envelope"],
+    "switches": ["switches", "--quick", "--cases", "trot-pace", "--workers", "1", "--out", "switches"],
     "bench": ["bench", "--quick", "--out", "bench.json"],
     "train": [
         "train", "--algo", "ppo", "--env", "GaitTransition-v0", "--timesteps", "64", "--n-envs", "1",
@@ -149,6 +151,8 @@ OUTPUTS: dict[str, list[str]] = {
     "transition": ["transition/transition.json", "transition/contacts.png"],
     "figures": ["figures/REPORT.md", "figures/fig4.png"],
     "survey": ["survey/survey.json"],
+    "envelope": ["envelope/envelope.json", "envelope/envelope_pace.png"],
+    "switches": ["switches/switches.json", "switches/switches.png"],
     "bench": ["bench.json"],
     "train": ["ppo/model.zip", "ppo/summary.json"],
     "evaluate": ["eval/evaluation.json", "eval/evaluation.png"],
