@@ -49,10 +49,10 @@ trot:
     # switch table; at 2/s, 7).
     lateral_integral_gain_per_s: 1.0
     # Roll compensation (gait_env.core.reference): turning, the trot rolled outward steadily (mean
-    # |roll| 1.3 to 1.8 degrees at 1 m/s and 0.75 to 1.5 rad/s, 2.6 at 2 m/s and 0.75 rad/s, 9.8
-    # at 2.5 m/s against a lateral command outward of the turn); with a gain of 3/s 0.2, 0.45,
-    # 0.4 and 4.6 (the envelope, 5 starts of 10 s). Its falls at 2.5 m/s turning at 0.75 rad/s: 7
-    # of 30 against 6. argmin on the env's episodes, with the bound's pitch compensation: 9 falls
+    # |roll| 1.3 to 1.8 degrees at 1 m/s and 0.75 to 1.5 rad/s, 2.6 at 2 m/s and 0.75 rad/s, 9.4
+    # and 9.8 at 2.5 m/s against a lateral command outward of the turn); with a gain of 3/s 0.2,
+    # 0.45, 0.4, and 4.5 and 6.0 (the envelope, 5 starts of 10 s). Its falls at 2.5 m/s turning at
+    # 0.75 rad/s: 7 of 30 against 6. argmin on the env's episodes, with the bound's pitch compensation: 9 falls
     # of 300 (3, 2 and 4 per hundred; seeds 10000 to 10299) against 13 with the bound's alone.
     roll_integral_gain_per_s: 3.0
 trot_running:

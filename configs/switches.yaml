@@ -16,7 +16,9 @@
 # where the schedule keeps from_gait, speed_to where it leaves from_gait for to_gait (checked, an
 # error names the entry). Here each speed sits 0.2 m/s past a threshold (0.1 past its hysteresis);
 # trot <-> gallop spans both thresholds. The other entries are the seed paper's other switches,
-# straight. Case names: FROM-TO, with -yaw+W / -yaw-W when turning (e.g. trot-bound-yaw+0.5).
+# straight. Case names: FROM-TO, with -yaw+W / -yaw-W when turning (e.g. trot-bound-yaw+0.5);
+# with `gait-env switches --switch-steps N` each switch is also decided at each of the next N - 1
+# MPC steps, cases FROM-TO@+K (the gait being left then at another phase of its cycle).
 #
 # An unknown key or an out-of-range value is an error naming the key and this file.
 

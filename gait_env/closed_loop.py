@@ -168,8 +168,8 @@ class ClosedLoop:
 
     # --- the MPC's stage cost ----------------------------------------------------------------
     def reference_now(self) -> np.ndarray:
-        """(13,) the body reference as of the last MPC step (roll = pitch = 0, height nominal;
-        the gravity entry 0)."""
+        """(13,) the body reference as of the last MPC step, untrimmed (roll = pitch = 0, height
+        nominal; the gravity entry 0)."""
         ref = self.controller.reference
         state = np.zeros(STATE_DIM)
         state[2], state[3:5], state[5] = ref.yaw, ref.pos_xy, self.controller.nominal_height_m

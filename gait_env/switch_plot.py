@@ -34,8 +34,10 @@ def plot_table(table: dict[str, Any], path: str | Path, columns: int = 6) -> Pat
     fig.supxlabel("predicted cost (eq. 16)", fontsize=9)
     fig.supylabel("realized cost, 1 s after the switch", fontsize=9)
     summary = table["summary"]
+    steps = len(table["cases"]) // max(len(cases), 1)
+    shown = f" (panels: the first of {steps} switch steps)" if steps > 1 else ""
     fig.suptitle(
-        "Realized against predicted cost per candidate phase (x at the top: fell; circled: argmin)\n"
+        f"Realized against predicted cost per candidate phase (x at the top: fell; circled: argmin){shown}\n"
         f"argmin fell in {summary['argmin_falls']} of {summary['argmin_run']} cases; "
         f"{summary['phases_fell']} of {summary['phases_switched']} phases fell after the switch",
         fontsize=9,

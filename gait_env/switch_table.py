@@ -10,7 +10,10 @@ after the switch (the MPC's stage cost on the measured state).
 
 Per case: the argmin phase and whether it fell, the share of phases that fell, and Spearman's
 rank correlation of predicted against realized cost over the phases that did not fall
-(:func:`spearman`). The runs go to a pool of spawned processes; every run is deterministic, so
+(:func:`spearman`). With ``switch_steps`` > 1 each switch is also decided at each of the next
+MPC steps (cases ``FROM-TO@+K``), so the gait being left is met at every phase of its cycle, and
+:func:`summarize_switches` rolls the steps of a switch up. The runs go to a pool of spawned
+processes; every run is deterministic, so
 the table does not depend on the number of workers. This module prints nothing; ``gait-env
 switches`` (:mod:`gait_env.commands.switches`) prints and plots.
 """
@@ -85,7 +88,7 @@ def run_task(task: RunTask) -> dict[str, Any]:
         "case_index": task.case_index,
         "phase_index": task.phase_index,
         "switched": switched,
-        "switch_time_s": result.switch_time_s,
+        "switch_time_s": round(result.switch_time_s, 9),  # a tick count times 0.002 s
         "predicted": [c.total_cost for c in result.candidates],
         "predicted_status": [c.status.value for c in result.candidates],
         "argmin": argmin_candidate(result.candidates) if switched else None,
@@ -212,7 +215,7 @@ def summarize_switches(cases: list[dict[str, Any]]) -> list[dict[str, Any]]:
             {
                 "switch": name,
                 "steps": len(steps),
-                "argmin_run": sum(c["argmin_run"] for c in steps),
+                "argmin_runs": sum(c["argmin_run"] for c in steps),
                 "argmin_falls": sum(bool(c["argmin_fell"]) for c in steps),
                 "argmin_fall_steps": [c["switch_step"] for c in steps if c["argmin_fell"]],
                 "phases_switched": sum(c["phases_switched"] for c in steps),
@@ -259,7 +262,7 @@ def plan_table(
     if transition.candidates.value != "grid":
         raise ConfigError("transition.candidates must be 'grid': the table runs every phase of the grid")
     if isinstance(switch_steps, bool) or not isinstance(switch_steps, int) or not 1 <= switch_steps <= 100:
-        raise ConfigError(f"switch steps = {switch_steps!r} must be a whole number from 1 to 100")
+        raise ConfigError(f"--switch-steps {switch_steps!r}: must be a whole number from 1 to 100")
     cases = expand_cases(config.switches, switch_steps)
     try:
         check_schedule(cases, schedule)

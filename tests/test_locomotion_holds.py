@@ -115,3 +115,45 @@ def test_the_bounds_nose_down_pitch_is_compensated(yaw_rate: float) -> None:
         pitches.append(np.degrees(pitch))
     assert abs(np.mean(pitches[0])) < 1.0 and np.max(np.abs(pitches[0])) < 15.0, pitches[0]
     assert np.mean(pitches[1]) > 3.0, np.mean(pitches[1])
+
+
+def test_the_trots_outward_roll_turning_is_compensated() -> None:
+    """At 1 m/s turning left at 0.75 rad/s the trot rolls outward (right side down, roll > 0)
+    without its roll gain (mean roll over seconds 3 to 6 above 0.8 degrees) and level with it
+    (mean |roll| under 0.5)."""
+    trot = get_gait("trot")
+    assert trot.tuning.roll_integral_gain_per_s == 3.0
+    without = replace(trot, tuning=replace(trot.tuning, roll_integral_gain_per_s=0.0))
+    rolls = []
+    for gait in (trot, without):
+        loop = ClosedLoop(gait, seed=1, command=Command(vx=1.0, yaw_rate=0.75))
+        roll = []
+        for tick in range(int(6.0 / loop.leg_dt_s)):
+            loop.tick()
+            if tick * loop.leg_dt_s >= 3.0:
+                roll.append(loop.robot.base_rpy()[0])
+        rolls.append(np.degrees(roll))
+    assert np.mean(np.abs(rolls[0])) < 0.5, np.mean(np.abs(rolls[0]))
+    assert np.mean(rolls[1]) > 0.8, np.mean(rolls[1])
+
+
+def test_the_candidates_see_the_reference_the_mpc_tracks_next() -> None:
+    """With the bound's pitch trim and the trot's roll trim wound up, the reference the transition
+    candidates are scored against (candidate_eval.coming_reference) is the one the next MPC step
+    hands the MPC (read through the controller's problem hook), bit for bit."""
+    from gait_env.candidate_eval import coming_reference
+
+    for gait, command in (("bound", Command(vx=2.5)), ("trot", Command(vx=1.0, yaw_rate=0.75))):
+        loop = ClosedLoop(gait, seed=1, command=command)
+        while loop.ticks < int(3.0 / loop.leg_dt_s) or not loop.at_mpc_step:
+            loop.tick()
+        loop.fall_check()
+        reference = loop.controller.reference
+        assert abs(reference.pitch_trim if gait == "bound" else reference.roll_trim) > 0.005
+        horizon = loop.config.mpc.horizon_steps
+        expected, _, _ = coming_reference(loop.controller, horizon)
+        seen = []
+        loop.controller.problem_hook = lambda x0, x_ref, feet, plan, seen=seen: seen.append(x_ref.copy())
+        loop.tick()
+        assert len(seen) == 1
+        np.testing.assert_array_equal(seen[0], expected)

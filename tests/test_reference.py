@@ -113,38 +113,38 @@ def test_each_gait_keeps_its_own_trim_and_the_mpcs_trim_follows_at_a_bounded_rat
     LATERAL_TRIM_RATE_M_S2 x dt a step, so a switch does not step it, and while it slews the
     gait's own trim does not integrate (the error is then the switch's, not the gait's)."""
     ref = _reference()
-    ref.set_trim_gains("gallop", 1.0, 0.0)
+    ref.set_trim_gains("gallop", 1.0, 0.0, 0.0)
     for _ in range(40):
         ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, -0.2))
-    gallop_trim = ref.gait_trim("gallop")
+    gallop_trim = ref.gait_lateral_trim("gallop")
     assert gallop_trim == pytest.approx(-40 * DT_S * 0.2)
     assert ref.lateral_trim == pytest.approx(gallop_trim)  # 0.2 m/s^2: under the rate limit
-    ref.set_trim_gains("bound", 0.0, 0.0)  # no gain: the MPC's trim heads for 0, one step at a time
+    ref.set_trim_gains("bound", 0.0, 0.0, 0.0)  # no gain: the MPC's trim heads for 0, one step at a time
     ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
     assert ref.lateral_trim == pytest.approx(gallop_trim + LATERAL_TRIM_RATE_M_S2 * DT_S)
     for _ in range(26):  # 0.208 m/s at 0.3 m/s^2: 27 steps of 0.026 s
         ref.update(DT_S, Command(), np.zeros(3), np.zeros(3))
     assert ref.lateral_trim == 0.0
     copy = ref.copy()
-    ref.set_trim_gains("gallop", 1.0, 0.0)  # back in the gallop: the MPC's trim slews back first
+    ref.set_trim_gains("gallop", 1.0, 0.0, 0.0)  # back in the gallop: the MPC's trim slews back first
     for _ in range(26):
         ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, -0.2))
-        assert ref.gait_trim("gallop") == gallop_trim  # no integration while it slews
+        assert ref.gait_lateral_trim("gallop") == gallop_trim  # no integration while it slews
     ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, -0.2))  # within a step: it goes on
-    assert ref.gait_trim("gallop") == pytest.approx(gallop_trim - DT_S * 0.2)
-    assert copy.gait_trim("gallop") == gallop_trim  # the copy's trims are its own
+    assert ref.gait_lateral_trim("gallop") == pytest.approx(gallop_trim - DT_S * 0.2)
+    assert copy.gait_lateral_trim("gallop") == gallop_trim  # the copy's trims are its own
     ref.reset(np.zeros(3), 0.0, np.zeros(2), 0.0)
-    assert ref.lateral_trim == 0.0 and ref.gait_trim("gallop") == 0.0
+    assert ref.lateral_trim == 0.0 and ref.gait_lateral_trim("gallop") == 0.0
 
 
 def test_a_gait_without_its_own_gain_takes_the_references() -> None:
     ref = _reference(lateral_integral_gain_per_s=2.0)
-    ref.set_trim_gains("walk", None, 0.0)
+    ref.set_trim_gains("walk", None, 0.0, 0.0)
     ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, 0.1))
-    assert ref.gait_trim("walk") == pytest.approx(2.0 * DT_S * 0.1)
-    ref.set_trim_gains("walk", 0.0, 0.0)  # its own gain of 0 turns it off
+    assert ref.gait_lateral_trim("walk") == pytest.approx(2.0 * DT_S * 0.1)
+    ref.set_trim_gains("walk", 0.0, 0.0, 0.0)  # its own gain of 0 turns it off
     ref.update(DT_S, Command(), np.zeros(3), _world(0.0, 0.0, 0.1))
-    assert ref.gait_trim("walk") == pytest.approx(2.0 * DT_S * 0.1)
+    assert ref.gait_lateral_trim("walk") == pytest.approx(2.0 * DT_S * 0.1)
 
 
 def test_a_negative_lateral_gain_is_refused_by_name() -> None:

@@ -152,7 +152,7 @@ def test_switch_steps_decide_each_switch_at_successive_mpc_steps() -> None:
     quick = plan_table(config, env.transition, env.controller, env.schedule, quick=True, switch_steps=2)
     assert [c.name for c in quick.cases] == ["trot-bound", "trot-bound@+1", "trot-pace", "trot-pace@+1"]
     for bad in (0, 101, 2.5, True):
-        with pytest.raises(ConfigError, match="switch steps"):
+        with pytest.raises(ConfigError, match="--switch-steps"):
             plan_table(config, env.transition, env.controller, env.schedule, switch_steps=bad)
 
 
@@ -217,7 +217,7 @@ def test_per_switch_summary_over_its_steps() -> None:
     assert [c["name"] for c in cases] == ["bound-gallop", "bound-gallop@+1"]
     (row,) = summarize_table(cases)["by_switch"]
     assert row["switch"] == "bound-gallop" and row["steps"] == 2
-    assert (row["argmin_run"], row["argmin_falls"], row["argmin_fall_steps"]) == (2, 1, [1])
+    assert (row["argmin_runs"], row["argmin_falls"], row["argmin_fall_steps"]) == (2, 1, [1])
     assert (row["phases_fell"], row["phases_switched"]) == (1, 10)
 
 
@@ -242,7 +242,7 @@ def _entry(**change: Any) -> list[dict[str, Any]]:
         (["--workers", "two"], None, "invalid int value"),
         (["--cases", "trot-nowhere"], None, "'trot-nowhere' matches no case"),
         (["--cases", "trot-pace,"], None, "an empty name"),
-        (["--switch-steps", "0"], None, "switch steps = 0 must be a whole number from 1 to 100"),
+        (["--switch-steps", "0"], None, "--switch-steps 0: must be a whole number from 1 to 100"),
         ([], {"switch_tme_s": 3.0}, "unknown key 'switch_tme_s'"),
         ([], {"switch_time_s": 0.2}, "switch_time_s = 0.2 is out of range"),
         ([], {"switches": _entry(speed_to=9.0)}, "speed_to = 9.0 is out of range"),

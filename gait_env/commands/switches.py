@@ -4,7 +4,9 @@ Runs the cases of ``configs/switches.yaml`` (see :mod:`gait_env.switch_table`), 
 per case and candidate phase, in a pool of processes. Writes ``DIR/switches.json`` (every run's
 predicted cost, fall and realized cost; per case the argmin phase, the share of falls and the
 rank correlation of predicted and realized cost) and ``DIR/switches.png``, and prints the table
-with a summary line. Every input is checked before anything runs or is written.
+with a summary line. ``--switch-steps N`` decides each switch at N successive MPC steps as well
+(cases ``FROM-TO@+K``) and prints a table per switch over its steps. Every input is checked
+before anything runs or is written.
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--cases",
         metavar="PATTERNS",
-        help="comma-separated case names or shell patterns, e.g. 'trot-bound*,gallop-trot' (default all)",
+        help="comma-separated switch names or shell patterns, e.g. 'trot-bound*,gallop-trot' (default all; "
+        "a switch runs at all its --switch-steps)",
     )
     parser.add_argument(
         "--quick", action="store_true", help="the config's quick section: a couple of cases, fewer phases"
@@ -161,7 +164,7 @@ def format_by_switch(table: dict[str, Any]) -> str:
     for row in table["summary"]["by_switch"]:
         at = f" ({', '.join(f'+{k}' for k in row['argmin_fall_steps'])})" if row["argmin_fall_steps"] else ""
         lines.append(
-            f"| {row['switch']} | {row['steps']} | {row['argmin_falls']}/{row['argmin_run']}{at} "
+            f"| {row['switch']} | {row['steps']} | {row['argmin_falls']}/{row['argmin_runs']}{at} "
             f"| {row['phases_fell']}/{row['phases_switched']} | {_num(row['spearman_median'], '+.2f')} |"
         )
     return "\n".join(lines)

@@ -26,19 +26,23 @@ are taken against the trimmed reference, the one the MPC tracks, on a copy that 
 trim of the gait in force (after a switch the MPC's trim differs from it by at most one rate
 step, 0.008 m/s); the footstep planner uses the untrimmed reference velocity.
 
-**Roll and pitch compensation** (Cheetah-Software's, see ``../shared/reference/facts.md``). The
-bound rides nose down on average (pitch -3 to +13 degrees at 2.5 m/s straight, up to 28
-turning at 0.75 rad/s), and the fast trot turning rolls outward (9.8 degrees on average at
-2.5 m/s and 0.75 rad/s with 0.4 m/s outward): the MPC's lumped model does not explain the legs'
-moments. With an attitude integral gain (the gait's ``roll_integral_gain_per_s`` and
+**Roll and pitch compensation** (as Cheetah-Software's ConvexMPCLocomotion does it). The bound
+rides nose down on average (mean pitch 5.4 degrees at 2.5 m/s straight; peak 25 to 27 turning
+at 0.75 rad/s), and the fast trot turning rolls outward (9.4 to 9.8 degrees on average at
+2.5 m/s and 0.75 rad/s against 0.4 m/s outward): the MPC's lumped model does not explain the
+legs' moments. With an attitude integral gain (the gait's ``roll_integral_gain_per_s`` and
 ``pitch_integral_gain_per_s``, or the reference's own), the reference integrates the measured
 roll and pitch against the MPC's references of 0 and hands the MPC references of minus those
 integrals (the *attitude trims*, at most :data:`ATTITUDE_TRIM_MAX_RAD`), so the attitude
-averages level. They integrate only while the measured forward speed exceeds
-:data:`ATTITUDE_TRIM_MIN_SPEED_M_S` (Cheetah-Software gates its pitch term so). Each gait keeps
-its own, the trims handed to the MPC move toward them at most :data:`ATTITUDE_TRIM_RATE_RAD_S`
-fast, and they integrate only once the MPC's have caught up, as the lateral trim does. The env's
-tracking cost is measured against a level trunk (``trajectory(..., trimmed=False)``).
+averages level. They integrate only while the measured forward speed (yaw frame, either way)
+exceeds :data:`ATTITUDE_TRIM_MIN_SPEED_M_S`, and hold their value below it (Cheetah-Software
+gates its pitch term so, and fades the term with the speed; here a gait slowed to a stand keeps
+its trims, at most a few degrees). Each gait keeps its own, the trims handed to the MPC move
+toward them at most :data:`ATTITUDE_TRIM_RATE_RAD_S` fast, and they integrate only once the MPC's
+have caught up, as the lateral trim does. The candidates' copy integrates the gait in force, as
+for the lateral trim: after a switch the MPC's attitude trims differ from the copy's by at most
+one rate step (0.013 rad). The env's tracking cost is measured against a level trunk
+(``trajectory(..., trimmed=False)``).
 """
 
 from __future__ import annotations
@@ -195,9 +199,12 @@ class BodyReference:
         self.yaw = 0.0
         self.pos_xy = np.zeros(2)
         self.trim_key: object = None  # whose trims integrate (the gait in force)
-        self.trim_gain_per_s = config.lateral_integral_gain_per_s
+        self.lateral_gain_per_s = config.lateral_integral_gain_per_s
         self.roll_gain_per_s = config.roll_integral_gain_per_s
         self.pitch_gain_per_s = config.pitch_integral_gain_per_s
+        self._clear_trims()
+
+    def _clear_trims(self) -> None:
         self._lateral = _Trim(LATERAL_TRIM_MAX_M_S, LATERAL_TRIM_RATE_M_S2)
         self._roll = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
         self._pitch = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
@@ -223,11 +230,9 @@ class BodyReference:
         self.yaw = float(yaw)
         self.vel_body = np.array(vel_body_xy[:2], dtype=float)
         self.yaw_rate = float(yaw_rate)
-        self._lateral = _Trim(LATERAL_TRIM_MAX_M_S, LATERAL_TRIM_RATE_M_S2)
-        self._roll = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
-        self._pitch = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
+        self._clear_trims()
 
-    def gait_trim(self, key: object) -> float:
+    def gait_lateral_trim(self, key: object) -> float:
         """``key``'s own integrated lateral trim, m/s (0 before it integrated)."""
         return self._lateral.own.get(key, 0.0)
 
@@ -239,8 +244,8 @@ class BodyReference:
         self,
         key: object,
         lateral_gain_per_s: float | None,
-        roll_gain_per_s: float | None = 0.0,
-        pitch_gain_per_s: float | None = 0.0,
+        roll_gain_per_s: float | None,
+        pitch_gain_per_s: float | None,
     ) -> None:
         """Integrate ``key``'s trims (a gait's) with these gains, 1/s, from the next update on
         (None: the reference's own gain; 0: no trim)."""
@@ -250,7 +255,7 @@ class BodyReference:
             return default if own is None else own
 
         self.trim_key = key
-        self.trim_gain_per_s = gain(lateral_gain_per_s, cfg.lateral_integral_gain_per_s)
+        self.lateral_gain_per_s = gain(lateral_gain_per_s, cfg.lateral_integral_gain_per_s)
         self.roll_gain_per_s = gain(roll_gain_per_s, cfg.roll_integral_gain_per_s)
         self.pitch_gain_per_s = gain(pitch_gain_per_s, cfg.pitch_integral_gain_per_s)
 
@@ -300,7 +305,7 @@ class BodyReference:
         measured_x, measured_y = c * mx + s * my, -s * mx + c * my
         vx = _ahead_at_most(vx, measured_x, cfg.max_speed_error_m_s)
         vy = _ahead_at_most(vy, measured_y, cfg.max_speed_error_m_s)
-        self._lateral.update(self.trim_key, self.trim_gain_per_s, dt_s, measured_y - vy)
+        self._lateral.update(self.trim_key, self.lateral_gain_per_s, dt_s, measured_y - vy)
         roll_error = pitch_error = None
         if measured_roll_pitch_rad is not None and abs(measured_x) > ATTITUDE_TRIM_MIN_SPEED_M_S:
             roll_error, pitch_error = -float(measured_roll_pitch_rad[0]), -float(measured_roll_pitch_rad[1])
