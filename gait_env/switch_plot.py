@@ -34,7 +34,7 @@ def plot_table(table: dict[str, Any], path: str | Path, columns: int = 6) -> Pat
     fig.supxlabel("predicted cost (eq. 16)", fontsize=9)
     fig.supylabel("realized cost, 1 s after the switch", fontsize=9)
     summary = table["summary"]
-    steps = len(table["cases"]) // max(len(cases), 1)
+    steps = table["settings"].get("switch_steps", 1)
     shown = f" (panels: the first of {steps} switch steps)" if steps > 1 else ""
     fig.suptitle(
         f"Realized against predicted cost per candidate phase (x at the top: fell; circled: argmin){shown}\n"

@@ -48,7 +48,11 @@ def _record(
     def recording(ctl: LocomotionController, stance: np.ndarray) -> None:
         if loop.ticks % every == 0:
             qpos, qvel = robot.get_state()
-            states.append(TickState(qpos, qvel, stance.copy(), copy.deepcopy(ctl, memo={id(robot): robot})))
+            kept = copy.deepcopy(ctl, memo={id(robot): robot})
+            # The copy would carry this recorder as its apply (a function is not copied): it
+            # gets the plain one, so that applying a recorded state records nothing.
+            del kept._leg_tick.apply
+            states.append(TickState(qpos, qvel, stance.copy(), kept))
         apply(ctl, stance)
 
     controller._leg_tick.apply = recording
@@ -76,7 +80,10 @@ CASES = {
 @pytest.fixture(scope="module", params=list(CASES))
 def recorded(request):
     gait, speed, late, switch_to = CASES[request.param]
-    robot, states = _record(gait, speed, late, seconds=0.8, every=3, switch_to=switch_to)
+    # The late-touchdown runs a little longer: the bound's pitch compensation leaves its late
+    # feet rarer (3 in the first 0.8 s, 6 in 1.2 s).
+    seconds = 1.2 if late else 0.8
+    robot, states = _record(gait, speed, late, seconds=seconds, every=3, switch_to=switch_to)
     return request.param, robot, states
 
 
@@ -99,7 +106,7 @@ def test_the_compiled_torques_are_the_reference_torques(recorded):
     # The recordings hold every branch of the law.
     assert swing > 20 and contact > 20
     if "late" in name:
-        assert late > 0  # the bound with its pitch compensation gives 3 such samples
+        assert late > 3
 
 
 def test_the_feet_jacobians_and_their_rates_are_mujocos():

@@ -250,14 +250,14 @@ class BodyReference:
         """Integrate ``key``'s trims (a gait's) with these gains, 1/s, from the next update on
         (None: the reference's own gain; 0: no trim)."""
         cfg = self.config
-
-        def gain(own: float | None, default: float) -> float:
-            return default if own is None else own
-
         self.trim_key = key
-        self.lateral_gain_per_s = gain(lateral_gain_per_s, cfg.lateral_integral_gain_per_s)
-        self.roll_gain_per_s = gain(roll_gain_per_s, cfg.roll_integral_gain_per_s)
-        self.pitch_gain_per_s = gain(pitch_gain_per_s, cfg.pitch_integral_gain_per_s)
+        self.lateral_gain_per_s = (
+            cfg.lateral_integral_gain_per_s if lateral_gain_per_s is None else lateral_gain_per_s
+        )
+        self.roll_gain_per_s = cfg.roll_integral_gain_per_s if roll_gain_per_s is None else roll_gain_per_s
+        self.pitch_gain_per_s = (
+            cfg.pitch_integral_gain_per_s if pitch_gain_per_s is None else pitch_gain_per_s
+        )
 
     def copy(self) -> BodyReference:
         """An independent copy (the config is frozen and shared): a deepcopy's result, cheaply."""
