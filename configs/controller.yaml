@@ -27,6 +27,7 @@ legs:
   swing_apex_m: 0.06       # swing-foot rise at mid-swing, m
   swing_kp: [700.0, 700.0, 400.0]   # swing Cartesian stiffness, body x y z, N/m
   swing_kd: [7.0, 7.0, 10.0]        # swing Cartesian damping, body x y z, N s/m
+  stance_kd: [0.0, 0.0, 0.0]        # stance damping, body x y z, N s/m (gaits.yaml: z for bound, gallop)
   swing_feedforward: true  # add the swing legs' inverse-dynamics torques M J^-1 a_des
   late_touchdown: false    # on: a foot late to touch down carries no MPC force and reaches down
   reach_down_m: 0.03       # how far below the ground a late foot reaches, m

@@ -81,6 +81,10 @@ bound:
     # keeps none: with the same gain it fell in 3 of its 75 fast envelope runs (against 0) and
     # slid outward at 0.25 to 0.28 m/s turning at 0.375 rad/s.
     pitch_integral_gain_per_s: 3.0
+    # Stance damping, vertical only (gait_env.core.controller_config.LegControlConfig.stance_kd),
+    # as the gallop's but at 8 N s/m: at 3 m/s turning at +-0.75 rad/s the bound fell in 4 of 10
+    # runs (10 s) and in none with it. At 15 argmin fell in 2 of 300 env episodes against 0 at 8.
+    stance_kd: [0.0, 0.0, 8.0]
 pronk:
   period_s: 0.26
   offsets: [0.0, 0.0, 0.0, 0.0]
@@ -132,3 +136,14 @@ gallop:
     # envelope, 5 starts of 10 s), and no run of it fell. argmin on the env's episodes, with the
     # trot's: 13 falls of 300 (4, 2 and 7 per hundred), as with the gallop's cap alone.
     lateral_integral_gain_per_s: 1.0
+    # Stance damping, vertical only (gait_env.core.controller_config.LegControlConfig.stance_kd):
+    # a stance foot's normal force less 15 N s/m times its vertical velocity relative to a foot
+    # that stays put on the turning trunk, which damps roll and pitch at every leg tick. argmin
+    # fell in the env's episodes 0.3 to 0.5 s after entering the gallop from the bound: both
+    # hind feet down, nose up, then down at 2.5 rad/s, the front joints at their limits, one
+    # front foot left to stop the pitch and the trunk rolling over. Every bound phase at the
+    # switch x every gallop entry (600 switches from a 2.45 m/s bound accelerating to 2.9 m/s,
+    # straight and +-0.3 rad/s, 2 starts): 79 fell without, 45 / 36 / 28 with 10 / 20 / 30. The
+    # horizontal parts slowed the bound by 0.25 to 0.5 m/s (a bound's pitch swing is part of its
+    # stride: damping it through the feet's horizontal forces takes thrust).
+    stance_kd: [0.0, 0.0, 15.0]

@@ -87,6 +87,9 @@ class LegTick:
         g = self._gains
         g[kernels.GAIN_KP : kernels.GAIN_KP + 3] = cfg.swing_kp
         g[kernels.GAIN_KD : kernels.GAIN_KD + 3] = cfg.swing_kd
+        g[kernels.GAIN_STANCE_KD : kernels.GAIN_STANCE_KD + 3] = (
+            cfg.stance_kd if tuning.stance_kd is None else tuning.stance_kd
+        )
         g[kernels.GAIN_APEX] = cfg.swing_apex_m if tuning.swing_apex_m is None else tuning.swing_apex_m
         g[kernels.GAIN_GROUND_Z] = controller.ground_foot_z
         g[kernels.GAIN_REACH_DOWN] = cfg.reach_down_m

@@ -22,16 +22,38 @@ if TYPE_CHECKING:
 
 def reference_leg_torques(controller: LocomotionController, stance: np.ndarray) -> np.ndarray:
     """(4, 3) joint torques, N m, of the controller's state now (read after ``begin_step``):
-    MPC forces for stance legs, swing PD for the others, the whole-body map where the gait
-    asks for it. Unclipped (the robot clips when it applies them)."""
-    tau = _reference_leg_torques(controller, stance)
+    MPC forces for stance legs (with their damping), swing PD for the others, the whole-body map
+    where the gait asks for it. Unclipped (the robot clips when it applies them)."""
+    damping = stance_damping_forces(controller, stance)
+    tau = _reference_leg_torques(controller, stance, damping)
     tuning = controller.scheduler.gait.tuning
     if controller.config.legs.whole_body if tuning.whole_body is None else tuning.whole_body:
         # A late foot is not in contact: the map treats it as a swing leg.
         contact = stance & ~controller.late_feet()
         if contact.any():
-            tau = controller._whole_body.stance_torques(contact, controller.stance_forces, tau)
+            # The ground's forces the damped legs ask for: the MPC's less the damping's.
+            forces = controller.stance_forces - damping
+            tau = controller._whole_body.stance_torques(contact, forces, tau)
     return tau
+
+
+def stance_damping_forces(controller: LocomotionController, stance: np.ndarray) -> np.ndarray:
+    """(4, 3) each stance foot's damping force, world frame, N (zero for swing and late feet):
+    ``R (Kd * (R^T (omega x (foot - trunk) - v_foot)))``, ``Kd`` the gait's ``stance_kd`` along the
+    trunk's axes, ``omega`` the trunk's angular velocity (world), ``v_foot`` the foot's (world)."""
+    robot, cfg = controller.robot, controller.config.legs
+    tuning = controller.scheduler.gait.tuning
+    kd = np.asarray(cfg.stance_kd if tuning.stance_kd is None else tuning.stance_kd, dtype=float)
+    damping = np.zeros((len(stance), 3))
+    down = stance & ~controller.late_feet()
+    if not down.any() or not kd.any():
+        return damping
+    feet_pos, feet_vel, _ = robot.leg_kinematics()
+    rot = robot.base_rot_world()
+    arm = feet_pos[down] - robot.data.qpos[0:3]
+    error = np.cross(robot.base_ang_vel_world(), arm) - feet_vel[down]
+    damping[down] = ((error @ rot) * kd) @ rot.T
+    return damping
 
 
 def reference_apply(controller: LocomotionController, stance: np.ndarray) -> None:
@@ -40,12 +62,14 @@ def reference_apply(controller: LocomotionController, stance: np.ndarray) -> Non
     controller.robot.apply_leg_torques(reference_leg_torques(controller, stance))
 
 
-def _reference_leg_torques(controller: LocomotionController, stance: np.ndarray) -> np.ndarray:
+def _reference_leg_torques(
+    controller: LocomotionController, stance: np.ndarray, damping: np.ndarray
+) -> np.ndarray:
     robot, cfg = controller.robot, controller.config.legs
     tuning = controller.scheduler.gait.tuning
     feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
-    # Foot force to command, world frame: minus the ground's force on a stance foot.
-    force = -controller.stance_forces
+    # Foot force to command, world frame: minus the ground's force on a stance foot, plus its damping.
+    force = damping - controller.stance_forces
     late = controller.late_feet()
     swing = np.flatnonzero(~stance)
     if swing.size == 0 and not late.any():

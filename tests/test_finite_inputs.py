@@ -175,8 +175,9 @@ def _bad_value(cls: type, base: dict[str, typing.Any], name: str, bad: float) ->
     current = getattr(cls(**base), name) if cls is not GaitTuning else None
     if isinstance(current, tuple):
         return tuple(bad for _ in current)
-    if current is None:  # GaitTuning: optional overrides
-        return (bad,) * 12 if name == "mpc_state_weights" else bad
+    if current is None:  # GaitTuning: optional overrides, some of them vectors
+        length = {"mpc_state_weights": 12, "stance_kd": 3}.get(name)
+        return bad if length is None else (bad,) * length
     return bad
 
 

@@ -24,6 +24,12 @@ class LegControlConfig:
         swing_apex_m: swing-foot rise at mid-swing, m.
         swing_kp: (3,) Cartesian stiffness in the body frame (x, y, z), N/m.
         swing_kd: (3,) Cartesian damping in the body frame, N s/m.
+        stance_kd: (3,) stance damping in the body frame (x, y, z), N s/m: a stance foot's
+            force gains ``Kd (omega x (foot - trunk) - v_foot)``, the velocity a foot that
+            stays put has relative to the trunk's translation less its own, as Cheetah-Software
+            keeps its swing damping on in stance. Its vertical part damps the trunk's roll and
+            pitch rates at every leg tick, between the MPC's steps. Off by default;
+            ``configs/gaits.yaml`` sets the vertical part for the bound and the gallop.
         swing_feedforward: add the inverse-dynamics torques of the swing trajectory's acceleration.
         late_touchdown: a foot whose planned stance has begun before it touched the ground
             carries no MPC force and reaches straight down until it does (or its wait ends).
@@ -49,6 +55,7 @@ class LegControlConfig:
     swing_apex_m: float = 0.06
     swing_kp: tuple[float, float, float] = (700.0, 700.0, 400.0)
     swing_kd: tuple[float, float, float] = (7.0, 7.0, 10.0)
+    stance_kd: tuple[float, float, float] = (0.0, 0.0, 0.0)
     swing_feedforward: bool = True
     late_touchdown: bool = False
     reach_down_m: float = 0.03
@@ -61,7 +68,7 @@ class LegControlConfig:
         check_range("reach_down_m", self.reach_down_m, 0.0, 0.1)
         check_range("late_touchdown_window", self.late_touchdown_window, 0.0, 1.0)
         check_range("whole_body_accel_weight", self.whole_body_accel_weight, 1e-6, 1e6)
-        for name in ("swing_kp", "swing_kd"):
+        for name in ("swing_kp", "swing_kd", "stance_kd"):
             for i, gain in enumerate(getattr(self, name)):
                 check_range(f"{name}[{i}]", gain, 0.0, 1e4)
 

@@ -47,6 +47,8 @@ class GaitTuning:
             (:mod:`gait_env.core.reference`); None: the reference's own.
         roll_integral_gain_per_s, pitch_integral_gain_per_s: the body reference's roll and pitch
             compensation's gains, 1/s (:mod:`gait_env.core.reference`); None: the reference's own.
+        stance_kd: (3,) the stance legs' damping, body frame x y z, N s/m (see
+            :class:`gait_env.core.controller_config.LegControlConfig`); None: the controller's.
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
@@ -59,6 +61,7 @@ class GaitTuning:
     lateral_integral_gain_per_s: float | None = None
     roll_integral_gain_per_s: float | None = None
     pitch_integral_gain_per_s: float | None = None
+    stance_kd: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
@@ -74,6 +77,11 @@ class GaitTuning:
             check_range("footstep_centrifugal_gain", self.footstep_centrifugal_gain, 0.0, 2.0)
         if self.stance_torque_margin is not None:
             check_range("stance_torque_margin", self.stance_torque_margin, 0.05, 1.0)
+        if self.stance_kd is not None:
+            if len(self.stance_kd) != 3:
+                raise ConfigError(f"stance_kd needs 3 values (body x, y, z), got {len(self.stance_kd)}")
+            for i, gain in enumerate(self.stance_kd):
+                check_range(f"stance_kd[{i}]", gain, 0.0, 1e4)
         for name in ("lateral_integral_gain_per_s", "roll_integral_gain_per_s", "pitch_integral_gain_per_s"):
             if getattr(self, name) is not None:
                 check_range(name, getattr(self, name), 0.0, 100.0)

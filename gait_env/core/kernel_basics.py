@@ -30,7 +30,8 @@ GAIN_ACCEL_WEIGHT_INV = 11  # 6 entries: the map's inverse acceleration weights
 GAIN_INERTIA_INV = 17  # 9 entries: the map's (3, 3) inverse lumped inertia, row-major
 GAIN_CTRL_LO = 26  # 12 entries: the actuators' lower torque limits, N m, leg-major
 GAIN_CTRL_HI = 38  # 12 entries: their upper limits
-NUM_GAINS = 50
+GAIN_STANCE_KD = 50  # 3 entries: stance damping, trunk frame x y z, N s/m
+NUM_GAINS = 53
 
 
 @njit(cache=True)

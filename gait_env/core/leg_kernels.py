@@ -12,8 +12,9 @@ functions (``tests/test_leg_tick.py``):
 - the feet's translational Jacobians from the kinematics MuJoCo already holds after mj_step1
   (a hinge's column is ``axis x (foot - anchor)``, the free joint's ``I`` and
   ``R e_k x (foot - trunk)``; ``mj_jacSite`` gives the same to 1e-16 at four calls a tick);
-- stance legs ``tau = -J^T f + h``, swing legs the Bezier reference under Cartesian PD (gains
-  in the trunk frame) plus ``M_leg J^-1 a_des``, late feet reaching down under the same PD;
+- stance legs ``tau = J^T (-f + f_d) + h``, with ``f_d`` the stance damping (:func:`leg_tick`),
+  swing legs the Bezier reference under Cartesian PD (gains in the trunk frame) plus
+  ``M_leg J^-1 a_des``, late feet reaching down under the same PD;
 - where asked, the whole-body stance map of :mod:`gait_env.whole_body`, with each stance foot's
   ``Jdot qdot`` from the chain's velocities instead of ``mj_jacDot``
   (:mod:`gait_env.core.whole_body_kernels`; the ``gains`` layout and the small solves are in
@@ -48,6 +49,7 @@ from gait_env.core.kernel_basics import (  # noqa: F401  (the gains layout, re-e
     GAIN_MASS,
     GAIN_MU,
     GAIN_REACH_DOWN,
+    GAIN_STANCE_KD,
     NUM_GAINS,
     _cross,
     _solve,
@@ -177,6 +179,10 @@ def leg_tick(
     err_body = np.empty(3)
     lhs = np.empty((3, 3))
     acc = np.empty((3, 1))
+    arm = np.empty(3)
+    omega_world = np.empty(3)
+    slip = np.empty(3)
+    damping = np.zeros((_NUM_LEGS, 3))  # each stance foot's f_d, world, N
     for i in range(_NUM_LEGS):
         p = site_xpos[foot_sites[i]]
         swing = not stance[i]
@@ -215,8 +221,28 @@ def leg_tick(
                     s += err_body[c] * rot[3 * r + c]
                 force[r] = s
         else:
+            # Stance damping (Cheetah-Software's stance Kd): f_d = R (Kd R^T (omega x arm - v_foot)).
+            # A foot that stays put on a trunk turning at omega moves at omega x arm relative to
+            # the trunk's own motion; the difference is damped, which damps the trunk's roll and
+            # pitch rates within the MPC step (and a sliding foot).
             for r in range(3):
-                force[r] = -stance_forces[i, r]
+                arm[r] = p[r] - qpos[r]
+                s = 0.0
+                for c in range(3):
+                    s += rot[3 * r + c] * qvel[3 + c]  # the trunk-frame rate in the world
+                omega_world[r] = s
+            _cross(omega_world, arm, slip)
+            for c in range(3):
+                ve = 0.0
+                for r in range(3):
+                    ve += (slip[r] - feet_vel[i, r]) * rot[3 * r + c]
+                err_body[c] = ve * gains[GAIN_STANCE_KD + c]
+            for r in range(3):
+                s = 0.0
+                for c in range(3):
+                    s += err_body[c] * rot[3 * r + c]
+                damping[i, r] = s
+                force[r] = s - stance_forces[i, r]
         d0 = _BASE_DOF + 3 * i
         for j in range(3):
             s = 0.0
@@ -244,7 +270,7 @@ def leg_tick(
         if any_contact:
             _whole_body_map(
                 contact, qpos, qvel, site_xpos, xmat, xanchor, xaxis, qfrc_bias, mass, trunk,
-                foot_sites, leg_joints, stance_forces, gains, jac, feet_vel, tau,
+                foot_sites, leg_joints, stance_forces - damping, gains, jac, feet_vel, tau,
             )  # fmt: skip
     if ctrl.size:
         # np.clip's arithmetic (a NaN passes through).

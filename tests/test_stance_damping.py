@@ -1,0 +1,153 @@
+"""The stance legs' damping (``legs.stance_kd``, gaits.yaml's ``stance_kd``): its force against a
+hand computation from MuJoCo's Jacobians, and the env episodes it was made for."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import gymnasium
+import mujoco
+import numpy as np
+import pytest
+
+import gait_env  # noqa: F401  (registers the env ids)
+import gait_env.envs.gait_transition as gait_transition
+from gait_env.closed_loop import ClosedLoop
+from gait_env.core.controller_config import ControllerConfig, LegControlConfig
+from gait_env.core.gaits import get_gait
+from gait_env.core.reference import Command
+
+# Different along each trunk axis, so that a gain applied in the wrong frame shows.
+KD = (20.0, 35.0, 50.0)
+
+
+def _rotation(rng: np.random.Generator) -> np.ndarray:
+    """A unit quaternion (w, x, y, z) some 10 to 20 degrees off level about a random axis."""
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angle = rng.uniform(0.17, 0.35)
+    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+
+
+def _loop(stance_kd: tuple[float, float, float]) -> ClosedLoop:
+    """A trot (no whole-body map: the stance torques are J^T of the leg's force) with ``stance_kd``."""
+    return ClosedLoop("trot", ControllerConfig(legs=LegControlConfig(stance_kd=stance_kd)), seed=0)
+
+
+@pytest.mark.parametrize("feet_still", [True, False])
+def test_the_damping_force_is_kd_times_the_feet_velocity_against_a_planted_foot(feet_still: bool) -> None:
+    """On a tilted, turning and moving trunk the torques with the damping less those without are
+    each leg's ``J^T f_d``, ``f_d = R (Kd * R^T (omega x (foot - trunk) - v_foot))``, J from
+    mj_jacSite: with joint rates that keep the feet still ``v_foot = 0``; with the joints still
+    the feet move with the trunk, ``v_foot = v + omega x (foot - trunk)`` and ``f_d = -R (Kd * R^T v)``."""
+    rng = np.random.default_rng(3)
+    damped, plain = _loop(KD), _loop((0.0, 0.0, 0.0))
+    robot = damped.robot
+    model, data = robot.model, robot.data
+    qpos, qvel = robot.get_state()
+    qpos[3:7] = _rotation(rng)
+    qvel[:] = 0.0
+    qvel[0:3] = rng.normal(0.0, 0.5, 3)  # world, m/s
+    qvel[3:6] = rng.normal(0.0, 1.5, 3)  # trunk frame, rad/s
+    robot.set_state(qpos, qvel)
+    jacs = []
+    for leg in range(4):
+        jac = np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, jac, None, robot.foot_site_ids[leg])
+        jacs.append(jac)
+        if feet_still:
+            dofs = slice(6 + 3 * leg, 9 + 3 * leg)
+            qvel[dofs] = -np.linalg.solve(jac[:, dofs], jac[:, 0:6] @ qvel[0:6])
+    robot.set_state(qpos, qvel)
+    rot = data.xmat[robot.trunk_id].reshape(3, 3)
+    omega = rot @ qvel[3:6]
+    stance = np.ones(4, dtype=bool)
+    forces = np.tile([0.0, 0.0, 20.0], (4, 1))
+    torques = {}
+    for name, loop in (("damped", damped), ("plain", plain)):
+        loop.robot.set_state(qpos, qvel)
+        loop.controller.stance_forces = forces.copy()
+        torques[name] = loop.controller.leg_torques(stance)
+    for leg in range(4):
+        jac = jacs[leg]
+        arm = data.site_xpos[robot.foot_site_ids[leg]] - qpos[0:3]
+        foot_vel = jac @ qvel
+        if feet_still:
+            np.testing.assert_allclose(foot_vel, 0.0, atol=1e-12)
+        else:
+            np.testing.assert_allclose(foot_vel, qvel[0:3] + np.cross(omega, arm), atol=1e-12)
+        expected = rot @ (np.asarray(KD) * (rot.T @ (np.cross(omega, arm) - foot_vel)))
+        dofs = slice(6 + 3 * leg, 9 + 3 * leg)
+        got = torques["damped"][leg] - torques["plain"][leg]
+        np.testing.assert_allclose(got, jac[:, dofs].T @ expected, rtol=1e-9, atol=1e-9)
+        assert np.linalg.norm(expected) > 1.0  # the case is not a trivial zero
+
+
+def test_a_stance_foot_under_a_still_trunk_gets_no_damping() -> None:
+    """Standing still (trunk and feet at rest) the damping adds nothing: the torques are those
+    without it to the bit."""
+    damped, plain = _loop(KD), _loop((0.0, 0.0, 0.0))
+    stance = np.ones(4, dtype=bool)
+    got = []
+    for loop in (damped, plain):
+        loop.robot.reset_home()
+        loop.controller.stance_forces = np.tile([0.0, 0.0, 20.0], (4, 1))
+        got.append(loop.controller.leg_torques(stance))
+    assert got[0].tobytes() == got[1].tobytes()
+
+
+def test_the_shipped_bound_and_gallop_damp_vertically_only() -> None:
+    """configs/gaits.yaml: the bound and the gallop damp the vertical only; the other gaits not at all."""
+    assert get_gait("bound").tuning.stance_kd == (0.0, 0.0, 8.0)
+    assert get_gait("gallop").tuning.stance_kd == (0.0, 0.0, 15.0)
+    assert ControllerConfig().legs.stance_kd == (0.0, 0.0, 0.0)
+    for name in ("walk", "trot", "pace", "pronk"):
+        assert get_gait(name).tuning.stance_kd is None, name
+
+
+def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bool) -> bool:
+    """One episode of the shipped GaitTransition-v0 under argmin; ``damped=False`` runs it with
+    every gait's stance damping off."""
+    if not damped:
+
+        def undamped(name: str, library: dict | None = None):
+            gait = get_gait(name, library)
+            return replace(gait, tuning=replace(gait.tuning, stance_kd=None))
+
+        monkeypatch.setattr(gait_transition, "get_gait", undamped)
+    env = gymnasium.make("GaitTransition-v0")
+    _, info = env.reset(seed=seed)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(int(np.argmin(info["candidate_costs"])))
+    env.close()
+    monkeypatch.undo()
+    return bool(terminated)
+
+
+@pytest.mark.parametrize("seed", [10001, 10068, 10086])
+def test_argmins_old_falls_hold_with_the_damping(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The three of the README's 100 evaluation episodes argmin fell in before the damping (two
+    0.3 to 0.5 s after entering the gallop from the bound, one after gallop to bound): they fall
+    without it and hold with it."""
+    assert _argmin_episode_falls(seed, monkeypatch, damped=False)
+    assert not _argmin_episode_falls(seed, monkeypatch, damped=True)
+
+
+def _bound_fall_time_s(stance_kd: tuple[float, float, float] | None) -> float | None:
+    """When the bound falls at 3 m/s turning at 0.75 rad/s from start 1 within 5 s, s (None: it holds)."""
+    bound = get_gait("bound")
+    bound = replace(bound, tuning=replace(bound.tuning, stance_kd=stance_kd))
+    loop = ClosedLoop(bound, seed=1, command=Command(vx=3.0, yaw_rate=0.75))
+    for _ in range(int(5.0 / loop.leg_dt_s)):
+        loop.tick()
+        if loop.at_mpc_step and loop.fall_check() is not None:
+            return loop.ticks * loop.leg_dt_s
+    return None
+
+
+def test_the_bound_turning_at_three_m_per_s_holds_with_its_damping() -> None:
+    """The envelope's corner (2.25 m/s^2 sideways), where the bound fell in 4 of 10 runs without
+    its damping: this start falls at 3.1 s without it and holds with it."""
+    assert _bound_fall_time_s(None) is not None
+    assert _bound_fall_time_s(get_gait("bound").tuning.stance_kd) is None
