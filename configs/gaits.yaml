@@ -75,7 +75,8 @@ bound:
     # Pitch compensation (gait_env.core.reference): the bound rode nose down, mean pitch 5.4
     # degrees at 2.5 m/s straight and 6.5 turning at 0.75 rad/s (seconds 3 to 6, seed 1), peak
     # 25 to 27 at 2.5 m/s turning at 0.75 rad/s over the envelope; with a gain of 3/s the mean is
-    # 0.1 and -0.05, and the envelope's peak pitch 13.2 at most wherever the bound holds. At 3
+    # 0.1 and -0.05 (0.17 and 0.17 with the stance damping below, which leaves 2.4 and 1.7
+    # without the gain), and the envelope's peak pitch 13.2 at most wherever the bound held. At 3
     # m/s turning at 0.75 rad/s it fell in 4 of 10 runs against 6. argmin on the env's
     # episodes: 13 falls of 300 as without (with the trot's roll compensation 9). The gallop
     # keeps none: with the same gain it fell in 3 of its 75 fast envelope runs (against 0) and
@@ -137,13 +138,18 @@ gallop:
     # trot's: 13 falls of 300 (4, 2 and 7 per hundred), as with the gallop's cap alone.
     lateral_integral_gain_per_s: 1.0
     # Stance damping, vertical only (gait_env.core.controller_config.LegControlConfig.stance_kd):
-    # a stance foot's normal force less 15 N s/m times its vertical velocity relative to a foot
-    # that stays put on the turning trunk, which damps roll and pitch at every leg tick. argmin
-    # fell in the env's episodes 0.3 to 0.5 s after entering the gallop from the bound: both
-    # hind feet down, nose up, then down at 2.5 rad/s, the front joints at their limits, one
-    # front foot left to stop the pitch and the trunk rolling over. Every bound phase at the
-    # switch x every gallop entry (600 switches from a 2.45 m/s bound accelerating to 2.9 m/s,
-    # straight and +-0.3 rad/s, 2 starts): 79 fell without, 45 / 36 / 28 with 10 / 20 / 30. The
-    # horizontal parts slowed the bound by 0.25 to 0.5 m/s (a bound's pitch swing is part of its
-    # stride: damping it through the feet's horizontal forces takes thrust).
+    # each stance foot's ground force is the MPC's plus 15 N s/m times the vertical part (trunk
+    # axes) of v_foot - omega x (foot - trunk). Over a planted foot that is -omega x (foot -
+    # trunk): it damps the trunk's roll and pitch rates (not its heave) at every leg tick, between
+    # the MPC's 26 ms steps. argmin fell in the env's episodes 0.3 to 0.5 s after entering the
+    # gallop from the bound: both hind feet down, nose up, then down at 2.5 rad/s, the front joints
+    # at their limits, one front foot left to stop the pitch and the trunk rolling over. Every
+    # bound phase at the switch x every gallop entry (600 switches from a 2.45 m/s bound
+    # accelerating to 2.9 m/s, straight and +-0.3 rad/s, 2 starts; the bound damped at 8): 62 fell
+    # without, 38 / 37 / 29 / 30 with 10 / 15 / 20 / 30 (79 without the bound's too). argmin on
+    # the env's episodes (seeds 10000 to 10599, the gallop damped alone): 20 falls of 600 without,
+    # 1 at 15 and 1 at 20 (mean return -122.0 and -125.4 against -127.3), 2 of the first 300 at
+    # 10, 0 of 300 at 30 (-135.1). The horizontal parts slowed the bound by 0.25 to 0.5 m/s (a
+    # bound's pitch swing is part of its stride: damping it through the feet's horizontal forces
+    # takes thrust).
     stance_kd: [0.0, 0.0, 15.0]

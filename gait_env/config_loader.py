@@ -59,6 +59,20 @@ def check_range(name: str, value: float, low: float | None = None, high: float |
         raise ConfigError(f"{name} = {value!r} {what} [{lo}, {hi}]")
 
 
+def check_vector(name: str, value: object, length: int, low: float, high: float) -> tuple[float, ...]:
+    """``value`` as a tuple of ``length`` floats, each checked by :func:`check_range`; raise
+    ConfigError naming ``name`` if it is not a sequence of that length. For a frozen
+    dataclass's ``__post_init__``: store the tuple back, so that a list given in Python keeps
+    the dataclass hashable."""
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise ConfigError(f"{name} needs {length} values, got {value!r}")
+    if len(value) != length:
+        raise ConfigError(f"{name} needs {length} values, got {len(value)}")
+    for i, item in enumerate(value):
+        check_range(f"{name}[{i}]", item, low, high)
+    return tuple(float(item) for item in value)
+
+
 def check_fields(obj: object, **bounds: tuple[float | None, float | None]) -> None:
     """:func:`check_range` on each named field of ``obj``, in the order given: ``name=(low, high)``.
 

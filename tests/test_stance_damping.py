@@ -13,7 +13,7 @@ import pytest
 import gait_env  # noqa: F401  (registers the env ids)
 import gait_env.envs.gait_transition as gait_transition
 from gait_env.closed_loop import ClosedLoop
-from gait_env.core.controller_config import ControllerConfig, LegControlConfig
+from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 
@@ -29,21 +29,18 @@ def _rotation(rng: np.random.Generator) -> np.ndarray:
     return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
 
 
-def _loop(stance_kd: tuple[float, float, float]) -> ClosedLoop:
-    """A trot (no whole-body map: the stance torques are J^T of the leg's force) with ``stance_kd``."""
-    return ClosedLoop("trot", ControllerConfig(legs=LegControlConfig(stance_kd=stance_kd)), seed=0)
+def _loop(gait: str, stance_kd: tuple[float, float, float]) -> ClosedLoop:
+    """``gait`` with every gait's stance damping replaced by ``stance_kd``."""
+    base = get_gait(gait)
+    tuned = replace(base, tuning=replace(base.tuning, stance_kd=stance_kd))
+    return ClosedLoop(tuned, ControllerConfig(), seed=0)
 
 
-@pytest.mark.parametrize("feet_still", [True, False])
-def test_the_damping_force_is_kd_times_the_feet_velocity_against_a_planted_foot(feet_still: bool) -> None:
-    """On a tilted, turning and moving trunk the torques with the damping less those without are
-    each leg's ``J^T f_d``, ``f_d = R (Kd * R^T (omega x (foot - trunk) - v_foot))``, J from
-    mj_jacSite: with joint rates that keep the feet still ``v_foot = 0``; with the joints still
-    the feet move with the trunk, ``v_foot = v + omega x (foot - trunk)`` and ``f_d = -R (Kd * R^T v)``."""
-    rng = np.random.default_rng(3)
-    damped, plain = _loop(KD), _loop((0.0, 0.0, 0.0))
-    robot = damped.robot
+def _moving_state(robot, rng: np.random.Generator, feet_still: bool) -> tuple[np.ndarray, np.ndarray, list]:
+    """(qpos, qvel, the feet's (3, nv) mj_jacSite Jacobians) of a tilted trunk moving and
+    turning; with ``feet_still`` the joint rates keep every foot still in the world."""
     model, data = robot.model, robot.data
+    robot.reset_home()
     qpos, qvel = robot.get_state()
     qpos[3:7] = _rotation(rng)
     qvel[:] = 0.0
@@ -59,34 +56,76 @@ def test_the_damping_force_is_kd_times_the_feet_velocity_against_a_planted_foot(
             dofs = slice(6 + 3 * leg, 9 + 3 * leg)
             qvel[dofs] = -np.linalg.solve(jac[:, dofs], jac[:, 0:6] @ qvel[0:6])
     robot.set_state(qpos, qvel)
-    rot = data.xmat[robot.trunk_id].reshape(3, 3)
+    return qpos, qvel, jacs
+
+
+def _hand_damping(robot, qpos: np.ndarray, qvel: np.ndarray, jacs: list, legs) -> np.ndarray:
+    """(4, 3) f_d = R (Kd * R^T (omega x (foot - trunk) - v_foot)) on ``legs``, zero elsewhere,
+    from MuJoCo's arrays: omega the trunk's angular velocity in the world."""
+    rot = robot.data.xmat[robot.trunk_id].reshape(3, 3)
     omega = rot @ qvel[3:6]
-    stance = np.ones(4, dtype=bool)
-    forces = np.tile([0.0, 0.0, 20.0], (4, 1))
+    damping = np.zeros((4, 3))
+    for leg in legs:
+        arm = robot.data.site_xpos[robot.foot_site_ids[leg]] - qpos[0:3]
+        damping[leg] = rot @ (np.asarray(KD) * (rot.T @ (np.cross(omega, arm) - jacs[leg] @ qvel)))
+    return damping
+
+
+@pytest.mark.parametrize("feet_still", [True, False])
+def test_the_damping_force_is_kd_times_the_feet_velocity_against_a_planted_foot(feet_still: bool) -> None:
+    """On a tilted, turning and moving trunk (a trot: the stance torques are J^T of the leg's
+    force) the torques with the damping less those without are each stance leg's ``J^T f_d``, J
+    from mj_jacSite; a swing leg and a late foot get none. With joint rates that keep the feet
+    still ``v_foot = 0``; with the joints still the feet move with the trunk,
+    ``v_foot = v + omega x (foot - trunk)``."""
+    rng = np.random.default_rng(3)
+    damped, plain = _loop("trot", KD), _loop("trot", (0.0, 0.0, 0.0))
+    robot = damped.robot
+    qpos, qvel, jacs = _moving_state(robot, rng, feet_still)
+    stance = np.array([True, False, True, True])  # FL swings
+    late = np.array([False, False, False, True])  # HL's stance has begun, it has not touched
     torques = {}
     for name, loop in (("damped", damped), ("plain", plain)):
         loop.robot.set_state(qpos, qvel)
-        loop.controller.stance_forces = forces.copy()
+        loop.controller.stance_forces = np.tile([0.0, 0.0, 20.0], (4, 1))
+        loop.controller._awaiting_touchdown[:] = late
         torques[name] = loop.controller.leg_torques(stance)
+    expected = _hand_damping(robot, qpos, qvel, jacs, legs=(0, 2))
     for leg in range(4):
-        jac = jacs[leg]
-        arm = data.site_xpos[robot.foot_site_ids[leg]] - qpos[0:3]
-        foot_vel = jac @ qvel
         if feet_still:
-            np.testing.assert_allclose(foot_vel, 0.0, atol=1e-12)
-        else:
-            np.testing.assert_allclose(foot_vel, qvel[0:3] + np.cross(omega, arm), atol=1e-12)
-        expected = rot @ (np.asarray(KD) * (rot.T @ (np.cross(omega, arm) - foot_vel)))
+            np.testing.assert_allclose(jacs[leg] @ qvel, 0.0, atol=1e-12)
         dofs = slice(6 + 3 * leg, 9 + 3 * leg)
         got = torques["damped"][leg] - torques["plain"][leg]
-        np.testing.assert_allclose(got, jac[:, dofs].T @ expected, rtol=1e-9, atol=1e-9)
-        assert np.linalg.norm(expected) > 1.0  # the case is not a trivial zero
+        np.testing.assert_allclose(got, jacs[leg][:, dofs].T @ expected[leg], rtol=1e-9, atol=1e-9)
+    assert np.linalg.norm(expected[[0, 2]], axis=1).min() > 1.0  # the stance legs' case is not a trivial zero
+
+
+def test_the_whole_body_map_is_handed_the_ground_force_less_the_damping() -> None:
+    """In the bound (whole-body map on) the stance legs' torques are the map's for the ground
+    force ``f - f_d``, f_d by hand: the map's own numpy form fed that force gives the compiled
+    tick's torques."""
+    rng = np.random.default_rng(4)
+    loop = _loop("bound", KD)
+    robot, controller = loop.robot, loop.controller
+    qpos, qvel, jacs = _moving_state(robot, rng, feet_still=True)
+    stance = np.array([True, True, False, False])  # the front pair down, the hind legs swing
+    forces = np.array([[5.0, -3.0, 60.0], [-4.0, 2.0, 55.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    controller.stance_forces = forces.copy()
+    got = controller.leg_torques(stance)
+    swing_rows = got.copy()  # the map keeps the swing legs' rows of the usual law
+    robot.leg_kinematics()  # the Jacobians the numpy map reads
+    expected = controller._whole_body.stance_torques(
+        stance, forces - _hand_damping(robot, qpos, qvel, jacs, (0, 1)), swing_rows
+    )
+    np.testing.assert_allclose(got, expected, rtol=1e-8, atol=1e-8)
+    undamped = controller._whole_body.stance_torques(stance, forces, swing_rows)
+    assert np.abs(got - undamped)[:2].max() > 0.1  # the damping changed the stance torques
 
 
 def test_a_stance_foot_under_a_still_trunk_gets_no_damping() -> None:
     """Standing still (trunk and feet at rest) the damping adds nothing: the torques are those
     without it to the bit."""
-    damped, plain = _loop(KD), _loop((0.0, 0.0, 0.0))
+    damped, plain = _loop("trot", KD), _loop("trot", (0.0, 0.0, 0.0))
     stance = np.ones(4, dtype=bool)
     got = []
     for loop in (damped, plain):
@@ -112,7 +151,7 @@ def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bo
 
         def undamped(name: str, library: dict | None = None):
             gait = get_gait(name, library)
-            return replace(gait, tuning=replace(gait.tuning, stance_kd=None))
+            return replace(gait, tuning=replace(gait.tuning, stance_kd=(0.0, 0.0, 0.0)))
 
         monkeypatch.setattr(gait_transition, "get_gait", undamped)
     env = gymnasium.make("GaitTransition-v0")
@@ -149,5 +188,5 @@ def _bound_fall_time_s(stance_kd: tuple[float, float, float] | None) -> float | 
 def test_the_bound_turning_at_three_m_per_s_holds_with_its_damping() -> None:
     """The envelope's corner (2.25 m/s^2 sideways), where the bound fell in 4 of 10 runs without
     its damping: this start falls at 3.1 s without it and holds with it."""
-    assert _bound_fall_time_s(None) is not None
+    assert _bound_fall_time_s((0.0, 0.0, 0.0)) is not None
     assert _bound_fall_time_s(get_gait("bound").tuning.stance_kd) is None

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from gait_env.config_loader import check_range
+from gait_env.config_loader import check_range, check_vector
 from gait_env.core.footstep import FootstepConfig
 from gait_env.core.mpc import MPCConfig
 from gait_env.core.reference import ReferenceConfig
@@ -24,12 +24,13 @@ class LegControlConfig:
         swing_apex_m: swing-foot rise at mid-swing, m.
         swing_kp: (3,) Cartesian stiffness in the body frame (x, y, z), N/m.
         swing_kd: (3,) Cartesian damping in the body frame, N s/m.
-        stance_kd: (3,) stance damping in the body frame (x, y, z), N s/m: a stance foot's
-            force gains ``Kd (omega x (foot - trunk) - v_foot)``, the velocity a foot that
-            stays put has relative to the trunk's translation less its own, as Cheetah-Software
-            keeps its swing damping on in stance. Its vertical part damps the trunk's roll and
-            pitch rates at every leg tick, between the MPC's steps. Off by default;
-            ``configs/gaits.yaml`` sets the vertical part for the bound and the gallop.
+        stance_kd: (3,) stance damping in the body frame (x, y, z), N s/m, as Cheetah-Software
+            keeps its swing damping on in stance: the force a stance leg commands gains
+            ``Kd (omega x (foot - trunk) - v_foot)`` (world vectors, gains along the trunk's
+            axes), which is ``Kd omega x (foot - trunk)`` over a planted foot. Its vertical part
+            damps the trunk's roll and pitch rates at every leg tick, between the MPC's steps.
+            Off by default; ``configs/gaits.yaml`` sets the vertical part for the bound and the
+            gallop.
         swing_feedforward: add the inverse-dynamics torques of the swing trajectory's acceleration.
         late_touchdown: a foot whose planned stance has begun before it touched the ground
             carries no MPC force and reaches straight down until it does (or its wait ends).
@@ -69,8 +70,7 @@ class LegControlConfig:
         check_range("late_touchdown_window", self.late_touchdown_window, 0.0, 1.0)
         check_range("whole_body_accel_weight", self.whole_body_accel_weight, 1e-6, 1e6)
         for name in ("swing_kp", "swing_kd", "stance_kd"):
-            for i, gain in enumerate(getattr(self, name)):
-                check_range(f"{name}[{i}]", gain, 0.0, 1e4)
+            object.__setattr__(self, name, check_vector(name, getattr(self, name), 3, 0.0, 1e4))
 
 
 @dataclass(frozen=True)

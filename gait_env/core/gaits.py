@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml
+from gait_env.config_loader import check_range, check_vector, from_dict, packaged_config, read_yaml
 from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 from gait_env.errors import ConfigError
 
@@ -78,10 +78,7 @@ class GaitTuning:
         if self.stance_torque_margin is not None:
             check_range("stance_torque_margin", self.stance_torque_margin, 0.05, 1.0)
         if self.stance_kd is not None:
-            if len(self.stance_kd) != 3:
-                raise ConfigError(f"stance_kd needs 3 values (body x, y, z), got {len(self.stance_kd)}")
-            for i, gain in enumerate(self.stance_kd):
-                check_range(f"stance_kd[{i}]", gain, 0.0, 1e4)
+            object.__setattr__(self, "stance_kd", check_vector("stance_kd", self.stance_kd, 3, 0.0, 1e4))
         for name in ("lateral_integral_gain_per_s", "roll_integral_gain_per_s", "pitch_integral_gain_per_s"):
             if getattr(self, name) is not None:
                 check_range(name, getattr(self, name), 0.0, 100.0)

@@ -222,9 +222,8 @@ def leg_tick(
                 force[r] = s
         else:
             # Stance damping (Cheetah-Software's stance Kd): f_d = R (Kd R^T (omega x arm - v_foot)).
-            # A foot that stays put on a trunk turning at omega moves at omega x arm relative to
-            # the trunk's own motion; the difference is damped, which damps the trunk's roll and
-            # pitch rates within the MPC step (and a sliding foot).
+            # Over a planted foot it is R (Kd R^T (omega x arm)): it damps the trunk's rates
+            # within the MPC step (a sliding foot's slip too).
             for r in range(3):
                 arm[r] = p[r] - qpos[r]
                 s = 0.0
