@@ -83,8 +83,12 @@ bound:
     # slid outward at 0.25 to 0.28 m/s turning at 0.375 rad/s.
     pitch_integral_gain_per_s: 3.0
     # Stance damping, vertical only (gait_env.core.controller_config.LegControlConfig.stance_kd),
-    # as the gallop's but at 8 N s/m: at 3 m/s turning at +-0.75 rad/s the bound fell in 4 of 10
-    # runs (10 s) and in none with it. At 15 argmin fell in 2 of 300 env episodes against 0 at 8.
+    # as the gallop's but at 8 N s/m. Before the elliptic friction cone (gait_env/assets) the bound
+    # fell in 4 of 10 runs at 3 m/s turning at +-0.75 rad/s without it and in none with it (at 15
+    # argmin fell in 2 of 300 env episodes against 0 at 8). With that cone it holds there either
+    # way, and the damping keeps its peak pitch at 11.6 degrees against 16.0 and its outward drift
+    # at 0.13 m/s against 0.20 (the envelope's 5 starts), its speed error 0.20 against 0.17 m/s;
+    # argmin falls in 2 of 600 env episodes against 1 with the gallop's damping alone.
     stance_kd: [0.0, 0.0, 8.0]
 pronk:
   period_s: 0.26
@@ -98,16 +102,20 @@ gallop:
   period_s: 0.26
   offsets: [0.0, 0.2, 0.7, 0.9]
   duty: 0.4
-  # Turning left faster than 0.5 rad/s, the gallop runs its mirror image (FL at 0, FR at 0.2,
+  # Turning left faster than 0.3 rad/s, the gallop runs its mirror image (FL at 0, FR at 0.2,
   # HL at 0.7, HR at 0.9). This table holds fast turns to the right and falls in fast turns to
   # the left, its mirror image the other way round: 10 s from 5 starts, at 3 m/s and +0.75 rad/s
   # 5 of 5 runs fell, mirrored 0; at 2.5 m/s 1 of 5 and 0; at 3 m/s and -0.75 rad/s 0 of 5,
   # mirrored 5 of 5. Up to 0.375 rad/s this table holds both ways to 3 m/s, and in the env's
   # episodes (turns up to 0.5 rad/s) entering the mirror image from the bound turning left at
-  # 0.24 to 0.35 rad/s fell where this table held (argmin 8 falls of 100 against 6), hence the
-  # threshold. The table is chosen when the gait starts or is entered, from the command's yaw
-  # rate, and kept until the gait is left.
-  mirror_turning_left_rad_s: 0.5
+  # 0.24 to 0.35 rad/s fell where this table held (argmin 8 falls of 100 against 6), hence a
+  # threshold of 0.5 until the stance damping below. With it this table drifted inward at 0.17 to
+  # 0.27 m/s turning left at 0.375 rad/s from 2.5 to 3.5 m/s (its lateral trim at its bound); at
+  # 0.3 the mirror image runs there and drifts 0.05 to 0.10, as this table turning right, and
+  # argmin falls in 2 of 600 env episodes (seeds 10000 to 10599) against 1, mean return -122.0
+  # against -121.9 (the elliptic friction cone of gait_env/assets). The table is chosen when the
+  # gait starts or is entered, from the command's yaw rate, and kept until the gait is left.
+  mirror_turning_left_rad_s: 0.3
   tuning:
     whole_body: true
     footstep_lateral_offset_m: 0.0
@@ -149,7 +157,9 @@ gallop:
     # without, 38 / 37 / 29 / 30 with 10 / 15 / 20 / 30 (79 without the bound's too). argmin on
     # the env's episodes (seeds 10000 to 10599, the gallop damped alone): 20 falls of 600 without,
     # 1 at 15 and 1 at 20 (mean return -122.0 and -125.4 against -127.3), 2 of the first 300 at
-    # 10, 0 of 300 at 30 (-135.1). The horizontal parts slowed the bound by 0.25 to 0.5 m/s (a
+    # 10, 0 of 300 at 30 (-135.1). These were measured before the elliptic friction cone
+    # (gait_env/assets); with it, 28 of 600 fall without any stance damping, 2 with the bound's
+    # and this. The horizontal parts slowed the bound by 0.25 to 0.5 m/s (a
     # bound's pitch swing is part of its stride: damping it through the feet's horizontal forces
     # takes thrust).
     stance_kd: [0.0, 0.0, 15.0]

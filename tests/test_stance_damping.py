@@ -164,29 +164,24 @@ def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bo
     return bool(terminated)
 
 
-@pytest.mark.parametrize("seed", [10001, 10068, 10086])
-def test_argmins_old_falls_hold_with_the_damping(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The three of the README's 100 evaluation episodes argmin fell in before the damping (two
-    0.3 to 0.5 s after entering the gallop from the bound, one after gallop to bound): they fall
-    without it and hold with it."""
+@pytest.mark.parametrize("seed", [10001, 10053])
+def test_argmins_falls_without_the_damping_hold_with_it(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The two of the README's 100 evaluation episodes argmin falls in without the stance
+    damping, both 0.3 to 0.5 s after entering the gallop from the bound: they hold with it."""
     assert _argmin_episode_falls(seed, monkeypatch, damped=False)
     assert not _argmin_episode_falls(seed, monkeypatch, damped=True)
 
 
-def _bound_fall_time_s(stance_kd: tuple[float, float, float] | None) -> float | None:
-    """When the bound falls at 3 m/s turning at 0.75 rad/s from start 1 within 5 s, s (None: it holds)."""
-    bound = get_gait("bound")
-    bound = replace(bound, tuning=replace(bound.tuning, stance_kd=stance_kd))
-    loop = ClosedLoop(bound, seed=1, command=Command(vx=3.0, yaw_rate=0.75))
-    for _ in range(int(5.0 / loop.leg_dt_s)):
+def test_the_bound_turning_at_three_m_per_s_holds() -> None:
+    """The envelope's corner (2.25 m/s^2 sideways): 6 s from start 1 at 3 m/s turning at
+    0.75 rad/s hold, with the peak pitch the damping keeps under the envelope's 15 degrees."""
+    loop = ClosedLoop("bound", seed=1, command=Command(vx=3.0, yaw_rate=0.75))
+    pitch = []
+    for tick in range(int(6.0 / loop.leg_dt_s)):
         loop.tick()
         if loop.at_mpc_step and loop.fall_check() is not None:
-            return loop.ticks * loop.leg_dt_s
-    return None
-
-
-def test_the_bound_turning_at_three_m_per_s_holds_with_its_damping() -> None:
-    """The envelope's corner (2.25 m/s^2 sideways), where the bound fell in 4 of 10 runs without
-    its damping: this start falls at 3.1 s without it and holds with it."""
-    assert _bound_fall_time_s((0.0, 0.0, 0.0)) is not None
-    assert _bound_fall_time_s(get_gait("bound").tuning.stance_kd) is None
+            break
+        if tick * loop.leg_dt_s >= 1.0:
+            pitch.append(loop.robot.base_rpy()[1])
+    assert loop.fall_check() is None, loop.fall_check()
+    assert np.degrees(np.max(np.abs(pitch))) < 15.0

@@ -11,7 +11,7 @@
 -->
 <mujoco model="mini_cheetah">
   <compiler angle="radian"/>
-  <option timestep="0.002" integrator="implicitfast"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="100"/>
 
   <default>
     <joint type="hinge" damping="0.01" frictionloss="0.2"/>
