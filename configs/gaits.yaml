@@ -55,6 +55,18 @@ trot:
     # 0.75 rad/s: 7 of 30 against 6. argmin on the env's episodes, with the bound's pitch compensation: 9 falls
     # of 300 (3, 2 and 4 per hundred; seeds 10000 to 10299) against 13 with the bound's alone.
     roll_integral_gain_per_s: 3.0
+    # Stance damping, horizontal only (gait_env.core.controller_config.LegControlConfig.stance_kd;
+    # the bound's and the gallop's are vertical): with the elliptic friction cone (gait_env/assets)
+    # the envelope's trot fell in 3 of its 435 runs, all at 2.5 m/s turning left at 0.75 rad/s
+    # against a 0.4 m/s sideways command outward of the turn, and in none with it; there its peak
+    # pitch is 10.5 degrees against 32.7, but it still slides outward at 0.36 m/s, and its speed
+    # error at the two such corners is 0.24 and 0.30 m/s against 0.22 and 0.16. Leaving the gallop
+    # for the trot (the switch table, 1 step) argmin's phase fell in 3 of 3 cases without it, 0
+    # with it. argmin on the env's episodes: 2 falls of 600 (seeds 10000 to 10599) as without,
+    # mean return -121.9 against -122.0. At 10 on every axis the envelope's edge held too but
+    # argmin fell in 3 of 300 (-125.2); at 5 on every axis 1 of 90 edge runs fell; before the
+    # cone, 20 sideways made the fast trot slide outward at 0.45 to 0.62 m/s.
+    stance_kd: [10.0, 10.0, 0.0]
 trot_running:
   period_s: 0.26
   offsets: [0.0, 0.5, 0.5, 0.0]

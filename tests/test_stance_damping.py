@@ -135,12 +135,14 @@ def test_a_stance_foot_under_a_still_trunk_gets_no_damping() -> None:
     assert got[0].tobytes() == got[1].tobytes()
 
 
-def test_the_shipped_bound_and_gallop_damp_vertically_only() -> None:
-    """configs/gaits.yaml: the bound and the gallop damp the vertical only; the other gaits not at all."""
+def test_the_shipped_gaits_damping() -> None:
+    """configs/gaits.yaml: the bound and the gallop damp the vertical only, the trot the
+    horizontal only; the other gaits not at all."""
     assert get_gait("bound").tuning.stance_kd == (0.0, 0.0, 8.0)
     assert get_gait("gallop").tuning.stance_kd == (0.0, 0.0, 15.0)
+    assert get_gait("trot").tuning.stance_kd == (10.0, 10.0, 0.0)
     assert ControllerConfig().legs.stance_kd == (0.0, 0.0, 0.0)
-    for name in ("walk", "trot", "pace", "pronk"):
+    for name in ("walk", "pace", "pronk"):
         assert get_gait(name).tuning.stance_kd is None, name
 
 
