@@ -30,15 +30,15 @@ def test_library_has_the_seed_gaits() -> None:
 def test_the_gallop_turning_left_fast_runs_its_mirror_image() -> None:
     """Left and right legs swapped in the mirror: a leg's stance pattern is its partner's."""
     gallop = LIBRARY["gallop"]
-    assert gallop.mirror_turning_left_rad_s == 0.5
+    assert gallop.mirror_turning_left_rad_s == 0.3
     left = gait_for_turn(gallop, 0.75)
     assert left.name == "gallop" and left.tuning == gallop.tuning and left != gallop
     assert left.offsets == (0.2, 0.0, 0.9, 0.7)
     phases = np.linspace(0.0, 1.0, 1000, endpoint=False)
     np.testing.assert_array_equal(left.contacts(phases), gallop.contacts(phases)[:, [1, 0, 3, 2]])
     # The same object each time; up to the threshold and turning right, the gallop itself.
-    assert gait_for_turn(gallop, 0.6) is left
-    for yaw_rate in (0.5, 0.375, 0.0, -0.75):
+    assert gait_for_turn(gallop, 0.375) is left
+    for yaw_rate in (0.3, 0.2, 0.0, -0.75):
         assert gait_for_turn(gallop, yaw_rate) is gallop
     # Only gaits that ask for it.
     for name in GAIT_NAMES:
