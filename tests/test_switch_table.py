@@ -378,3 +378,16 @@ def test_full_table_argmin_never_falls(tmp_path: Path) -> None:
     assert all(c["predicted_consistent"] for c in table["cases"])
     assert not summary["fell_before_switch"], summary["fell_before_switch"]
     assert summary["argmin_falls"] == 0, f"the argmin phase fell in {summary['argmin_fall_cases']}"
+
+
+@pytest.mark.slow
+def test_full_table_at_every_switch_step_argmin_never_falls(tmp_path: Path) -> None:
+    """Issue 9, item 4, at every phase of the gait being left: each switch decided at 10
+    successive MPC steps (one gait period), and the seed's selector falls at none."""
+    workers = str(os.cpu_count() or 1)
+    argv = ["switches", "--switch-steps", "10", "--workers", workers, "--no-progress", "--no-plot"]
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "switches.json").read_text())["summary"]
+    assert summary["cases"] == 240 and summary["argmin_run"] == 240
+    assert not summary["fell_before_switch"], summary["fell_before_switch"]
+    assert summary["argmin_falls"] == 0, f"the argmin phase fell in {summary['argmin_fall_cases']}"
