@@ -11,7 +11,10 @@ and seed, so they do not depend on the number of workers.
 Per run, after the first :data:`~gait_env.gait_run.SETTLE_S` s (see :func:`run_metrics`): the
 mean |vx error|, the mean body-frame lateral drift (body vy minus the commanded vy, signed), the
 mean |roll|, RMS roll and pitch, peak |pitch| (deg, about level: the reference's roll and pitch
-are 0) and the mean |yaw-rate error| (world z).
+are 0) and the mean |yaw-rate error| (world z). The mean |vx error| is also given once the ramp
+from standstill is over (``mean_abs_vx_error_after_ramp_m_s``: from the time the body reference,
+ramping at its acceleration limit, reaches the command, plus the settle time), as the speed the
+gait holds rather than how fast it gets there.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml, to_dict
+from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
@@ -52,6 +56,7 @@ CENTRIPETAL_TOL_M_S2 = 1e-9
 # The per-run statistics that are averaged over a grid point's runs (units in the names).
 METRICS: tuple[str, ...] = (
     "mean_abs_vx_error_m_s",
+    "mean_abs_vx_error_after_ramp_m_s",
     "mean_lateral_drift_m_s",
     "mean_abs_roll_deg",
     "rms_roll_deg",
@@ -249,6 +254,9 @@ def run_metrics(result: RunResult) -> dict[str, Any]:
     log, cmd = result.log, result.spec.command
     settled = result.settled()
     roll, pitch = log.rpy[settled, 0], log.rpy[settled, 1]
+    # The runs use the default controller: its reference reaches the command after |vx| / a_max.
+    ramp_end_s = SETTLE_S + abs(cmd.vx) / ControllerConfig().reference.max_accel_m_s2
+    ramped = log.time_s >= ramp_end_s
 
     def mean(values: np.ndarray) -> float:
         return float(np.mean(values)) if len(values) else math.nan
@@ -259,6 +267,7 @@ def run_metrics(result: RunResult) -> dict[str, Any]:
         "fall_time_s": result.sim_time_s if result.fell else None,
         "sim_time_s": result.sim_time_s,
         "mean_abs_vx_error_m_s": mean(np.abs(log.lin_vel_body[settled, 0] - cmd.vx)),
+        "mean_abs_vx_error_after_ramp_m_s": mean(np.abs(log.lin_vel_body[ramped, 0] - cmd.vx)),
         "mean_lateral_drift_m_s": mean(log.lin_vel_body[settled, 1] - cmd.vy),
         "mean_abs_roll_deg": math.degrees(mean(np.abs(roll))),
         "rms_roll_deg": math.degrees(math.sqrt(mean(roll**2))),

@@ -8,9 +8,11 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from gait_env.cli import main
+from gait_env.core.reference import Command
 from gait_env.envelope import METRICS, GaitGrid, load_envelope_config, run_envelope
 from gait_env.errors import ConfigError
 from gait_env.gait_run import RunSpec, run_closed_loop
@@ -220,3 +222,35 @@ def test_full_envelope_holds_without_a_fall() -> None:
         if p["aggregate"]["falls"]
     ]
     assert data["total"]["falls"] == 0, f"{data['total']['falls']} falls at:\n" + "\n".join(falling)
+
+
+def test_the_speed_error_after_the_ramp_leaves_out_the_start_from_standstill() -> None:
+    """A known answer: a run that ramps at the reference's 2 m/s^2 to 2.95 m/s under a 3 m/s
+    command and holds there. From the settle time on the error holds the ramp; from the ramp's
+    end (1 s + 3 / 2 s) it is the held 0.05 m/s only."""
+    from types import SimpleNamespace
+
+    from gait_env.envelope import run_metrics
+
+    time_s = np.arange(0.0, 10.0, 0.01)
+    n = time_s.size
+    vel = np.zeros((n, 3))
+    vel[:, 0] = np.minimum(2.0 * time_s, 2.95)
+    log = SimpleNamespace(
+        time_s=time_s, lin_vel_body=vel, rpy=np.zeros((n, 3)), ang_vel_world=np.zeros((n, 3))
+    )
+    result = SimpleNamespace(
+        log=log,
+        spec=SimpleNamespace(command=Command(3.0, 0.0, 0.0)),
+        settled=lambda: time_s >= 1.0,
+        fell=False,
+        fall_reason=None,
+        sim_time_s=10.0,
+        mpc_failures=0,
+    )
+    metrics = run_metrics(result)
+    assert metrics["mean_abs_vx_error_after_ramp_m_s"] == pytest.approx(0.05, abs=1e-12)
+    settled = time_s >= 1.0
+    expected = np.mean(np.abs(vel[settled, 0] - 3.0))
+    assert metrics["mean_abs_vx_error_m_s"] == pytest.approx(expected, rel=1e-12)
+    assert metrics["mean_abs_vx_error_m_s"] > 0.07  # the ramp from 1 s to 1.5 s counts there (0.0756)
