@@ -98,9 +98,9 @@ def test_the_gallops_straight_slide_is_integrated_away() -> None:
 @pytest.mark.parametrize("yaw_rate", [0.0, 0.75])
 def test_the_bounds_nose_down_pitch_is_compensated(yaw_rate: float) -> None:
     """At 2.5 m/s, straight and turning at 0.75 rad/s, the bound rides nose down without its
-    pitch gain (mean pitch over seconds 3 to 6 above 1.2 degrees: 2.4 and 1.7 with its stance
-    damping, 5.4 and 6.5 before it) and level with it (mean under 0.5, measured 0.17), its peak
-    pitch then under the envelope's 15 degrees."""
+    pitch gain (mean pitch over seconds 3 to 6 above 1.5 degrees: 2.1 and 2.7 with its stance
+    damping and the elliptic friction cone, 5.4 and 6.5 before them) and level with it (mean under
+    0.5, measured 0.07 and 0.28), its peak pitch then under the envelope's 15 degrees."""
     bound = get_gait("bound")
     assert bound.tuning.pitch_integral_gain_per_s == 3.0
     without = replace(bound, tuning=replace(bound.tuning, pitch_integral_gain_per_s=0.0))
@@ -115,7 +115,7 @@ def test_the_bounds_nose_down_pitch_is_compensated(yaw_rate: float) -> None:
         assert loop.fall_check() is None
         pitches.append(np.degrees(pitch))
     assert abs(np.mean(pitches[0])) < 0.5 and np.max(np.abs(pitches[0])) < 15.0, pitches[0]
-    assert np.mean(pitches[1]) > 1.2, np.mean(pitches[1])
+    assert np.mean(pitches[1]) > 1.5, np.mean(pitches[1])
 
 
 def test_the_trots_outward_roll_turning_is_compensated() -> None:

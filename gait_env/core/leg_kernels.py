@@ -182,7 +182,9 @@ def leg_tick(
     arm = np.empty(3)
     omega_world = np.empty(3)
     slip = np.empty(3)
-    damping = np.zeros((_NUM_LEGS, 3))  # each stance foot's f_d, world, N
+    # The ground's force each stance foot asks for, f - f_d, world, N: what the whole-body map
+    # takes (it reads the contact legs' rows only, the ones written below).
+    ground_forces = np.empty((_NUM_LEGS, 3))
     for i in range(_NUM_LEGS):
         p = site_xpos[foot_sites[i]]
         swing = not stance[i]
@@ -240,8 +242,8 @@ def leg_tick(
                 s = 0.0
                 for c in range(3):
                     s += err_body[c] * rot[3 * r + c]
-                damping[i, r] = s
                 force[r] = s - stance_forces[i, r]
+                ground_forces[i, r] = -force[r]
         d0 = _BASE_DOF + 3 * i
         for j in range(3):
             s = 0.0
@@ -269,7 +271,7 @@ def leg_tick(
         if any_contact:
             _whole_body_map(
                 contact, qpos, qvel, site_xpos, xmat, xanchor, xaxis, qfrc_bias, mass, trunk,
-                foot_sites, leg_joints, stance_forces - damping, gains, jac, feet_vel, tau,
+                foot_sites, leg_joints, ground_forces, gains, jac, feet_vel, tau,
             )  # fmt: skip
     if ctrl.size:
         # np.clip's arithmetic (a NaN passes through).
