@@ -11,10 +11,12 @@ and seed, so they do not depend on the number of workers.
 Per run, after the first :data:`~gait_env.gait_run.SETTLE_S` s (see :func:`run_metrics`): the
 mean |vx error|, the mean body-frame lateral drift (body vy minus the commanded vy, signed), the
 mean |roll|, RMS roll and pitch, peak |pitch| (deg, about level: the reference's roll and pitch
-are 0) and the mean |yaw-rate error| (world z). The mean |vx error| is also given once the ramp
-from standstill is over (``mean_abs_vx_error_after_ramp_m_s``: from the time the body reference,
-ramping at its acceleration limit, reaches the command, plus the settle time), as the speed the
-gait holds rather than how fast it gets there.
+are 0) and the mean |yaw-rate error| (world z). The mean |vx error| is also given from the time
+the command can be reached (``mean_abs_vx_error_after_ramp_m_s``: from |vx| / the reference's
+acceleration limit, the time its ramp from standstill reaches the command, or the settle time if
+that is later): before it no controller that keeps to the ramp can hold the command (a 3.5 m/s
+command, ramped at 2 m/s^2 and followed exactly, leaves 0.0625 m/s of mean error from 1 s to
+10 s), and a robot that follows the ramp late has the lag counted.
 """
 
 from __future__ import annotations
@@ -254,8 +256,9 @@ def run_metrics(result: RunResult) -> dict[str, Any]:
     log, cmd = result.log, result.spec.command
     settled = result.settled()
     roll, pitch = log.rpy[settled, 0], log.rpy[settled, 1]
-    # The runs use the default controller: its reference reaches the command after |vx| / a_max.
-    ramp_end_s = SETTLE_S + abs(cmd.vx) / ControllerConfig().reference.max_accel_m_s2
+    # The runs use the default controller: its reference, from standstill, can reach the command
+    # |vx| / a_max after the start at the earliest.
+    ramp_end_s = max(SETTLE_S, abs(cmd.vx) / ControllerConfig().reference.max_accel_m_s2)
     ramped = log.time_s >= ramp_end_s
 
     def mean(values: np.ndarray) -> float:

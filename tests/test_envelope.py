@@ -224,10 +224,12 @@ def test_full_envelope_holds_without_a_fall() -> None:
     assert data["total"]["falls"] == 0, f"{data['total']['falls']} falls at:\n" + "\n".join(falling)
 
 
-def test_the_speed_error_after_the_ramp_leaves_out_the_start_from_standstill() -> None:
-    """A known answer: a run that ramps at the reference's 2 m/s^2 to 2.95 m/s under a 3 m/s
-    command and holds there. From the settle time on the error holds the ramp; from the ramp's
-    end (1 s + 3 / 2 s) it is the held 0.05 m/s only."""
+@pytest.mark.parametrize("lag_s", [0.0, 0.5])
+def test_the_speed_error_after_the_ramp_leaves_out_the_start_from_standstill(lag_s: float) -> None:
+    """A known answer: a run that ramps at the reference's 2 m/s^2, ``lag_s`` late, to 2.95 m/s
+    under a 3 m/s command and holds there. From the settle time on the error holds the ramp;
+    from the time the ramp can reach the command (3 / 2 s) it is the held 0.05 m/s only if the
+    run followed the ramp, and the lag counts if it did not."""
     from types import SimpleNamespace
 
     from gait_env.envelope import run_metrics
@@ -235,7 +237,7 @@ def test_the_speed_error_after_the_ramp_leaves_out_the_start_from_standstill() -
     time_s = np.arange(0.0, 10.0, 0.01)
     n = time_s.size
     vel = np.zeros((n, 3))
-    vel[:, 0] = np.minimum(2.0 * time_s, 2.95)
+    vel[:, 0] = np.clip(2.0 * (time_s - lag_s), 0.0, 2.95)
     log = SimpleNamespace(
         time_s=time_s, lin_vel_body=vel, rpy=np.zeros((n, 3)), ang_vel_world=np.zeros((n, 3))
     )
@@ -249,7 +251,14 @@ def test_the_speed_error_after_the_ramp_leaves_out_the_start_from_standstill() -
         mpc_failures=0,
     )
     metrics = run_metrics(result)
-    assert metrics["mean_abs_vx_error_after_ramp_m_s"] == pytest.approx(0.05, abs=1e-12)
+    if lag_s == 0.0:
+        assert metrics["mean_abs_vx_error_after_ramp_m_s"] == pytest.approx(0.05, abs=1e-12)
+    else:
+        # From 1.5 s: the lagging ramp's error falls from 1 to 0.05 m/s by 1.975 s, then 0.05:
+        # (0.249375 + 0.05 x 8.025) / 8.5 m/s, plus the 0.01 s samples' bias on the falling part
+        # (0.005 s x 2 m/s^2 x 0.475 s / 8.5 s).
+        expected = (0.650625 + 0.005 * 2.0 * 0.475) / 8.5
+        assert metrics["mean_abs_vx_error_after_ramp_m_s"] == pytest.approx(expected, abs=2e-5)
     settled = time_s >= 1.0
     expected = np.mean(np.abs(vel[settled, 0] - 3.0))
     assert metrics["mean_abs_vx_error_m_s"] == pytest.approx(expected, rel=1e-12)
