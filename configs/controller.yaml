@@ -41,6 +41,8 @@ reference:
   lateral_integral_gain_per_s: 0.0  # lateral integral action, 1/s (0: off; gaits.yaml: 1.0 for the trot and gallop)
   roll_integral_gain_per_s: 0.0   # roll compensation, 1/s (0: off; gaits.yaml sets it per gait)
   pitch_integral_gain_per_s: 0.0  # pitch compensation, 1/s (0: off; gaits.yaml sets it per gait)
+  ramp_over_horizon: true   # the horizon's speed goes on ramping toward the command at max_accel_m_s2
+  forward_integral_gain_per_s: 1.0  # forward integral action, every gait (each its own trim), 1/s (0: off)
 
 # Gait switches (gait_env.core.scheduler.GaitScheduler.switch): a leg in stance whose swing
 # left in the target gait is short stays down through it, if its whole stance then lets the

@@ -1,5 +1,5 @@
-"""The body reference: its ramp, its position and speed kept near the measured ones, its
-lateral integral action and its pitch compensation."""
+"""The body reference: its ramp (now and over the horizon), its position and speed kept near the
+measured ones, its forward and lateral integral actions and its roll and pitch compensation."""
 
 from __future__ import annotations
 
@@ -13,6 +13,8 @@ from gait_env.core.reference import (
     ATTITUDE_TRIM_MAX_RAD,
     ATTITUDE_TRIM_MIN_SPEED_M_S,
     ATTITUDE_TRIM_RATE_RAD_S,
+    FORWARD_TRIM_MAX_M_S,
+    FORWARD_TRIM_RATE_M_S2,
     LATERAL_TRIM_MAX_M_S,
     LATERAL_TRIM_RATE_M_S2,
     BodyReference,
@@ -227,3 +229,66 @@ def test_a_negative_attitude_gain_is_refused_by_name(name: str) -> None:
         ReferenceConfig(**{name: -1.0})
     with pytest.raises(ConfigError, match=name):
         GaitTuning(**{name: -1.0})
+
+
+@pytest.mark.parametrize("ramp_over_horizon", [True, False])
+def test_the_horizon_ramps_on_toward_the_command(ramp_over_horizon: bool) -> None:
+    """At 1 m/s forward, commanded to 3 m/s forward and 0.4 m/s to the right (the band wide): step
+    k of the horizon runs at the speed of now moved toward the command by at most 2 m/s^2 x k x dt
+    (reaching 3 m/s forward at step 38, the lateral command at step 7), and its positions
+    integrate those speeds (Euler: step k's position from step k - 1's speed). Without the ramp
+    the horizon holds the speed of now."""
+    ref = _reference(max_speed_error_m_s=100.0, ramp_over_horizon=ramp_over_horizon)
+    ref.reset(np.zeros(3), 0.0, np.array([1.0, 0.0]), 0.0)
+    ref.update(DT_S, Command(vx=3.0, vy=-0.4), np.zeros(3), _world(0.0, 1.0))
+    now = ref.vel_body.copy()
+    np.testing.assert_allclose(now, [1.0 + 2.0 * DT_S, -2.0 * DT_S], atol=1e-12)
+    x = ref.trajectory(45, DT_S)
+    k = np.arange(1, 46)
+    reach = 2.0 * DT_S * k if ramp_over_horizon else np.zeros(45)
+    np.testing.assert_allclose(x[:, 9], now[0] + np.minimum(3.0 - now[0], reach), atol=1e-12)
+    np.testing.assert_allclose(x[:, 10], now[1] - np.minimum(0.4 + now[1], reach), atol=1e-12)
+    speeds = np.vstack([now, x[:-1, 9:11]])
+    np.testing.assert_allclose(x[:, 3:5], ref.pos_xy + np.cumsum(speeds, axis=0) * DT_S, atol=1e-12)
+    if ramp_over_horizon:
+        assert x[37, 9] == pytest.approx(3.0) and x[36, 9] < 3.0
+        assert x[6, 10] == pytest.approx(-0.4) and x[5, 10] > -0.4
+
+
+def test_the_forward_trim_integrates_a_steady_deficit_once_the_ramp_is_done() -> None:
+    """A robot that runs 0.1 m/s short of the reference: while the reference ramps to 0.5 m/s
+    the trim stays 0 (the error is the ramp's); then it integrates gain x dt x 0.1 a step, raises
+    the MPC's forward speed, over the whole horizon, by itself (not the untrimmed reference's),
+    and stops at its bound."""
+    ref = _reference(forward_integral_gain_per_s=2.0)
+    ref.set_trim_gains("trot", None, None, None)
+    ramped = 0
+    for _ in range(120):
+        coming = min(ref.vel_body[0] + 2.0 * DT_S, 0.5)  # the reference after this update
+        ref.update(DT_S, Command(vx=0.5), np.zeros(3), _world(0.0, coming - 0.1))
+        if ref.vel_body[0] < 0.5:
+            assert ref.forward_trim == 0.0 and ref.gait_forward_trim("trot") == 0.0
+            continue
+        ramped += 1
+        if ramped <= 20:  # 2 x 0.026 x 0.1 a step, under the handed trim's rate step
+            assert ref.gait_forward_trim("trot") == pytest.approx(-ramped * 2.0 * DT_S * 0.1)
+            assert ref.forward_trim == pytest.approx(ref.gait_forward_trim("trot"))
+    assert 2.0 * DT_S * 0.1 < FORWARD_TRIM_RATE_M_S2 * DT_S
+    assert ref.gait_forward_trim("trot") == pytest.approx(-FORWARD_TRIM_MAX_M_S)
+    assert ref.forward_trim == pytest.approx(-FORWARD_TRIM_MAX_M_S)
+    mpc, plain = ref.trajectory(10, DT_S), ref.trajectory(10, DT_S, trimmed=False)
+    np.testing.assert_allclose(plain[:, 9], 0.5, atol=1e-12)
+    np.testing.assert_allclose(mpc[:, 9], 0.5 + FORWARD_TRIM_MAX_M_S, atol=1e-12)
+    copy = ref.copy()
+    copy.update(DT_S, Command(vx=0.5), np.zeros(3), _world(0.0, 0.9))
+    assert ref.gait_forward_trim("trot") == pytest.approx(-FORWARD_TRIM_MAX_M_S)  # the copy's own
+    assert copy.gait_forward_trim("trot") > -FORWARD_TRIM_MAX_M_S
+
+
+def test_the_forward_trim_is_off_with_a_zero_gain_and_a_negative_gain_is_refused() -> None:
+    ref = _reference(forward_integral_gain_per_s=0.0)
+    for _ in range(60):
+        ref.update(DT_S, Command(vx=0.5), np.zeros(3), _world(0.0, ref.vel_body[0] - 0.1))
+    assert ref.forward_trim == 0.0
+    with pytest.raises(ConfigError, match="forward_integral_gain_per_s"):
+        ReferenceConfig(forward_integral_gain_per_s=-1.0)

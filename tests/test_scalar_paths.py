@@ -14,6 +14,7 @@ they may differ in the last place, and the tests allow float rounding instead.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from gait_env.core.mpc import STATE_DIM
 from gait_env.core.reference import BodyReference, Command, ReferenceConfig, wrap_angle
@@ -67,12 +68,16 @@ def _numpy_update(
 
 
 def _numpy_trajectory(ref: BodyReference, horizon: int, dt_s: float) -> np.ndarray:
-    """BodyReference.trajectory as it was written on (h,)-vectors."""
+    """BodyReference.trajectory as it was written on (h,)-vectors (untrimmed), with the ramp
+    over the horizon toward ``target_body`` where the config has it."""
     k = np.arange(1, horizon + 1) * dt_s
     yaw = ref.yaw + ref.yaw_rate * k
     c, s = np.cos(yaw), np.sin(yaw)
     vx, vy = ref.vel_body
-    vel_x, vel_y = c * vx - s * vy, s * vx + c * vy
+    ramp = ref.config.max_accel_m_s2 * dt_s * np.arange(1, horizon + 1) * ref.config.ramp_over_horizon
+    step_vx = vx + np.clip(ref.target_body[0] - vx, -ramp, ramp)
+    step_vy = vy + np.clip(ref.target_body[1] - vy, -ramp, ramp)
+    vel_x, vel_y = c * step_vx - s * step_vy, s * step_vx + c * step_vy
     out = np.zeros((horizon, STATE_DIM))
     out[:, 2] = yaw
     first_x = np.cos(ref.yaw) * vx - np.sin(ref.yaw) * vy
@@ -86,10 +91,16 @@ def _numpy_trajectory(ref: BodyReference, horizon: int, dt_s: float) -> np.ndarr
     return out
 
 
-def test_reference_update_and_trajectory_are_the_numpy_forms() -> None:
+@pytest.mark.parametrize("ramp_over_horizon", [False, True])
+def test_reference_update_and_trajectory_are_the_numpy_forms(ramp_over_horizon: bool) -> None:
     rng = np.random.default_rng(0)
     config = ReferenceConfig(
-        max_accel_m_s2=1.7, max_yaw_accel_rad_s2=3.1, max_position_error_m=0.05, max_speed_error_m_s=0.25
+        max_accel_m_s2=1.7,
+        max_yaw_accel_rad_s2=3.1,
+        max_position_error_m=0.05,
+        max_speed_error_m_s=0.25,
+        ramp_over_horizon=ramp_over_horizon,
+        forward_integral_gain_per_s=0.0,  # the trims: tests/test_reference.py
     )
     fast, plain = BodyReference(0.29, config), BodyReference(0.29, config)
     for ref in (fast, plain):
@@ -102,6 +113,7 @@ def test_reference_update_and_trajectory_are_the_numpy_forms() -> None:
         measured_vel = np.array([command.vx, command.vy, 0.0]) + rng.normal(0.0, 0.4, 3)
         fast.update(0.026, command, measured, measured_vel)
         _numpy_update(plain, 0.026, command, measured, measured_vel)
+        plain.target_body = (command.vx, command.vy)
         assert_same(fast.vel_body, plain.vel_body)
         assert_same(fast.pos_xy, plain.pos_xy)
         assert_same([fast.yaw, fast.yaw_rate], [plain.yaw, plain.yaw_rate])

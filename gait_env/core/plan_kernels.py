@@ -236,6 +236,9 @@ def reference_states(
     height_m: float,
     dt_s: float,
     out: np.ndarray,
+    target_body_x: float,
+    target_body_y: float,
+    accel_step_m_s: float,
 ) -> None:
     """The reference states x_1 .. x_h into ``out`` (h, 13), zeros where the reference says
     nothing (roll, pitch, roll and pitch rates): see
@@ -244,7 +247,9 @@ def reference_states(
     Args:
         yaw, yaw_rate: the reference's now, rad, rad/s. vel_body_x, vel_body_y: its speed in
             the yaw frame, m/s. pos_x, pos_y: its position now, world, m. height_m: the
-            height to hold, m. dt_s: the MPC step, s.
+            height to hold, m. dt_s: the MPC step, s. target_body_x, target_body_y: the speed
+            the ramp goes to, yaw frame, m/s. accel_step_m_s: how far step k's speed may move
+            toward it per step, m/s (0: the speed of now all along).
     """
     c, s = math.cos(yaw), math.sin(yaw)
     # Positions integrate the velocity with the MPC's Euler rule: step k's position uses the
@@ -253,7 +258,10 @@ def reference_states(
     for k in range(out.shape[0]):
         yaw_k = yaw + yaw_rate * ((k + 1) * dt_s)
         c, s = math.cos(yaw_k), math.sin(yaw_k)
-        vel_x, vel_y = c * vel_body_x - s * vel_body_y, s * vel_body_x + c * vel_body_y
+        ramp = accel_step_m_s * (k + 1)  # 0: vbx, vby are the speeds of now, bit for bit
+        vbx = vel_body_x + min(max(target_body_x - vel_body_x, -ramp), ramp)
+        vby = vel_body_y + min(max(target_body_y - vel_body_y, -ramp), ramp)
+        vel_x, vel_y = c * vbx - s * vby, s * vbx + c * vby
         row = out[k]
         row[:] = 0.0
         row[2] = yaw_k

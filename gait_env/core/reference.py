@@ -10,6 +10,23 @@ the robot cannot follow makes the MPC push ever harder for a speed it cannot rea
 Slowing down is not held back: a reference held near a robot that brakes slowly kept
 it fast, and a gallop-to-trot switch fell.
 
+**The ramp over the horizon.** With ``ramp_over_horizon`` (on by default) the reference's
+velocity over the MPC horizon goes on ramping toward the command at ``max_accel_m_s2``, from
+the speed the band allows now, instead of holding that speed for the whole horizon: the MPC plans
+the acceleration the ramp asks for, not only the band's step. A bound commanded from a stand to
+3 m/s turning at 0.75 rad/s was at 1.14 m/s after 1 s and 2.00 after 1.5 s with a flat horizon, 1.70 and 2.71
+with the ramp; the horizon's end runs at most ``max_accel_m_s2`` x the horizon (0.52 m/s over
+0.26 s) ahead of the band, so a robot that cannot follow is not pushed ever harder.
+
+**Forward integral action.** The lumped model also leaves a steady forward speed deficit (the
+gallop at 3.5 m/s turning at 0.75 rad/s held 0.09 m/s under its command). With a forward
+integral gain (``forward_integral_gain_per_s``, one for every gait, each gait and mirror image
+its own trim) the reference integrates the measured forward speed's error against its own and
+hands the MPC a forward speed raised by that integral (at most :data:`FORWARD_TRIM_MAX_M_S`,
+moving at most :data:`FORWARD_TRIM_RATE_M_S2`, with the lateral trim's anti-windup). It
+integrates only once the ramp has reached the command: during a ramp the error is the band's,
+not a bias. The env's tracking cost is measured against the untrimmed reference.
+
 **Lateral integral action.** A gait may carry a steady sideways speed error the MPC's lumped
 model does not explain (the trot at 2.5 m/s turning with a lateral command slid outward at
 0.4 m/s). With a lateral integral gain (the gait's ``lateral_integral_gain_per_s``, or the
@@ -65,6 +82,10 @@ LATERAL_TRIM_MAX_M_S = 0.3
 # a switch, or behind a faster-growing integral) the gait's own trim does not integrate: the
 # error then is the switch's transient, not the gait's bias (anti-windup).
 LATERAL_TRIM_RATE_M_S2 = 0.3
+# The forward trim's largest magnitude and rate: the lateral trim's (a bias of up to 0.1 m/s is
+# what the gallop needs).
+FORWARD_TRIM_MAX_M_S = 0.3
+FORWARD_TRIM_RATE_M_S2 = 0.3
 # An attitude trim's largest magnitude, rad (11.5 degrees): about twice the mean tilts it
 # cancels (5 to 8 degrees); Cheetah-Software clamps its integral at 0.25 rad s/m x v.
 ATTITUDE_TRIM_MAX_RAD = 0.2
@@ -104,6 +125,9 @@ class ReferenceConfig:
             ``lateral_integral_gain_per_s`` overrides it while the gait is in force).
         roll_integral_gain_per_s, pitch_integral_gain_per_s: the attitude compensation's gains,
             1/s (0: off; a gait's own override them while the gait is in force).
+        ramp_over_horizon: the reference velocity over the horizon goes on ramping toward the
+            command at ``max_accel_m_s2`` (False: it holds the speed of now).
+        forward_integral_gain_per_s: the forward integral action's gain, every gait's, 1/s (0: off).
     """
 
     max_accel_m_s2: float = 2.0
@@ -113,6 +137,8 @@ class ReferenceConfig:
     lateral_integral_gain_per_s: float = 0.0
     roll_integral_gain_per_s: float = 0.0
     pitch_integral_gain_per_s: float = 0.0
+    ramp_over_horizon: bool = True
+    forward_integral_gain_per_s: float = 1.0
 
     def __post_init__(self) -> None:
         check_fields(
@@ -124,6 +150,7 @@ class ReferenceConfig:
             lateral_integral_gain_per_s=(0.0, 100.0),
             roll_integral_gain_per_s=(0.0, 100.0),
             pitch_integral_gain_per_s=(0.0, 100.0),
+            forward_integral_gain_per_s=(0.0, 100.0),
         )
 
 
@@ -195,6 +222,7 @@ class BodyReference:
         self.nominal_height_m = nominal_height_m
         self.config = config
         self.vel_body = np.zeros(2)
+        self.target_body = (0.0, 0.0)  # the command's (vx, vy) the ramp goes to, yaw frame, m/s
         self.yaw_rate = 0.0
         self.yaw = 0.0
         self.pos_xy = np.zeros(2)
@@ -206,6 +234,7 @@ class BodyReference:
 
     def _clear_trims(self) -> None:
         self._lateral = _Trim(LATERAL_TRIM_MAX_M_S, LATERAL_TRIM_RATE_M_S2)
+        self._forward = _Trim(FORWARD_TRIM_MAX_M_S, FORWARD_TRIM_RATE_M_S2)
         self._roll = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
         self._pitch = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
 
@@ -213,6 +242,12 @@ class BodyReference:
     def lateral_trim(self) -> float:
         """The lateral trim handed to the MPC, m/s, yaw frame: it tracks ``vel_body[1]`` less this."""
         return self._lateral.handed
+
+    @property
+    def forward_trim(self) -> float:
+        """The forward trim handed to the MPC, m/s, yaw frame: it tracks ``vel_body[0]`` less this
+        (negative while the robot runs short of its reference)."""
+        return self._forward.handed
 
     @property
     def roll_trim(self) -> float:
@@ -229,12 +264,17 @@ class BodyReference:
         self.pos_xy = np.array(pos_world[:2], dtype=float)
         self.yaw = float(yaw)
         self.vel_body = np.array(vel_body_xy[:2], dtype=float)
+        self.target_body = (float(self.vel_body[0]), float(self.vel_body[1]))
         self.yaw_rate = float(yaw_rate)
         self._clear_trims()
 
     def gait_lateral_trim(self, key: object) -> float:
         """``key``'s own integrated lateral trim, m/s (0 before it integrated)."""
         return self._lateral.own.get(key, 0.0)
+
+    def gait_forward_trim(self, key: object) -> float:
+        """``key``'s own integrated forward trim, m/s (0 before it integrated)."""
+        return self._forward.own.get(key, 0.0)
 
     def gait_attitude_trim(self, key: object) -> tuple[float, float]:
         """``key``'s own integrated roll and pitch trims, rad (0 before they integrated)."""
@@ -265,6 +305,7 @@ class BodyReference:
         other.__dict__.update(self.__dict__)
         other.vel_body, other.pos_xy = self.vel_body.copy(), self.pos_xy.copy()
         other._lateral = self._lateral.copy()
+        other._forward = self._forward.copy()
         other._roll, other._pitch = self._roll.copy(), self._pitch.copy()
         return other
 
@@ -297,15 +338,19 @@ class BodyReference:
         cfg = self.config
         vx, vy = self.vel_body.tolist()
         step = cfg.max_accel_m_s2 * dt_s
+        self.target_body = (command.vx, command.vy)
         vx += min(max(command.vx - vx, -step), step)
         vy += min(max(command.vy - vy, -step), step)
         # The measured velocity in the reference's yaw frame, where vel_body lives.
         c, s = math.cos(self.yaw), math.sin(self.yaw)
         mx, my = float(measured_vel_world[0]), float(measured_vel_world[1])
         measured_x, measured_y = c * mx + s * my, -s * mx + c * my
+        ramp_done = vx == command.vx  # before the band: a band-cut speed still counts as a bias
         vx = _ahead_at_most(vx, measured_x, cfg.max_speed_error_m_s)
         vy = _ahead_at_most(vy, measured_y, cfg.max_speed_error_m_s)
         self._lateral.update(self.trim_key, self.lateral_gain_per_s, dt_s, measured_y - vy)
+        forward_error = measured_x - vx if ramp_done else None
+        self._forward.update(self.trim_key, cfg.forward_integral_gain_per_s, dt_s, forward_error)
         roll_error = pitch_error = None
         if measured_roll_pitch_rad is not None and abs(measured_x) > ATTITUDE_TRIM_MIN_SPEED_M_S:
             roll_error, pitch_error = -float(measured_roll_pitch_rad[0]), -float(measured_roll_pitch_rad[1])
@@ -330,20 +375,27 @@ class BodyReference:
 
     def trajectory(self, horizon: int, dt_s: float, trimmed: bool = True) -> np.ndarray:
         """(horizon, 13) reference states x_1 .. x_h (height nominal): the MPC's, with the
-        lateral trim taken off the lateral speed and the attitude trims as the roll and pitch
-        (``trimmed=False``: without the trims, roll and pitch 0).
+        lateral and forward trims taken off the speeds and the attitude trims as the roll and
+        pitch (``trimmed=False``: without the trims, roll and pitch 0). With
+        ``ramp_over_horizon`` step k's speed is the speed of now moved toward the command (less
+        the trims) by at most ``max_accel_m_s2 x k x dt_s``.
 
         Compiled (:func:`gait_env.core.plan_kernels.reference_states`), each op the one the
         (h,)-vector form did (``arange * dt``, the sequential cumsum of the positions): numpy's
         per-call overhead on 10 entries cost 70 us an MPC step.
         """
         vx, vy = self.vel_body.tolist()
+        tx, ty = self.target_body
         if trimmed:
+            vx -= self._forward.handed
             vy -= self.lateral_trim
+            tx -= self._forward.handed
+            ty -= self.lateral_trim
         px, py = self.pos_xy.tolist()
         ref = np.empty((horizon, STATE_DIM))
+        accel_step = self.config.max_accel_m_s2 * dt_s if self.config.ramp_over_horizon else 0.0
         _plan_kernels().reference_states(
-            self.yaw, self.yaw_rate, vx, vy, px, py, self.nominal_height_m, dt_s, ref
+            self.yaw, self.yaw_rate, vx, vy, px, py, self.nominal_height_m, dt_s, ref, tx, ty, accel_step
         )
         if trimmed:
             if self._roll.handed != 0.0:
