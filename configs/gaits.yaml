@@ -48,6 +48,13 @@ trot:
     # against 10; 4 with the MPC's trim not rate-limited, which made argmin's phase fall in the
     # switch table; at 2/s, 7).
     lateral_integral_gain_per_s: 1.0
+    # Late touchdown (gait_env.core.controller_config.LegControlConfig.late_touchdown): at
+    # 2.5 m/s turning at 0.75 rad/s against 0.4 m/s outward of the turn, 8 to 10 % of the
+    # planned stance time had the foot still in the air, and a quarter of the MPC's vertical
+    # force went to such feet: the trot slid outward at 0.77 m/s (0.37 over its command) and ran
+    # 0.25 m/s slow. Waiting for those feet, 0.44 m/s (0.04 over) and 0.08 m/s, 1 degree of roll
+    # (3 starts of 10 s). argmin on 100 env episodes: 0 falls either way.
+    late_touchdown: true
     # Roll compensation (gait_env.core.reference): turning, the trot rolled outward steadily (mean
     # |roll| 1.3 to 1.8 degrees at 1 m/s and 0.75 to 1.5 rad/s, 2.6 at 2 m/s and 0.75 rad/s, 9.4
     # and 9.8 at 2.5 m/s against a lateral command outward of the turn); with a gain of 3/s 0.2,

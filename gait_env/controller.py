@@ -76,7 +76,7 @@ class LocomotionController:
         self._mpc_every_ticks = cfg.mpc_every_ticks
         self._sim_substeps = cfg.sim_substeps
         self._leg_dt_s = cfg.leg_dt_s
-        self._late_touchdown = cfg.legs.late_touchdown
+        self._late_touchdown = cfg.legs.late_touchdown  # the gait in force's, set every MPC step
         self._whole_body: WholeBodyStance | None = None
         self._leg_tick = LegTick(robot)
         self._footstep_configs: dict[tuple[float | None, float | None], FootstepConfig] = {}
@@ -114,6 +114,7 @@ class LocomotionController:
         self.liftoff_pos = robot.feet_pos_world().copy()
         self._stance = self.scheduler.contacts()
         self._awaiting_touchdown = np.zeros(NUM_LEGS, dtype=bool)
+        self._set_late_touchdown(gait.tuning.late_touchdown)
         self._solution_age = 0
         self._tick = 0
         self._update_swing_timing()
@@ -157,7 +158,10 @@ class LocomotionController:
                 lifted = changed & ~stance
                 self.liftoff_pos[lifted] = robot.feet_pos_world()[lifted]
                 if self._late_touchdown:
-                    self._awaiting_touchdown |= changed & stance
+                    # _swing_start_s is still the start of the mode that just ended: a swing
+                    # begun before the clock in force (a switch) is not waited for.
+                    swung_in_gait = self._swing_start_s >= self.scheduler.clock_now.start_s
+                    self._awaiting_touchdown |= changed & stance & swung_in_gait
                     self._awaiting_touchdown &= stance
                 self._update_swing_timing()
             self._stance = stance
@@ -183,8 +187,17 @@ class LocomotionController:
 
     def late_feet(self) -> np.ndarray:
         """(4,) bool, read-only view: feet in a planned stance that have not touched the ground
-        yet (all False while ``legs.late_touchdown`` is off; nothing is allocated per tick)."""
+        yet (all False while the gait in force does not wait for them, see
+        :meth:`_set_late_touchdown`; nothing is allocated per tick)."""
         return self._awaiting_touchdown
+
+    def _set_late_touchdown(self, gait_setting: bool | None) -> None:
+        """Wait for late feet if the gait says so (None: as ``legs.late_touchdown``); a gait
+        that does not wait ends every wait, in place (the leg tick holds the array)."""
+        on = self.config.legs.late_touchdown if gait_setting is None else gait_setting
+        if not on and self._late_touchdown:
+            self._awaiting_touchdown[:] = False
+        self._late_touchdown = on
 
     def plan_horizon(
         self, scheduler: GaitScheduler, horizon: int
@@ -268,6 +281,7 @@ class LocomotionController:
         gait = self.scheduler.gait
         # Each gait (and mirror image, whose offsets differ) integrates its own trims.
         tuning = gait.tuning
+        self._set_late_touchdown(tuning.late_touchdown)
         self.reference.set_trim_gains(
             (gait.name, gait.offsets),
             tuning.lateral_integral_gain_per_s,
@@ -282,8 +296,8 @@ class LocomotionController:
         self.scheduler.max_stance_s = self.config.switch_stance_travel_m / max(speed, 1e-6)
         x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
         plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
-        # A foot late to touch down cannot push in this step: plan it without force. With
-        # legs.late_touchdown off no foot is ever waited for (late_feet() stays all False).
+        # A foot late to touch down cannot push in this step: plan it without force. While the
+        # gait does not wait for late feet none is waited for (late_feet() stays all False).
         if self._late_touchdown:
             plan[0] &= ~self.late_feet()
         if self.problem_hook is not None:

@@ -32,15 +32,14 @@ GAIT_COMMANDS = {
 @pytest.mark.parametrize("gait", sorted(GAIT_COMMANDS))
 def test_every_gait_holds_a_turning_command(gait: str) -> None:
     """6 s from the home pose; the speed error over the last 3 s, once the reference has ramped to
-    the command, and, looser, from the first second on. (Since the reference runs at most
-    0.3 m/s ahead of the robot's speed, the bound's ramp to 2.5 m/s takes half a second longer;
-    from 3 s on its error is the same, 0.06 m/s.)"""
+    the command, and, looser, from the first second on (the ramp from the stand counts there:
+    the bound's 0.089 m/s against 0.055 from 3 s on)."""
     command = GAIT_COMMANDS[gait]
     result = run_closed_loop(RunSpec(gait, command, 6.0, seed=2))
     assert not result.fell, f"{gait} fell ({result.fall_reason}) at {result.sim_time_s:.2f} s"
     late = result.log.time_s >= 3.0
     assert np.mean(np.abs(result.log.lin_vel_body[late, 0] - command.vx)) < 0.1
-    # The ramp too: from the first second on (the bound 0.15 with the band, 0.105 without).
+    # The ramp too: from the first second on.
     assert result.summary()["mean_speed_error"] < 0.2
 
 

@@ -166,10 +166,10 @@ def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bo
     return bool(terminated)
 
 
-@pytest.mark.parametrize("seed", [10001, 10053])
+@pytest.mark.parametrize("seed", [10010, 10077])
 def test_argmins_falls_without_the_damping_hold_with_it(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """The two of the README's 100 evaluation episodes argmin falls in without the stance
-    damping, both 0.3 to 0.5 s after entering the gallop from the bound: they hold with it."""
+    damping, each after entering the gallop from the bound: they hold with it."""
     assert _argmin_episode_falls(seed, monkeypatch, damped=False)
     assert not _argmin_episode_falls(seed, monkeypatch, damped=True)
 

@@ -34,12 +34,17 @@ class LegControlConfig:
         swing_feedforward: add the inverse-dynamics torques of the swing trajectory's acceleration.
         late_touchdown: a foot whose planned stance has begun before it touched the ground
             carries no MPC force and reaches straight down until it does (or its wait ends).
-            Off by default. On, the envelope's worst trot and bound points (2.5 m/s turning at
-            0.75 rad/s, 3 seeds of 10 s) fell in 1 run of 18 instead of 16, but argmin on 100
-            env episodes (seed 10000) fell in 67 instead of 51: the gallop does worse with it.
+            Only a foot whose swing began in the gait in force is waited for: the first stance
+            after a switch begins where the new gait's phase puts it, not where a late swing
+            ended. Off by default (a gait's ``late_touchdown`` overrides it; ``gaits.yaml``
+            turns it on for the trot). On for every gait, argmin on 100 env episodes (seed
+            10000) fell in 4 instead of 0 and tracked worse (cost 72 against 33).
         reach_down_m: how far below the ground a late foot reaches, m.
         late_touchdown_window: a late foot is waited for up to this fraction of its stance;
-            after that it is taken as down, contact or not.
+            after that it is taken as down, contact or not. At 0.5 instead of 0.25 the trot's
+            waiting made 5 of the switch table's 240 phases fall leaving the gallop for the
+            trot (0 at 0.25), 0.8 to 1 s after the switch while it slowed to 1.4 m/s; the
+            envelope's trot runs the same at both (its feet are down within a quarter).
         whole_body: map the MPC's forces to stance torques through the whole robot's dynamics
             (:mod:`gait_env.whole_body`), so that the trunk gets the acceleration the MPC
             predicted although the legs, 60 % of the mass, move. Off by default; the bound,
@@ -60,7 +65,7 @@ class LegControlConfig:
     swing_feedforward: bool = True
     late_touchdown: bool = False
     reach_down_m: float = 0.03
-    late_touchdown_window: float = 0.5
+    late_touchdown_window: float = 0.25
     whole_body: bool = False
     whole_body_accel_weight: float = 3.0
 

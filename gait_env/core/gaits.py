@@ -49,6 +49,8 @@ class GaitTuning:
             compensation's gains, 1/s (:mod:`gait_env.core.reference`); None: the reference's own.
         stance_kd: (3,) the stance legs' damping, body frame x y z, N s/m (see
             :class:`gait_env.core.controller_config.LegControlConfig`); None: the controller's.
+        late_touchdown: wait for late feet while this gait is in force (see
+            :class:`gait_env.core.controller_config.LegControlConfig`); None: the controller's.
     """
 
     mpc_state_weights: tuple[float, ...] | None = None
@@ -62,6 +64,7 @@ class GaitTuning:
     roll_integral_gain_per_s: float | None = None
     pitch_integral_gain_per_s: float | None = None
     stance_kd: tuple[float, float, float] | None = None
+    late_touchdown: bool | None = None
 
     def __post_init__(self) -> None:
         if self.mpc_state_weights is not None:
@@ -77,6 +80,8 @@ class GaitTuning:
             check_range("footstep_centrifugal_gain", self.footstep_centrifugal_gain, 0.0, 2.0)
         if self.stance_torque_margin is not None:
             check_range("stance_torque_margin", self.stance_torque_margin, 0.05, 1.0)
+        if self.late_touchdown is not None and not isinstance(self.late_touchdown, bool):
+            raise ConfigError(f"late_touchdown = {self.late_touchdown!r} must be true or false")
         if self.stance_kd is not None:
             object.__setattr__(self, "stance_kd", check_vector("stance_kd", self.stance_kd, 3, 0.0, 1e4))
         for name in ("lateral_integral_gain_per_s", "roll_integral_gain_per_s", "pitch_integral_gain_per_s"):
