@@ -31,7 +31,7 @@ legs:
   swing_feedforward: true  # add the swing legs' inverse-dynamics torques M J^-1 a_des
   late_touchdown: false    # on: a foot late to touch down carries no MPC force and reaches down
   reach_down_m: 0.03       # how far below the ground a late foot reaches, m
-  late_touchdown_window: 0.25 # a late foot is waited for up to this fraction of its stance
+  late_touchdown_window: 0.15 # a late foot is waited for up to this fraction of its stance
   whole_body: false        # stance torques through the whole robot's dynamics (gaits.yaml: on for bound, gallop, pronk)
   whole_body_accel_weight: 3.0  # trunk-acceleration error against force change in that map
 

@@ -52,8 +52,9 @@ trot:
     # 2.5 m/s turning at 0.75 rad/s against 0.4 m/s outward of the turn, 8 to 10 % of the
     # planned stance time had the foot still in the air, and a quarter of the MPC's vertical
     # force went to such feet: the trot slid outward at 0.77 m/s (0.37 over its command) and ran
-    # 0.25 m/s slow. Waiting for those feet, 0.44 m/s (0.04 over) and 0.08 m/s, 1 degree of roll
-    # (3 starts of 10 s). argmin on 100 env episodes: 0 falls either way.
+    # 0.25 m/s slow. Waiting for those feet (at most 15% of the stance), 0.45 m/s (0.05 over)
+    # and 0.07 m/s, 1 degree of roll (3 starts of 10 s). argmin on 100 env episodes: 0 falls
+    # either way.
     late_touchdown: true
     # Roll compensation (gait_env.core.reference): turning, the trot rolled outward steadily (mean
     # |roll| 1.3 to 1.8 degrees at 1 m/s and 0.75 to 1.5 rad/s, 2.6 at 2 m/s and 0.75 rad/s, 9.4

@@ -166,7 +166,7 @@ def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bo
     return bool(terminated)
 
 
-@pytest.mark.parametrize("seed", [10010, 10077])
+@pytest.mark.parametrize("seed", [10007, 10010])
 def test_argmins_falls_without_the_damping_hold_with_it(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
     """The two of the README's 100 evaluation episodes argmin falls in without the stance
     damping, each after entering the gallop from the bound: they hold with it."""

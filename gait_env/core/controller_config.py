@@ -41,10 +41,12 @@ class LegControlConfig:
             10000) fell in 4 instead of 0 and tracked worse (cost 72 against 33).
         reach_down_m: how far below the ground a late foot reaches, m.
         late_touchdown_window: a late foot is waited for up to this fraction of its stance;
-            after that it is taken as down, contact or not. At 0.5 instead of 0.25 the trot's
-            waiting made 5 of the switch table's 240 phases fall leaving the gallop for the
-            trot (0 at 0.25), 0.8 to 1 s after the switch while it slowed to 1.4 m/s; the
-            envelope's trot runs the same at both (its feet are down within a quarter).
+            after that it is taken as down, contact or not. Leaving the gallop for the trot
+            (2.5 to 1.4 m/s) the trot pitches 15 to 25 degrees nose down for a second, and
+            waiting longer for its late front feet tipped it over: in the switch table at
+            every switch step argmin's phase fell in 3 of those 30 cases at 0.25 and 5 of
+            their 300 phases at 0.5 in the one-step table; at 0.15 none, at 0.1 2 phases. The
+            trot's outward corner holds its command at 0.1 to 0.5 alike.
         whole_body: map the MPC's forces to stance torques through the whole robot's dynamics
             (:mod:`gait_env.whole_body`), so that the trunk gets the acceleration the MPC
             predicted although the legs, 60 % of the mass, move. Off by default; the bound,
@@ -65,7 +67,7 @@ class LegControlConfig:
     swing_feedforward: bool = True
     late_touchdown: bool = False
     reach_down_m: float = 0.03
-    late_touchdown_window: float = 0.25
+    late_touchdown_window: float = 0.15
     whole_body: bool = False
     whole_body_accel_weight: float = 3.0
 
