@@ -67,7 +67,8 @@ trot:
     # the bound's and the gallop's are vertical): with the elliptic friction cone (gait_env/assets)
     # the envelope's trot fell in 3 of its 435 runs, all at 2.5 m/s turning left at 0.75 rad/s
     # against a 0.4 m/s sideways command outward of the turn, and in none with it; there its peak
-    # pitch is 10.5 degrees against 32.7, but it still slides outward at 0.36 m/s, and its speed
+    # pitch is 10.5 degrees against 32.7, but it still slid outward at 0.36 m/s (until its late
+    # touchdown above), and its speed
     # error at the two such corners is 0.24 and 0.30 m/s against 0.22 and 0.16. Leaving the gallop
     # for the trot (the switch table, 1 step) argmin's phase fell in 3 of 3 cases without it, 0
     # with it. argmin on the env's episodes: 2 falls of 600 (seeds 10000 to 10599) as without,
