@@ -96,9 +96,9 @@ bound:
     # Pitch compensation (gait_env.core.reference): the bound rode nose down, mean pitch 5.4
     # degrees at 2.5 m/s straight and 6.5 turning at 0.75 rad/s (seconds 3 to 6, seed 1), peak
     # 25 to 27 at 2.5 m/s turning at 0.75 rad/s over the envelope; with a gain of 3/s the mean is
-    # 0.1 and -0.05 (0.07 and 0.28 with the stance damping below and the elliptic friction cone,
-    # which leave 2.1 and 2.7 without the gain), and the envelope's peak pitch 13.2 at most
-    # wherever the bound held. At 3
+    # 0.1 and -0.05 (0.19 and 0.31 with the stance damping below, the elliptic friction cone and
+    # the forward trim, which leave 1.8 and 2.5 without the gain), and the envelope's peak pitch
+    # 13.2 at most wherever the bound held. At 3
     # m/s turning at 0.75 rad/s it fell in 4 of 10 runs against 6. argmin on the env's
     # episodes: 13 falls of 300 as without (with the trot's roll compensation 9). The gallop
     # keeps none: with the same gain it fell in 3 of its 75 fast envelope runs (against 0) and

@@ -33,14 +33,14 @@ GAIT_COMMANDS = {
 def test_every_gait_holds_a_turning_command(gait: str) -> None:
     """6 s from the home pose; the speed error over the last 3 s, once the reference has ramped to
     the command, and, looser, from the first second on (the ramp from the stand counts there:
-    the bound's 0.089 m/s against 0.055 from 3 s on)."""
+    the bound's 0.089 m/s, the most of the six, against 0.055 from 3 s on)."""
     command = GAIT_COMMANDS[gait]
     result = run_closed_loop(RunSpec(gait, command, 6.0, seed=2))
     assert not result.fell, f"{gait} fell ({result.fall_reason}) at {result.sim_time_s:.2f} s"
     late = result.log.time_s >= 3.0
     assert np.mean(np.abs(result.log.lin_vel_body[late, 0] - command.vx)) < 0.1
-    # The ramp too: from the first second on.
-    assert result.summary()["mean_speed_error"] < 0.2
+    # The ramp too: from the first second on (0.2 before the ramp over the horizon).
+    assert result.summary()["mean_speed_error"] < 0.15
 
 
 def test_the_trot_turns_at_one_rad_per_second_without_rolling() -> None:
@@ -97,9 +97,10 @@ def test_the_gallops_straight_slide_is_integrated_away() -> None:
 @pytest.mark.parametrize("yaw_rate", [0.0, 0.75])
 def test_the_bounds_nose_down_pitch_is_compensated(yaw_rate: float) -> None:
     """At 2.5 m/s, straight and turning at 0.75 rad/s, the bound rides nose down without its
-    pitch gain (mean pitch over seconds 3 to 6 above 1.5 degrees: 2.1 and 2.7 with its stance
-    damping and the elliptic friction cone, 5.4 and 6.5 before them) and level with it (mean under
-    0.5, measured 0.07 and 0.28), its peak pitch then under the envelope's 15 degrees."""
+    pitch gain (mean pitch over seconds 3 to 6 above 1.5 degrees: 1.8 and 2.5 with its stance
+    damping, the elliptic friction cone and the forward trim, 5.4 and 6.5 before them) and level
+    with it (mean under 0.5, measured 0.19 and 0.31), its peak pitch then under the envelope's 15
+    degrees."""
     bound = get_gait("bound")
     assert bound.tuning.pitch_integral_gain_per_s == 3.0
     without = replace(bound, tuning=replace(bound.tuning, pitch_integral_gain_per_s=0.0))

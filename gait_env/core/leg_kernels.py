@@ -180,8 +180,15 @@ def leg_tick(
     lhs = np.empty((3, 3))
     acc = np.empty((3, 1))
     arm = np.empty(3)
-    omega_world = np.empty(3)
     slip = np.empty(3)
+    # The trunk's angular velocity in the world (qvel holds it in the trunk frame), for the
+    # stance damping: the same for every leg.
+    omega_world = np.empty(3)
+    for r in range(3):
+        s = 0.0
+        for c in range(3):
+            s += rot[3 * r + c] * qvel[3 + c]
+        omega_world[r] = s
     # The ground's force each stance foot asks for, f - f_d, world, N: what the whole-body map
     # takes (it reads the contact legs' rows only, the ones written below).
     ground_forces = np.empty((_NUM_LEGS, 3))
@@ -228,10 +235,6 @@ def leg_tick(
             # within the MPC step (a sliding foot's slip too).
             for r in range(3):
                 arm[r] = p[r] - qpos[r]
-                s = 0.0
-                for c in range(3):
-                    s += rot[3 * r + c] * qvel[3 + c]  # the trunk-frame rate in the world
-                omega_world[r] = s
             _cross(omega_world, arm, slip)
             for c in range(3):
                 ve = 0.0

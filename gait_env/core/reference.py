@@ -14,9 +14,9 @@ it fast, and a gallop-to-trot switch fell.
 velocity over the MPC horizon goes on ramping toward the command at ``max_accel_m_s2``, from
 the speed the band allows now, instead of holding that speed for the whole horizon: the MPC plans
 the acceleration the ramp asks for, not only the band's step. A bound commanded from a stand to
-3 m/s turning at 0.75 rad/s was at 1.14 m/s after 1 s and 2.00 after 1.5 s with a flat horizon, 1.70 and 2.71
-with the ramp; the horizon's end runs at most ``max_accel_m_s2`` x the horizon (0.52 m/s over
-0.26 s) ahead of the band, so a robot that cannot follow is not pushed ever harder.
+3 m/s turning at 0.75 rad/s was at 1.14 m/s after 1 s and 2.00 after 1.5 s with a flat horizon,
+1.70 and 2.71 with the ramp; the horizon's end runs at most ``max_accel_m_s2`` x the horizon
+(0.52 m/s over 0.26 s) ahead of the band, so a robot that cannot follow is not pushed ever harder.
 
 **Forward integral action.** The lumped model also leaves a steady forward speed deficit (the
 gallop at 3.5 m/s turning at 0.75 rad/s held 0.09 m/s under its command). With a forward
@@ -84,8 +84,8 @@ LATERAL_TRIM_MAX_M_S = 0.3
 LATERAL_TRIM_RATE_M_S2 = 0.3
 # The forward trim's largest magnitude and rate: the lateral trim's (a bias of up to 0.1 m/s is
 # what the gallop needs).
-FORWARD_TRIM_MAX_M_S = 0.3
-FORWARD_TRIM_RATE_M_S2 = 0.3
+FORWARD_TRIM_MAX_M_S = LATERAL_TRIM_MAX_M_S
+FORWARD_TRIM_RATE_M_S2 = LATERAL_TRIM_RATE_M_S2
 # An attitude trim's largest magnitude, rad (11.5 degrees): about twice the mean tilts it
 # cancels (5 to 8 degrees); Cheetah-Software clamps its integral at 0.25 rad s/m x v.
 ATTITUDE_TRIM_MAX_RAD = 0.2
