@@ -1,1 +1,1 @@
-"""Transition selectors and PPO training for GaitTransition-v0."""
+"""Transition selectors and PPO training for GaitTransition-v1."""

@@ -26,11 +26,15 @@ class EpisodeResult:
     candidate_failures: int = 0
     wall_s: float = 0.0  # predict + step over the decisions, s
     chosen_actions: list[int] = field(default_factory=list)
-    # Per decision, for a policy that tries every candidate (the oracle's ``last_costs``): the
-    # realized cost of each candidate, and the index of the least predicted cost (eq. 16; -1
-    # where the observation's info holds no predicted costs).
-    realized_candidate_costs: list[list[float]] = field(default_factory=list)
+    # Per decision, the index of the least predicted cost (eq. 16's choice; -1 where the info
+    # holds no predicted costs: the Blind variant).
     predicted_argmin: list[int] = field(default_factory=list)
+    # Per decision, for a policy that tries every candidate (the oracle's ``last_costs``): the
+    # realized cost of each candidate, the predicted costs (inf where failed; empty lists in the
+    # Blind variant) and the observation the decision was taken on.
+    realized_candidate_costs: list[list[float]] = field(default_factory=list)
+    predicted_candidate_costs: list[list[float]] = field(default_factory=list)
+    observations: list[list[float]] = field(default_factory=list)
     # Per decision, the switch it decides ("bound->gallop"); the switch of the decision whose
     # interval ended in the fall (None: no fall, or a fall before the first decision).
     transitions: list[str] = field(default_factory=list)
@@ -48,6 +52,7 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
         predicted = info.get("candidate_costs")
         if decision:
             result.transitions.append(f"{info.get('current_gait')}->{info.get('target_gait')}")
+            decision_obs = obs
         start = time.perf_counter()
         action, _ = policy.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
@@ -67,9 +72,13 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
             result.decisions += 1
             result.wall_s += elapsed
             result.chosen_actions.append(int(np.asarray(action).reshape(-1)[0]))
+            result.predicted_argmin.append(int(np.argmin(predicted)) if predicted is not None else -1)
             realized = getattr(policy, "last_costs", None)
             if realized is not None:
                 result.realized_candidate_costs.append([float(c) for c in realized])
-                result.predicted_argmin.append(int(np.argmin(predicted)) if predicted is not None else -1)
+                result.predicted_candidate_costs.append(
+                    [] if predicted is None else [float(c) for c in predicted]
+                )
+                result.observations.append([float(x) for x in np.asarray(decision_obs).reshape(-1)])
     result.sim_time_s = float(info["time_s"])
     return result

@@ -112,7 +112,7 @@ def default_oracle_workers(workers: int | None, backend: str = "process") -> int
 
 def evaluate(
     specs: list[PolicySpec],
-    env_id: str = "GaitTransition-v0",
+    env_id: str = "GaitTransition-v1",
     episodes: int = 5,
     seed: int = 1000,
     env_kwargs: dict[str, Any] | None = None,

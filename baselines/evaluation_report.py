@@ -139,6 +139,8 @@ def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
         "candidate_failures": e.candidate_failures,
         "actions": e.chosen_actions,
         "realized_candidate_costs": e.realized_candidate_costs,
+        "predicted_candidate_costs": e.predicted_candidate_costs,
+        "observations": e.observations,
         "predicted_argmin": e.predicted_argmin,
         "transitions": e.transitions,
         "fall_transition": e.fall_transition,

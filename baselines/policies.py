@@ -1,9 +1,9 @@
 """The policies ``evaluate`` runs: parsed from their names, and built to act in an env.
 
 A policy is named ``argmin``, ``oracle``, ``random``, ``fixed`` (the analytic selectors of
-:mod:`baselines.selectors`) or ``ppo:PATH``: a model saved by stable-baselines3's ``PPO.save``,
-a ``.zip`` file or a directory holding ``best_model.zip`` or ``model.zip``; a
-``vecnormalize.pkl`` next to it normalizes the observations.
+:mod:`baselines.selectors`), ``ppo:PATH`` or ``dqn:PATH``: a model saved by stable-baselines3's
+``PPO.save`` (``DQN.save``), a ``.zip`` file or a directory holding ``best_model.zip`` or
+``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations.
 """
 
 from __future__ import annotations
@@ -19,25 +19,29 @@ from baselines.selectors import Selector, SelectorName, selector
 from gait_env.errors import UsageError
 
 PPO_PREFIX = "ppo:"
+DQN_PREFIX = "dqn:"
+# The SB3 algorithms a policy name may start with: prefix -> the algorithm's class name.
+SB3_PREFIXES: dict[str, str] = {PPO_PREFIX: "PPO", DQN_PREFIX: "DQN"}
 PPO_MODEL_FILES: tuple[str, ...] = ("best_model.zip", "model.zip")
 VECNORMALIZE_FILE = "vecnormalize.pkl"
 
 
 @dataclass(frozen=True)
 class PolicySpec:
-    """A policy to evaluate: a selector name, or a PPO model file (``path``)."""
+    """A policy to evaluate: a selector name, or an SB3 model file (``path``) of ``algo``."""
 
     label: str
     selector: SelectorName | None = None
     path: Path | None = None
+    algo: str = "PPO"
 
 
-def ppo_label(path: str) -> str:
-    """A short name for a PPO policy: its run directory (and ``/best`` for the best model)."""
+def ppo_label(path: str, prefix: str = PPO_PREFIX) -> str:
+    """A short name for an SB3 policy: its run directory (and ``/best`` for the best model)."""
     run = Path(path)
     if run.suffix == ".zip":
         run = run.parent if run.stem in ("model", "best_model") else run.with_suffix("")
-    return f"{PPO_PREFIX}{run.parent.name}/best" if run.name == "best" else f"{PPO_PREFIX}{run.name}"
+    return f"{prefix}{run.parent.name}/best" if run.name == "best" else f"{prefix}{run.name}"
 
 
 def parse_policies(text: str) -> list[PolicySpec]:
@@ -46,17 +50,17 @@ def parse_policies(text: str) -> list[PolicySpec]:
     for item in (part.strip() for part in text.split(",")):
         if not item:
             continue
-        if item.startswith(PPO_PREFIX):
+        prefix = next((p for p in SB3_PREFIXES if item.startswith(p)), None)
+        if prefix is not None:
+            path = item[len(prefix) :]
             specs.append(
-                PolicySpec(
-                    ppo_label(item[len(PPO_PREFIX) :]), path=resolve_model_path(item[len(PPO_PREFIX) :])
-                )
+                PolicySpec(ppo_label(path, prefix), path=resolve_model_path(path), algo=SB3_PREFIXES[prefix])
             )
             continue
         try:
             specs.append(PolicySpec(item, selector=SelectorName(item)))
         except ValueError:
-            known = ", ".join([s.value for s in SelectorName] + ["ppo:PATH"])
+            known = ", ".join([s.value for s in SelectorName] + [f"{p}PATH" for p in SB3_PREFIXES])
             raise UsageError(f"unknown policy {item!r}; known policies: {known}") from None
     if not specs:
         raise UsageError("no policy given")
@@ -69,7 +73,7 @@ def parse_policies(text: str) -> list[PolicySpec]:
 def resolve_model_path(text: str) -> Path:
     """The model file of ``ppo:PATH``: PATH, PATH.zip, or PATH/best_model.zip or PATH/model.zip."""
     if not text:
-        raise UsageError("ppo: needs a path, e.g. ppo:runs/ppo/best_model.zip")
+        raise UsageError("ppo: (dqn:) needs a path, e.g. ppo:runs/ppo/best_model.zip")
     path = Path(text)
     candidates = (
         [path, path.with_name(path.name + ".zip")]
@@ -79,30 +83,33 @@ def resolve_model_path(text: str) -> Path:
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise UsageError(f"PPO model not found: {text} (looked for {', '.join(map(str, candidates))})")
+    raise UsageError(f"model not found: {text} (looked for {', '.join(map(str, candidates))})")
 
 
 class SB3Policy:
-    """A saved SB3 model with the observation normalization it was trained with (if saved)."""
+    """A saved SB3 model (``algo``: PPO or DQN) with the observation normalization it was
+    trained with (if saved next to it)."""
 
-    def __init__(self, path: Path, env: Any) -> None:
+    def __init__(self, path: Path, env: Any, algo: str = "PPO") -> None:
         try:
-            from stable_baselines3 import PPO
+            import stable_baselines3
         except ImportError:
-            raise UsageError("ppo: policies need stable-baselines3 (pip install gait_env[rl])") from None
+            raise UsageError(
+                "ppo: and dqn: policies need stable-baselines3 (pip install gait_env[rl])"
+            ) from None
         try:
-            self.model = PPO.load(str(path), device="cpu")
+            self.model = getattr(stable_baselines3, algo).load(str(path), device="cpu")
         except Exception as exc:
-            raise UsageError(f"cannot load the PPO model {path}: {exc}") from None
+            raise UsageError(f"cannot load the {algo} model {path}: {exc}") from None
         expected, got = self.model.observation_space.shape, env.observation_space.shape
         if expected != got:
             raise UsageError(
-                f"the PPO model {path} expects observations of shape {expected}, the env gives {got}: "
+                f"the {algo} model {path} expects observations of shape {expected}, the env gives {got}: "
                 "evaluate it on the env it was trained on (--env)"
             )
         if self.model.action_space != env.action_space:
             raise UsageError(
-                f"the PPO model {path} acts in {self.model.action_space}, the env in {env.action_space}"
+                f"the {algo} model {path} acts in {self.model.action_space}, the env in {env.action_space}"
             )
         self.normalizer = None
         stats = path.parent / VECNORMALIZE_FILE
@@ -131,7 +138,7 @@ class SB3Policy:
 def make_policy(spec: PolicySpec, env: Any, oracle_workers: int = 1) -> Selector | SB3Policy:
     """The policy of ``spec``, acting in ``env`` (the oracle with ``oracle_workers`` processes)."""
     if spec.path is not None:
-        return SB3Policy(spec.path, env)
+        return SB3Policy(spec.path, env, spec.algo)
     if spec.selector is SelectorName.ORACLE:
         return selector(spec.selector, env, workers=oracle_workers)
     return selector(spec.selector, env)

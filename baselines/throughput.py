@@ -1,7 +1,9 @@
 """Decisions per second of a training run: the default number of envs and the rate's accounting.
 
-- :func:`default_n_envs`: one training env per core this process may run on (the training
-  envs' workers step in parallel; the learner's updates run between rollouts);
+- :func:`default_n_envs`: the number of training envs that measured fastest on a 2-core machine
+  (:data:`ENVS_PER_CORE` per core);
+- :func:`single_process_rate`: decisions per second of one env stepping alone in this process
+  (the figure a training run's vec env is measured against);
 - :class:`VecStepTimer`: a transparent ``VecEnvWrapper`` that adds up the wall time spent in the
   vec env's steps (the workers simulating, plus pickling and pipes);
 - :class:`DecisionRateCallback`: after every rollout, logs ``time/decisions_per_s`` (decisions
@@ -28,9 +30,38 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+# Training envs per core by default. A decision lasts 0.05 to 2.9 s of simulated time (and an
+# episode's end adds a reset), so with one env per core a synchronous vec env waits for its
+# slowest worker: measured on this 2-core machine with random actions (40 s per variant, env
+# steps only), one process 18.4 decisions/s, 2 envs about 1.6x that, 4 envs 30.8 (1.67x),
+# 8 envs 30.8, 12 envs 29.9: two per core fill most of the idle time, more gain nothing.
+ENVS_PER_CORE = 2
+
+
 def default_n_envs() -> int:
-    """One training env per available core (at most 64, PPOHyperparams' bound)."""
-    return max(1, min(available_cores(), 64))
+    """``ENVS_PER_CORE`` training envs per available core (at most 64, the hyperparameters' bound)."""
+    return max(1, min(ENVS_PER_CORE * available_cores(), 64))
+
+
+def single_process_rate(env: Any, seconds: float, seed: int) -> float:
+    """Decisions per second of ``env`` stepping alone here for ``seconds`` with uniformly random
+    actions (seeded ``seed``), an episode's end followed by a reset from the env's own generator
+    (as SB3's vec envs do); the env is closed afterwards."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    try:
+        env.reset(seed=seed)
+        decisions = 0
+        start = time.perf_counter()
+        while time.perf_counter() - start < seconds:
+            _, _, terminated, truncated, _ = env.step(int(rng.integers(env.action_space.n)))
+            decisions += 1
+            if terminated or truncated:
+                env.reset()
+        return decisions / (time.perf_counter() - start)
+    finally:
+        env.close()
 
 
 class VecStepTimer(VecEnvWrapper):

@@ -1,7 +1,7 @@
 # Settings of the GaitTransition envs (gait_env.envs.env_config.EnvConfig).
 #
 #   gait-env evaluate --config configs/env.yaml --out eval
-#   gymnasium.make("GaitTransition-v0", config="configs/env.yaml")
+#   gymnasium.make("GaitTransition-v1", config="configs/env.yaml")
 #
 # Every key is optional: a key left out keeps its default from the code. The values below ARE
 # the defaults (tests/test_env.py checks that), so this file changes nothing until you edit it.

@@ -1,17 +1,18 @@
 # PPO hyperparameters of the GaitTransition envs, one section per env id (rl-baselines3-zoo style).
 #
-#   gait-env train --algo ppo --env GaitTransition-v0 --config configs/ppo.yaml --out runs/ppo_v0
+#   gait-env train --algo ppo --env GaitTransition-v1 --config configs/ppo.yaml --out runs/ppo_v1
 #
-# Keys are the fields of baselines.train_ppo.PPOHyperparams; a key left out keeps its default.
+# Keys are the fields of baselines.hyperparams.PPOHyperparams; a key left out keeps its default.
 # An unknown key (or env id) or an out-of-range value is an error naming the key and this file.
 # One step is one gait-transition decision (a handful per 12 s episode), and decisions are
-# nearly independent of each other: a short discount, small networks, small rollouts.
+# nearly independent of each other: a short discount, small networks, small rollouts. The
+# rollout (n_steps x n_envs) is sized for the default 4 envs of a 2-core machine.
 
-GaitTransition-v0:
-  n_timesteps: 8192        # decisions over all envs; --timesteps overrides
-  n_envs: null             # null: one per core; --n-envs overrides (more than one: SubprocVecEnv)
-  n_steps: 256             # steps per env per rollout
-  batch_size: 64
+GaitTransition-v1:
+  n_timesteps: 100000       # decisions over all envs; --timesteps overrides
+  n_envs: null             # null: 2 per core (4 here: baselines.throughput.default_n_envs); --n-envs overrides
+  n_steps: 256             # steps per env per rollout: 1024 decisions per update with 4 envs (~150 episodes)
+  batch_size: 128          # 8 minibatches per epoch of a 1024-decision rollout
   n_epochs: 10
   learning_rate: 3.0e-4
   gamma: 0.9               # per decision: the next decision is ~1-3 s of simulated time away
@@ -29,14 +30,14 @@ GaitTransition-v0:
     clip_obs: 10.0
     clip_reward: 10.0
 
-GaitTransitionBlind-v0:
-  n_timesteps: 8192
-  n_envs: null
-  n_steps: 256
-  batch_size: 64
+GaitTransitionBlind-v1:
+  n_timesteps: 100000     
+  n_envs: null             # null: 2 per core (4 here: baselines.throughput.default_n_envs); --n-envs overrides
+  n_steps: 256             # steps per env per rollout: 1024 decisions per update with 4 envs (~150 episodes)
+  batch_size: 128          # 8 minibatches per epoch of a 1024-decision rollout
   n_epochs: 10
   learning_rate: 3.0e-4
-  gamma: 0.9
+  gamma: 0.9               # per decision: the next decision is ~1-3 s of simulated time away
   gae_lambda: 0.95
   ent_coef: 0.01
   vf_coef: 0.5
@@ -45,7 +46,7 @@ GaitTransitionBlind-v0:
   policy_kwargs:
     net_arch: [64, 64]
     activation: tanh
-  normalize:
+  normalize:               # VecNormalize of the training env 
     obs: true
     reward: true
     clip_obs: 10.0

@@ -27,7 +27,7 @@ COMMANDS: dict[str, str] = {
     "transition": "Run a gait transition at a chosen candidate phase; write transition.json and plots.",
     "switches": "Run every switch the env can ask for at every candidate phase; write the switch table.",
     "figures": "Reproduce the seed paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md.",
-    "train": "Train a PPO agent on a GaitTransition env with stable-baselines3.",
+    "train": "Train a PPO or DQN agent on a GaitTransition env with stable-baselines3.",
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
     "video": "Record a video of one episode under a policy.",
     "trace": "Record one episode under a policy every leg tick; plot how it ended (a fall from the inside).",

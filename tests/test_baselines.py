@@ -76,14 +76,14 @@ def test_parse_policies_validates(tmp_path):
     assert [p.label for p in parse_policies("argmin, fixed")] == ["argmin", "fixed"]
     with pytest.raises(UsageError, match="unknown policy 'best'"):
         parse_policies("argmin,best")
-    with pytest.raises(UsageError, match="PPO model not found"):
+    with pytest.raises(UsageError, match="model not found"):
         parse_policies(f"ppo:{tmp_path / 'missing'}")
 
 
 def test_evaluator_smoke(tmp_path):
     specs = parse_policies("argmin,oracle,random,fixed")
     result = evaluate(
-        specs, "GaitTransition-v0", episodes=1, seed=100, env_kwargs={"config": SHORT}, progress=False
+        specs, "GaitTransition-v1", episodes=1, seed=100, env_kwargs={"config": SHORT}, progress=False
     )
     assert list(result["policies"]) == ["argmin", "oracle", "random", "fixed"]
     for entry in result["policies"].values():
@@ -103,7 +103,7 @@ def test_evaluate_command_rejects_bad_input_and_writes_nothing(tmp_path, capsys)
     assert main(["evaluate", "--policies", "argmin,nope", "--out", str(out)]) == 2
     assert "unknown policy 'nope'" in capsys.readouterr().err
     assert main(["evaluate", "--policies", f"ppo:{tmp_path / 'no.zip'}", "--out", str(out)]) == 2
-    assert "PPO model not found" in capsys.readouterr().err
+    assert "model not found" in capsys.readouterr().err
     assert main(["evaluate", "--env", "Nope-v0", "--out", str(out)]) == 2
     assert not out.exists()
 
@@ -111,7 +111,7 @@ def test_evaluate_command_rejects_bad_input_and_writes_nothing(tmp_path, capsys)
 def test_the_oracle_records_every_candidates_realized_cost_and_the_spread_is_summed_from_them():
     specs = parse_policies("oracle,argmin")
     result = evaluate(
-        specs, "GaitTransition-v0", episodes=2, seed=100, env_kwargs={"config": SHORT}, progress=False
+        specs, "GaitTransition-v1", episodes=2, seed=100, env_kwargs={"config": SHORT}, progress=False
     )
     oracle = result["policies"]["oracle"]
     costs = [c for e in oracle["episodes"] for c in e["realized_candidate_costs"]]

@@ -55,7 +55,7 @@ def test_registration_and_make():
     for env_id in ENV_IDS:
         spec = gymnasium.spec(env_id)
         assert spec.max_episode_steps is not None and spec.max_episode_steps > 0
-    env = gymnasium.make("gait_env.envs:GaitTransitionBlind-v0", config=SHORT)
+    env = gymnasium.make("gait_env.envs:GaitTransitionBlind-v1", config=SHORT)
     assert env.unwrapped.observation_space.shape[0] < make_short().observation_space.shape[0]
     env.close()
 

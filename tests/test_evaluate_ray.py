@@ -116,7 +116,7 @@ def test_a_bad_address_is_one_error_line_naming_it(address, message, tmp_path, c
 
 
 def test_an_actor_on_a_node_with_other_gait_env_code_says_so_and_builds_nothing() -> None:
-    worker_args = pickle.dumps(("GaitTransition-v0", {"config": SHORT}, parse_policies("argmin")))
+    worker_args = pickle.dumps(("GaitTransition-v1", {"config": SHORT}, parse_policies("argmin")))
     assert EpisodeActor(worker_args, code_fingerprint()).problem() is None
     other = EpisodeActor(worker_args, ("0" * 16, "/elsewhere/gait_env"))
     problem = other.problem()

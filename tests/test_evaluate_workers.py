@@ -77,7 +77,7 @@ def test_a_ppo_policy_loads_in_every_worker(tmp_path) -> None:
     sb3 = pytest.importorskip("stable_baselines3")
     import gymnasium
 
-    env = gymnasium.make("gait_env:GaitTransition-v0", config=SHORT)
+    env = gymnasium.make("gait_env:GaitTransition-v1", config=SHORT)
     sb3.PPO("MlpPolicy", env, n_steps=8, batch_size=8, seed=0, device="cpu").save(tmp_path / "model.zip")
     env.close()
     specs = parse_policies(f"argmin,ppo:{tmp_path / 'model.zip'}")

@@ -129,7 +129,7 @@ ENV_WITHOUT_GL = """
     import gait_env
     imported_mujoco = "mujoco" in sys.modules
     import gymnasium
-    env = gymnasium.make("GaitTransition-v0", render_mode="rgb_array")
+    env = gymnasium.make("GaitTransition-v1", render_mode="rgb_array")
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(int(info["candidate_costs"].argmin()))
     try:

@@ -61,9 +61,9 @@ def test_the_gallop_turns_left_at_three_m_per_s() -> None:
 
 
 def test_one_episode_of_the_shipped_env_under_argmin_runs_to_its_end() -> None:
-    """GaitTransition-v0 as shipped, seed 10000 (the first of the README's evaluation seeds,
+    """GaitTransition-v1 as shipped, seed 10000 (the first of the README's evaluation seeds,
     which argmin holds): 12 s with several switches between trot, bound and gallop."""
-    env = gymnasium.make("GaitTransition-v0")
+    env = gymnasium.make("GaitTransition-v1")
     _, info = env.reset(seed=10000)
     terminated = truncated = False
     switches = 0

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from baselines.train_ppo import DEFAULT_HYPERPARAMS_FILE
+from baselines.training import DEFAULT_HYPERPARAMS_FILE
 from gait_env.config_loader import PACKAGE_CONFIG_DIR, packaged_config
 from gait_env.core.candidates import TRANSITIONS_FILE
 from gait_env.core.gaits import GAIT_LIBRARY_FILE
@@ -136,7 +136,7 @@ SMALLEST: dict[str, list[str]] = {
     "switches": ["switches", "--quick", "--cases", "trot-pace", "--workers", "1", "--out", "switches"],
     "bench": ["bench", "--quick", "--out", "bench.json"],
     "train": [
-        "train", "--algo", "ppo", "--env", "GaitTransition-v0", "--timesteps", "64", "--n-envs", "1",
+        "train", "--algo", "ppo", "--env", "GaitTransition-v1", "--timesteps", "64", "--n-envs", "1",
         "--seed", "0", "--out", "ppo",
     ],
     "evaluate": [
@@ -163,7 +163,7 @@ OUTPUTS: dict[str, list[str]] = {
 README_EVALUATE = "gait-env evaluate --policies argmin,oracle,random,fixed --episodes 3 --out runs/eval"
 MAKE_ENV = """
 import gymnasium
-env = gymnasium.make("gait_env:GaitTransition-v0")  # the module named in the id: no other import
+env = gymnasium.make("gait_env:GaitTransition-v1")  # the module named in the id: no other import
 obs, info = env.reset(seed=0)
 obs, reward, terminated, truncated, info = env.step(int(info["candidate_costs"].argmin()))
 import gait_env

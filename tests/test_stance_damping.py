@@ -147,7 +147,7 @@ def test_the_shipped_gaits_damping() -> None:
 
 
 def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bool) -> bool:
-    """One episode of the shipped GaitTransition-v0 under argmin; ``damped=False`` runs it with
+    """One episode of the shipped GaitTransition-v1 under argmin; ``damped=False`` runs it with
     every gait's stance damping off."""
     if not damped:
 
@@ -156,7 +156,7 @@ def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bo
             return replace(gait, tuning=replace(gait.tuning, stance_kd=(0.0, 0.0, 0.0)))
 
         monkeypatch.setattr(gait_transition, "get_gait", undamped)
-    env = gymnasium.make("GaitTransition-v0")
+    env = gymnasium.make("GaitTransition-v1")
     _, info = env.reset(seed=seed)
     terminated = truncated = False
     while not (terminated or truncated):

@@ -22,7 +22,7 @@ SEED = 4
 
 def _env(fps: float) -> gymnasium.Env:
     register_envs()
-    return gymnasium.make("GaitTransition-v0", config=replace(SHORT, render=replace(SHORT.render, fps=fps)))
+    return gymnasium.make("GaitTransition-v1", config=replace(SHORT, render=replace(SHORT.render, fps=fps)))
 
 
 def _argmin_actions(env: gymnasium.Env) -> tuple[list[int], list[float], float]:

@@ -1,4 +1,4 @@
-"""Tests of PPO training (``gait-env train``, :mod:`baselines.train_ppo`) on short GaitTransition episodes."""
+"""Tests of PPO training (``gait-env train``, :mod:`baselines.training`) on short GaitTransition episodes."""
 
 from __future__ import annotations
 
@@ -17,13 +17,8 @@ pytest.importorskip("stable_baselines3")
 from short_env import SHORT
 
 from baselines.evaluate import PolicySpec, evaluate, resolve_model_path
-from baselines.train_ppo import (
-    DEFAULT_HYPERPARAMS_FILE,
-    PPOHyperparams,
-    TrainArgs,
-    load_hyperparams,
-    validate,
-)
+from baselines.hyperparams import PPOHyperparams, load_hyperparams
+from baselines.training import DEFAULT_HYPERPARAMS_FILE, TrainArgs, validate
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 from gait_env.core.candidates import TransitionConfig
@@ -41,7 +36,20 @@ def short_env_yaml(tmp_path: Path) -> Path:
 
 
 def train_cli(out: Path, *extra: str) -> int:
-    return main(["train", "--algo", "ppo", "--no-progress", "--quiet", "--out", str(out), *extra])
+    return main(
+        [
+            "train",
+            "--algo",
+            "ppo",
+            "--no-progress",
+            "--quiet",
+            "--throughput-probe",
+            "0",
+            "--out",
+            str(out),
+            *extra,
+        ]
+    )
 
 
 def test_repo_hyperparams_cover_both_env_ids():
@@ -55,19 +63,19 @@ def test_repo_hyperparams_cover_both_env_ids():
 @pytest.mark.parametrize(
     ("content", "message"),
     [
-        ("GaitTransition-v0:\n  n_stepz: 8\n", "n_stepz"),
-        ("GaitTransition-v0:\n  policy_kwargs: {net_arch: [8], width: 3}\n", "width"),
-        ("GaitTransition-v0:\n  gamma: 1.5\n", "gamma"),
-        ("GaitTransition-v0:\n  batch_size: 512\n  n_steps: 64\n  n_envs: 2\n", "batch_size"),
+        ("GaitTransition-v1:\n  n_stepz: 8\n", "n_stepz"),
+        ("GaitTransition-v1:\n  policy_kwargs: {net_arch: [8], width: 3}\n", "width"),
+        ("GaitTransition-v1:\n  gamma: 1.5\n", "gamma"),
+        ("GaitTransition-v1:\n  batch_size: 512\n  n_steps: 64\n  n_envs: 2\n", "batch_size"),
         ("CartPole-v1:\n  n_steps: 8\n", "CartPole-v1"),
-        ("GaitTransitionBlind-v0:\n  n_steps: 8\n", "no section"),
+        ("GaitTransitionBlind-v1:\n  n_steps: 8\n", "no section"),
     ],
 )
 def test_bad_hyperparams_name_key_and_file(tmp_path: Path, content: str, message: str):
     path = tmp_path / "bad_ppo.yaml"
     path.write_text(content)
     with pytest.raises(ConfigError) as info:
-        load_hyperparams("GaitTransition-v0", path)
+        load_hyperparams("GaitTransition-v1", path)
     assert message in str(info.value) and "bad_ppo.yaml" in str(info.value)
 
 
@@ -85,7 +93,7 @@ def test_bad_hyperparams_name_key_and_file(tmp_path: Path, content: str, message
 )
 def test_bad_input_exits_2_and_writes_nothing(tmp_path: Path, capsys, extra: list[str], message: str):
     bad_ppo = tmp_path / "bad_ppo.yaml"
-    bad_ppo.write_text("GaitTransition-v0:\n  learning_rat: 0.1\n")
+    bad_ppo.write_text("GaitTransition-v1:\n  learning_rat: 0.1\n")
     bad_env = tmp_path / "bad_env.yaml"
     bad_env.write_text("episode:\n  duration_z: 3.0\n")
     extra = [str(bad_ppo) if a == "BAD_PPO" else str(bad_env) if a == "BAD_ENV" else a for a in extra]
@@ -120,7 +128,7 @@ def test_tiny_training_writes_run_and_the_evaluator_loads_it(tmp_path: Path, sho
     assert any((out / "checkpoints").glob("ppo_*_steps.zip"))
     assert not list(out.rglob("*.tmp*"))
     resolved = yaml.safe_load((out / "config.yaml").read_text())
-    assert resolved["env_id"] == "GaitTransition-v0"
+    assert resolved["env_id"] == "GaitTransition-v1"
     assert resolved["hyperparams"]["n_timesteps"] == 16
     assert resolved["env_config"]["episode"]["duration_s"] == SHORT.episode.duration_s
     # ppo:OUT resolves to the final model (and its statistics next to it).
@@ -130,7 +138,7 @@ def test_tiny_training_writes_run_and_the_evaluator_loads_it(tmp_path: Path, sho
             PolicySpec("ppo", path=resolve_model_path(str(out))),
             PolicySpec("best", path=out / "best/best_model.zip"),
         ],
-        "GaitTransition-v0",
+        "GaitTransition-v1",
         episodes=1,
         seed=10_000,
         env_kwargs={"config": SHORT},
@@ -158,10 +166,10 @@ def test_two_envs_train_in_subprocesses(tmp_path: Path, short_env_yaml: Path, ca
     assert summary["env_decisions_per_s"] >= summary["decisions_per_s"] > 0
 
 
-def test_the_default_is_one_env_per_available_core(tmp_path: Path, short_env_yaml: Path, monkeypatch):
+def test_the_default_is_two_envs_per_available_core(tmp_path: Path, short_env_yaml: Path, monkeypatch):
     monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: {0, 2, 5}, raising=False)
     hyper, _ = validate(TrainArgs(out_dir=tmp_path / "run", env_config=short_env_yaml))
-    assert hyper.n_envs == 3
+    assert hyper.n_envs == 6
     assert hyper.batch_size <= hyper.n_steps * hyper.n_envs
     hyper, _ = validate(TrainArgs(out_dir=tmp_path / "run", env_config=short_env_yaml, n_envs=1))
     assert hyper.n_envs == 1

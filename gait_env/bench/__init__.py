@@ -28,7 +28,7 @@ problems are then replayed:
 - ``leg_tick``: the leg-control tick's torque step, compiled (:mod:`gait_env.leg_tick`) against
   its numpy reference (:mod:`gait_env.leg_tick_reference`), timed tick by tick on the same
   states of a trot and a bound, with the ratio; and the trot's real-time factor with each.
-- ``env``: decisions per second of ``GaitTransition-v0`` in one process, in SB3's
+- ``env``: decisions per second of ``GaitTransition-v1`` in one process, in SB3's
   ``SubprocVecEnv`` and in gymnasium's ``AsyncVectorEnv`` with 2 workers, on the same episodes,
   alternating; the ratios, the bound uneven steps put on them, and a check that every variant
   saw the same observations (:mod:`gait_env.envs.bench_env`).

@@ -1,6 +1,6 @@
 """Benchmark section ``oracle``: the oracle's wall seconds per decision, serial and over 2 workers.
 
-One env (``GaitTransition-v0``'s settings unless given) runs seeded episodes; at every decision
+One env (``GaitTransition-v1``'s settings unless given) runs seeded episodes; at every decision
 both oracles choose at the same state: the serial one (the K tries one after another here) and
 one with a pool of :data:`WORKERS` processes (:mod:`baselines.oracle_pool`), in alternating
 order from one decision to the next so that both meet the same machine load. The env then
@@ -92,7 +92,7 @@ def oracle_bench(
         f"oracle_workers{workers}_s_per_decision": float(np.median(pooled_arr)),
         f"oracle_workers{workers}_speedup": float(np.median(serial_arr / pooled_arr)),
         "oracle_bench": {
-            "env": "GaitTransition-v0" if config is None else "given config",
+            "env": "GaitTransition-v1" if config is None else "given config",
             "candidates": env.num_candidates,
             "window_s": window_s,
             "workers": workers,

@@ -21,7 +21,7 @@ def add_episode_arguments(parser: argparse.ArgumentParser) -> None:
         "--policy", default="argmin", help="argmin, oracle, random, fixed or ppo:PATH (default argmin)"
     )
     parser.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
-    parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
+    parser.add_argument("--env", default="GaitTransition-v1", help="env id (default GaitTransition-v1)")
     parser.add_argument("--config", type=Path, default=None, help="env settings YAML (e.g. configs/env.yaml)")
 
 

@@ -31,11 +31,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=DEFAULT_POLICIES,
         help=f"comma-separated: argmin, oracle, random, fixed, ppo:PATH (default {DEFAULT_POLICIES})",
     )
-    parser.add_argument("--episodes", type=int, default=5, help="episodes per policy (default 5)")
     parser.add_argument(
-        "--seed", type=int, default=1000, help="first episode seed; seeds S .. S+N-1 (default 1000)"
+        "--episodes", type=int, default=None, help="episodes per policy (default 5, or the whole --split)"
     )
-    parser.add_argument("--env", default="GaitTransition-v0", help="env id (default GaitTransition-v0)")
+    parser.add_argument(
+        "--seed", type=int, default=None, help="first episode seed; seeds S .. S+N-1 (default 1000)"
+    )
+    parser.add_argument(
+        "--split",
+        choices=("validation", "test"),
+        default=None,
+        help="the episodes of this seed split of configs/evaluation.yaml (the first --episodes of it)",
+    )
+    parser.add_argument("--env", default="GaitTransition-v1", help="env id (default GaitTransition-v1)")
     parser.add_argument("--config", type=Path, default=None, help="env settings YAML (e.g. configs/env.yaml)")
     parser.add_argument("--out", type=Path, required=True, help="output directory")
     parser.add_argument(
@@ -79,6 +87,19 @@ def run(args: argparse.Namespace) -> int:
 
     register_envs()
     specs = parse_policies(args.policies)
+    if args.split is not None:
+        from gait_env.envs.seed_splits import load_splits
+
+        if args.seed is not None:
+            raise UsageError("--seed and --split exclude each other: a split names its seeds")
+        split = load_splits().split(args.split)
+        args.seed = split.start
+        if args.episodes is None:
+            args.episodes = split.count
+        if args.episodes > split.count:
+            raise UsageError(f"--episodes {args.episodes} exceeds the {args.split} split's {split.count}")
+    args.episodes = 5 if args.episodes is None else args.episodes
+    args.seed = 1000 if args.seed is None else args.seed
     if args.episodes < 1:
         raise UsageError(f"--episodes must be at least 1, got {args.episodes}")
     if args.workers is not None and args.workers < 1:

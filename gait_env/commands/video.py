@@ -1,7 +1,7 @@
 """``gait-env video``: an MP4 or GIF of one episode under a policy, gait and command written on the frames.
 
     gait-env video --policy argmin --out trot.mp4 --seed 3
-    gait-env video --policy ppo:runs/ppo --env GaitTransitionBlind-v0 --out ppo.gif
+    gait-env video --policy ppo:runs/ppo --env GaitTransitionBlind-v1 --out ppo.gif
 
 Frames are rendered offscreen (headless: OSMesa or EGL, whichever loads, unless ``MUJOCO_GL``
 says otherwise; see :mod:`gait_env.headless_gl`) from a camera that follows the trunk, at the

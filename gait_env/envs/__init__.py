@@ -1,23 +1,28 @@
 """Gymnasium environments of the project, registered by :func:`register_envs`.
 
-``import gait_env`` calls :func:`register_envs`, so that ``gymnasium.make("GaitTransition-v0")``
-needs no other import (and ``gymnasium.make("gait_env:GaitTransition-v0")`` works in a fresh
+``import gait_env`` calls :func:`register_envs`, so that ``gymnasium.make("GaitTransition-v1")``
+needs no other import (and ``gymnasium.make("gait_env:GaitTransition-v1")`` works in a fresh
 interpreter). This module imports only Gymnasium: the env (MuJoCo, the MPC) loads when made.
 """
 
 from __future__ import annotations
 
-ENV_IDS: tuple[str, ...] = ("GaitTransition-v0", "GaitTransitionBlind-v0")
+ENV_IDS: tuple[str, ...] = ("GaitTransition-v1", "GaitTransitionBlind-v1")
 ENTRY_POINT = "gait_env.envs.gait_transition:GaitTransitionEnv"
 # An episode of 12 s holds a handful of decisions; min_dwell_s bounds them, this bounds them again.
 MAX_EPISODE_STEPS = 64
 
 
 def register_envs() -> None:
-    """Register ``GaitTransition-v0`` and ``GaitTransitionBlind-v0`` (idempotent)."""
+    """Register ``GaitTransition-v1`` and ``GaitTransitionBlind-v1`` (idempotent).
+
+    v0 is no longer registered: ``gymnasium.make("GaitTransition-v0")`` raises Gymnasium's
+    ``DeprecatedEnv``, which names v1. The version policy is in the env card
+    (:class:`gait_env.envs.gait_transition.GaitTransitionEnv`, "Version History").
+    """
     import gymnasium
 
-    kwargs = {"GaitTransition-v0": {}, "GaitTransitionBlind-v0": {"observe_costs": False}}
+    kwargs = {"GaitTransition-v1": {}, "GaitTransitionBlind-v1": {"observe_costs": False}}
     for env_id in ENV_IDS:
         if env_id not in gymnasium.registry:
             gymnasium.register(

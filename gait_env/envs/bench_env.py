@@ -199,7 +199,7 @@ def available_cores() -> int:
 
 def env_bench(
     decisions: int = DEFAULT_DECISIONS,
-    env_id: str = "GaitTransition-v0",
+    env_id: str = "GaitTransition-v1",
     rounds: int = DEFAULT_ROUNDS,
     vec: bool = True,
 ) -> dict[str, Any]:

@@ -3,7 +3,7 @@
 ::
 
     config = load_env_config("configs/env.yaml")    # defaults overridden by the file
-    env = gymnasium.make("GaitTransition-v0", config=config)
+    env = gymnasium.make("GaitTransition-v1", config=config)
 
 An unknown key or a value out of range is a :class:`~gait_env.errors.ConfigError` that names
 the key and the file.

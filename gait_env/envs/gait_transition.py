@@ -127,7 +127,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     ``candidate_eval_ms``, ``step_wall_ms``.
 
     ## Arguments
-    `gymnasium.make("GaitTransition-v0", config=..., grid_size=..., ...)`: ``config`` is an
+    `gymnasium.make("GaitTransition-v1", config=..., grid_size=..., ...)`: ``config`` is an
     :class:`~gait_env.envs.env_config.EnvConfig` or the path of a YAML file of its fields
     (``configs/env.yaml``); each keyword below overrides one setting (None keeps it;
     :data:`gait_env.envs.env_kwargs.ENV_KWARGS` is the mapping):
@@ -165,9 +165,19 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     vec-env worker.
 
     ## Version History
-    * v0: initial version. Amended without a new id (the edge cases only; every published
-      number is unchanged): a fall before the first decision pays *reward_fall* (it paid 0),
-      ``reset`` options and a non-integer ``grid_size`` raise (they were ignored or truncated).
+    The version policy: an env id is a promise that a seeded episode stays the same. Any
+    change that alters a seeded episode (its command profile, start, simulation, candidate
+    costs, observations or rewards, to 1e-9) bumps the version; the shipped models
+    (``models/``) are then re-evaluated, or retrained, under the new id.
+    ``tests/test_golden_episodes.py`` pins seeded episodes of both ids and fails, saying so,
+    when one changes.
+
+    * v1: the env of release 0.2 (the robust controller: stance damping, the elliptic friction
+      cone, the horizon's speed ramp, forward integral action, the trot's wait for late feet).
+      Frozen: its golden episodes are pinned.
+    * v0: no longer registered (``gymnasium.make`` raises ``DeprecatedEnv`` naming v1). Its
+      episodes changed with every controller change while it was registered, so results
+      published under v0 cannot be reproduced.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
