@@ -3,7 +3,9 @@
 A policy is named ``argmin``, ``oracle``, ``random``, ``fixed`` (the analytic selectors of
 :mod:`baselines.selectors`), ``ppo:PATH`` or ``dqn:PATH``: a model saved by stable-baselines3's
 ``PPO.save`` (``DQN.save``), a ``.zip`` file or a directory holding ``best_model.zip`` or
-``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations.
+``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations; or
+``costmodel:PATH``, the learned cost model of :mod:`baselines.cost_model` (a directory holding
+``costmodel.pkl``).
 """
 
 from __future__ import annotations
@@ -15,13 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from baselines.selectors import Selector, SelectorName, selector
+from baselines.selectors import SelectorName, selector
 from gait_env.errors import UsageError
 
 PPO_PREFIX = "ppo:"
 DQN_PREFIX = "dqn:"
 # The SB3 algorithms a policy name may start with: prefix -> the algorithm's class name.
 SB3_PREFIXES: dict[str, str] = {PPO_PREFIX: "PPO", DQN_PREFIX: "DQN"}
+COSTMODEL_PREFIX = "costmodel:"
+COSTMODEL_ALGO = "costmodel"
 PPO_MODEL_FILES: tuple[str, ...] = ("best_model.zip", "model.zip")
 VECNORMALIZE_FILE = "vecnormalize.pkl"
 
@@ -50,6 +54,13 @@ def parse_policies(text: str) -> list[PolicySpec]:
     for item in (part.strip() for part in text.split(",")):
         if not item:
             continue
+        if item.startswith(COSTMODEL_PREFIX):
+            path = Path(item[len(COSTMODEL_PREFIX) :])
+            if not (path / "costmodel.pkl").is_file() and not path.is_file():
+                raise UsageError(f"cost model not found: {path} (a directory holding costmodel.pkl)")
+            label = f"{COSTMODEL_PREFIX}{(path if path.is_dir() else path.parent).name}"
+            specs.append(PolicySpec(label, path=path, algo=COSTMODEL_ALGO))
+            continue
         prefix = next((p for p in SB3_PREFIXES if item.startswith(p)), None)
         if prefix is not None:
             path = item[len(prefix) :]
@@ -60,7 +71,9 @@ def parse_policies(text: str) -> list[PolicySpec]:
         try:
             specs.append(PolicySpec(item, selector=SelectorName(item)))
         except ValueError:
-            known = ", ".join([s.value for s in SelectorName] + [f"{p}PATH" for p in SB3_PREFIXES])
+            known = ", ".join(
+                [s.value for s in SelectorName] + [f"{p}PATH" for p in (*SB3_PREFIXES, COSTMODEL_PREFIX)]
+            )
             raise UsageError(f"unknown policy {item!r}; known policies: {known}") from None
     if not specs:
         raise UsageError("no policy given")
@@ -134,9 +147,20 @@ class SB3Policy:
             observation, state=state, episode_start=episode_start, deterministic=deterministic
         )
 
+    def choose_offline(self, observation: np.ndarray, predicted_costs: np.ndarray) -> int:
+        """The action for a recorded decision: its observation (obs_dim,) as the env gave it
+        (``predicted_costs`` (K,), the raw predicted costs, are not used: the model sees them
+        through the observation, or not at all in the Blind variant)."""
+        action, _ = self.predict(np.asarray(observation, dtype=np.float32), deterministic=True)
+        return int(np.asarray(action).reshape(-1)[0])
 
-def make_policy(spec: PolicySpec, env: Any, oracle_workers: int = 1) -> Selector | SB3Policy:
+
+def make_policy(spec: PolicySpec, env: Any, oracle_workers: int = 1) -> Any:
     """The policy of ``spec``, acting in ``env`` (the oracle with ``oracle_workers`` processes)."""
+    if spec.path is not None and spec.algo == COSTMODEL_ALGO:
+        from baselines.cost_model import CostModel, CostModelSelector
+
+        return CostModelSelector(CostModel.load(spec.path), env)
     if spec.path is not None:
         return SB3Policy(spec.path, env, spec.algo)
     if spec.selector is SelectorName.ORACLE:

@@ -6,7 +6,8 @@
 # An episode is reset(seed=S): S draws the command profile and the start. The ranges must not
 # overlap; an unknown key or a bad range is an error naming the key and this file.
 
-train:          # training envs: env i of run seed s starts its stream at start + 100 s + i
+train:          # training envs: env i of run seed s starts its stream at start + 100 s + i (lower half);
+                # gait-env collect --split train: episodes from start + count / 2 on (upper half)
   start: 100000000
   count: 10000000
 validation:     # model and hyperparameter choice, learning curves, the eval callback

@@ -29,6 +29,9 @@ COMMANDS: dict[str, str] = {
     "figures": "Reproduce the seed paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md.",
     "train": "Train a PPO or DQN agent on a GaitTransition env with stable-baselines3.",
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
+    "collect": "Record every candidate's realized and predicted cost at each decision (cost model data).",
+    "fit-costmodel": "Fit the learned cost model (learned eq. 16) on collected decisions, chosen on validation.",
+    "compare": "Compare policies with argmin: bootstrap CIs, paired differences, agreement; a figure.",
     "video": "Record a video of one episode under a policy.",
     "trace": "Record one episode under a policy every leg tick; plot how it ended (a fall from the inside).",
 }
@@ -45,7 +48,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _module(name: str):
-    return importlib.import_module(f"gait_env.commands.{name}")
+    return importlib.import_module(f"gait_env.commands.{name.replace('-', '_')}")
 
 
 def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentParser:

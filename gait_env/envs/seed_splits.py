@@ -1,7 +1,9 @@
 """The episode-seed splits of the GaitTransition envs (``configs/evaluation.yaml``), named once.
 
 - ``train``: the streams of the training envs: env ``i`` of a run with seed ``s`` is seeded
-  ``train.start + 100 s + i`` and draws every later episode from its own generator;
+  ``train.start + 100 s + i`` and draws every later episode from its own generator (the lower
+  half of the range); ``gait-env collect --split train`` records the cost model's episodes
+  ``reset(seed=S)`` from the upper half (:meth:`SeedSplits.collection_seeds`);
 - ``validation``: episodes ``reset(seed=S)``, S in the range: model and hyperparameter choice,
   the training runs' evaluation callback and the learning curves;
 - ``test``: the final comparison, which nothing was tuned on;
@@ -73,15 +75,23 @@ class SeedSplits:
             raise ConfigError(f"unknown seed split {name!r}; known: train, {', '.join(EVALUATION_SPLITS)}")
         return getattr(self, name)
 
+    def collection_seeds(self, n: int) -> list[int]:
+        """The first ``n`` episode seeds of the train split's upper half (the cost model's data)."""
+        half = self.train.count // 2
+        if not 1 <= n <= half:
+            raise ConfigError(f"asked for {n} collection seeds; the train split's upper half holds {half}")
+        start = self.train.start + half
+        return list(range(start, start + n))
+
     def training_env_seed(self, run_seed: int, env_index: int) -> int:
         """The seed of training env ``env_index`` of the run with seed ``run_seed``."""
         if not 0 <= env_index < TRAIN_SEED_STRIDE:
             raise ConfigError(f"env index {env_index} outside [0, {TRAIN_SEED_STRIDE})")
         seed = self.train.start + TRAIN_SEED_STRIDE * run_seed + env_index
-        if run_seed < 0 or seed >= self.train.stop:
+        if run_seed < 0 or seed >= self.train.start + self.train.count // 2:
             raise ConfigError(
                 f"run seed {run_seed} is outside the train split "
-                f"(at most {self.train.count // TRAIN_SEED_STRIDE - 1})"
+                f"(at most {self.train.count // 2 // TRAIN_SEED_STRIDE - 1})"
             )
         return seed
 
