@@ -30,7 +30,7 @@ COMMANDS: dict[str, str] = {
     "train": "Train a PPO or DQN agent on a GaitTransition env with stable-baselines3.",
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
     "collect": "Record every candidate's realized and predicted cost at each decision (cost model data).",
-    "fit-costmodel": "Fit the learned cost model (learned eq. 16) on collected decisions, chosen on validation.",
+    "fit-costmodel": "Fit the learned cost model (learned eq. 16) on collected decisions.",
     "compare": "Compare policies with argmin: bootstrap CIs, paired differences, agreement; a figure.",
     "video": "Record a video of one episode under a policy.",
     "trace": "Record one episode under a policy every leg tick; plot how it ended (a fall from the inside).",
