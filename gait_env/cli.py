@@ -31,6 +31,8 @@ COMMANDS: dict[str, str] = {
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
     "collect": "Record every candidate's realized and predicted cost at each decision (cost model data).",
     "fit-costmodel": "Fit the learned cost model (learned eq. 16) on collected decisions.",
+    "curves": "Plot training runs' learning curves (validation return) against argmin and the oracle.",
+    "ship": "Copy a trained selector into models/NAME with its card (results, budget, machine, commit).",
     "compare": "Compare policies with argmin: bootstrap CIs, paired differences, agreement; a figure.",
     "video": "Record a video of one episode under a policy.",
     "trace": "Record one episode under a policy every leg tick; plot how it ended (a fall from the inside).",

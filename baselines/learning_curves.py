@@ -1,0 +1,116 @@
+"""Learning curves of training runs: validation return against decisions, over seeds.
+
+Each run directory holds ``validation.json`` (:mod:`baselines.validation`): the policy's return on
+the same validation episodes at every evaluation, and argmin's on them. Runs of one learner
+(its seeds) are grouped; the figure shows, per learner, the mean over its seeds at each
+evaluation with a 95% CI band (a bootstrap over seeds of the seed means, ``scipy.stats.bootstrap``;
+no band with one seed), argmin's mean return as a line, and the oracle's on the same episodes
+as another (from an evaluation holding the oracle on the validation split, if given).
+:func:`curve_summary` also gives each run's wall time to argmin's validation return (the first
+evaluation whose mean return reaches argmin's; the run's wall time without the validation
+episodes, and with them).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def read_curve(run_dir: Path) -> dict[str, Any]:
+    """A run's ``validation.json``, with its ``summary.json`` (if any) under ``"run"``."""
+    from gait_env.errors import UsageError
+
+    path = Path(run_dir) / "validation.json"
+    if not path.is_file():
+        raise UsageError(f"no validation.json in {run_dir} (trained with --eval-freq 0?)")
+    curve = json.loads(path.read_text())
+    summary = Path(run_dir) / "summary.json"
+    curve["run"] = json.loads(summary.read_text()) if summary.is_file() else {}
+    curve["dir"] = str(run_dir)
+    return curve
+
+
+def _band(values: np.ndarray) -> tuple[float, float]:
+    """95% CI of the mean of ``values`` (seeds) by bootstrap; the value itself for one seed."""
+    if len(values) < 2 or np.ptp(values) == 0:
+        return float(values.mean()), float(values.mean())
+    from scipy.stats import bootstrap
+
+    res = bootstrap(
+        (values,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", random_state=0
+    )
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def oracle_mean(evaluation: dict[str, Any], seeds: list[int]) -> float | None:
+    """The oracle's mean return over ``seeds`` in an evaluation (None if it lacks some of them)."""
+    oracle = evaluation.get("policies", {}).get("oracle")
+    if oracle is None:
+        return None
+    by_seed = {e["seed"]: e["return"] for e in oracle["episodes"]}
+    if not all(s in by_seed for s in seeds):
+        return None
+    return float(np.mean([by_seed[s] for s in seeds]))
+
+
+def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    """Per learner: the seed-mean curve with its band, and per run the time to argmin's return."""
+    out: dict[str, Any] = {}
+    for name, curves in groups.items():
+        lengths = {len(c["points"]) for c in curves}
+        n = min(lengths)
+        decisions = [c["points"][i]["decisions"] for c in curves[:1] for i in range(n)]
+        matrix = np.array([[c["points"][i]["mean_return"] for i in range(n)] for c in curves])  # (seeds, n)
+        bands = [_band(matrix[:, i]) for i in range(n)]
+        out[name] = {
+            "decisions": decisions,
+            "mean_return": matrix.mean(axis=0).tolist(),
+            "ci_low": [b[0] for b in bands],
+            "ci_high": [b[1] for b in bands],
+            "argmin_mean_return": float(np.mean([c["argmin"]["mean_return"] for c in curves])),
+            "runs": [
+                {
+                    "dir": c["dir"],
+                    "seed": c["run"].get("seed"),
+                    "first_at_argmin": c["first_at_argmin"],
+                    "wall_s": c["run"].get("wall_s"),
+                    "best": c["best"],
+                }
+                for c in curves
+            ],
+        }
+    return out
+
+
+def plot_curves(summary: dict[str, Any], oracle: float | None, path: Path, episodes: int) -> None:
+    """The figure (PNG at ``path``): one panel, a line and band per learner, argmin and oracle lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    argmin = None
+    for i, (name, s) in enumerate(summary.items()):
+        x = np.array(s["decisions"]) / 1000
+        seeds = len(s["runs"])
+        ax.plot(x, s["mean_return"], color=f"C{i}", label=f"{name} ({seeds} seed{'s' if seeds > 1 else ''})")
+        ax.fill_between(x, s["ci_low"], s["ci_high"], color=f"C{i}", alpha=0.2, linewidth=0)
+        argmin = s["argmin_mean_return"]
+    if argmin is not None:
+        ax.axhline(argmin, color="k", linestyle="--", label="argmin (eq. 16)")
+    if oracle is not None:
+        ax.axhline(oracle, color="k", linestyle=":", label="oracle")
+    ax.set_xlabel("training decisions (thousands)")
+    ax.set_ylabel(f"mean validation return ({episodes} episodes)")
+    ax.set_title("Learning curves: mean over seeds, 95% bootstrap CI over seeds")
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    tmp.replace(path)

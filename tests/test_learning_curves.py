@@ -1,0 +1,68 @@
+"""Learning curves from runs' validation.json: the seed mean, its band, the time to argmin, the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from baselines.learning_curves import curve_summary, oracle_mean, read_curve
+from gait_env.cli import main
+
+SEEDS = [20_000_000, 20_000_001]
+
+
+def fake_run(root: Path, name: str, means: list[float], argmin: float, seeds=SEEDS) -> Path:
+    run = root / name
+    run.mkdir(parents=True)
+    points = [
+        {"decisions": 1000 * i, "train_wall_s": 10.0 * i, "wall_s": 11.0 * i, "mean_return": m}
+        for i, m in enumerate(means)
+    ]
+    first = next((p for p in points if p["mean_return"] >= argmin), None)
+    curve = {
+        "seeds": seeds,
+        "argmin": {"mean_return": argmin},
+        "points": points,
+        "best": max(points, key=lambda p: p["mean_return"]),
+        "first_at_argmin": first,
+    }
+    (run / "validation.json").write_text(json.dumps(curve))
+    (run / "summary.json").write_text(json.dumps({"seed": int(name[-1]), "wall_s": 30.0}))
+    return run
+
+
+def test_seed_mean_band_and_time_to_argmin(tmp_path: Path):
+    runs = [
+        fake_run(tmp_path, "s0", [-140, -130, -120], -125),
+        fake_run(tmp_path, "s1", [-150, -126, -110], -125),
+    ]
+    summary = curve_summary({"ppo": [read_curve(r) for r in runs]})["ppo"]
+    np.testing.assert_allclose(summary["mean_return"], [-145, -128, -115])
+    assert all(
+        lo <= m <= hi
+        for lo, m, hi in zip(summary["ci_low"], summary["mean_return"], summary["ci_high"], strict=True)
+    )
+    assert summary["ci_low"][1] >= -130 and summary["ci_high"][1] <= -126  # within the seeds' range
+    assert [r["first_at_argmin"]["decisions"] for r in summary["runs"]] == [2000, 2000]
+
+
+def test_oracle_line_needs_every_episode():
+    evaluation = {"policies": {"oracle": {"episodes": [{"seed": SEEDS[0], "return": -100.0}]}}}
+    assert oracle_mean(evaluation, SEEDS) is None
+    evaluation["policies"]["oracle"]["episodes"].append({"seed": SEEDS[1], "return": -110.0})
+    assert oracle_mean(evaluation, SEEDS) == -105.0
+
+
+def test_cli_writes_figure_and_refuses_mixed_episodes(tmp_path: Path, capsys):
+    a = fake_run(tmp_path, "a0", [-140, -120], -125)
+    b = fake_run(tmp_path, "b1", [-140, -120], -125, seeds=[1, 2])
+    out = tmp_path / "curves"
+    assert main(["curves", "--runs", f"ppo={a}", "--out", str(out)]) == 0
+    assert (out / "curves.png").stat().st_size > 0 and json.loads((out / "curves.json").read_text())[
+        "learners"
+    ]
+    bad = tmp_path / "bad"
+    assert main(["curves", "--runs", f"ppo={a};dqn={b}", "--out", str(bad)]) == 2
+    assert "different episodes" in capsys.readouterr().err and not bad.exists()
