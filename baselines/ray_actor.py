@@ -5,6 +5,7 @@ that a worker can load the actor even where gait_env is missing or is other code
 driver's. The actor then says why (:meth:`EpisodeActor.problem`: one line naming the node)
 instead of dying in its creation with a traceback (``No module named ...``). For that, only
 the standard library is imported at module level; gait_env and baselines inside the methods.
+The check (:func:`load_on_node`) is also that of ``train``'s Ray tasks (:mod:`baselines.ray_training`).
 """
 
 from __future__ import annotations
@@ -44,6 +45,25 @@ def code_fingerprint() -> tuple[str, str]:
     return digest.hexdigest()[:16], folders[0]
 
 
+def load_on_node(payload: bytes, driver_code: tuple[str, str]) -> tuple[Any, str | None]:
+    """``(pickle.loads(payload), None)`` if this node's gait_env is the driver's (``driver_code``:
+    its :func:`code_fingerprint`); else ``(None, why)``, one line naming the node. ``payload`` is
+    unpickled only after the check, so that a node without gait_env (or without a package the
+    payload's classes import) says so rather than failing in the unpickling."""
+    node = socket.gethostname()
+    fix = "install the same gait_env as the command's on every node"
+    try:
+        fingerprint, folder = code_fingerprint()
+        if fingerprint != driver_code[0]:
+            return None, (
+                f"the Ray worker on {node} runs other gait_env code ({folder}, {fingerprint}) "
+                f"than the command ({driver_code[1]}, {driver_code[0]}): {fix}"
+            )
+        return pickle.loads(payload), None
+    except ImportError as exc:
+        return None, f"the Ray worker on {node} cannot import gait_env ({exc}): {fix}"
+
+
 class EpisodeActor:
     """One actor's body: its node's gait_env checked against the driver's, its worker (env and
     policies) built once, then one episode per :meth:`run`."""
@@ -54,20 +74,8 @@ class EpisodeActor:
         check (the specs are baselines' classes, pickled by reference) rather than before
         ``__init__`` runs."""
         self.worker: Any = None
-        self.error: str | None = None
-        node = socket.gethostname()
-        fix = "install the same gait_env as the command's on every node"
-        try:
-            fingerprint, folder = code_fingerprint()
-            if fingerprint != driver_code[0]:
-                self.error = (
-                    f"the Ray worker on {node} runs other gait_env code ({folder}, {fingerprint}) "
-                    f"than the command ({driver_code[1]}, {driver_code[0]}): {fix}"
-                )
-                return
-            worker_args = pickle.loads(worker_args_pickled)
-        except ImportError as exc:
-            self.error = f"the Ray worker on {node} cannot import gait_env ({exc}): {fix}"
+        worker_args, self.error = load_on_node(worker_args_pickled, driver_code)
+        if self.error is not None:
             return
         from baselines.episode_worker import build_worker
         from gait_env.errors import ConfigError, UsageError
@@ -75,7 +83,7 @@ class EpisodeActor:
         try:
             self.worker = build_worker(*worker_args)
         except (ConfigError, UsageError, OSError) as exc:  # e.g. a ppo:PATH model not on this node
-            self.error = f"the Ray worker on {node}: {exc}"
+            self.error = f"the Ray worker on {socket.gethostname()}: {exc}"
 
     def problem(self) -> str | None:
         """Why this actor cannot run episodes (one line), or None."""

@@ -4,15 +4,17 @@ Each actor (:class:`baselines.ray_actor.EpisodeActor`, one CPU) checks that its 
 driver's gait_env, builds its worker once (:func:`baselines.episode_worker.build_worker`: the env,
 and every policy, a PPO model loaded in each) and then runs one episode per call, BLAS at one
 thread. With no address, a local Ray is started (with ``workers`` CPUs) and shut down after;
-with one, the cluster there is joined (and left after). Ray is imported only here.
+with one, the cluster there is joined (and left after). Ray is imported only here; the address
+check and the Ray session are shared with ``train --backend ray`` (:mod:`baselines.ray_training`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import pickle
 import socket
-from collections.abc import Callable
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any
 
 from baselines import ray_actor
 from gait_env.errors import UsageError
@@ -59,6 +61,40 @@ def check_address(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> None:
         raise UsageError(f"--address {address}: no Ray cluster answers there ({reason})") from None
 
 
+def import_ray() -> Any:
+    """The ``ray`` module; a UsageError saying how to install it if it is missing."""
+    try:
+        import ray
+    except ImportError:
+        raise UsageError("--backend ray needs ray: pip install gait_env[ray]") from None
+    return ray
+
+
+@contextlib.contextmanager
+def ray_session(address: str | None, num_cpus: int | None, log_to_driver: bool = False) -> Iterator[Any]:
+    """``ray`` for the block. A Ray already initialized in this process is used as it is (and left
+    running); otherwise the cluster at ``address`` is joined, or with None a local Ray of
+    ``num_cpus`` CPUs (None: Ray's count) is started, and shut down after. ``log_to_driver``: the
+    workers' output printed here. ``address`` is not checked here (:func:`check_address`)."""
+    ray = import_ray()
+    started = not ray.is_initialized()
+    if started:
+        local = {} if address is not None or num_cpus is None else {"num_cpus": num_cpus}
+        # "local": a new Ray here. With None, ray.init joins a cluster that `ray start` left on this
+        # machine (or fails on its stale address file), and then refuses num_cpus.
+        try:
+            ray.init(
+                address=address or "local", include_dashboard=False, log_to_driver=log_to_driver, **local
+            )
+        except ConnectionError as exc:  # address "auto" with no cluster on this machine
+            raise UsageError(f"--address {address}: {exc}") from None
+    try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
+
+
 def run_on_ray(
     jobs: list[Job],
     worker_args: WorkerArgs,
@@ -67,26 +103,13 @@ def run_on_ray(
     on_done: Callable[[Done], None],
 ) -> tuple[dict[Job, EpisodeResult], int]:
     """Every job's episode on ``workers`` actors (None: one per CPU of the cluster), ``on_done``
-    called as each completes; and that number of actors. A Ray already initialized in this
-    process is used as it is (and left running); otherwise one is joined at ``address`` or
-    started here, and shut down after. A UsageError if an actor's node lacks this gait_env.
-    ``address`` is not checked here: the caller does (:func:`check_address`, as
-    :func:`baselines.evaluate.evaluate` does before it builds any env)."""
-    try:
-        import ray
+    called as each completes; and that number of actors. Ray as :func:`ray_session` gives it
+    (a local one of ``workers`` CPUs if none runs and ``address`` is None). A UsageError if an
+    actor's node lacks this gait_env. ``address`` is not checked here: the caller does
+    (:func:`check_address`, as :func:`baselines.evaluate.evaluate` does before it builds any env)."""
+    with ray_session(address, workers) as ray:
         from ray.util import ActorPool
-    except ImportError:
-        raise UsageError("--backend ray needs ray: pip install gait_env[ray]") from None
-    started = not ray.is_initialized()
-    if started:
-        local = {} if address is not None or workers is None else {"num_cpus": workers}
-        # "local": a new Ray here. With None, ray.init joins a cluster that `ray start` left on this
-        # machine (or fails on its stale address file), and then refuses num_cpus.
-        try:
-            ray.init(address=address or "local", include_dashboard=False, log_to_driver=False, **local)
-        except ConnectionError as exc:  # address "auto" with no cluster on this machine
-            raise UsageError(f"--address {address}: {exc}") from None
-    try:
+
         cpus = int(ray.cluster_resources().get("CPU", 0))
         actors_n = workers if workers is not None else max(1, cpus)
         if actors_n > cpus:
@@ -114,6 +137,3 @@ def run_on_ray(
             results[tuple(job)] = result
             on_done((tuple(job), result))
         return results, actors_n
-    finally:
-        if started:
-            ray.shutdown()
