@@ -16,6 +16,9 @@ from gait_env.config_loader import check_range, from_dict, packaged_config, read
 from gait_env.errors import ConfigError
 
 ALGOS: tuple[str, ...] = ("ppo", "dqn")
+# How PPO collects its rollouts: "lockstep" (SB3's SubprocVecEnv, every env one step at a time)
+# or "async" (baselines.async_rollouts: each worker process steps its own envs a whole rollout).
+COLLECTORS: tuple[str, ...] = ("lockstep", "async")
 
 
 class Activation(str, enum.Enum):
@@ -90,6 +93,9 @@ class PPOHyperparams:
         max_grad_norm: gradient clipping norm.
         policy_kwargs: the networks.
         normalize: observation and reward normalization.
+        collector: how the rollouts are collected, one of :data:`COLLECTORS` ("lockstep": SB3's
+            synchronous vec env; "async": :mod:`baselines.async_rollouts`, one worker process per
+            core stepping its own envs, observation statistics frozen during a rollout).
     """
 
     n_timesteps: int = 8192
@@ -106,11 +112,14 @@ class PPOHyperparams:
     max_grad_norm: float = 0.5
     policy_kwargs: PolicyKwargs = field(default_factory=PolicyKwargs)
     normalize: NormalizeConfig = field(default_factory=NormalizeConfig)
+    collector: str = "lockstep"
 
     def __post_init__(self) -> None:
         check_range("n_timesteps", self.n_timesteps, 1, 10**9)
         if self.n_envs is not None:
             check_range("n_envs", self.n_envs, 1, 64)
+        if self.collector not in COLLECTORS:
+            raise ConfigError(f"collector must be one of {', '.join(COLLECTORS)}, got {self.collector!r}")
         check_range("n_steps", self.n_steps, 2, 10**6)
         check_range("batch_size", self.batch_size, 2, 10**6)
         check_range("n_epochs", self.n_epochs, 1, 1000)

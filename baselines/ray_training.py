@@ -50,8 +50,9 @@ def for_the_node(run: TrainArgs) -> TrainArgs:
     The number is fixed only when it would otherwise be the machine's default, so that the
     hyperparameters resolve on the node exactly as they do here."""
     n_envs = run.n_envs
-    if n_envs is None and load_hyperparams(run.env_id, run.hyperparams_file, run.algo).n_envs is None:
-        n_envs = default_n_envs()
+    hyper = load_hyperparams(run.env_id, run.hyperparams_file, run.algo)
+    if n_envs is None and hyper.n_envs is None:
+        n_envs = default_n_envs(getattr(hyper, "collector", "lockstep"))
     return dataclasses.replace(
         run,
         out_dir=absolute(run.out_dir),

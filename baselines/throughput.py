@@ -1,7 +1,7 @@
 """Decisions per second of a training run: the default number of envs and the rate's accounting.
 
 - :func:`default_n_envs`: the number of training envs that measured fastest on a 2-core machine
-  (:data:`ENVS_PER_CORE` per core);
+  (:data:`ENVS_PER_CORE` per core, for the lockstep and the asynchronous collector);
 - :func:`single_process_rate`: decisions per second of one env stepping alone in this process
   (the figure a training run's vec env is measured against);
 - :class:`VecStepTimer`: a transparent ``VecEnvWrapper`` that adds up the wall time spent in the
@@ -30,17 +30,21 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-# Training envs per core by default. A decision lasts 0.05 to 2.9 s of simulated time (and an
-# episode's end adds a reset), so with one env per core a synchronous vec env waits for its
-# slowest worker: measured on this 2-core machine with random actions (40 s per variant, env
-# steps only), one process 18.4 decisions/s, 2 envs about 1.6x that, 4 envs 30.8 (1.67x),
-# 8 envs 30.8, 12 envs 29.9: two per core fill most of the idle time, more gain nothing.
-ENVS_PER_CORE = 2
+# Training envs per core by default, per collector. A decision lasts 0.05 to 2.9 s of simulated
+# time (and an episode's end adds a reset), so a synchronous vec env waits for its slowest worker.
+# Measured on this 2-core machine with random actions (40 s per variant, env steps only): one
+# process 18.4 decisions/s, lockstep SubprocVecEnv with 4 envs 30.8 (1.67x), 8 envs 30.8, 12 envs
+# 29.9: two per core fill most of its idle time, more gain nothing. The asynchronous collector
+# (baselines.async_rollouts: each worker steps its own envs a whole rollout) waits only at the
+# rollout's end: python -m baselines.rollout_bench --seconds 25 --rounds 3 (medians of the rounds,
+# untrained policy): one env 14.5 decisions/s, lockstep 4 envs 1.40x, async 2 workers x 1 env
+# 1.86x, 2 x 2 envs 1.65x. So one env per core there.
+ENVS_PER_CORE: dict[str, int] = {"lockstep": 2, "async": 1}
 
 
-def default_n_envs() -> int:
-    """``ENVS_PER_CORE`` training envs per available core (at most 64, the hyperparameters' bound)."""
-    return max(1, min(ENVS_PER_CORE * available_cores(), 64))
+def default_n_envs(collector: str = "lockstep") -> int:
+    """``ENVS_PER_CORE[collector]`` training envs per available core (at most 64, the bound)."""
+    return max(1, min(ENVS_PER_CORE[collector] * available_cores(), 64))
 
 
 def single_process_rate(env: Any, seconds: float, seed: int) -> float:

@@ -18,7 +18,9 @@ One env step is one gait-transition decision, so ``timesteps`` counts decisions.
 4. training envs (``SubprocVecEnv`` for more than one, else ``DummyVecEnv``) on the training
    split's seeds (env i of run seed s: ``configs/evaluation.yaml``'s ``train.start + 100 s + i``),
    ``VecMonitor``, a step timer (:class:`baselines.throughput.VecStepTimer`), optionally
-   ``VecNormalize``;
+   ``VecNormalize``; with PPO's ``collector: async``, an
+   :class:`baselines.async_rollouts.AsyncRolloutCollector` (one worker process per core, each
+   stepping its own envs a whole rollout, counting and timing like the above) and ``AsyncPPO``;
 5. the model learns with a checkpoint callback, the validation callback
    (:class:`baselines.validation.ValidationCallback`: the policy on the first ``eval_episodes``
    validation episodes every ``eval_freq`` decisions, the best kept in ``OUT/best``) and a
@@ -62,6 +64,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 from threadpoolctl import threadpool_limits
 
+from baselines.async_rollouts import AsyncPPO, AsyncRolloutCollector
 from baselines.hyperparams import (
     ALGOS,
     Activation,
@@ -153,7 +156,7 @@ def validate(args: TrainArgs) -> tuple[Hyperparams, Any]:
             raise ConfigError(f"n-envs must be positive, got {args.n_envs}")
         overrides["n_envs"] = args.n_envs
     if hyper.n_envs is None and "n_envs" not in overrides:
-        overrides["n_envs"] = default_n_envs()
+        overrides["n_envs"] = default_n_envs(getattr(hyper, "collector", "lockstep"))
     if overrides and isinstance(hyper, PPOHyperparams):
         # A budget smaller than one rollout shrinks the rollout (a smoke run), keeping batch_size <= it.
         n_envs = overrides.get("n_envs", hyper.n_envs)
@@ -185,6 +188,20 @@ def validate(args: TrainArgs) -> tuple[Hyperparams, Any]:
     return hyper, env_config
 
 
+def git_commit() -> str | None:
+    """The checkout's commit (None outside a git checkout): the code a run was trained with."""
+    import subprocess
+
+    try:
+        command = ["git", "rev-parse", "HEAD"]
+        cwd = Path(__file__).resolve().parent
+        return subprocess.run(
+            command, capture_output=True, text=True, check=True, timeout=10, cwd=cwd
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def make_env(env_id: str, env_config: Any) -> Any:
     """One env (in a worker process, with BLAS limited to one thread: 2-core machines)."""
     from gait_env.envs import register_envs
@@ -194,10 +211,17 @@ def make_env(env_id: str, env_config: Any) -> Any:
     return gymnasium.make(env_id, config=env_config)
 
 
-def make_vec_env(env_id: str, env_config: Any, n_envs: int, seed: int) -> VecStepTimer:
+def make_vec_env(
+    env_id: str, env_config: Any, n_envs: int, seed: int, collector: str = "lockstep"
+) -> VecStepTimer | AsyncRolloutCollector:
     """``n_envs`` envs seeded seed .. seed + n_envs - 1, in processes if more than one, monitored,
-    their steps timed."""
+    their steps timed; ``collector`` "async": an :class:`AsyncRolloutCollector` instead (one
+    worker process per core, for :class:`AsyncPPO`; it counts its episodes and times its rollouts)."""
     factories = [functools.partial(make_env, env_id, env_config) for _ in range(n_envs)]
+    if collector == "async":
+        collector_env = AsyncRolloutCollector(factories)
+        collector_env.seed(seed)
+        return collector_env
     venv = SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
     venv.seed(seed)
     return VecStepTimer(VecMonitor(venv))
@@ -218,7 +242,7 @@ def build_model(algo: str, hyper: Hyperparams, venv: Any, out: Path, seed: int, 
     }
     common = {"tensorboard_log": str(out / "tb"), "seed": seed, "device": "cpu", "verbose": verbose}
     if isinstance(hyper, PPOHyperparams):
-        return PPO(
+        return (AsyncPPO if hyper.collector == "async" else PPO)(
             "MlpPolicy",
             venv,
             n_steps=hyper.n_steps,
@@ -272,6 +296,7 @@ def train(args: TrainArgs) -> dict[str, Any]:
         "hyperparams": to_dict(hyper),
         "env_config": to_dict(env_config),
         "train_seeds": [splits.training_env_seed(args.seed, i) for i in range(hyper.n_envs)],
+        "commit": git_commit(),
     }
     write_resolved(resolved, out / "config.yaml")
 
@@ -283,7 +308,9 @@ def train(args: TrainArgs) -> dict[str, Any]:
         single = single_process_rate(make_env(args.env_id, env_config), args.throughput_probe_s, probe_seed)
 
     # -- 4: the training envs -------------------------------------------------------------------------
-    venv = timer = make_vec_env(args.env_id, env_config, hyper.n_envs, splits.training_env_seed(args.seed, 0))
+    collector = getattr(hyper, "collector", "lockstep")  # DQN: always lockstep
+    train_seed = splits.training_env_seed(args.seed, 0)
+    venv = timer = make_vec_env(args.env_id, env_config, hyper.n_envs, train_seed, collector)
     norm = hyper.normalize
     if norm.enabled:
         venv = VecNormalize(
@@ -319,6 +346,9 @@ def train(args: TrainArgs) -> dict[str, Any]:
 
     # -- 5: learn -------------------------------------------------------------------------------------
     model = build_model(args.algo, hyper, venv, out, args.seed, args.verbose)
+    # SB3 seeds the env with the learner's seed (env i: seed + i) when it builds the model; the
+    # training streams are the train split's, set again here (they take effect at learn's reset).
+    venv.seed(train_seed)
     start = time.perf_counter()
     try:
         model.learn(

@@ -6,12 +6,14 @@
 # An unknown key (or env id) or an out-of-range value is an error naming the key and this file.
 # One step is one gait-transition decision (a handful per 12 s episode), and decisions are
 # nearly independent of each other: a short discount, small networks, small rollouts. The
-# rollout (n_steps x n_envs) is sized for the default 4 envs of a 2-core machine.
+# rollout (n_steps x n_envs) is sized for the default 2 envs of a 2-core machine.
 
 GaitTransition-v1:
   n_timesteps: 100000       # decisions over all envs; --timesteps overrides
-  n_envs: null             # null: 2 per core (4 here: baselines.throughput.default_n_envs); --n-envs overrides
-  n_steps: 256             # steps per env per rollout: 1024 decisions per update with 4 envs (~150 episodes)
+  collector: async         # each worker steps its own env a whole rollout: 1.86x one env process here,
+                           # lockstep SubprocVecEnv 1.40x (python -m baselines.rollout_bench)
+  n_envs: null             # null: 1 per core with async (2 here), 2 per core with lockstep; --n-envs overrides
+  n_steps: 512             # steps per env per rollout: 1024 decisions per update with 2 envs (~150 episodes)
   batch_size: 128          # 8 minibatches per epoch of a 1024-decision rollout
   n_epochs: 10
   learning_rate: 3.0e-4
@@ -32,8 +34,9 @@ GaitTransition-v1:
 
 GaitTransitionBlind-v1:
   n_timesteps: 100000     
-  n_envs: null             # null: 2 per core (4 here: baselines.throughput.default_n_envs); --n-envs overrides
-  n_steps: 256             # steps per env per rollout: 1024 decisions per update with 4 envs (~150 episodes)
+  collector: async
+  n_envs: null
+  n_steps: 512
   batch_size: 128          # 8 minibatches per epoch of a 1024-decision rollout
   n_epochs: 10
   learning_rate: 3.0e-4

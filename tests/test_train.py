@@ -166,10 +166,16 @@ def test_two_envs_train_in_subprocesses(tmp_path: Path, short_env_yaml: Path, ca
     assert summary["env_decisions_per_s"] >= summary["decisions_per_s"] > 0
 
 
-def test_the_default_is_two_envs_per_available_core(tmp_path: Path, short_env_yaml: Path, monkeypatch):
+def test_the_default_env_count_follows_the_collector(tmp_path: Path, short_env_yaml: Path, monkeypatch):
     monkeypatch.setattr(os, "sched_getaffinity", lambda _pid: {0, 2, 5}, raising=False)
     hyper, _ = validate(TrainArgs(out_dir=tmp_path / "run", env_config=short_env_yaml))
-    assert hyper.n_envs == 6
+    assert hyper.collector == "async" and hyper.n_envs == 3  # one per core: each worker steps its own
+    lockstep = tmp_path / "lockstep.yaml"
+    lockstep.write_text("GaitTransition-v1:\n  collector: lockstep\n")
+    hyper, _ = validate(
+        TrainArgs(out_dir=tmp_path / "run", env_config=short_env_yaml, hyperparams_file=lockstep)
+    )
+    assert hyper.n_envs == 6  # two per core fill the lockstep's idle time
     assert hyper.batch_size <= hyper.n_steps * hyper.n_envs
     hyper, _ = validate(TrainArgs(out_dir=tmp_path / "run", env_config=short_env_yaml, n_envs=1))
     assert hyper.n_envs == 1

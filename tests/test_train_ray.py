@@ -108,7 +108,7 @@ def test_the_node_gets_absolute_paths_and_the_drivers_default_envs(tmp_path, mon
     monkeypatch.chdir(tmp_path)
     node_run = ray_training.for_the_node(TrainArgs(out_dir=Path("runs/seed0"), env_config=Path("env.yaml")))
     assert node_run.out_dir == tmp_path / "runs/seed0" and node_run.env_config == tmp_path / "env.yaml"
-    assert node_run.n_envs == ray_training.default_n_envs()  # configs/ppo.yaml leaves it to the machine
+    assert node_run.n_envs == ray_training.default_n_envs("async")  # ppo.yaml: the machine's, async
     assert ray_training.for_the_node(TrainArgs(out_dir=tmp_path, n_envs=3)).n_envs == 3
 
 
