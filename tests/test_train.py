@@ -16,7 +16,7 @@ pytest.importorskip("stable_baselines3")
 
 from short_env import SHORT
 
-from baselines.evaluate import PolicySpec, evaluate, resolve_model_path
+from baselines.evaluate import PolicySpec, evaluate, parse_policies, resolve_model_path
 from baselines.hyperparams import PPOHyperparams, load_hyperparams
 from baselines.training import DEFAULT_HYPERPARAMS_FILE, TrainArgs, validate
 from gait_env.cli import main
@@ -258,3 +258,30 @@ def test_identity_ppo_learns_the_plainly_best_candidate():
     # A uniformly random choice: regret about 0.5, and the best candidate 1 in 4.
     assert regret / decisions <= 0.1, report
     assert plain_hits / plain >= 0.8, report
+
+
+def test_tiny_dqn_training_writes_run_and_the_evaluator_loads_it(tmp_path: Path, short_env_yaml: Path):
+    out = tmp_path / "dqn"
+    args = [
+        "train",
+        "--algo",
+        "dqn",
+        "--no-progress",
+        "--quiet",
+        "--throughput-probe",
+        "0",
+        "--out",
+        str(out),
+    ]
+    extra = ["--timesteps", "16", "--n-envs", "1", "--env-config", str(short_env_yaml), "--eval-freq", "8"]
+    assert main([*args, *extra, "--eval-episodes", "1", "--checkpoint-freq", "0"]) == 0
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["algo"] == "dqn" and resolved["hyperparams"]["learning_starts"] <= 8
+    curve = json.loads((out / "validation.json").read_text())
+    assert curve["points"][0]["decisions"] == 0 and curve["argmin"]["returns"]
+    (spec,) = parse_policies(f"dqn:{out}")
+    assert spec.algo == "DQN"
+    result = evaluate(
+        [spec], "GaitTransition-v1", episodes=1, seed=3, env_kwargs={"config": SHORT}, progress=False
+    )
+    assert result["policies"][spec.label]["summary"]["decisions"] >= 1
