@@ -17,24 +17,16 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from gait_env.errors import UsageError
+from gait_env.io import source_commit
 
 CARD_FILE = "card.json"
 REPRODUCE_EPISODES = 3
-
-
-def _commit() -> str | None:
-    try:
-        command = ["git", "rev-parse", "HEAD"]
-        return subprocess.run(command, capture_output=True, text=True, check=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
 def evaluation_result(evaluation: dict[str, Any], label: str) -> dict[str, Any]:
@@ -89,7 +81,7 @@ def ship(
             "seeds": list(range(tst["first_seed"], tst["first_seed"] + REPRODUCE_EPISODES)),
             "returns": tst["returns"][:REPRODUCE_EPISODES],
         },
-        shipped_at_commit=_commit(),
+        shipped_at_commit=source_commit(),
     )
     staging = models_root / f".{name}.tmp"
     shutil.rmtree(staging, ignore_errors=True)

@@ -42,13 +42,12 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
-from stable_baselines3.common.vec_env import VecNormalize
 from threadpoolctl import threadpool_limits
 
 from baselines.async_rollouts import AsyncPPO, AsyncRolloutCollector
 from baselines.hyperparams import load_hyperparams
 from baselines.throughput import available_cores
-from baselines.training import ACTIVATIONS, make_env, make_vec_env
+from baselines.training import make_env, make_vec_env, normalized, sb3_policy_kwargs
 
 ONE_ENV = "one_env"
 
@@ -132,19 +131,8 @@ class Collection:
 
 def ppo_model(cls: type, venv: Any, hyper: Any, n_steps: int, seed: int) -> Any:
     """``cls`` (PPO or AsyncPPO) with the YAML's network, discount and normalization on ``venv``."""
-    norm = hyper.normalize
-    env = VecNormalize(
-        venv,
-        norm_obs=norm.obs,
-        norm_reward=norm.reward,
-        clip_obs=norm.clip_obs,
-        clip_reward=norm.clip_reward,
-        gamma=hyper.gamma,
-    )
-    policy_kwargs = {
-        "net_arch": list(hyper.policy_kwargs.net_arch),
-        "activation_fn": ACTIVATIONS[hyper.policy_kwargs.activation],
-    }
+    env = normalized(venv, hyper)
+    policy_kwargs = sb3_policy_kwargs(hyper)
     batch = min(hyper.batch_size, n_steps * venv.num_envs)
     return cls(
         "MlpPolicy",

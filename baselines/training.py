@@ -84,6 +84,7 @@ from baselines.throughput import (
 from baselines.validation import VALIDATION_FILE, ValidationCallback
 from gait_env.config_loader import to_dict, write_resolved
 from gait_env.errors import ConfigError
+from gait_env.io import source_commit
 
 DEFAULT_HYPERPARAMS_FILE = default_hyperparams_file("ppo")
 MODEL_FILE = "model.zip"  # baselines.policies.MODEL_FILES
@@ -188,20 +189,6 @@ def validate(args: TrainArgs) -> tuple[Hyperparams, Any]:
     return hyper, env_config
 
 
-def git_commit() -> str | None:
-    """The checkout's commit (None outside a git checkout): the code a run was trained with."""
-    import subprocess
-
-    try:
-        command = ["git", "rev-parse", "HEAD"]
-        cwd = Path(__file__).resolve().parent
-        return subprocess.run(
-            command, capture_output=True, text=True, check=True, timeout=10, cwd=cwd
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-
-
 def make_env(env_id: str, env_config: Any) -> Any:
     """One env (in a worker process, with BLAS limited to one thread: 2-core machines)."""
     from gait_env.envs import register_envs
@@ -234,12 +221,32 @@ def atomic_save(save: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def build_model(algo: str, hyper: Hyperparams, venv: Any, out: Path, seed: int, verbose: int) -> Any:
-    """The SB3 learner of ``algo`` with ``hyper`` on ``venv`` (CPU, tensorboard logs in ``out/tb``)."""
-    policy_kwargs = {
+def normalized(venv: Any, hyper: Hyperparams) -> Any:
+    """``venv`` wrapped in ``VecNormalize`` as ``hyper.normalize`` says (unwrapped if it is off)."""
+    norm = hyper.normalize
+    if not norm.enabled:
+        return venv
+    return VecNormalize(
+        venv,
+        norm_obs=norm.obs,
+        norm_reward=norm.reward,
+        clip_obs=norm.clip_obs,
+        clip_reward=norm.clip_reward,
+        gamma=hyper.gamma,
+    )
+
+
+def sb3_policy_kwargs(hyper: Hyperparams) -> dict[str, Any]:
+    """SB3's ``policy_kwargs`` of the hyperparameters' networks."""
+    return {
         "net_arch": list(hyper.policy_kwargs.net_arch),
         "activation_fn": ACTIVATIONS[hyper.policy_kwargs.activation],
     }
+
+
+def build_model(algo: str, hyper: Hyperparams, venv: Any, out: Path, seed: int, verbose: int) -> Any:
+    """The SB3 learner of ``algo`` with ``hyper`` on ``venv`` (CPU, tensorboard logs in ``out/tb``)."""
+    policy_kwargs = sb3_policy_kwargs(hyper)
     common = {"tensorboard_log": str(out / "tb"), "seed": seed, "device": "cpu", "verbose": verbose}
     if isinstance(hyper, PPOHyperparams):
         return (AsyncPPO if hyper.collector == "async" else PPO)(
@@ -296,7 +303,7 @@ def train(args: TrainArgs) -> dict[str, Any]:
         "hyperparams": to_dict(hyper),
         "env_config": to_dict(env_config),
         "train_seeds": [splits.training_env_seed(args.seed, i) for i in range(hyper.n_envs)],
-        "commit": git_commit(),
+        "commit": source_commit(),
     }
     write_resolved(resolved, out / "config.yaml")
 
@@ -312,15 +319,7 @@ def train(args: TrainArgs) -> dict[str, Any]:
     train_seed = splits.training_env_seed(args.seed, 0)
     venv = timer = make_vec_env(args.env_id, env_config, hyper.n_envs, train_seed, collector)
     norm = hyper.normalize
-    if norm.enabled:
-        venv = VecNormalize(
-            venv,
-            norm_obs=norm.obs,
-            norm_reward=norm.reward,
-            clip_obs=norm.clip_obs,
-            clip_reward=norm.clip_reward,
-            gamma=hyper.gamma,
-        )
+    venv = normalized(venv, hyper)
     rate = DecisionRateCallback(timer)
     callbacks: list[BaseCallback] = [rate]
     if args.checkpoint_freq > 0:

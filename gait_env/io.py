@@ -56,3 +56,17 @@ def format_value(value: Any, spec: str = ".3f", missing: str = "-", finite_only:
     if isinstance(value, float):
         return format(value, spec)
     return str(value)
+
+
+def source_commit() -> str | None:
+    """The git commit of the checkout this package runs from (None outside a git checkout, or
+    without git): the code a trained model or a result came from."""
+    import subprocess
+
+    try:
+        command = ["git", "rev-parse", "HEAD"]
+        here = Path(__file__).resolve().parent
+        out = subprocess.run(command, capture_output=True, text=True, check=True, timeout=10, cwd=here)
+        return out.stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None

@@ -14,12 +14,12 @@ from __future__ import annotations
 
 import argparse
 import platform
-import subprocess
 import time
 from pathlib import Path
 from typing import Any
 
 from gait_env.errors import UsageError
+from gait_env.io import source_commit
 
 GRIDS: tuple[str, ...] = ("small", "one")
 
@@ -46,16 +46,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--grid", choices=GRIDS, default="small", help="settings searched (default small)")
     parser.add_argument("--seed", type=int, default=0, help="the regressor's seed (default 0)")
     parser.add_argument("--out", type=Path, required=True, help="model directory")
-
-
-def _commit() -> str | None:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=10
-        )
-        return out.stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -109,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
         "search_wall_s": time.perf_counter() - start,
         "sklearn_version": sklearn.__version__,
         "machine": platform.platform(),
-        "commit": _commit(),
+        "commit": source_commit(),
     }
     model.save(args.out, card)
     print(
