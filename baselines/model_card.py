@@ -68,7 +68,9 @@ def ship(
     files: list[Path]
     if (source / "costmodel.pkl").is_file():
         card = json.loads((source / "card.json").read_text())
-        card["policy"] = "costmodel"
+        # fit-costmodel's validation is the regret on recorded decisions; the card's is the env's.
+        card["validation_decisions"] = card.pop("validation", None)
+        card.update(policy="costmodel", env_id=tst["env_id"])
         files = [source / "costmodel.pkl"]
     else:
         card, files = _sb3_card(source)

@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--models",
         default=None,
         metavar="LABEL=ppo:PATH,...",
-        help="trained models (ppo:PATH or dqn:PATH) to replay offline at the oracle's recorded decisions",
+        help="trained models (ppo:, dqn: or costmodel:PATH) to replay offline at the oracle's decisions",
     )
     parser.add_argument(
         "--groups",
@@ -97,7 +97,9 @@ def parse_models(text: str | None) -> dict[str, Any]:
             raise UsageError(f"--models names {label!r} twice")
         (spec,) = parse_policies(policy.strip())
         if spec.path is None:
-            raise UsageError(f"--models takes trained models (ppo:PATH or dqn:PATH), got {policy.strip()!r}")
+            raise UsageError(
+                f"--models takes trained models (ppo:, dqn: or costmodel:PATH), got {policy.strip()!r}"
+            )
         models[label] = spec
     return models
 
@@ -134,7 +136,7 @@ def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str
     of a real env: the oracle's env id for a model as wide as the recorded observations, the
     Blind id for a narrower one (each env made once)."""
     from baselines.comparison import find_oracle, recorded_decisions
-    from baselines.policies import SB3Policy
+    from baselines.policies import COSTMODEL_ALGO, SB3Policy
 
     if not models:
         return {}
@@ -153,6 +155,12 @@ def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str
     choosers: dict[str, Any] = {}
     try:
         for label, spec in models.items():
+            if spec.algo == COSTMODEL_ALGO:
+                from baselines.cost_model import CostModel, CostModelSelector
+
+                # It reads the state part of either id's observation and the raw predicted costs.
+                choosers[label] = CostModelSelector(CostModel.load(spec.path))
+                continue
             model_width = _model_width(spec.path)
             if model_width == width:
                 env_id = policies[oracle]["env_id"]
