@@ -43,6 +43,7 @@ VALID_ARGV: dict[str, list[str]] = {
         "--at", "10",
     ],
     "trace": ["trace", "--seed", "1"],
+    "train": ["train", "--timesteps", "8"],
 }  # fmt: skip
 FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("run", "--speed"),
@@ -55,6 +56,7 @@ FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("transition", "--duration"),
     ("envelope", "--duration"),
     ("trace", "--window"),
+    ("train", "--throughput-probe"),
 ]
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from gait_env.commands.options import finite_float
 from gait_env.errors import UsageError
 
 ALGOS: tuple[str, ...] = ("ppo", "dqn")  # baselines.hyperparams.ALGOS (not imported: torch)
@@ -83,7 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--throughput-probe",
-        type=float,
+        type=finite_float,
         default=30.0,
         metavar="S",
         help="seconds of one env stepping alone before training, for summary.json's speedup "
