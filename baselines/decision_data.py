@@ -3,8 +3,8 @@
 At each decision the oracle tries every candidate in a copy of the simulation (1 s window, the
 realized cost is minus the reward over it, a fall's penalty included), so an oracle evaluation
 already holds full-information labels. :func:`decisions_from_evaluation` turns the oracle's
-episodes of an ``evaluation.json`` into arrays, :func:`collect` runs that evaluation first, and
-:class:`DecisionData` is what ``decisions.npz`` holds:
+episodes of an ``evaluation.json`` into arrays (:func:`baselines.collect.collect` runs that
+evaluation first), and :class:`DecisionData` is what ``decisions.npz`` holds:
 
 - ``observations`` (N, 18 + 2G): the state part of each decision's observation (the env card's
   first 18 + 2G entries: everything but the normalized costs, so both env ids give the same);
@@ -107,23 +107,6 @@ def decisions_from_evaluation(evaluation: dict[str, Any], label: str = "oracle")
         seeds=np.array(rows["seeds"], dtype=np.int64),
         transitions=np.array(rows["transitions"], dtype=str),
     )
-
-
-def collect(
-    env_id: str, seeds_start: int, episodes: int, out_dir: Path, workers: int = 1, progress: bool = True
-) -> DecisionData:
-    """Run the oracle on episodes ``seeds_start ..`` and write ``out_dir/decisions.npz`` and the
-    evaluation it came from (``out_dir/evaluation.json``)."""
-    from baselines.evaluate import evaluate, parse_policies, write_outputs
-
-    evaluation = evaluate(
-        parse_policies("oracle"), env_id, episodes, seeds_start, progress=progress, workers=workers
-    )
-    data = decisions_from_evaluation(evaluation)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_outputs(evaluation, out_dir)
-    data.save(out_dir / DECISIONS_FILE)
-    return data
 
 
 def read_evaluation(path: str | Path) -> dict[str, Any]:

@@ -6,14 +6,10 @@ from __future__ import annotations
 import warnings
 
 from baselines.hyperparams import Activation, NormalizeConfig, PolicyKwargs, PPOHyperparams, load_hyperparams
+from baselines.run_files import BEST_DIR, BEST_MODEL_FILE, MODEL_FILE, VECNORMALIZE_FILE, atomic_save
 from baselines.training import (
-    BEST_DIR,
-    BEST_MODEL_FILE,
     DEFAULT_HYPERPARAMS_FILE,
-    MODEL_FILE,
-    VECNORMALIZE_FILE,
     TrainArgs,
-    atomic_save,
     make_env,
     make_vec_env,
     train,

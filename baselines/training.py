@@ -50,7 +50,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import json
-import os
 import platform
 import time
 from dataclasses import dataclass
@@ -74,6 +73,7 @@ from baselines.hyperparams import (
     default_hyperparams_file,
     load_hyperparams,
 )
+from baselines.run_files import MODEL_FILE, VECNORMALIZE_FILE, atomic_save
 from baselines.throughput import (
     DecisionRateCallback,
     VecStepTimer,
@@ -87,10 +87,6 @@ from gait_env.errors import ConfigError
 from gait_env.io import source_commit
 
 DEFAULT_HYPERPARAMS_FILE = default_hyperparams_file("ppo")
-MODEL_FILE = "model.zip"  # baselines.policies.MODEL_FILES
-VECNORMALIZE_FILE = "vecnormalize.pkl"  # baselines.policies.VECNORMALIZE_FILE
-BEST_DIR = "best"
-BEST_MODEL_FILE = "best_model.zip"
 ACTIVATIONS = {Activation.TANH: torch.nn.Tanh, Activation.RELU: torch.nn.ReLU}
 ALGORITHMS = {"ppo": PPO, "dqn": DQN}
 
@@ -212,13 +208,6 @@ def make_vec_env(
     venv = SubprocVecEnv(factories) if n_envs > 1 else DummyVecEnv(factories)
     venv.seed(seed)
     return VecStepTimer(VecMonitor(venv))
-
-
-def atomic_save(save: Any, path: Path) -> None:
-    """``save(tmp)`` then rename to ``path`` (never a half-written file at ``path``)."""
-    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    save(str(tmp))
-    os.replace(tmp, path)
 
 
 def normalized(venv: Any, hyper: Hyperparams) -> Any:
@@ -401,24 +390,3 @@ def train(args: TrainArgs) -> dict[str, Any]:
     tmp.write_text(json.dumps(summary, indent=2))
     tmp.replace(out / "summary.json")
     return summary
-
-
-def train_seeds(
-    args: TrainArgs, seeds: list[int], backend: str = "serial", address: str | None = None
-) -> list[dict]:
-    """One run per seed into ``args.out_dir / f"seed{s}"``, one after another (``serial``) or as
-    Ray tasks (``ray``: :mod:`baselines.ray_training`); the summaries in seed order."""
-    if not seeds:
-        raise ConfigError("no seed given")
-    if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"a seed is given twice: {seeds}")
-    runs = [dataclasses.replace(args, seed=s, out_dir=args.out_dir / f"seed{s}") for s in seeds]
-    for run in runs:
-        validate(run)
-    if backend == "serial":
-        return [train(run) for run in runs]
-    if backend == "ray":
-        from baselines.ray_training import train_on_ray
-
-        return train_on_ray(runs, address)
-    raise ConfigError(f"unknown backend {backend!r}; known: serial, ray")

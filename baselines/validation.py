@@ -29,6 +29,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from baselines.episode_runner import run_episode
+from baselines.run_files import BEST_DIR, BEST_MODEL_FILE, VECNORMALIZE_FILE, atomic_save
 from baselines.selectors import ArgminSelector
 
 VALIDATION_FILE = "validation.json"
@@ -147,8 +148,6 @@ class ValidationCallback(BaseCallback):
             )
 
     def _save_best(self) -> None:
-        from baselines.training import BEST_DIR, BEST_MODEL_FILE, VECNORMALIZE_FILE, atomic_save
-
         best = self.out_dir / BEST_DIR
         best.mkdir(parents=True, exist_ok=True)
         atomic_save(self.model.save, best / BEST_MODEL_FILE)

@@ -123,7 +123,7 @@ def test_the_wheel_carries_every_subpackage_the_mjcf_and_the_configs(wheel: Path
 # ---- a fresh venv, as the README installs it ------------------------------------------------
 
 # The smallest run of every command of the README's command table, in the order they can run
-# (evaluate loads the model train wrote). A new command in the table needs a row here.
+# (evaluate loads the model train wrote, ship the two). A new command in the table needs a row here.
 SMALLEST: dict[str, list[str]] = {
     "run": ["run", "--gait", "trot", "--speed", "1.0", "--duration", "0.5", "--out", "run"],
     "transition": [
@@ -137,10 +137,21 @@ SMALLEST: dict[str, list[str]] = {
     "bench": ["bench", "--quick", "--out", "bench.json"],
     "train": [
         "train", "--algo", "ppo", "--env", "GaitTransition-v1", "--timesteps", "64", "--n-envs", "1",
-        "--seed", "0", "--out", "ppo",
+        "--seed", "0", "--eval-episodes", "1", "--throughput-probe", "0", "--out", "ppo",
     ],
     "evaluate": [
-        "evaluate", "--policies", "argmin,ppo:ppo", "--episodes", "1", "--seed", "10000", "--out", "eval",
+        "evaluate", "--policies", "argmin,ppo:ppo", "--episodes", "3", "--seed", "10000", "--out", "eval",
+    ],
+    "collect": ["collect", "--split", "validation", "--episodes", "1", "--out", "collect_val"],
+    "fit-costmodel": [
+        "fit-costmodel", "--train", "collect_train", "--validation", "collect_val", "--grid", "one",
+        "--out", "costmodel",
+    ],
+    "curves": ["curves", "--runs", "ppo=ppo", "--out", "curves"],
+    "compare": ["compare", "--evaluations", "eval/evaluation.json", "--resamples", "200", "--out", "compare"],
+    "ship": [
+        "ship", "--model", "ppo", "--name", "ppo_small", "--validation", "eval/evaluation.json:ppo:ppo",
+        "--test", "eval/evaluation.json:ppo:ppo", "--models-root", "models",
     ],
     "video": ["video", "--policy", "argmin", "--out", "episode.mp4"],
     "trace": ["trace", "--seed", "1", "--window", "1", "--out", "trace"],
@@ -156,8 +167,17 @@ OUTPUTS: dict[str, list[str]] = {
     "bench": ["bench.json"],
     "train": ["ppo/model.zip", "ppo/summary.json"],
     "evaluate": ["eval/evaluation.json", "eval/evaluation.png"],
+    "collect": ["collect_val/decisions.npz", "collect_val/evaluation.json"],
+    "fit-costmodel": ["costmodel/costmodel.pkl", "costmodel/card.json"],
+    "curves": ["curves/curves.png", "curves/curves.json"],
+    "compare": ["compare/comparison.json", "compare/comparison.md", "compare/paired_differences.png"],
+    "ship": ["models/ppo_small/card.json", "models/ppo_small/model.zip"],
     "video": ["episode.mp4"],
     "trace": ["trace/trace.json", "trace/trace.png"],
+}
+# What a row needs that another command must write first (fit-costmodel: decisions of other episodes).
+PREPARE: dict[str, list[list[str]]] = {
+    "fit-costmodel": [["collect", "--split", "train", "--episodes", "1", "--out", "collect_train"]],
 }
 # The README's own first command, exactly.
 README_EVALUATE = "gait-env evaluate --policies argmin,oracle,random,fixed --episodes 3 --out runs/eval"
@@ -174,7 +194,7 @@ print(gait_env.__file__, float(reward))
 def readme_commands() -> list[str]:
     """The commands of the README's command table."""
     text = (REPO / "README.md").read_text()
-    return re.findall(r"^\| `gait-env (\w+)", text, flags=re.MULTILINE)
+    return re.findall(r"^\| `gait-env ([\w-]+)", text, flags=re.MULTILINE)
 
 
 @needs_checkout
@@ -222,6 +242,9 @@ def test_a_wheel_in_a_fresh_venv_runs_every_command_outside_the_checkout(wheel: 
 
     renders = bool(loadable_backends())
     for name, argv in SMALLEST.items():
+        for before in PREPARE.get(name, []):
+            done = run([str(venv / "bin" / "gait-env"), *before])
+            assert done.returncode == 0, f"gait-env {' '.join(before)}:\n{done.stderr[-3000:]}"
         done = run([str(venv / "bin" / "gait-env"), *argv])
         if name == "video" and not renders:
             assert done.returncode == 2 and "libosmesa6" in done.stderr, done.stderr[-3000:]

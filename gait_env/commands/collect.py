@@ -35,7 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.decision_data import DECISIONS_FILE, collect, decisions_from_evaluation, read_evaluation
+    from baselines.collect import collect
+    from baselines.decision_data import DECISIONS_FILE, decisions_from_evaluation, read_evaluation
     from gait_env.envs.seed_splits import load_splits
 
     if (args.split is None) == (args.from_evaluation is None):

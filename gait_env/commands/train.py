@@ -103,7 +103,8 @@ def run(args: argparse.Namespace) -> int:
     if args.backend == "ray" and args.seeds is None:
         raise UsageError("--backend ray needs --seeds")
     seeds = None if args.seeds is None else parse_seeds(args.seeds)
-    from baselines.training import TrainArgs, train, train_seeds
+    from baselines.sweep import train_seeds
+    from baselines.training import TrainArgs, train
 
     train_args = TrainArgs(
         out_dir=args.out,
