@@ -273,10 +273,15 @@ def test_tiny_dqn_training_writes_run_and_the_evaluator_loads_it(tmp_path: Path,
         "--out",
         str(out),
     ]
-    extra = ["--timesteps", "16", "--n-envs", "1", "--env-config", str(short_env_yaml), "--eval-freq", "8"]
+    extra = ["--timesteps", "16", "--n-envs", "2", "--env-config", str(short_env_yaml), "--eval-freq", "8"]
     assert main([*args, *extra, "--eval-episodes", "1", "--checkpoint-freq", "0"]) == 0
     resolved = yaml.safe_load((out / "config.yaml").read_text())
     assert resolved["algo"] == "dqn" and resolved["hyperparams"]["learning_starts"] <= 8
+    from stable_baselines3 import DQN
+
+    # SB3 divides the interval by the env count itself: the model holds the YAML's value.
+    model = DQN.load(out / "model.zip", device="cpu")
+    assert model.target_update_interval == resolved["hyperparams"]["target_update_interval"]
     curve = json.loads((out / "validation.json").read_text())
     assert curve["points"][0]["decisions"] == 0 and curve["argmin"]["returns"]
     (spec,) = parse_policies(f"dqn:{out}")
