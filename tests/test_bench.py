@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from gait_env import bench
+from gait_env.bench import closed_loop_timing, leg_tick_timing
 from gait_env.cli import main
 from gait_env.commands.bench import format_table
 
@@ -131,25 +133,70 @@ def test_format_table_is_aligned() -> None:
     assert len(rows) == 3 and len({len(r) for r in rows}) == 1
 
 
-def test_the_whole_body_section_times_the_bound_with_and_without_its_map() -> None:
-    ctx = bench.BenchContext(quick=True, record_s=0.3, repeats=1, closed_loop_s=0.3, closed_loop_runs=1)
+class _FakeClock:
+    """``time.perf_counter`` for the bench's timers: it moves only by what a test charges."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        self.now_s = 100.0
+        for module in (closed_loop_timing, leg_tick_timing):
+            monkeypatch.setattr(module, "time", SimpleNamespace(perf_counter=lambda: self.now_s))
+
+
+def test_the_whole_body_section_reports_known_costs_of_the_map(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Ticks charged on a fake clock, 1.0 ms with the whole-body map and 0.5 ms without (read
+    from the gait each loop runs): a leg tick of 2 ms gives real-time factors of 2 and 4 by hand,
+    a slowdown of 2 and a map cost of 0.5 ms per leg tick. A swap of the two runs, a loop that
+    runs the wrong gait or a wrong formula shows."""
+    from gait_env.closed_loop import ClosedLoop
+
+    clock = _FakeClock(monkeypatch)
+
+    def charged_tick(loop: ClosedLoop) -> float:
+        clock.now_s += 1.0e-3 if loop.controller.scheduler.gait.tuning.whole_body else 0.5e-3
+        return 0.0
+
+    monkeypatch.setattr(ClosedLoop, "tick", charged_tick)
+    ctx = bench.BenchContext(quick=True, record_s=0.3, repeats=1, closed_loop_s=0.3, closed_loop_runs=2)
     result = bench.SECTIONS["whole_body"](ctx)
     detail = result["whole_body"]
-    on, off = detail["real_time_factor_with_map"], detail["real_time_factor_without_map"]
-    assert on > 0 and off > 0
-    assert result["whole_body_slowdown"] == pytest.approx(off / on)
-    # The cost per tick is the difference of the two wall times per simulated tick.
-    assert detail["map_ms_per_leg_tick"] == pytest.approx(1e3 * 0.002 * (1 / on - 1 / off))
+    assert ClosedLoop("bound").leg_dt_s == 0.002  # the hand computation's leg tick
+    assert detail["real_time_factors_with_map"] == pytest.approx([2.0, 2.0])
+    assert detail["real_time_factors_without_map"] == pytest.approx([4.0, 4.0])
+    assert detail["real_time_factor_with_map"] == pytest.approx(2.0)
+    assert detail["real_time_factor_without_map"] == pytest.approx(4.0)
+    assert result["whole_body_slowdown"] == pytest.approx(2.0)
+    assert detail["map_ms_per_leg_tick"] == pytest.approx(0.5)
 
 
-def test_the_leg_tick_section_times_both_ticks_on_the_same_states() -> None:
+def test_the_leg_tick_section_times_each_tick_under_its_own_name(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The numpy twin's tick charged 30 us on a fake clock, the compiled tick's 10 us (each
+    still computed, the compiled one driving the run): 30 and 10 us a tick, a speedup of 3,
+    the 50 warm-up ticks of each 0.3 s run left out; with each tick driving the whole trot the
+    real-time factors are 2 ms / 30 us and 2 ms / 10 us. A tick timed under the other's name,
+    or the compiled tick left out of the loop it is said to drive, shows."""
+    from gait_env.leg_tick import LegTick
+
+    clock = _FakeClock(monkeypatch)
+    twin, compiled = leg_tick_timing.reference_apply, LegTick.apply
+
+    def charged_twin(controller, stance) -> None:
+        twin(controller, stance)
+        clock.now_s += 30e-6
+
+    def charged_compiled(self, controller, stance) -> None:
+        compiled(self, controller, stance)
+        clock.now_s += 10e-6
+
+    monkeypatch.setattr(leg_tick_timing, "reference_apply", charged_twin)
+    monkeypatch.setattr(LegTick, "apply", charged_compiled)
     ctx = bench.BenchContext(quick=True, record_s=0.3, repeats=1, closed_loop_s=0.3, closed_loop_runs=1)
     result = bench.SECTIONS["leg_tick"](ctx)
     detail = result["leg_tick"]
     for run in (detail["trot"], detail["bound_whole_body"]):
         assert run["ticks_timed"] == round(0.3 / 0.002) - 50
-        assert _positive(run["reference_us_per_tick"]) and _positive(run["compiled_us_per_tick"])
-        assert run["speedup"] == pytest.approx(run["reference_us_per_tick"] / run["compiled_us_per_tick"])
-    assert result["leg_tick_speedup"] == detail["trot"]["speedup"]
-    assert _positive(detail["trot_real_time_factor_reference"])
-    assert _positive(detail["trot_real_time_factor_compiled"])
+        assert run["reference_us_per_tick"] == pytest.approx(30.0)
+        assert run["compiled_us_per_tick"] == pytest.approx(10.0)
+        assert run["speedup"] == pytest.approx(3.0)
+    assert result["leg_tick_speedup"] == pytest.approx(3.0)
+    assert detail["trot_real_time_factor_reference"] == pytest.approx(2e-3 / 30e-6)
+    assert detail["trot_real_time_factor_compiled"] == pytest.approx(2e-3 / 10e-6)

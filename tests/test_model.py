@@ -10,8 +10,8 @@ from gait_env.core.legs import LEG_FRONT_SIGN, LEG_NAMES, LEG_SIDE_SIGN, NUM_LEG
 from gait_env.robot import FOOT_GEOM, MiniCheetah
 
 GRAVITY = 9.81
-# facts.md: body 3.3 + 4 legs x (ab/ad 0.54 + thigh 0.634 + shank 0.064) + 12 rotors x 0.055.
-FACTS_TOTAL_MASS = 3.3 + 4 * (0.54 + 0.634 + 0.064) + 12 * 0.055
+# facts.md, kg: body 3.3, per leg ab/ad 0.54, thigh 0.634, shank 0.064, and 12 rotors of 0.055.
+FACTS_BODY_KG, FACTS_LEG_KG, FACTS_ROTOR_KG = 3.3, (0.54, 0.634, 0.064), 0.055
 TRUNK_INERTIA = np.diag([0.011253, 0.036203, 0.042673])
 
 
@@ -36,8 +36,19 @@ def test_golden_counts(robot: MiniCheetah) -> None:
 
 
 def test_total_mass_matches_facts(robot: MiniCheetah) -> None:
-    assert abs(FACTS_TOTAL_MASS - 8.912) < 1e-9
-    assert abs(robot.total_mass() - FACTS_TOTAL_MASS) < 0.1
+    """The robot's mass is MuJoCo's own sum over the trunk's subtree (model.body_subtreemass),
+    and the MJCF's bodies hold facts.md's parts: the trunk the body and the four ab/ad rotors,
+    each ab/ad and thigh link its own rotor (the hip's and the knee's), the shank none."""
+    model = robot.model
+    trunk = robot.trunk_id
+    assert robot.total_mass() == pytest.approx(model.body_subtreemass[trunk], rel=1e-12)
+    assert model.body_mass[trunk] == pytest.approx(FACTS_BODY_KG + 4 * FACTS_ROTOR_KG, abs=1e-9)
+    for leg in LEG_NAMES:
+        for link, facts_kg, rotors in zip(("abad", "thigh", "shank"), FACTS_LEG_KG, (1, 1, 0), strict=True):
+            mass = model.body(f"{leg}_{link}").mass[0]
+            assert mass == pytest.approx(facts_kg + rotors * FACTS_ROTOR_KG, abs=1e-9), f"{leg}_{link}"
+    facts_total = FACTS_BODY_KG + 4 * sum(FACTS_LEG_KG) + 12 * FACTS_ROTOR_KG
+    assert robot.total_mass() == pytest.approx(facts_total, abs=1e-9)
 
 
 def test_home_keyframe_within_joint_ranges(robot: MiniCheetah) -> None:
