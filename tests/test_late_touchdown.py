@@ -1,93 +1,148 @@
-"""Late touchdown per gait: the trot waits for a foot that is late to touch down (its planned
-stance begun, the foot still in the air), the other gaits do not, and no gait waits for the first
-touchdown after a switch of a foot that was in swing before it."""
+"""Late touchdown: a gait that waits for a foot late to touch down (its planned stance begun, the
+foot still in the air) plans it no force until it touches or has waited its window out; no wait
+for a foot's first touchdown after a switch if it was in swing before it.
+
+The contact sensor is replaced by one with a known timing: each foot touches down a chosen time
+after its planned touchdown (``robot.feet_in_contact`` is what the controller reads), so that
+which feet must wait at which tick is known by hand from the scheduler's clock.
+"""
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pytest
 
-from gait_env.closed_loop import ClosedLoop
-from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import get_gait
+from gait_env.controller import LocomotionController
+from gait_env.core.gaits import Gait, default_library, get_gait
 from gait_env.core.reference import Command
+from gait_env.robot import MiniCheetah
 
-# The envelope's trot corner: 2.5 m/s turning left at 0.75 rad/s, 0.4 m/s to the right (outward).
-CORNER = Command(2.5, -0.4, 0.75)
-
-
-def test_the_shipped_trot_waits_for_late_feet_and_no_other_gait_does() -> None:
-    assert ControllerConfig().legs.late_touchdown is False
-    assert get_gait("trot").tuning.late_touchdown is True
-    for name in ("walk", "pace", "bound", "gallop", "pronk"):
-        assert get_gait(name).tuning.late_touchdown is None, name
+# Each foot touches the ground this long after its planned touchdown, s: two and a half leg ticks,
+# inside the trot's window (15% of its 0.13 s stance); the hind left foot never (its wait ends
+# with the window).
+DELAY_S = np.array([0.005, 0.005, 0.005, np.inf])
 
 
-@pytest.mark.parametrize(("gait", "waits"), [("trot", True), ("bound", False)])
-def test_late_feet_are_waited_for_only_in_a_gait_that_says_so(gait: str, waits: bool) -> None:
-    """2 s at the trot's corner (the bound straight at 2.5 m/s): the trot has late feet at some
-    ticks, the bound none, although its feet are late too (planned stance, not in contact)."""
-    command = CORNER if gait == "trot" else Command(2.5)
-    loop = ClosedLoop(gait, seed=1, command=command)
-    late = in_air = 0
-    for _ in range(int(2.0 / loop.leg_dt_s)):
-        loop.tick()
-        late += int(loop.controller.late_feet().sum())
-        in_air += int((loop.controller.scheduler.contacts() & ~loop.robot.feet_in_contact()).sum())
-    assert in_air > 20
-    assert (late > 20) if waits else (late == 0)
+def _with_wait(name: str, waits: bool | None) -> Gait:
+    """The library's ``name`` with its late-touchdown setting replaced (None: as shipped)."""
+    gait = get_gait(name)
+    if waits is None:
+        return gait
+    return replace(gait, tuning=replace(gait.tuning, late_touchdown=waits))
 
 
-def test_a_foot_in_swing_before_a_switch_is_not_waited_for_at_its_first_touchdown() -> None:
-    """A bound at 1.5 m/s switched to the trot at 1 s: the rear feet, in swing since before the
-    switch, touch down in the trot late (planned stance begun, not in contact), yet are not
-    waited for until they have lifted again; the trot's own swings are."""
-    loop = ClosedLoop("bound", seed=1, command=Command(1.5))
-    controller, scheduler = loop.controller, loop.controller.scheduler
-    for _ in range(int(1.0 / loop.leg_dt_s)):
-        loop.tick()
-    while controller._tick % controller._mpc_every_ticks:  # the env switches at an MPC step
-        loop.tick()
-    switch_s = scheduler.time_s
-    swung_before = ~scheduler.contacts() & (switch_s - scheduler.time_in_mode_s() < switch_s - 1e-9)
-    assert swung_before.any()
-    controller.switch_gait(get_gait("trot"), 0.2)
-    lifted = np.zeros(4, dtype=bool)
-    previous = scheduler.contacts().copy()
-    late_before = touched_late = late_own = 0
-    for _ in range(int(0.5 / loop.leg_dt_s)):
-        loop.tick()
+def _controller(gait: Gait, speed_m_s: float = 0.5) -> LocomotionController:
+    """A controller from the home pose whose feet touch down ``DELAY_S`` late."""
+    robot = MiniCheetah()
+    robot.reset_home()
+    controller = LocomotionController(robot, gait)
+    controller.set_command(Command(vx=speed_m_s))
+    scheduler = controller.scheduler
+
+    def feet_in_contact() -> np.ndarray:
+        return scheduler.contacts() & (scheduler.time_in_mode_s() >= DELAY_S)
+
+    robot.feet_in_contact = feet_in_contact  # the sensor the controller reads
+    return controller
+
+
+@dataclass
+class _Record:
+    """Per tick: the feet the controller holds late, those a hand count says a waiting gait must
+    hold late, and those in the air in their planned stance that had not lifted since the gait's
+    clock began (late, but not to be waited for)."""
+
+    late: list[np.ndarray] = field(default_factory=list)
+    expected: list[np.ndarray] = field(default_factory=list)
+    unwaited: list[np.ndarray] = field(default_factory=list)
+    # At each MPC step: its first step's contact plan, the hand count's late feet, the forces solved.
+    plans: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+
+
+def _run(
+    controller: LocomotionController, seconds: float, contacts_before: np.ndarray | None = None
+) -> _Record:
+    """Tick ``seconds``; by hand, a waiting gait holds a foot late after a tick if its planned
+    stance has begun, it lifted off since the gait's clock began (from a reset, a foot in swing
+    starts its swing with the clock; a swing begun before a switch is not waited for), and the
+    time since its planned touchdown is below both its delay and the window
+    (``legs.late_touchdown_window`` of the stance's length). ``contacts_before``: the planned
+    contacts just before a switch made before this call (None: a fresh gait)."""
+    record = _Record()
+    scheduler = controller.scheduler
+    window = controller.config.legs.late_touchdown_window
+    previous = scheduler.contacts() if contacts_before is None else contacts_before
+    lifted = ~previous if contacts_before is None else np.zeros(4, dtype=bool)
+    seen: list[np.ndarray] = []
+    controller.problem_hook = lambda x0, x_ref, feet, plan: seen.append(plan[0].copy())
+    for _ in range(round(seconds / controller.config.leg_dt_s)):
         stance = scheduler.contacts()
+        in_mode, left = scheduler.time_in_mode_s(), scheduler.time_left_in_mode_s()
         lifted |= previous & ~stance
-        previous = stance.copy()
-        first = swung_before & ~lifted
-        late_before += int((controller.late_feet() & first).sum())
-        touched_late += int((stance & ~loop.robot.feet_in_contact() & first).sum())
-        late_own += int((controller.late_feet() & lifted).sum())
-    assert touched_late > 0
-    assert late_before == 0
-    assert late_own > 0
+        previous = stance
+        in_air = stance & (in_mode < DELAY_S) & (in_mode < window * (in_mode + left))
+        controller.tick()
+        record.late.append(controller.late_feet().copy())
+        record.expected.append(in_air & lifted)
+        record.unwaited.append(in_air & ~lifted)
+        if seen:
+            record.plans.append((seen.pop(), in_air & lifted, controller.stance_forces.copy()))
+    controller.problem_hook = None
+    return record
 
 
-def test_waiting_for_late_feet_holds_the_trots_corner_on_its_command() -> None:
-    """At the corner the trot without waiting slid outward (0.37 m/s over the command) and ran
-    0.25 m/s slow: a quarter of the MPC's vertical force went to feet still in the air. 6 s from
-    start 1: with waiting both stay under 0.1 m/s from 2 s on."""
-    trot = get_gait("trot")
-    results = {}
-    for waits in (True, False):
-        gait = replace(trot, tuning=replace(trot.tuning, late_touchdown=waits))
-        loop = ClosedLoop(gait, seed=1, command=CORNER)
-        vel = []
-        for tick in range(int(6.0 / loop.leg_dt_s)):
-            loop.tick()
-            if tick * loop.leg_dt_s >= 2.0:
-                vel.append(loop.robot.base_lin_vel_body())
-        assert loop.fall_check() is None
-        vel = np.array(vel)
-        results[waits] = (np.mean(np.abs(vel[:, 0] - CORNER.vx)), np.mean(vel[:, 1] - CORNER.vy))
-    (speed_error, drift), (speed_error_plain, drift_plain) = results[True], results[False]
-    assert speed_error < 0.1 and abs(drift) < 0.1, results
-    assert speed_error_plain > 0.15 and drift_plain < -0.2, results
+@pytest.mark.parametrize("name", sorted(set(default_library()) - {"stand"}))
+def test_each_gait_waits_for_late_feet_exactly_as_the_clock_says_if_it_waits(name: str) -> None:
+    """Two periods of every gait of the library with late feet: the feet held late are, tick by
+    tick, the hand count's where the gait waits, and none where it does not; of the shipped
+    gaits only the trot waits (the other gaits' feet are as late, and not waited for)."""
+    gait = get_gait(name)
+    record = _run(_controller(gait), 2 * gait.period_s)
+    assert any(expected.any() for expected in record.expected)  # feet were late: not a trivial case
+    waited = any(late.any() for late in record.late)
+    assert waited == (name == "trot"), name
+    if waited:
+        np.testing.assert_array_equal(record.late, record.expected)
+
+
+@pytest.mark.parametrize("waits", [True, False])
+def test_a_late_foot_is_planned_no_force_and_its_wait_ends_at_touchdown_or_the_window(waits: bool) -> None:
+    """The trot, waiting and not: while a foot is late the MPC's first step plans it no force
+    and solves none for it; a foot that never touches waits the window out (10 ticks of 2 ms:
+    15% of 0.13 s is 19.5 ms). Without the wait the same late feet are planned to push."""
+    record = _run(_controller(_with_wait("trot", waits)), 0.8)
+    np.testing.assert_array_equal(record.late, record.expected if waits else np.zeros_like(record.late))
+    # The hind left foot's 3 touchdowns at 0.26, 0.52 and 0.78 s, 10 ticks each.
+    assert sum(expected[3] for expected in record.expected) == 30
+    late_steps = [(plan, late, forces) for plan, late, forces in record.plans if late.any()]
+    assert len(late_steps) >= 3  # the trot's touchdowns fall on MPC steps
+    for plan, late, forces in late_steps:
+        if waits:
+            assert not (plan & late).any()
+            np.testing.assert_array_equal(forces[late], 0.0)
+        else:
+            assert plan[late].all()  # planned to push, although in the air
+
+
+def test_a_foot_in_swing_at_a_switch_is_not_waited_for_at_its_first_touchdown() -> None:
+    """The bound (it does not wait) switched at 1.04 s, an MPC step, to the trot at phase 0.25:
+    the feet in swing at the switch touch down late in the trot and are not waited for until
+    they have lifted again; the trot's own swings are (the hand count of every tick after the
+    switch, the trot's clock starting at the switch)."""
+    controller = _controller(get_gait("bound"), speed_m_s=1.0)
+    before = _run(controller, 1.04)
+    assert not any(late.any() for late in before.late)  # the bound waits for none
+    assert any(expected.any() for expected in before.expected)
+    ticks = round(1.04 / controller.config.leg_dt_s)
+    assert ticks % controller.config.mpc_every_ticks == 0  # the env switches at an MPC step
+    contacts = controller.scheduler.contacts()
+    swinging = ~contacts
+    assert swinging.any()
+    controller.switch_gait(get_gait("trot"), 0.25)
+    after = _run(controller, 0.6, contacts_before=contacts)
+    np.testing.assert_array_equal(after.late, after.expected)
+    # Not a trivial case: the feet in swing at the switch landed late, and later waited.
+    assert np.array(after.unwaited)[:, swinging].any()
+    assert np.array(after.late)[:, swinging].any()
