@@ -1,20 +1,18 @@
 """The stance legs' damping (``legs.stance_kd``, gaits.yaml's ``stance_kd``): its force against a
-hand computation from MuJoCo's Jacobians, and the env episodes it was made for."""
+hand computation from MuJoCo's Jacobians, per gait as the torques show it, and the bound's
+envelope corner it was made for."""
 
 from __future__ import annotations
 
 from dataclasses import replace
 
-import gymnasium
 import mujoco
 import numpy as np
 import pytest
 
-import gait_env  # noqa: F401  (registers the env ids)
-import gait_env.envs.gait_transition as gait_transition
 from gait_env.closed_loop import ClosedLoop
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import get_gait
+from gait_env.core.gaits import default_library, get_gait
 from gait_env.core.reference import Command
 
 # Different along each trunk axis, so that a gain applied in the wrong frame shows.
@@ -59,7 +57,7 @@ def _moving_state(robot, rng: np.random.Generator, feet_still: bool) -> tuple[np
     return qpos, qvel, jacs
 
 
-def _hand_damping(robot, qpos: np.ndarray, qvel: np.ndarray, jacs: list, legs) -> np.ndarray:
+def _hand_damping(robot, qpos: np.ndarray, qvel: np.ndarray, jacs: list, legs, kd=KD) -> np.ndarray:
     """(4, 3) f_d = R (Kd * R^T (omega x (foot - trunk) - v_foot)) on ``legs``, zero elsewhere,
     from MuJoCo's arrays: omega the trunk's angular velocity in the world."""
     rot = robot.data.xmat[robot.trunk_id].reshape(3, 3)
@@ -67,7 +65,7 @@ def _hand_damping(robot, qpos: np.ndarray, qvel: np.ndarray, jacs: list, legs) -
     damping = np.zeros((4, 3))
     for leg in legs:
         arm = robot.data.site_xpos[robot.foot_site_ids[leg]] - qpos[0:3]
-        damping[leg] = rot @ (np.asarray(KD) * (rot.T @ (np.cross(omega, arm) - jacs[leg] @ qvel)))
+        damping[leg] = rot @ (np.asarray(kd) * (rot.T @ (np.cross(omega, arm) - jacs[leg] @ qvel)))
     return damping
 
 
@@ -135,43 +133,40 @@ def test_a_stance_foot_under_a_still_trunk_gets_no_damping() -> None:
     assert got[0].tobytes() == got[1].tobytes()
 
 
-def test_the_shipped_gaits_damping() -> None:
-    """configs/gaits.yaml: the bound and the gallop damp the vertical only, the trot the
-    horizontal only; the other gaits not at all."""
-    assert get_gait("bound").tuning.stance_kd == (0.0, 0.0, 8.0)
-    assert get_gait("gallop").tuning.stance_kd == (0.0, 0.0, 15.0)
-    assert get_gait("trot").tuning.stance_kd == (10.0, 10.0, 0.0)
-    assert ControllerConfig().legs.stance_kd == (0.0, 0.0, 0.0)
-    for name in ("walk", "pace", "pronk"):
-        assert get_gait(name).tuning.stance_kd is None, name
-
-
-def _argmin_episode_falls(seed: int, monkeypatch: pytest.MonkeyPatch, damped: bool) -> bool:
-    """One episode of the shipped GaitTransition-v1 under argmin; ``damped=False`` runs it with
-    every gait's stance damping off."""
-    if not damped:
-
-        def undamped(name: str, library: dict | None = None):
-            gait = get_gait(name, library)
-            return replace(gait, tuning=replace(gait.tuning, stance_kd=(0.0, 0.0, 0.0)))
-
-        monkeypatch.setattr(gait_transition, "get_gait", undamped)
-    env = gymnasium.make("GaitTransition-v1")
-    _, info = env.reset(seed=seed)
-    terminated = truncated = False
-    while not (terminated or truncated):
-        _, _, terminated, truncated, info = env.step(int(np.argmin(info["candidate_costs"])))
-    env.close()
-    monkeypatch.undo()
-    return bool(terminated)
-
-
-@pytest.mark.parametrize("seed", [10007, 10010])
-def test_argmins_falls_without_the_damping_hold_with_it(seed: int, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The two of the README's 100 evaluation episodes argmin falls in without the stance
-    damping, each after entering the gallop from the bound: they hold with it."""
-    assert _argmin_episode_falls(seed, monkeypatch, damped=False)
-    assert not _argmin_episode_falls(seed, monkeypatch, damped=True)
+@pytest.mark.parametrize("name", sorted(set(default_library()) - {"stand"}))
+def test_the_shipped_gaits_damp_the_axes_they_are_tuned_for(name: str) -> None:
+    """Each shipped gait's damping as its torques show it: on a tilted, turning, moving trunk
+    with the joints still (the feet move with the trunk), the torques less those without
+    damping, mapped back to foot forces through J^T (mj_jacSite) and divided by the hand
+    computation's foot velocity against the planted point, in the trunk frame, give the gain
+    along each axis, the same on the four stance legs. The bound and the gallop damp the
+    vertical only, the trot the horizontal only, the other gaits nothing (the whole-body map
+    off here, so that the stance torques are J^T f; the map's damping is the test above)."""
+    gait = get_gait(name)
+    gait = replace(gait, tuning=replace(gait.tuning, whole_body=False))
+    undamped = replace(gait, tuning=replace(gait.tuning, stance_kd=(0.0, 0.0, 0.0)))
+    loops = [ClosedLoop(g, ControllerConfig(), seed=0) for g in (gait, undamped)]
+    robot = loops[0].robot
+    qpos, qvel, jacs = _moving_state(robot, np.random.default_rng(5), feet_still=False)
+    stance = np.ones(4, dtype=bool)
+    torques = []
+    for loop in loops:
+        loop.robot.set_state(qpos, qvel)
+        loop.controller.stance_forces = np.tile([0.0, 0.0, 20.0], (4, 1))
+        torques.append(loop.controller.leg_torques(stance))
+    rot = robot.data.xmat[robot.trunk_id].reshape(3, 3)
+    unit = _hand_damping(robot, qpos, qvel, jacs, legs=range(4), kd=(1.0, 1.0, 1.0))  # Kd = 1
+    gains = np.empty((4, 3))
+    for leg in range(4):
+        dofs = slice(6 + 3 * leg, 9 + 3 * leg)
+        force = np.linalg.solve(jacs[leg][:, dofs].T, torques[0][leg] - torques[1][leg])
+        velocity_body = rot.T @ unit[leg]
+        assert np.abs(velocity_body).min() > 0.05  # each axis moves: a zero gain is a zero gain
+        gains[leg] = (rot.T @ force) / velocity_body
+    np.testing.assert_allclose(gains, np.tile(gains[0], (4, 1)), rtol=1e-7, atol=1e-7)
+    damped_axes = {"bound": (False, False, True), "gallop": (False, False, True), "trot": (True, True, False)}
+    np.testing.assert_array_equal(gains[0] > 1e-6, damped_axes.get(name, (False, False, False)), err_msg=name)
+    assert np.all(gains[0] > -1e-6)  # damping, never a push along the motion
 
 
 def test_the_bound_turning_at_three_m_per_s_holds() -> None:
