@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "run": "Run one gait at a commanded velocity in MuJoCo; write summary.json and tracking.png.",
     "survey": "Run the acceptance cases of every gait and transition (20 s each); print the tables.",
     "envelope": "Run every gait over its grid of commands from perturbed starts; write JSON and heat maps.",
+    "cot": "Cost of transport of every gait against speed (mechanical, electrical); write JSON and a figure.",
     "bench": "Benchmark the MPC, the solvers and the closed loop; print a table and write JSON.",
     "transition": "Run a gait transition at a chosen candidate phase; write transition.json and plots.",
     "switches": "Run every switch the env can ask for at every candidate phase; write the switch table.",
