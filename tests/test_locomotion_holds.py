@@ -6,15 +6,12 @@ slow-marked tests); these runs catch a controller change that breaks a gait outr
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import gymnasium
 import numpy as np
 import pytest
 
 import gait_env  # noqa: F401  (registers the env ids)
 from gait_env.closed_loop import ClosedLoop
-from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.gait_run import RunSpec, run_closed_loop
 
@@ -75,67 +72,44 @@ def test_one_episode_of_the_shipped_env_under_argmin_runs_to_its_end() -> None:
     assert switches >= 3
 
 
-def test_the_gallops_straight_slide_is_integrated_away() -> None:
-    """Straight at 2.5 m/s the gallop slides sideways without its lateral gain (its footfalls
-    are not symmetric) and not with it: the mean body-frame lateral speed over seconds 3 to 6."""
-    gallop = get_gait("gallop")
-    assert gallop.tuning.lateral_integral_gain_per_s == 1.0
-    without = replace(gallop, tuning=replace(gallop.tuning, lateral_integral_gain_per_s=0.0))
-    slides = []
-    for gait in (gallop, without):
-        loop = ClosedLoop(gait, seed=1, command=Command(vx=2.5))
-        speeds = []
-        for tick in range(int(6.0 / loop.leg_dt_s)):
-            loop.tick()
-            if tick * loop.leg_dt_s >= 3.0:
-                speeds.append(loop.robot.base_lin_vel_body()[1])
-        slides.append(abs(float(np.mean(speeds))))
-    assert slides[0] < 0.05, slides
-    assert slides[1] > 0.08, slides
+def _mean_over_3_to_6_s(gait: str, command: Command, read) -> float:
+    """The mean of ``read(robot)`` over seconds 3 to 6 of ``gait`` from start 1 (it must hold)."""
+    loop = ClosedLoop(gait, seed=1, command=command)
+    values = []
+    for tick in range(int(6.0 / loop.leg_dt_s)):
+        loop.tick()
+        if tick * loop.leg_dt_s >= 3.0:
+            values.append(read(loop.robot))
+    assert loop.fall_check() is None
+    return float(np.mean(values))
+
+
+def test_the_gallop_runs_straight_without_sliding_sideways() -> None:
+    """Straight at 2.5 m/s the gallop's footfalls are not symmetric: its lateral trim holds the
+    mean body-frame lateral speed over seconds 3 to 6 under 0.05 m/s (0.08 and more without
+    it; that the trim reaches the MPC is tests/test_controller_reference.py)."""
+    slide = _mean_over_3_to_6_s("gallop", Command(vx=2.5), lambda robot: robot.base_lin_vel_body()[1])
+    assert abs(slide) < 0.05, slide
 
 
 @pytest.mark.parametrize("yaw_rate", [0.0, 0.75])
-def test_the_bounds_nose_down_pitch_is_compensated(yaw_rate: float) -> None:
-    """At 2.5 m/s, straight and turning at 0.75 rad/s, the bound rides nose down without its
-    pitch gain (mean pitch over seconds 3 to 6 above 1.5 degrees: 1.8 and 2.5 with its stance
-    damping, the elliptic friction cone and the forward trim, 5.4 and 6.5 before them) and level
-    with it (mean under 0.5, measured 0.19 and 0.31), its peak pitch then under the envelope's 15
-    degrees."""
-    bound = get_gait("bound")
-    assert bound.tuning.pitch_integral_gain_per_s == 3.0
-    without = replace(bound, tuning=replace(bound.tuning, pitch_integral_gain_per_s=0.0))
-    pitches = []
-    for gait in (bound, without):
-        loop = ClosedLoop(gait, seed=1, command=Command(vx=2.5, yaw_rate=yaw_rate))
-        pitch = []
-        for tick in range(int(6.0 / loop.leg_dt_s)):
-            loop.tick()
-            if tick * loop.leg_dt_s >= 3.0:
-                pitch.append(loop.robot.base_rpy()[1])
-        assert loop.fall_check() is None
-        pitches.append(np.degrees(pitch))
-    assert abs(np.mean(pitches[0])) < 0.5 and np.max(np.abs(pitches[0])) < 15.0, pitches[0]
-    assert np.mean(pitches[1]) > 1.5, np.mean(pitches[1])
+def test_the_bound_rides_level(yaw_rate: float) -> None:
+    """At 2.5 m/s, straight and turning at 0.75 rad/s, the bound's pitch trim keeps its mean
+    pitch over seconds 3 to 6 under 0.5 degrees (measured 0.19 and 0.31; 1.8 and 2.5 nose down
+    without it)."""
+    pitch = _mean_over_3_to_6_s(
+        "bound", Command(vx=2.5, yaw_rate=yaw_rate), lambda robot: np.degrees(robot.base_rpy()[1])
+    )
+    assert abs(pitch) < 0.5, pitch
 
 
-def test_the_trots_outward_roll_turning_is_compensated() -> None:
-    """At 1 m/s turning left at 0.75 rad/s the trot rolls outward (right side down, roll > 0)
-    without its roll gain (mean roll over seconds 3 to 6 above 0.8 degrees) and level with it
-    (mean |roll| under 0.5)."""
-    trot = get_gait("trot")
-    assert trot.tuning.roll_integral_gain_per_s == 3.0
-    without = replace(trot, tuning=replace(trot.tuning, roll_integral_gain_per_s=0.0))
-    rolls = []
-    for gait in (trot, without):
-        loop = ClosedLoop(gait, seed=1, command=Command(vx=1.0, yaw_rate=0.75))
-        roll = []
-        for tick in range(int(6.0 / loop.leg_dt_s)):
-            loop.tick()
-            if tick * loop.leg_dt_s >= 3.0:
-                roll.append(loop.robot.base_rpy()[0])
-        rolls.append(np.degrees(roll))
-    assert np.mean(np.abs(rolls[0])) < 0.5, np.mean(np.abs(rolls[0]))
-    assert np.mean(rolls[1]) > 0.8, np.mean(rolls[1])
+def test_the_trot_turns_without_rolling_outward() -> None:
+    """At 1 m/s turning left at 0.75 rad/s the trot's roll trim keeps its mean roll over
+    seconds 3 to 6 under 0.5 degrees (above 0.8, right side down, without it)."""
+    roll = _mean_over_3_to_6_s(
+        "trot", Command(vx=1.0, yaw_rate=0.75), lambda robot: np.degrees(robot.base_rpy()[0])
+    )
+    assert abs(roll) < 0.5, roll
 
 
 def test_the_candidates_see_the_reference_the_mpc_tracks_next() -> None:

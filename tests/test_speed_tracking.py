@@ -1,10 +1,9 @@
-"""Speed tracking in closed loop: the reference's ramp over the horizon gets a bound from a stand
-to its command in about the time the ramp takes, and the forward integral action takes away the
-gallop's steady speed deficit. Each against the same run without it."""
+"""Speed tracking in closed loop: with the reference's ramp over the horizon the bound gets from a
+stand to its command in about the time the ramp takes, and with the forward integral action the
+gallop keeps no steady speed deficit. (What the controller hands the MPC for each, from a known
+state, is tests/test_controller_reference.py; these runs show the settings are enough.)"""
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 
@@ -25,32 +24,19 @@ def _forward_speeds(gait: str, command: Command, config: ControllerConfig, durat
     return np.array(times), np.array(speeds)
 
 
-def test_the_horizon_ramp_brings_the_bound_to_speed_sooner() -> None:
+def test_the_bound_reaches_its_command_in_about_the_ramps_time() -> None:
     """3 m/s turning at 0.75 rad/s from a stand (the ramp at 2 m/s^2 reaches it at 1.5 s): the
-    mean speed over 1.4-1.6 s was 2.71 m/s with the ramp over the horizon, 2.00 without (the MPC
-    then plans only the band's 0.3 m/s step)."""
-    command = Command(3.0, 0.0, 0.75)
-    default = ControllerConfig()
-    assert default.reference.ramp_over_horizon
-    flat = replace(default, reference=replace(default.reference, ramp_over_horizon=False))
-    reached = []
-    for config in (default, flat):
-        times, speeds = _forward_speeds("bound", command, config, 1.6)
-        reached.append(float(np.mean(speeds[times >= 1.4])))
-    assert reached[0] > 2.5, reached
-    assert reached[1] < 2.2, reached
+    mean speed over 1.4-1.6 s is above 2.5 m/s (2.71 measured; 2.00 without the ramp over the
+    horizon, the MPC then planning only the band's 0.3 m/s step)."""
+    times, speeds = _forward_speeds("bound", Command(3.0, 0.0, 0.75), ControllerConfig(), 1.6)
+    reached = float(np.mean(speeds[times >= 1.4]))
+    assert reached > 2.5, reached
 
 
-def test_the_forward_trim_takes_away_the_gallops_speed_deficit() -> None:
-    """3.5 m/s turning at 0.75 rad/s: the mean signed speed error over 4-6 s was -0.03 m/s with
-    the forward integral action and -0.09 without."""
+def test_the_gallop_keeps_no_steady_speed_deficit() -> None:
+    """3.5 m/s turning at 0.75 rad/s: the mean signed speed error over 4-6 s is above
+    -0.05 m/s (-0.03 measured; -0.09 without the forward integral action)."""
     command = Command(3.5, 0.0, 0.75)
-    default = ControllerConfig()
-    assert default.reference.forward_integral_gain_per_s == 1.0
-    untrimmed = replace(default, reference=replace(default.reference, forward_integral_gain_per_s=0.0))
-    deficits = []
-    for config in (default, untrimmed):
-        times, speeds = _forward_speeds("gallop", command, config, 6.0)
-        deficits.append(float(np.mean(speeds[times >= 4.0] - command.vx)))
-    assert deficits[0] > -0.05, deficits
-    assert deficits[1] < -0.07, deficits
+    times, speeds = _forward_speeds("gallop", command, ControllerConfig(), 6.0)
+    deficit = float(np.mean(speeds[times >= 4.0] - command.vx))
+    assert deficit > -0.05, deficit
