@@ -15,7 +15,7 @@ import pytest
 from conftest import INERTIA_BODY, MASS_KG, random_problem
 
 from gait_env.closed_loop import ClosedLoop
-from gait_env.core.gaits import GaitTuning, get_gait
+from gait_env.core.gaits import GaitTuning
 from gait_env.core.legs import NUM_LEGS
 from gait_env.core.mpc import ConvexMPC, MPCConfig
 from gait_env.core.reference import Command
@@ -145,7 +145,6 @@ def _first_step_solves(gait: str, speed: float) -> tuple[list, float]:
 def test_the_gallop_caps_its_first_step_and_the_trot_does_not() -> None:
     """The controller hands the MPC its pose's caps in the gallop and none in the trot; in a
     3 m/s gallop the MPC's first-step normal forces stay within the caps, and the caps bind."""
-    assert get_gait("trot").tuning.stance_torque_margin is None
     trot, _ = _first_step_solves("trot", 1.0)
     assert len(trot) > 50 and all(caps is None for caps, _ in trot)
     gallop, fz_max = _first_step_solves("gallop", 3.0)

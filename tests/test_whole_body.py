@@ -112,9 +112,26 @@ def test_a_pronk_turning_on_the_spot_holds_with_it():
     assert abs(np.degrees(loop.robot.base_rpy()[0])) < 10.0
 
 
-def test_it_is_off_for_the_trot_and_on_for_the_gaits_that_need_it():
+def test_the_gaits_that_use_it_are_the_bound_the_gallop_and_the_pronk():
+    """As the torques show it: at the home pose, every foot down pushing a known force, a
+    gait's stance torques differ from those of the same gait with the map off (J^T f: the legs'
+    own weight and the trunk's coupling move them) in the bound, the gallop and the pronk only;
+    the controller's default is off."""
+    from dataclasses import replace
+
     from gait_env.core.gaits import default_library
 
-    library = default_library()
     assert not LegControlConfig().whole_body
-    assert {name for name, gait in library.items() if gait.tuning.whole_body} == {"bound", "gallop", "pronk"}
+    forces = np.tile([2.0, -1.0, 22.0], (4, 1))
+    uses_map = set()
+    for name, gait in default_library().items():
+        plain = replace(gait, tuning=replace(gait.tuning, whole_body=False))
+        torques = []
+        for g in (gait, plain):
+            loop = ClosedLoop(g, ControllerConfig(), seed=0)
+            loop.robot.reset_home()
+            loop.controller.stance_forces = forces.copy()
+            torques.append(loop.controller.leg_torques(np.ones(4, dtype=bool)))
+        if np.abs(torques[0] - torques[1]).max() > 1e-3:
+            uses_map.add(name)
+    assert uses_map == {"bound", "gallop", "pronk"}
