@@ -210,6 +210,16 @@ def test_out_that_is_a_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFix
     assert out.read_text() == "keep me"
 
 
+def test_the_quick_envelope_holds_without_a_fall(tmp_path: Path) -> None:
+    """``gait-env envelope --quick`` on the packaged grid (each axis's ends and the value nearest
+    0, 2 starts of 2 s: 102 runs, about half a minute on 2 cores) in the default run: no fall."""
+    out = tmp_path / "envelope"
+    assert main(["envelope", "--quick", "--workers", "2", "--no-progress", "--out", str(out)]) == 0
+    data = json.loads((out / "envelope.json").read_text())
+    assert data["total"]["runs"] > 100
+    assert data["total"]["falls"] == 0, data["total"]
+
+
 @pytest.mark.slow
 def test_full_envelope_holds_without_a_fall() -> None:
     """The acceptance envelope of issue 9: every gait over its grid, 5 starts of 10 s, no fall."""

@@ -338,6 +338,14 @@ def test_quick_table_json_and_figure(quick_tables: dict[int, Path]) -> None:
             assert case["spearman"] == pytest.approx(expected)
 
 
+def test_quick_table_argmin_holds(quick_tables: dict[int, Path]) -> None:
+    """The quick table's acceptance (the full table's, slow, below): where eq. 16's phase is
+    among the phases run, its run does not fall."""
+    table = json.loads((quick_tables[2] / "switches.json").read_text())
+    assert table["summary"]["argmin_falls"] == 0
+    assert not [c["name"] for c in table["cases"] if c["argmin_run"] and c["argmin_fell"]]
+
+
 def test_quick_table_prints_the_table_and_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "one"
     argv = ["switches", "--quick", "--cases", "trot-pace", "--workers", "1", "--no-progress", "--no-plot"]
