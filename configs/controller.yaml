@@ -6,6 +6,10 @@
 # the defaults (tests/test_cli_run.py checks that), so this file changes nothing until you edit
 # it. An unknown key or an out-of-range value is an error naming the key and this file. Each run
 # writes its fully resolved settings to <out>/config.yaml.
+#
+# A gait may set its own value of some of these while it is in force (configs/gaits.yaml,
+# `tuning:`). gait_env.core.settings lists every tuning setting once, with its default here, the
+# gaits that override it and why, and resolves a gait's effective settings.
 
 mpc:
   horizon_steps: 10        # MPC steps over the horizon (10 x 0.026 s = one 0.26 s gait period)
@@ -22,6 +26,7 @@ footstep:
   max_offset_m: 0.2        # foothold offset from the hip clipped to +- this, m
   use_centrifugal: true    # add the centrifugal term of the footstep planner (eq. 4)
   centrifugal_gain: 0.5    # its factor of (h / g) v x w (the seed's 1/2; gaits.yaml: 1.0 for the gallop)
+  lateral_offset_m: 0.062  # stance points this far outward of the ab/ad joints, m (gaits.yaml: trot, pace, gallop)
 
 legs:
   swing_apex_m: 0.06       # swing-foot rise at mid-swing, m
@@ -43,6 +48,13 @@ reference:
   pitch_integral_gain_per_s: 0.0  # pitch compensation, 1/s (0: off; gaits.yaml sets it per gait)
   ramp_over_horizon: true   # the horizon's speed goes on ramping toward the command at max_accel_m_s2
   forward_integral_gain_per_s: 1.0  # forward integral action, every gait (each its own trim), 1/s (0: off)
+  lateral_trim_max_m_s: 0.3         # the lateral trim's largest magnitude, m/s
+  lateral_trim_rate_m_s2: 0.3       # how fast the lateral trim handed to the MPC may move, m/s^2
+  forward_trim_max_m_s: 0.3         # the forward trim's largest magnitude, m/s
+  forward_trim_rate_m_s2: 0.3       # how fast the forward trim handed to the MPC may move, m/s^2
+  attitude_trim_max_rad: 0.2        # the roll and pitch trims' largest magnitude, rad
+  attitude_trim_rate_rad_s: 0.5     # how fast the attitude trims handed to the MPC may move, rad/s
+  attitude_trim_min_speed_m_s: 0.2  # the attitude trims integrate only above this forward speed, m/s
 
 # Gait switches (gait_env.core.scheduler.GaitScheduler.switch): a leg in stance whose swing
 # left in the target gait is short stays down through it, if its whole stance then lets the

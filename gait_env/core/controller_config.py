@@ -2,7 +2,8 @@
 
 Pure data (frozen, range-checked dataclasses): importing them loads no MuJoCo, so that an
 env config, a CLI option or a test can hold them without the simulator.
-``configs/controller.yaml`` overrides fields.
+``configs/controller.yaml`` overrides fields. These are the controller-wide values; a gait's
+effective settings (its own where it sets one) come from :func:`gait_env.core.settings.resolve`.
 """
 
 from __future__ import annotations

@@ -22,7 +22,8 @@ GAIT_LIBRARY_FILE = packaged_config("gaits.yaml")
 
 @dataclass(frozen=True)
 class GaitTuning:
-    """Per-gait controller settings; None keeps the controller's own value.
+    """Per-gait controller settings; None keeps the controller's own value (the rule is
+    :func:`gait_env.core.settings.resolve`'s, which lists every setting with its default).
 
     The support pattern changes what the MPC can do: with one pair of feet down
     (bound, gallop) or none (pronk's flight) the attitude and speed need other
@@ -178,7 +179,9 @@ class Gait:
 
 def gait_for_turn(gait: Gait, yaw_rate: float) -> Gait:
     """The table to run ``gait`` with at ``yaw_rate`` (rad/s, positive to the left): its mirror
-    image turning left faster than its ``mirror_turning_left_rad_s``, else itself.
+    image turning left faster than its ``mirror_turning_left_rad_s``, else itself. The controller
+    makes this choice (:meth:`gait_env.controller.LocomotionController.gait_to_enter`, through
+    :func:`gait_env.core.settings.table_for_turn`); callers need not.
 
     The mirror image is made once per gait (the same object each time: the leg tick keeps its
     gains while the gait object stays the same).

@@ -22,8 +22,8 @@ the acceleration the ramp asks for, not only the band's step. A bound commanded 
 gallop at 3.5 m/s turning at 0.75 rad/s held 0.09 m/s under its command). With a forward
 integral gain (``forward_integral_gain_per_s``, one for every gait, each gait and mirror image
 its own trim) the reference integrates the measured forward speed's error against its own and
-hands the MPC a forward speed raised by that integral (at most :data:`FORWARD_TRIM_MAX_M_S`,
-moving at most :data:`FORWARD_TRIM_RATE_M_S2`, with the lateral trim's anti-windup). It
+hands the MPC a forward speed raised by that integral (at most ``forward_trim_max_m_s``,
+moving at most ``forward_trim_rate_m_s2``, with the lateral trim's anti-windup). It
 integrates only once the ramp has reached the command: during a ramp the error is the band's,
 not a bias. The env's tracking cost is measured against the untrimmed reference.
 
@@ -32,9 +32,9 @@ model does not explain (the trot at 2.5 m/s turning with a lateral command slid 
 0.4 m/s). With a lateral integral gain (the gait's ``lateral_integral_gain_per_s``, or the
 reference's own), the reference integrates the measured lateral speed's error against it and
 hands the MPC a lateral speed lowered by that integral (the *trim*, yaw frame, at most
-:data:`LATERAL_TRIM_MAX_M_S`): offset-free tracking of the lateral speed. Each gait (and
+``lateral_trim_max_m_s``): offset-free tracking of the lateral speed. Each gait (and
 mirror image) keeps its own trim, since each has its own bias; a gait without a gain uses
-none. The trim the MPC is handed moves toward the gait's at most :data:`LATERAL_TRIM_RATE_M_S2`
+none. The trim the MPC is handed moves toward the gait's at most ``lateral_trim_rate_m_s2``
 fast, so that a gait switch does not step the MPC's lateral speed (stepped, argmin's phase
 fell in the switch table's gallop to trot turning left). The trim changes what the MPC tracks
 (:meth:`BodyReference.trajectory`), not the reference the env's tracking cost is measured
@@ -50,12 +50,12 @@ at 0.75 rad/s), and the fast trot turning rolls outward (9.4 to 9.8 degrees on a
 legs' moments. With an attitude integral gain (the gait's ``roll_integral_gain_per_s`` and
 ``pitch_integral_gain_per_s``, or the reference's own), the reference integrates the measured
 roll and pitch against the MPC's references of 0 and hands the MPC references of minus those
-integrals (the *attitude trims*, at most :data:`ATTITUDE_TRIM_MAX_RAD`), so the attitude
+integrals (the *attitude trims*, at most ``attitude_trim_max_rad``), so the attitude
 averages level. They integrate only while the measured forward speed (yaw frame, either way)
-exceeds :data:`ATTITUDE_TRIM_MIN_SPEED_M_S`, and hold their value below it (Cheetah-Software
+exceeds ``attitude_trim_min_speed_m_s``, and hold their value below it (Cheetah-Software
 gates its pitch term so, and fades the term with the speed; here a gait slowed to a stand keeps
 its trims, at most a few degrees). Each gait keeps its own, the trims handed to the MPC move
-toward them at most :data:`ATTITUDE_TRIM_RATE_RAD_S` fast, and they integrate only once the MPC's
+toward them at most ``attitude_trim_rate_rad_s`` fast, and they integrate only once the MPC's
 have caught up, as the lateral trim does. The candidates' copy integrates the gait in force, as
 for the lateral trim: after a switch the MPC's attitude trims differ from the copy's by at most
 one rate step (0.013 rad). The env's tracking cost is measured against a level trunk
@@ -73,7 +73,10 @@ import numpy as np
 
 from gait_env.config_loader import check_fields
 from gait_env.core.mpc import STATE_DIM
+from gait_env.core.settings import own_or_default
 
+# The defaults of the trims' limits, rates and speed gate (ReferenceConfig's fields; the reasons
+# are in docs/controller.md, one section per setting, gait_env.core.settings).
 # The lateral trim's largest magnitude, m/s: the size of a bias worth cancelling (the trot's
 # 0.4 m/s slide above needed 0.2 to 0.3), not of a command.
 LATERAL_TRIM_MAX_M_S = 0.3
@@ -128,6 +131,18 @@ class ReferenceConfig:
         ramp_over_horizon: the reference velocity over the horizon goes on ramping toward the
             command at ``max_accel_m_s2`` (False: it holds the speed of now).
         forward_integral_gain_per_s: the forward integral action's gain, every gait's, 1/s (0: off).
+        lateral_trim_max_m_s, forward_trim_max_m_s: the lateral and forward trims' largest
+            magnitudes, m/s (:data:`LATERAL_TRIM_MAX_M_S`, :data:`FORWARD_TRIM_MAX_M_S`).
+        lateral_trim_rate_m_s2, forward_trim_rate_m_s2: how fast the lateral and forward trims
+            handed to the MPC may move, m/s^2 (:data:`LATERAL_TRIM_RATE_M_S2`,
+            :data:`FORWARD_TRIM_RATE_M_S2`).
+        attitude_trim_max_rad: the roll and pitch trims' largest magnitude, rad
+            (:data:`ATTITUDE_TRIM_MAX_RAD`).
+        attitude_trim_rate_rad_s: how fast the attitude trims handed to the MPC may move, rad/s
+            (:data:`ATTITUDE_TRIM_RATE_RAD_S`).
+        attitude_trim_min_speed_m_s: the attitude trims integrate only while the measured
+            forward speed (yaw frame, either way) exceeds this, m/s
+            (:data:`ATTITUDE_TRIM_MIN_SPEED_M_S`).
     """
 
     max_accel_m_s2: float = 2.0
@@ -139,6 +154,13 @@ class ReferenceConfig:
     pitch_integral_gain_per_s: float = 0.0
     ramp_over_horizon: bool = True
     forward_integral_gain_per_s: float = 1.0
+    lateral_trim_max_m_s: float = LATERAL_TRIM_MAX_M_S
+    lateral_trim_rate_m_s2: float = LATERAL_TRIM_RATE_M_S2
+    forward_trim_max_m_s: float = FORWARD_TRIM_MAX_M_S
+    forward_trim_rate_m_s2: float = FORWARD_TRIM_RATE_M_S2
+    attitude_trim_max_rad: float = ATTITUDE_TRIM_MAX_RAD
+    attitude_trim_rate_rad_s: float = ATTITUDE_TRIM_RATE_RAD_S
+    attitude_trim_min_speed_m_s: float = ATTITUDE_TRIM_MIN_SPEED_M_S
 
     def __post_init__(self) -> None:
         check_fields(
@@ -151,6 +173,13 @@ class ReferenceConfig:
             roll_integral_gain_per_s=(0.0, 100.0),
             pitch_integral_gain_per_s=(0.0, 100.0),
             forward_integral_gain_per_s=(0.0, 100.0),
+            lateral_trim_max_m_s=(0.0, 10.0),
+            lateral_trim_rate_m_s2=(0.0, 100.0),
+            forward_trim_max_m_s=(0.0, 10.0),
+            forward_trim_rate_m_s2=(0.0, 100.0),
+            attitude_trim_max_rad=(0.0, 1.0),
+            attitude_trim_rate_rad_s=(0.0, 100.0),
+            attitude_trim_min_speed_m_s=(0.0, 10.0),
         )
 
 
@@ -233,10 +262,11 @@ class BodyReference:
         self._clear_trims()
 
     def _clear_trims(self) -> None:
-        self._lateral = _Trim(LATERAL_TRIM_MAX_M_S, LATERAL_TRIM_RATE_M_S2)
-        self._forward = _Trim(FORWARD_TRIM_MAX_M_S, FORWARD_TRIM_RATE_M_S2)
-        self._roll = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
-        self._pitch = _Trim(ATTITUDE_TRIM_MAX_RAD, ATTITUDE_TRIM_RATE_RAD_S)
+        cfg = self.config
+        self._lateral = _Trim(cfg.lateral_trim_max_m_s, cfg.lateral_trim_rate_m_s2)
+        self._forward = _Trim(cfg.forward_trim_max_m_s, cfg.forward_trim_rate_m_s2)
+        self._roll = _Trim(cfg.attitude_trim_max_rad, cfg.attitude_trim_rate_rad_s)
+        self._pitch = _Trim(cfg.attitude_trim_max_rad, cfg.attitude_trim_rate_rad_s)
 
     @property
     def lateral_trim(self) -> float:
@@ -288,16 +318,13 @@ class BodyReference:
         pitch_gain_per_s: float | None,
     ) -> None:
         """Integrate ``key``'s trims (a gait's) with these gains, 1/s, from the next update on
-        (None: the reference's own gain; 0: no trim)."""
+        (0: no trim). The controller hands a gait's resolved gains and ``trim_key``
+        (:func:`gait_env.core.settings.resolve`); None keeps the reference's own gain."""
         cfg = self.config
         self.trim_key = key
-        self.lateral_gain_per_s = (
-            cfg.lateral_integral_gain_per_s if lateral_gain_per_s is None else lateral_gain_per_s
-        )
-        self.roll_gain_per_s = cfg.roll_integral_gain_per_s if roll_gain_per_s is None else roll_gain_per_s
-        self.pitch_gain_per_s = (
-            cfg.pitch_integral_gain_per_s if pitch_gain_per_s is None else pitch_gain_per_s
-        )
+        self.lateral_gain_per_s = own_or_default(lateral_gain_per_s, cfg.lateral_integral_gain_per_s)
+        self.roll_gain_per_s = own_or_default(roll_gain_per_s, cfg.roll_integral_gain_per_s)
+        self.pitch_gain_per_s = own_or_default(pitch_gain_per_s, cfg.pitch_integral_gain_per_s)
 
     def copy(self) -> BodyReference:
         """An independent copy (the config is frozen and shared): a deepcopy's result, cheaply."""
@@ -352,7 +379,7 @@ class BodyReference:
         forward_error = measured_x - vx if ramp_done else None
         self._forward.update(self.trim_key, cfg.forward_integral_gain_per_s, dt_s, forward_error)
         roll_error = pitch_error = None
-        if measured_roll_pitch_rad is not None and abs(measured_x) > ATTITUDE_TRIM_MIN_SPEED_M_S:
+        if measured_roll_pitch_rad is not None and abs(measured_x) > cfg.attitude_trim_min_speed_m_s:
             roll_error, pitch_error = -float(measured_roll_pitch_rad[0]), -float(measured_roll_pitch_rad[1])
         self._roll.update(self.trim_key, self.roll_gain_per_s, dt_s, roll_error)
         self._pitch.update(self.trim_key, self.pitch_gain_per_s, dt_s, pitch_error)
