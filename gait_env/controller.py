@@ -25,7 +25,7 @@ one, else the body weight shared among the stance feet.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +37,7 @@ from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCSolution, SolveStatus
 from gait_env.core.plan_kernels import footholds, stance_feet, touchdown_times
 from gait_env.core.reference import BodyReference, Command
 from gait_env.core.scheduler import GaitScheduler
+from gait_env.core.settings import GaitSettings, resolve, table_for_turn
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.core.torque_caps import stance_force_caps
 from gait_env.leg_tick import LegTick
@@ -58,29 +59,44 @@ class ControllerStats:
 class LocomotionController:
     """Drives a :class:`MiniCheetah` in a gait at a commanded velocity.
 
+    Every gait's settings come from :func:`gait_env.core.settings.resolve` (the gait's own
+    where it sets one, else the config's), read through :meth:`gait_settings`.
+
     Args:
         robot: the simulated robot (its state is the state estimate).
-        gait: the gait to start in.
+        gait: the gait to start in (its mirror image where ``command`` turns left fast enough:
+            :meth:`gait_to_enter`).
         config: settings.
+        command: the first velocity command (standing still if None).
     """
 
-    def __init__(self, robot: MiniCheetah, gait: Gait, config: ControllerConfig | None = None) -> None:
+    def __init__(
+        self,
+        robot: MiniCheetah,
+        gait: Gait,
+        config: ControllerConfig | None = None,
+        command: Command | None = None,
+    ) -> None:
         self.robot = robot
         self.config = config or ControllerConfig()
         cfg = self.config
         self.mass_kg = robot.total_mass()
         self.hip_pos_body = robot.hip_pos_body()
+        self.command = Command() if command is None else command
+        gait = self.gait_to_enter(gait)
         self.scheduler = GaitScheduler(gait, 0.0, cfg.min_swing_fraction)
-        self.command = Command()
+        # Each gait table's resolved settings (by value), and the last one asked for (by identity:
+        # the gait in force is the same object from one MPC step to the next).
+        self._settings: dict[Gait, GaitSettings] = {}
+        self._settings_last: tuple[Gait, GaitSettings] | None = None
         # The tick's settings, read once (the config is frozen; its properties compute).
         self._mpc_every_ticks = cfg.mpc_every_ticks
         self._sim_substeps = cfg.sim_substeps
         self._leg_dt_s = cfg.leg_dt_s
-        self._late_touchdown = cfg.legs.late_touchdown  # the gait in force's, set every MPC step
+        self._late_touchdown = False  # the gait in force's, set at reset and every MPC step
         self._whole_body: WholeBodyStance | None = None
         self._leg_tick = LegTick(robot)
-        self._footstep_configs: dict[tuple[float | None, float | None], FootstepConfig] = {}
-        self._footstep_arrays: dict[tuple[float | None, float | None], np.ndarray] = {}
+        self._footstep_arrays: dict[FootstepConfig, np.ndarray] = {}
         # Called with (x0, x_ref, feet, plan) of every MPC step before it is solved (the bench
         # records the problems with it; a gait's first-step caps, first_step_caps(), are not
         # passed: the recorded trot has none); None: nothing.
@@ -114,13 +130,33 @@ class LocomotionController:
         self.liftoff_pos = robot.feet_pos_world().copy()
         self._stance = self.scheduler.contacts()
         self._awaiting_touchdown = np.zeros(NUM_LEGS, dtype=bool)
-        self._set_late_touchdown(gait.tuning.late_touchdown)
+        self._set_late_touchdown(self.gait_settings(gait).late_touchdown)
         self._solution_age = 0
         self._tick = 0
         self._update_swing_timing()
 
+    def gait_to_enter(self, gait: Gait) -> Gait:
+        """The table to start or enter ``gait`` in under the command now: its mirror image where
+        the command turns left faster than the gait's ``mirror_turning_left_rad_s``, else itself
+        (:func:`gait_env.core.settings.table_for_turn`). Score and switch to what this returns:
+        the table is kept until the gait is left."""
+        return table_for_turn(gait, self.command.yaw_rate)
+
+    def gait_settings(self, gait: Gait) -> GaitSettings:
+        """The effective settings of the gait table ``gait`` under this controller's config
+        (:func:`gait_env.core.settings.resolve`, resolved once per table)."""
+        last = self._settings_last
+        if last is not None and last[0] is gait:
+            return last[1]
+        settings = self._settings.get(gait)
+        if settings is None:
+            settings = self._settings[gait] = resolve(gait, self.config)
+        self._settings_last = (gait, settings)
+        return settings
+
     def switch_gait(self, target: Gait, entry_phase: float, delay_s: float = 0.0) -> None:
-        """Switch to ``target`` entering it at ``entry_phase`` (see :meth:`GaitScheduler.switch`)."""
+        """Switch to ``target`` entering it at ``entry_phase`` (see :meth:`GaitScheduler.switch`;
+        ``target`` as :meth:`gait_to_enter` gives it, for a gait with a mirror image)."""
         self.scheduler.switch(target, entry_phase, delay_s)
         self._update_swing_timing()
 
@@ -181,8 +217,9 @@ class LocomotionController:
     def _update_touchdowns(self) -> None:
         """End the wait of each foot that touched down or has waited its window out."""
         sched = self.scheduler
+        window = self.gait_settings(sched.gait).late_touchdown_window
         stance_s = np.maximum(self._swing_end_s - self._swing_start_s, 1e-9)
-        waited = sched.time_s - self._swing_start_s >= self.config.legs.late_touchdown_window * stance_s
+        waited = sched.time_s - self._swing_start_s >= window * stance_s
         self._awaiting_touchdown &= ~(self.robot.feet_in_contact() | waited)
 
     def late_feet(self) -> np.ndarray:
@@ -191,10 +228,9 @@ class LocomotionController:
         :meth:`_set_late_touchdown`; nothing is allocated per tick)."""
         return self._awaiting_touchdown
 
-    def _set_late_touchdown(self, gait_setting: bool | None) -> None:
-        """Wait for late feet if the gait says so (None: as ``legs.late_touchdown``); a gait
-        that does not wait ends every wait, in place (the leg tick holds the array)."""
-        on = self.config.legs.late_touchdown if gait_setting is None else gait_setting
+    def _set_late_touchdown(self, on: bool) -> None:
+        """Wait for late feet if the gait in force's ``late_touchdown`` says so; a gait that
+        does not wait ends every wait, in place (the leg tick holds the array)."""
         if not on and self._late_touchdown:
             self._awaiting_touchdown[:] = False
         self._late_touchdown = on
@@ -252,25 +288,19 @@ class LocomotionController:
 
     def footstep_settings(self, gait: Gait) -> np.ndarray:
         """(4,) the footstep settings of ``gait`` as :func:`gait_env.core.plan_kernels.footholds`
-        takes them (cached by the gait's override)."""
-        key = gait.tuning.footstep_key
-        settings = self._footstep_arrays.get(key)
+        takes them (one array per distinct footstep config)."""
+        cfg = self.footstep_config(gait)
+        settings = self._footstep_arrays.get(cfg)
         if settings is None:
-            cfg = self.footstep_config(gait)
             settings = np.array(
                 [cfg.raibert_gain, cfg.max_offset_m, cfg.lateral_offset_m, centrifugal_setting(cfg)]
             )
-            self._footstep_arrays[key] = settings
+            self._footstep_arrays[cfg] = settings
         return settings
 
     def footstep_config(self, gait: Gait) -> FootstepConfig:
-        """The footstep settings with ``gait``'s overrides (cached by override)."""
-        key = gait.tuning.footstep_key
-        config = self._footstep_configs.get(key)
-        if config is None:
-            config = replace(self.config.footstep, **gait.tuning.footstep_overrides())
-            self._footstep_configs[key] = config
-        return config
+        """The footstep planner's settings with ``gait``'s overrides (:meth:`gait_settings`)."""
+        return self.gait_settings(gait).footstep
 
     def mpc_step(self) -> MPCSolution:
         """Advance the reference by one MPC step and solve the MPC from the measured state."""
@@ -278,22 +308,21 @@ class LocomotionController:
         robot = self.robot
         # Views, not base_pos_world()'s and base_lin_vel_world()'s copies: update reads two floats of each.
         data = robot.data
-        gait = self.scheduler.gait
-        # Each gait (and mirror image, whose offsets differ) integrates its own trims.
-        tuning = gait.tuning
-        self._set_late_touchdown(tuning.late_touchdown)
+        settings = self.gait_settings(self.scheduler.gait)
+        self._set_late_touchdown(settings.late_touchdown)
+        # Each gait (and mirror image, whose offsets differ: its own trim_key) integrates its own trims.
         self.reference.set_trim_gains(
-            (gait.name, gait.offsets),
-            tuning.lateral_integral_gain_per_s,
-            tuning.roll_integral_gain_per_s,
-            tuning.pitch_integral_gain_per_s,
+            settings.trim_key,
+            settings.lateral_integral_gain_per_s,
+            settings.roll_integral_gain_per_s,
+            settings.pitch_integral_gain_per_s,
         )
         roll, pitch, _ = robot.base_rpy_floats()
         self.reference.update(cfg.dt_s, self.command, data.qpos[0:3], data.qvel[0:3], (roll, pitch))
         x0 = self.measured_state()
         # How long a switch may keep a foot down: it falls behind its hip at this speed.
         speed = float(np.hypot(x0[9], x0[10]))
-        self.scheduler.max_stance_s = self.config.switch_stance_travel_m / max(speed, 1e-6)
+        self.scheduler.max_stance_s = settings.switch_stance_travel_m / max(speed, 1e-6)
         x_ref = self.reference.trajectory(cfg.horizon_steps, cfg.dt_s)
         plan, feet, self.footholds = self.plan_horizon(self.scheduler, cfg.horizon_steps)
         # A foot late to touch down cannot push in this step: plan it without force. While the
@@ -302,8 +331,8 @@ class LocomotionController:
             plan[0] &= ~self.late_feet()
         if self.problem_hook is not None:
             self.problem_hook(x0, x_ref, feet, plan)
-        caps = self.first_step_caps(tuning.stance_torque_margin)
-        solution = self.mpc.solve(x0, x_ref, feet, plan, tuning.mpc_state_weights, first_step_fz_max=caps)
+        caps = self.first_step_caps(settings.stance_torque_margin)
+        solution = self.mpc.solve(x0, x_ref, feet, plan, settings.mpc_state_weights, first_step_fz_max=caps)
         self._record(solution)
         return solution
 

@@ -1,8 +1,9 @@
 """One leg-control tick's torques through the compiled kernel (:mod:`gait_env.core.leg_kernels`).
 
 :class:`LegTick` holds what the kernel needs besides the state: the model's ids, the scratch
-arrays, and the gains of the current gait (rebuilt only when the gait or the whole-body map's
-settings change, not every tick). Each tick it reads MuJoCo's arrays as mj_step1 left them
+arrays, and the gains of the current gait (its resolved settings,
+:meth:`gait_env.controller.LocomotionController.gait_settings`; rebuilt only when the gait or
+the whole-body map change, not every tick). Each tick it reads MuJoCo's arrays as mj_step1 left them
 (nothing is recomputed; the dense mass matrix is copied in the kernel from ``MjData.M`` as
 ``mj_fullM`` copies it) and the controller's plan (MPC forces, footholds, swing timing), and
 writes the torques.
@@ -83,20 +84,16 @@ class LegTick:
         key = self._gains_for
         if key is not None and key[0] is gait and key[1] is whole_body:
             return
-        cfg, tuning = controller.config.legs, gait.tuning
+        cfg, settings = controller.config.legs, controller.gait_settings(gait)
         g = self._gains
         g[kernels.GAIN_KP : kernels.GAIN_KP + 3] = cfg.swing_kp
         g[kernels.GAIN_KD : kernels.GAIN_KD + 3] = cfg.swing_kd
-        g[kernels.GAIN_STANCE_KD : kernels.GAIN_STANCE_KD + 3] = (
-            cfg.stance_kd if tuning.stance_kd is None else tuning.stance_kd
-        )
-        g[kernels.GAIN_APEX] = cfg.swing_apex_m if tuning.swing_apex_m is None else tuning.swing_apex_m
+        g[kernels.GAIN_STANCE_KD : kernels.GAIN_STANCE_KD + 3] = settings.stance_kd
+        g[kernels.GAIN_APEX] = settings.swing_apex_m
         g[kernels.GAIN_GROUND_Z] = controller.ground_foot_z
-        g[kernels.GAIN_REACH_DOWN] = cfg.reach_down_m
-        feedforward = bool(
-            cfg.swing_feedforward if tuning.swing_feedforward is None else tuning.swing_feedforward
-        )
-        use_map = cfg.whole_body if tuning.whole_body is None else tuning.whole_body
+        g[kernels.GAIN_REACH_DOWN] = settings.reach_down_m
+        feedforward = bool(settings.swing_feedforward)
+        use_map = settings.whole_body
         if whole_body is not None:
             g[kernels.GAIN_MASS] = whole_body.mass_kg
             g[kernels.GAIN_MU] = whole_body.mu

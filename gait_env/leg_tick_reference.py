@@ -26,8 +26,7 @@ def reference_leg_torques(controller: LocomotionController, stance: np.ndarray) 
     where the gait asks for it. Unclipped (the robot clips when it applies them)."""
     damping = stance_damping_forces(controller, stance)
     tau = _reference_leg_torques(controller, stance, damping)
-    tuning = controller.scheduler.gait.tuning
-    if controller.config.legs.whole_body if tuning.whole_body is None else tuning.whole_body:
+    if controller.gait_settings(controller.scheduler.gait).whole_body:
         # A late foot is not in contact: the map treats it as a swing leg.
         contact = stance & ~controller.late_feet()
         if contact.any():
@@ -41,9 +40,8 @@ def stance_damping_forces(controller: LocomotionController, stance: np.ndarray) 
     """(4, 3) each stance foot's damping force, world frame, N (zero for swing and late feet):
     ``R (Kd * (R^T (omega x (foot - trunk) - v_foot)))``, ``Kd`` the gait's ``stance_kd`` along the
     trunk's axes, ``omega`` the trunk's angular velocity (world), ``v_foot`` the foot's (world)."""
-    robot, cfg = controller.robot, controller.config.legs
-    tuning = controller.scheduler.gait.tuning
-    kd = np.asarray(cfg.stance_kd if tuning.stance_kd is None else tuning.stance_kd, dtype=float)
+    robot = controller.robot
+    kd = np.asarray(controller.gait_settings(controller.scheduler.gait).stance_kd, dtype=float)
     damping = np.zeros((len(stance), 3))
     down = stance & ~controller.late_feet()
     if not down.any() or not kd.any():
@@ -66,7 +64,7 @@ def _reference_leg_torques(
     controller: LocomotionController, stance: np.ndarray, damping: np.ndarray
 ) -> np.ndarray:
     robot, cfg = controller.robot, controller.config.legs
-    tuning = controller.scheduler.gait.tuning
+    settings = controller.gait_settings(controller.scheduler.gait)
     feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
     # Foot force to command, world frame: minus the ground's force on a stance foot, plus its damping.
     force = damping - controller.stance_forces
@@ -80,7 +78,7 @@ def _reference_leg_torques(
     if late.any():
         # Reach straight down, below the ground, under the swing PD until the foot touches.
         target = feet_pos[late].copy()
-        target[:, 2] = controller.ground_foot_z - cfg.reach_down_m
+        target[:, 2] = controller.ground_foot_z - settings.reach_down_m
         pos_err = (target - feet_pos[late]) @ rot
         vel_err = -feet_vel[late] @ rot
         force[late] = (pos_err * kp + vel_err * kd) @ rot.T
@@ -89,7 +87,7 @@ def _reference_leg_torques(
     start = controller._swing_start_s[swing]
     duration = controller._swing_end_s[swing] - start
     progress = (controller.scheduler.time_s - start) / np.maximum(duration, 1e-9)
-    apex = cfg.swing_apex_m if tuning.swing_apex_m is None else tuning.swing_apex_m
+    apex = settings.swing_apex_m
     pos_des, vel_des, acc_des = swing_reference(
         controller.liftoff_pos[swing], controller.footholds[swing], apex, progress, duration
     )
@@ -99,7 +97,7 @@ def _reference_leg_torques(
     force[swing] = (pos_err * kp + vel_err * kd) @ rot.T
     tau = robot.leg_generalized_torques(force.reshape(-1) @ jac_stacked) + robot.leg_bias_torques()
     # Feed-forward of the swing legs: M_leg J^-1 a_des.
-    if cfg.swing_feedforward if tuning.swing_feedforward is None else tuning.swing_feedforward:
+    if settings.swing_feedforward:
         qdd = np.linalg.solve(robot.leg_jacobians()[swing], acc_des[:, :, None])
         tau[swing] += (robot.leg_mass_matrices()[swing] @ qdd)[:, :, 0]
     return tau
