@@ -22,7 +22,7 @@ import numpy as np
 
 from gait_env.controller import LocomotionController
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import Gait, gait_for_turn, get_gait
+from gait_env.core.gaits import Gait, get_gait
 from gait_env.core.mpc import STATE_DIM, stage_cost_terms
 from gait_env.core.reference import Command
 from gait_env.robot import MiniCheetah
@@ -87,7 +87,8 @@ class ClosedLoop:
 
     Args:
         gait: the gait to start in (a :class:`Gait` or a library name); the gallop starts in
-            its mirror image if ``command`` turns left fast (:func:`gait_for_turn`).
+            its mirror image if ``command`` turns left fast (the controller chooses:
+            :meth:`LocomotionController.gait_to_enter`).
         config: controller settings (defaults if None).
         seed: 0 starts at the exact home pose; another seed perturbs it
             (:func:`perturb_initial_state`).
@@ -105,10 +106,7 @@ class ClosedLoop:
         self.robot = MiniCheetah(self.config.sim_dt_s)
         self.robot.reset_home()
         perturb_initial_state(self.robot, seed)
-        yaw_rate = 0.0 if command is None else command.yaw_rate
-        self.controller = LocomotionController(self.robot, gait_for_turn(_gait(gait), yaw_rate), self.config)
-        if command is not None:
-            self.controller.set_command(command)
+        self.controller = LocomotionController(self.robot, _gait(gait), self.config, command)
         self.ticks = 0
         self._state_weights = np.asarray(self.config.mpc.state_weights, dtype=float)
 

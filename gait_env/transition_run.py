@@ -41,7 +41,7 @@ from gait_env.core.candidates import (
     horizon_steps,
 )
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import gait_for_turn, get_gait
+from gait_env.core.gaits import get_gait
 from gait_env.core.reference import Command
 from gait_env.errors import ConfigError
 from gait_env.gait_run import (
@@ -264,7 +264,7 @@ def run_transition(
             if tick == switch_at:
                 controller.set_command(Command(vx=spec.speed_to, yaw_rate=spec.yaw_rate))
                 t0 = time.perf_counter()
-                target = gait_for_turn(target, spec.yaw_rate)
+                target = controller.gait_to_enter(target)  # under the command just set
                 results = evaluate_candidates(controller, target, candidate_phases(target, config), config)
                 chosen = choose(results, spec.phase_choice)
                 controller.switch_gait(target, results[chosen].phase)

@@ -21,7 +21,7 @@ import numpy as np
 from gait_env.candidate_eval import evaluate_candidates
 from gait_env.closed_loop import ClosedLoop
 from gait_env.core.candidates import candidate_phases
-from gait_env.core.gaits import Gait, gait_for_turn
+from gait_env.core.gaits import Gait
 from gait_env.envs.env_config import EnvConfig
 from gait_env.envs.env_interval import Decision, EnvSnapshot, Interval
 from gait_env.envs.episodes import CommandProfile
@@ -188,8 +188,8 @@ class IntervalSimulator:
         if desired != current.name:
             interval.decision = True
             if not self._in_rollout:
-                # The gallop enters in its mirror image turning left fast (gait_for_turn).
-                target = gait_for_turn(self._gaits_by_name[desired], controller.command.yaw_rate)
+                # The gallop enters in its mirror image turning left fast (the controller chooses).
+                target = controller.gait_to_enter(self._gaits_by_name[desired])
                 phases = np.asarray(candidate_phases(target, self.config.transition), dtype=float)
                 self.pending = Decision(current, target, phases)
                 if self.config.observe_costs:
