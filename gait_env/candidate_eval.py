@@ -142,8 +142,8 @@ def plan_candidates(
     copying a scheduler.
     """
     # Every candidate enters the same gait, so one set of footstep settings (the gait's) serves all.
-    footstep_keys = {scheduler.gait.tuning.footstep_key for scheduler in schedulers}
-    if len(footstep_keys) > 1:
+    footstep_configs = {controller.footstep_config(scheduler.gait) for scheduler in schedulers}
+    if len(footstep_configs) > 1:
         raise ValueError("plan_candidates needs candidates that share their footstep settings")
     plans = np.array([scheduler.contact_plan(steps, controller.config.mpc.dt_s) for scheduler in schedulers])
     contacts = np.array([scheduler.contacts() for scheduler in schedulers])
@@ -191,7 +191,15 @@ def _switched(controller: LocomotionController, target: Gait, phase: float) -> G
 
 
 def _qp_inputs(controller: LocomotionController, steps: int) -> tuple[SharedCondensation, np.ndarray, float]:
-    """The shared condensation from the measured state, the reference velocity and yaw rate."""
+    """The shared condensation from the measured state, the reference velocity and yaw rate.
+
+    Its QPs are the config's: the default state weights (``mpc.state_weights``) and the force cap
+    ``fz_max_n`` alone, not the target gait's own weights and first-step caps
+    (``controller.gait_settings(target)``), so eq. 16 may score a QP other than the one the MPC
+    will solve in the target. Left so on purpose: scoring the target's QP changes the costs,
+    hence argmin's picks and the env's observation, which GaitTransition-v1 freezes (its golden
+    episodes); it belongs to a new env version.
+    """
     mpc = evaluation_mpc(controller, steps)
     x_ref, ref_vel, ref_yaw_rate = coming_reference(controller, steps)
     return SharedCondensation(mpc, controller.measured_state(), x_ref), ref_vel, ref_yaw_rate
@@ -251,6 +259,9 @@ def _evaluate_rollout(
     cfg = controller.config.mpc
     dt = cfg.dt_s
     length = horizon_steps(target, dt, EvalHorizon.FULL)  # the rollout spans one target period
+    # The config's state weights and force cap, not the target's own (its gait_settings): as for
+    # the qp method (_qp_inputs), scoring the target's QP would change the costs, argmin's picks
+    # and the env's observation, which GaitTransition-v1 freezes; that is a new env version's.
     mpc = evaluation_mpc(controller, steps)
     q_diag = np.append(np.asarray(cfg.state_weights, dtype=float), 0.0)  # the gravity entry: 0
     x_start = controller.measured_state()
