@@ -4,6 +4,7 @@ controller-wide one, checked against the YAML files read directly (not through t
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -58,6 +59,12 @@ def test_every_setting_is_listed_once_and_is_a_field_of_a_gaits_settings() -> No
     for entry in SETTINGS:
         assert entry.doc == f"docs/controller.md#{entry.name}"
         assert entry.why and "\n" not in entry.why
+
+
+def test_every_setting_has_its_section_in_the_design_notes() -> None:
+    notes = (Path(__file__).resolve().parents[1] / "docs" / "controller.md").read_text()
+    sections = {line[4:].strip() for line in notes.splitlines() if line.startswith("### ")}
+    assert {entry.name for entry in SETTINGS} <= sections
 
 
 def test_the_listed_defaults_are_the_configs_and_the_yamls() -> None:
