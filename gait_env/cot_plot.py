@@ -4,7 +4,7 @@ Two panels, mechanical and electrical estimate, CoT against commanded forward sp
 per gait through the means of the starts that held, with a band from the least to the greatest
 of them; a hollow marker where the point does not count for the least CoT (some starts fell, or
 the gait did not hold the command), annotated with the share of falls; a cross on the speed axis
-where every start fell. Vertical dotted lines mark the crossovers (where the least-CoT gait
+where every start fell (a row per gait). Vertical dotted lines mark the crossovers (where the least-CoT gait
 changes), the grey ticks at the top of each panel the env's speed schedule. A second speed axis on
 top gives the Froude number v^2 / (g L), L the hip height.
 """
@@ -58,7 +58,7 @@ def _froude_axis(ax: Axes, hip_height_m: float, g: float) -> None:
 
 def _panel(ax: Axes, data: dict[str, Any], measure: str) -> None:
     settings = data["settings"]
-    for gait, entry in data["gaits"].items():
+    for k, (gait, entry) in enumerate(data["gaits"].items()):
         color = GAIT_COLORS.get(gait, None)
         points = entry["points"]
         speeds = np.array([p["speed_cmd_m_s"] for p in points])
@@ -80,7 +80,11 @@ def _panel(ax: Axes, data: dict[str, Any], measure: str) -> None:
                     xytext=(3, 3), textcoords="offset points",
                 )  # fmt: skip
             elif a["status"] == "fallen":
-                ax.plot(p["speed_cmd_m_s"], 0.0, "x", color=color, ms=6, mew=1.5, clip_on=False, zorder=5)
+                # A row per gait above the speed axis: crosses at one speed do not hide each other.
+                ax.plot(
+                    p["speed_cmd_m_s"], 0.02 + 0.03 * k, "x", color=color, ms=5, mew=1.5,
+                    transform=ax.get_xaxis_transform(), zorder=5,
+                )  # fmt: skip
     for c in data["crossovers"][measure]:
         ax.axvline(c["speed_m_s"], color="0.3", ls=":", lw=1.0)
         ax.text(
@@ -106,7 +110,8 @@ def plot_cot(data: dict[str, Any], path: str | Path) -> Path:
     fig, axes = plt.subplots(1, len(measures), figsize=(13, 5.2), constrained_layout=True)
     for ax, measure in zip(axes, measures, strict=True):
         _panel(ax, data, measure)
-    axes[0].legend(fontsize=7, loc="upper left", ncols=2)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="outside lower center", ncols=len(labels))
     s = data["settings"]
     turn = "straight" if s["yaw_rate_rad_s"] == 0 else f"turning at {s['yaw_rate_rad_s']:g} rad/s"
     schedule = data["env_schedule"]
@@ -114,7 +119,8 @@ def plot_cot(data: dict[str, Any], path: str | Path) -> Path:
     fig.suptitle(
         f"Cost of transport, {turn}: {s['starts']} perturbed start{'s' if s['starts'] != 1 else ''} "
         f"x {s['duration_s']:g} s per point; v = the mean measured speed; band: least to greatest start\n"
-        f"hollow: does not count (falls or off the command); x: all fell; grey ticks: the env's schedule "
+        f"hollow: does not count (falls or off the command); x: all fell (a row per gait); "
+        f"grey ticks: the env's schedule "
         f"({', '.join(schedule['gaits'])} up to {uppers} m/s)",
         fontsize=8,
     )
