@@ -44,6 +44,7 @@ VALID_ARGV: dict[str, list[str]] = {
     ],
     "trace": ["trace", "--seed", "1"],
     "train": ["train", "--timesteps", "8"],
+    "cot": ["cot", "--quick"],
 }  # fmt: skip
 FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("run", "--speed"),
@@ -57,6 +58,8 @@ FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("envelope", "--duration"),
     ("trace", "--window"),
     ("train", "--throughput-probe"),
+    ("cot", "--duration"),
+    ("cot", "--yaw-rate"),
 ]
 
 
