@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from gait_env.plotting import plt, save_figure
+from gait_env.plots.plotting import plt, save_figure
 
 
 def plot_paired_differences(comparison: dict[str, Any], path: str | Path) -> Path:

@@ -1,5 +1,5 @@
 """Where ``evaluate``'s episodes run: here or in a local pool of spawned processes
-(:func:`gait_env.process_pool.run_in_order`), or on a Ray cluster (:mod:`baselines.ray_backend`).
+(:func:`gait_env.studies.process_pool.run_in_order`), or on a Ray cluster (:mod:`baselines.ray_backend`).
 
 Each worker builds its env and its policies once
 (:func:`baselines.episode_worker.build_worker`; a PPO model is loaded
@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 from baselines.episode_runner import EpisodeResult
 from baselines.episode_worker import Done, Job, WorkerArgs, build_worker, worker_episode
-from gait_env.process_pool import run_in_order
+from gait_env.studies.process_pool import run_in_order
 
 __all__ = ["Done", "Job", "WorkerArgs", "build_worker", "run_jobs", "worker_episode"]
 

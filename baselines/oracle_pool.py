@@ -11,7 +11,7 @@ time, so that a worker whose try ended early (a fall) takes the next one.
 The costs are the serial oracle's to the bit: the same snapshot, the same code, one BLAS
 thread in every worker as in the env's own calls (``tests/test_oracle_pool.py``).
 
-Processes start by ``spawn`` (as :mod:`gait_env.process_pool`'s: a forked child would inherit
+Processes start by ``spawn`` (as :mod:`gait_env.studies.process_pool`'s: a forked child would inherit
 the parent's threads and MuJoCo mid-state). :meth:`OraclePool.close` (or ``with``) shuts them
 down; so does the pool's garbage collection and the exit of its process (a worker process
 of ``evaluate --workers N`` included). A worker that dies

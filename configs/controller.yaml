@@ -56,7 +56,7 @@ reference:
   attitude_trim_rate_rad_s: 0.5     # how fast the attitude trims handed to the MPC may move, rad/s
   attitude_trim_min_speed_m_s: 0.2  # the attitude trims integrate only above this forward speed, m/s
 
-# Gait switches (gait_env.core.scheduler.GaitScheduler.switch): a leg in stance whose swing
+# Gait switches (gait_env.core.gait.scheduler.GaitScheduler.switch): a leg in stance whose swing
 # left in the target gait is short stays down through it, if its whole stance then lets the
 # foot, falling behind its hip at the body's speed, travel at most switch_stance_travel_m
 # (twice the footstep planner's 0.2 m reach); else it lifts off for the short swing.

@@ -1,4 +1,4 @@
-# Cost of transport against commanded speed for every gait (gait_env.cost_of_transport,
+# Cost of transport against commanded speed for every gait (gait_env.studies.cost_of_transport,
 # `gait-env cot --out DIR`): each gait at each speed from `starts` perturbed starts (RunSpec
 # seeds 1..starts), `duration_s` each, straight unless yaw_rate_rad_s is set.
 #

@@ -1,4 +1,4 @@
-# The command envelope of every gait (gait_env.envelope, `gait-env envelope --out DIR`): the grid
+# The command envelope of every gait (gait_env.studies.envelope, `gait-env envelope --out DIR`): the grid
 # of commands each gait must hold without a fall (issue 9, item 2), every point run from `seeds`
 # perturbed starts (RunSpec seeds 1..seeds) for `duration_s` each.
 #

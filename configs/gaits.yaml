@@ -4,7 +4,7 @@
 # so their period is 10 MPC steps of 0.026 s = 0.26 s. A duty may be one number for all legs.
 #
 # `tuning` overrides controller settings while the gait is in force
-# (gait_env.core.gaits.GaitTuning); a setting left out keeps the controller's own
+# (gait_env.core.gait.gaits.GaitTuning); a setting left out keeps the controller's own
 # (configs/controller.yaml). One line of why per entry here; the measurements behind each are
 # in docs/controller.md, one section per setting.
 stand:

@@ -1,4 +1,4 @@
-# The switch table (gait_env.switch_cases.SwitchTableConfig): every switch the env can ask for,
+# The switch table (gait_env.studies.switch_cases.SwitchTableConfig): every switch the env can ask for,
 # each run at EVERY candidate entry phase of the env's grid from the same steady start.
 #
 #   gait-env switches --out runs/switches

@@ -1,4 +1,4 @@
-# Gait transitions (gait_env.core.candidates): how candidate entry phases are generated and scored,
+# Gait transitions (gait_env.core.planning.candidates): how candidate entry phases are generated and scored,
 # and which gait the commanded speed asks for.
 #
 #   gait-env transition --from trot --to gallop --speed-from 1 --speed-to 1.5 --at 10 --out runs/t

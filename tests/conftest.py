@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from gait_env.core import kernel_cache
-from gait_env.core.gaits import default_library
-from gait_env.core.mpc import STATE_DIM
+from gait_env.core.gait.gaits import default_library
+from gait_env.core.kernels import kernel_cache
+from gait_env.core.mpc.convex_mpc import STATE_DIM
 from gait_env.core.spatial import GRAVITY_M_S2
 
 # numba checks a cached kernel against its own file only: drop the caches older than swing.py,

@@ -1,6 +1,6 @@
 """The short-episode env settings the env and training tests share (not a test module)."""
 
-from gait_env.core.candidates import SpeedGaitSchedule
+from gait_env.core.planning.candidates import SpeedGaitSchedule
 from gait_env.envs.env_config import EnvConfig
 from gait_env.envs.episodes import EpisodeConfig
 

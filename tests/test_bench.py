@@ -147,7 +147,7 @@ def test_the_whole_body_section_reports_known_costs_of_the_map(monkeypatch: pyte
     from the gait each loop runs): a leg tick of 2 ms gives real-time factors of 2 and 4 by hand,
     a slowdown of 2 and a map cost of 0.5 ms per leg tick. A swap of the two runs, a loop that
     runs the wrong gait or a wrong formula shows."""
-    from gait_env.closed_loop import ClosedLoop
+    from gait_env.control.closed_loop import ClosedLoop
 
     clock = _FakeClock(monkeypatch)
 
@@ -174,7 +174,7 @@ def test_the_leg_tick_section_times_each_tick_under_its_own_name(monkeypatch: py
     the 50 warm-up ticks of each 0.3 s run left out; with each tick driving the whole trot the
     real-time factors are 2 ms / 30 us and 2 ms / 10 us. A tick timed under the other's name,
     or the compiled tick left out of the loop it is said to drive, shows."""
-    from gait_env.leg_tick import LegTick
+    from gait_env.control.leg_tick import LegTick
 
     clock = _FakeClock(monkeypatch)
     twin, compiled = leg_tick_timing.reference_apply, LegTick.apply

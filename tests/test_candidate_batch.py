@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import INERTIA_BODY, MASS_KG, random_problem
 
-from gait_env.candidate_eval import (
+from gait_env.control.candidate_eval import (
     candidate_scores,
     coming_reference,
     evaluate_candidates,
@@ -16,9 +16,14 @@ from gait_env.candidate_eval import (
     plan_switches,
     reference_scores,
 )
-from gait_env.controller import LocomotionController
-from gait_env.core import mpc_dense
-from gait_env.core.candidates import (
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import get_gait
+from gait_env.core.gait.scheduler import GaitScheduler
+from gait_env.core.gait.switch_batch import switched_plans
+from gait_env.core.mpc import mpc_dense
+from gait_env.core.mpc.convex_mpc import ConvexMPC, MPCConfig, SolveStatus
+from gait_env.core.mpc.mpc_dense_batch import plan_problems
+from gait_env.core.planning.candidates import (
     EvalHorizon,
     SharedCondensation,
     TransitionConfig,
@@ -26,13 +31,8 @@ from gait_env.core.candidates import (
     candidate_phases,
     horizon_steps,
 )
-from gait_env.core.gaits import get_gait
-from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus
-from gait_env.core.mpc_dense_batch import plan_problems
-from gait_env.core.reference import Command
-from gait_env.core.scheduler import GaitScheduler
-from gait_env.core.switch_batch import switched_plans
-from gait_env.robot import MiniCheetah
+from gait_env.core.planning.reference import Command
+from gait_env.sim.robot import MiniCheetah
 
 DT = 0.026
 GAITS = ["trot", "bound", "gallop", "pace", "pronk", "walk"]

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from gait_env.config_loader import from_dict, load, to_dict, write_resolved
-from gait_env.core.mpc import MPCConfig
+from gait_env.core.mpc.convex_mpc import MPCConfig
 from gait_env.errors import ConfigError
 
 

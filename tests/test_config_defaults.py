@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from gait_env.config_loader import load, packaged_config
-from gait_env.core.candidates import TransitionSettings
 from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.planning.candidates import TransitionSettings
 from gait_env.envs.env_config import EnvConfig
 
 

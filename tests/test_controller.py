@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from gait_env.controller import LocomotionController
-from gait_env.core.daqp_dense import DaqpDense
-from gait_env.core.gaits import get_gait
-from gait_env.core.reference import Command
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import get_gait
+from gait_env.core.mpc.daqp_dense import DaqpDense
+from gait_env.core.planning.reference import Command
 from gait_env.core.spatial import GRAVITY_M_S2
-from gait_env.robot import MiniCheetah
+from gait_env.sim.robot import MiniCheetah
 
 
 def _run(controller: LocomotionController, seconds: float) -> None:

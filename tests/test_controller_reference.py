@@ -11,11 +11,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from gait_env.controller import LocomotionController
+from gait_env.control.controller import LocomotionController
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import Gait, get_gait
-from gait_env.core.reference import Command
-from gait_env.robot import MiniCheetah
+from gait_env.core.gait.gaits import Gait, get_gait
+from gait_env.core.planning.reference import Command
+from gait_env.sim.robot import MiniCheetah
 
 DT_S = ControllerConfig().mpc.dt_s
 

@@ -12,7 +12,9 @@ import numpy as np
 import pytest
 
 from gait_env.cli import main
-from gait_env.cost_of_transport import (
+from gait_env.errors import ConfigError
+from gait_env.sim.robot import MiniCheetah
+from gait_env.studies.cost_of_transport import (
     GEAR_RATIOS,
     CotConfig,
     aggregate,
@@ -23,9 +25,7 @@ from gait_env.cost_of_transport import (
     motor_currents_a,
     run_with_joule,
 )
-from gait_env.errors import ConfigError
-from gait_env.gait_run import RunSpec, run_closed_loop
-from gait_env.robot import MiniCheetah
+from gait_env.studies.gait_run import RunSpec, run_closed_loop
 
 # The published constants, typed here again on purpose: the module's must equal them.
 KT, R, I_FACTOR = 0.05, 0.173, 1.5

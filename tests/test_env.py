@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 from short_env import SHORT
 
-from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
+from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.envs import ENV_IDS, register_envs
 from gait_env.envs.env_config import DEFAULT_ENV_CONFIG_FILE, EnvConfig, load_env_config
 from gait_env.envs.env_spaces import normalized_costs
 from gait_env.envs.episodes import EpisodeConfig, generate_profile, speed_bands
 from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.errors import ConfigError
-from gait_env.headless_gl import HEADLESS_BACKENDS, loadable_backends
+from gait_env.sim.headless_gl import HEADLESS_BACKENDS, loadable_backends
 
 TIMING_KEYS = ("mpc_ms_median", "step_wall_ms", "candidate_eval_ms")
 
@@ -384,7 +384,7 @@ def test_a_fall_costs_its_penalty_plus_the_profile_time_left():
 
 def test_a_fall_before_the_first_decision_pays_the_fall_penalty(monkeypatch):
     """An episode that ends in a fall before any decision must not score 0 (better than running on)."""
-    import gait_env.closed_loop as module
+    import gait_env.control.closed_loop as module
 
     monkeypatch.setattr(module, "fall_reason", lambda robot: "tilt")
     env = make_short()
@@ -415,7 +415,7 @@ def test_a_non_integer_grid_size_raises(grid_size):
 
 
 def test_candidate_failures_are_counted_in_info(monkeypatch):
-    from gait_env.core.daqp_dense import DaqpDense
+    from gait_env.core.mpc.daqp_dense import DaqpDense
 
     env = make_short()
     env.reset(seed=1)
@@ -432,7 +432,7 @@ def test_candidate_failures_are_counted_in_info(monkeypatch):
 
 
 def test_a_bug_in_candidate_evaluation_raises_from_the_env(monkeypatch):
-    from gait_env.core.candidates import SharedCondensation
+    from gait_env.core.planning.candidates import SharedCondensation
 
     def bug(*args, **kwargs):
         raise TypeError("a programming error")

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from gait_env.cli import main
-from gait_env.core.reference import Command
-from gait_env.envelope import METRICS, GaitGrid, load_envelope_config, run_envelope
+from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
-from gait_env.gait_run import RunSpec, run_closed_loop
+from gait_env.studies.envelope import METRICS, GaitGrid, load_envelope_config, run_envelope
+from gait_env.studies.gait_run import RunSpec, run_closed_loop
 
 # Two gaits, a lateral axis for one of them; --quick keeps every value (ends and nearest zero).
 TINY_ENVELOPE = """
@@ -242,7 +242,7 @@ def test_the_speed_error_after_the_ramp_leaves_out_the_start_from_standstill(lag
     run followed the ramp, and the lag counts if it did not."""
     from types import SimpleNamespace
 
-    from gait_env.envelope import run_metrics
+    from gait_env.studies.envelope import run_metrics
 
     time_s = np.arange(0.0, 10.0, 0.01)
     n = time_s.size

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from gait_env.cli import main
-from gait_env.figures import make_figures
-from gait_env.figures_report import FIGURE_IDS, build_report
+from gait_env.studies.figures import make_figures
+from gait_env.studies.figures_report import FIGURE_IDS, build_report
 
 CLAIMS = (
     "keeps the stance feet on the ground",
@@ -101,7 +101,7 @@ def test_report_says_a_fall_is_a_fall() -> None:
         11: {**timing, "eval_horizon_steps": 5, "step_ms_at_switch": 3.0},
         "bound_worst": ok,
     }
-    from gait_env.figures import QUICK
+    from gait_env.studies.figures import QUICK
 
     report = build_report(data, QUICK, quick=True)
     assert "no: the cheapest fell, the costliest did not" in report

@@ -21,15 +21,15 @@ from baselines.hyperparams import PPOHyperparams
 from gait_env.cli import build_parser, main
 from gait_env.commands.options import finite_float
 from gait_env.config_loader import check_range, load
-from gait_env.core.candidates import TransitionSettings
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import Gait, GaitTuning
-from gait_env.core.reference import Command
+from gait_env.core.gait.gaits import Gait, GaitTuning
+from gait_env.core.planning.candidates import TransitionSettings
+from gait_env.core.planning.reference import Command
 from gait_env.envs.env_config import EnvConfig
 from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.errors import ConfigError
-from gait_env.gait_run import RunSpec
-from gait_env.transition_run import TransitionSpec
+from gait_env.studies.gait_run import RunSpec
+from gait_env.studies.switch_run import TransitionSpec
 
 NON_FINITE = ("nan", "inf", "-inf", "NaN", "1e999")  # 1e999 overflows to inf
 

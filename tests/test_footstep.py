@@ -9,7 +9,7 @@ import pytest
 from conftest import HIP_POS_BODY, rot_z
 
 from gait_env.config_loader import from_dict
-from gait_env.core.footstep import FootstepConfig, plan_footholds
+from gait_env.core.planning.footstep import FootstepConfig, plan_footholds
 from gait_env.errors import ConfigError
 
 GROUND_Z = 0.02
@@ -124,7 +124,7 @@ def test_stance_points_are_where_the_model_stands() -> None:
     """The default offset puts the stance points under the home pose's feet (the MJCF's hip link)."""
     import mujoco
 
-    from gait_env.robot import MiniCheetah
+    from gait_env.sim.robot import MiniCheetah
 
     robot = MiniCheetah()
     robot.reset_home()

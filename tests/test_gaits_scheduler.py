@@ -8,9 +8,9 @@ import re
 import numpy as np
 import pytest
 
-from gait_env.core.gaits import Gait, default_library, gait_for_turn, get_gait, load_gait_library
+from gait_env.core.gait.gaits import Gait, default_library, gait_for_turn, get_gait, load_gait_library
+from gait_env.core.gait.scheduler import GaitScheduler
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.scheduler import GaitScheduler
 from gait_env.errors import ConfigError
 
 LIBRARY = default_library()

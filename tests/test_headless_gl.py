@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from gait_env.headless_gl import (
+from gait_env.sim.headless_gl import (
     DEBIAN_PACKAGES,
     RenderingUnavailable,
     choose_backend,
@@ -114,7 +114,7 @@ def run_python(code: str, environ: dict[str, str], cwd: Path) -> subprocess.Comp
 def test_the_stand_in_machine_has_no_opengl(tmp_path: Path) -> None:
     done = run_python(
         """
-        from gait_env.headless_gl import loadable_backends
+        from gait_env.sim.headless_gl import loadable_backends
         print(list(loadable_backends()))
         """,
         no_gl_environ(),
@@ -135,7 +135,7 @@ ENV_WITHOUT_GL = """
     try:
         env.render()
         error = None
-    except gait_env.headless_gl.RenderingUnavailable as exc:
+    except gait_env.sim.headless_gl.RenderingUnavailable as exc:
         error = str(exc)
     print(json.dumps({"mujoco_gl": os.environ.get("MUJOCO_GL"), "imported_mujoco": imported_mujoco,
                       "reward": float(reward), "error": error}))

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import gait_env
-from gait_env.core import kernel_cache
+from gait_env.core.kernels import kernel_cache
 
 
 def _unwritable(tmp_path: Path) -> Path:

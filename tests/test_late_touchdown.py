@@ -14,10 +14,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pytest
 
-from gait_env.controller import LocomotionController
-from gait_env.core.gaits import Gait, default_library, get_gait
-from gait_env.core.reference import Command
-from gait_env.robot import MiniCheetah
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import Gait, default_library, get_gait
+from gait_env.core.planning.reference import Command
+from gait_env.sim.robot import MiniCheetah
 
 # Each foot touches the ground this long after its planned touchdown, s: two and a half leg ticks,
 # inside the trot's window (15% of its 0.13 s stance); the hind left foot never (its wait ends

@@ -1,9 +1,9 @@
-"""The layout: the pure core imports no MuJoCo, and the project's modules import no cycle."""
+"""The layout: the pure core imports no MuJoCo, each layer imports only from the layers below
+it, and the project's modules import no cycle."""
 
 from __future__ import annotations
 
 import ast
-import pkgutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,13 +14,38 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("gait_env", "baselines")
 
 
+# The layers, bottom first: a module may import its own folder and the layers below its own,
+# never a layer above nor another folder of its own layer. A module belongs to the longest prefix
+# that names it.
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("gait_env._moved", "gait_env.errors"),
+    ("gait_env.io",),
+    ("gait_env.config_loader",),
+    ("gait_env.core.legs", "gait_env.core.spatial"),
+    ("gait_env.core.kernels",),
+    ("gait_env.core.mpc", "gait_env.core.gait"),
+    ("gait_env.core.settings",),
+    ("gait_env.core.planning",),
+    ("gait_env.core.controller_config", "gait_env.core"),
+    ("gait_env.sim",),
+    ("gait_env.control",),
+    ("gait_env.plots",),
+    ("gait_env.studies", "gait_env.envs"),
+    ("baselines",),
+    ("gait_env.bench",),
+    ("gait_env.commands",),
+    ("gait_env.cli",),
+    ("gait_env.__main__", "gait_env"),
+)
+
+
 def core_modules() -> list[str]:
-    return sorted(f"gait_env.core.{m.name}" for m in pkgutil.iter_modules(gait_env.core.__path__))
+    return sorted(_module_name(p) for p in Path(gait_env.core.__file__).parent.rglob("*.py"))
 
 
 def test_every_core_module_imports_without_mujoco() -> None:
-    modules = ["gait_env.core", *core_modules()]
-    assert "gait_env.core.mpc" in modules and "gait_env.core.controller_config" in modules
+    modules = core_modules()
+    assert "gait_env.core.mpc.convex_mpc" in modules and "gait_env.core.controller_config" in modules
     code = (
         "import importlib, sys\n"
         f"for name in {modules!r}:\n"
@@ -100,6 +125,48 @@ def test_the_cycle_finder_finds_a_cycle() -> None:
 
 def test_no_import_cycles() -> None:
     graph = import_graph()
-    assert "gait_env.closed_loop" in graph
+    assert "gait_env.control.closed_loop" in graph
     cycle = find_cycle(graph)
     assert cycle is None, " -> ".join(cycle)
+
+
+def layer_of(module: str) -> tuple[int, str]:
+    """(the index in :data:`LAYERS` of ``module``'s layer, the prefix that names it)."""
+    found = [
+        (len(prefix), index, prefix)
+        for index, group in enumerate(LAYERS)
+        for prefix in group
+        if module == prefix or module.startswith(prefix + ".")
+    ]
+    assert found, f"{module} is in no layer of LAYERS"
+    _, index, prefix = max(found)
+    return index, prefix
+
+
+def test_each_layer_imports_only_from_below() -> None:
+    graph = import_graph()
+    assert "gait_env.sim.robot" in graph and "gait_env.core.kernels.leg_kernels" in graph
+    wrong = []
+    for module, targets in sorted(graph.items()):
+        layer, prefix = layer_of(module)
+        for target in sorted(targets):
+            target_layer, target_prefix = layer_of(target)
+            if target_layer > layer or (target_layer == layer and target_prefix != prefix):
+                wrong.append(f"{module} ({prefix}) imports {target} ({target_prefix})")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_layer_rule_orders_the_folders() -> None:
+    assert layer_of("gait_env.core.kernels.leg_kernels") < layer_of("gait_env.core.mpc.convex_mpc")
+    assert layer_of("gait_env.sim.robot") < layer_of("gait_env.control.leg_tick")
+    assert layer_of("gait_env.control.closed_loop")[0] < layer_of("gait_env.studies.gait_run")[0]
+    assert layer_of("gait_env.studies.envelope")[0] == layer_of("gait_env.envs.episodes")[0]
+
+
+def test_no_folder_holds_more_than_a_dozen_modules() -> None:
+    folders = {p.parent for package in PACKAGES for p in (ROOT / package).rglob("__init__.py")}
+    # commands/: one module per gait-env command, found by its name (gait_env.cli); baselines/
+    # is not split yet.
+    for folder in sorted(folders - {ROOT / "baselines", ROOT / "gait_env" / "commands"}):
+        modules = [p for p in folder.glob("*.py") if p.name != "__init__.py"]
+        assert len(modules) <= 13, f"{folder}: {len(modules)} modules"

@@ -9,16 +9,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from gait_env.closed_loop import ClosedLoop
-from gait_env.controller import LocomotionController
-from gait_env.core import leg_kernels, whole_body_kernels
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.control.controller import LocomotionController
+from gait_env.control.leg_tick import LegTick
+from gait_env.control.leg_tick_twin import reference_apply, reference_leg_torques
 from gait_env.core.controller_config import ControllerConfig, LegControlConfig
-from gait_env.core.gaits import get_gait
-from gait_env.core.reference import Command
-from gait_env.gait_run import RunSpec, run_closed_loop
-from gait_env.leg_tick import LegTick
-from gait_env.leg_tick_reference import reference_apply, reference_leg_torques
-from gait_env.robot import MiniCheetah
+from gait_env.core.gait.gaits import get_gait
+from gait_env.core.kernels import leg_kernels, whole_body_kernels
+from gait_env.core.planning.reference import Command
+from gait_env.sim.robot import MiniCheetah
+from gait_env.studies.gait_run import RunSpec, run_closed_loop
 
 # Torques agree to float rounding (they are some 1e-15 apart): N m, and relative.
 TOL = 1e-9

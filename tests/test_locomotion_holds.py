@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import gait_env  # noqa: F401  (registers the env ids)
-from gait_env.closed_loop import ClosedLoop
-from gait_env.core.reference import Command
-from gait_env.gait_run import RunSpec, run_closed_loop
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.core.planning.reference import Command
+from gait_env.studies.gait_run import RunSpec, run_closed_loop
 
 # A command inside each gait's envelope that exercises it (turning where the gait turns).
 GAIT_COMMANDS = {
@@ -116,7 +116,7 @@ def test_the_candidates_see_the_reference_the_mpc_tracks_next() -> None:
     """With the bound's pitch trim and the trot's roll trim wound up, the reference the transition
     candidates are scored against (candidate_eval.coming_reference) is the one the next MPC step
     hands the MPC (read through the controller's problem hook), bit for bit."""
-    from gait_env.candidate_eval import coming_reference
+    from gait_env.control.candidate_eval import coming_reference
 
     for gait, command in (("bound", Command(vx=2.5)), ("trot", Command(vx=1.0, yaw_rate=0.75))):
         loop = ClosedLoop(gait, seed=1, command=command)

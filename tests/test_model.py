@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gait_env.core.legs import LEG_FRONT_SIGN, LEG_NAMES, LEG_SIDE_SIGN, NUM_LEGS
-from gait_env.robot import FOOT_GEOM, MiniCheetah
+from gait_env.sim.robot import FOOT_GEOM, MiniCheetah
 
 GRAVITY = 9.81
 # facts.md, kg: body 3.3, per leg ab/ad 0.54, thigh 0.634, shank 0.064, and 12 rotors of 0.055.

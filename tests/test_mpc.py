@@ -10,9 +10,9 @@ import qpsolvers
 from conftest import FEET_UNDER_HIPS, INERTIA_BODY, MASS_KG, random_problem, standing_state
 
 from gait_env.config_loader import from_dict
-from gait_env.core.daqp_dense import DaqpDense
-from gait_env.core.mpc import STATE_DIM, ConvexMPC, MPCConfig, SolveStatus, rollout
-from gait_env.core.piqp_dense import PiqpDense
+from gait_env.core.mpc.convex_mpc import STATE_DIM, ConvexMPC, MPCConfig, SolveStatus, rollout
+from gait_env.core.mpc.daqp_dense import DaqpDense
+from gait_env.core.mpc.piqp_dense import PiqpDense
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
 

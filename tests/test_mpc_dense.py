@@ -12,12 +12,12 @@ import pytest
 import qpsolvers
 from conftest import INERTIA_BODY, MASS_KG, random_problem, standing_state
 
-from gait_env.core import mpc_dense
-from gait_env.core.daqp_dense import DaqpDense
-from gait_env.core.gaits import default_library
-from gait_env.core.mpc import ConvexMPC, MPCConfig, SolveStatus
-from gait_env.core.mpc_dense import condense
-from gait_env.core.piqp_dense import FORCE_BOUND_N, PiqpDense
+from gait_env.core.gait.gaits import default_library
+from gait_env.core.mpc import mpc_dense
+from gait_env.core.mpc.convex_mpc import ConvexMPC, MPCConfig, SolveStatus
+from gait_env.core.mpc.daqp_dense import DaqpDense
+from gait_env.core.mpc.mpc_dense import condense
+from gait_env.core.mpc.piqp_dense import FORCE_BOUND_N, PiqpDense
 
 CONFIG = MPCConfig()
 PIQP_CONFIG = dataclasses.replace(CONFIG, solver="piqp")

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 from conftest import INERTIA_BODY, MASS_KG, random_problem
 
-from gait_env.core import mpc_dense, mpc_kernels
-from gait_env.core.gaits import default_library
-from gait_env.core.mpc import ConvexMPC, MPCConfig
-from gait_env.core.mpc_dense_batch import plan_problems
-from gait_env.core.piqp_dense import RELAXED_SLACK_N
+from gait_env.core.gait.gaits import default_library
+from gait_env.core.kernels import mpc_kernels
+from gait_env.core.mpc import mpc_dense
+from gait_env.core.mpc.convex_mpc import ConvexMPC, MPCConfig
+from gait_env.core.mpc.mpc_dense_batch import plan_problems
+from gait_env.core.mpc.piqp_dense import RELAXED_SLACK_N
 
 CONFIG = MPCConfig()
 TERM_FIELDS = ("free", "origins", "inertia_inv", "theta_gain", "weighted_ang", "grad_ang", "grad_lin_y")

@@ -20,10 +20,10 @@ import pytest
 
 from baselines.training import DEFAULT_HYPERPARAMS_FILE
 from gait_env.config_loader import PACKAGE_CONFIG_DIR, packaged_config
-from gait_env.core.candidates import TRANSITIONS_FILE
-from gait_env.core.gaits import GAIT_LIBRARY_FILE
+from gait_env.core.gait.gaits import GAIT_LIBRARY_FILE
+from gait_env.core.planning.candidates import TRANSITIONS_FILE
 from gait_env.envs.env_config import DEFAULT_ENV_CONFIG_FILE
-from gait_env.robot import ASSET_DIR
+from gait_env.sim.robot import ASSET_DIR
 
 REPO = Path(__file__).resolve().parent.parent
 IN_CHECKOUT = (REPO / "pyproject.toml").is_file() and (REPO / "configs").is_dir()
@@ -238,7 +238,7 @@ def test_a_wheel_in_a_fresh_venv_runs_every_command_outside_the_checkout(wheel: 
     module_file, reward = done.stdout.split()
     assert Path(module_file).is_relative_to(venv), module_file  # the wheel's copy, not the checkout's
     assert float(reward) < 0
-    from gait_env.headless_gl import loadable_backends
+    from gait_env.sim.headless_gl import loadable_backends
 
     renders = bool(loadable_backends())
     for name, argv in SMALLEST.items():

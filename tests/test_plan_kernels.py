@@ -1,4 +1,4 @@
-"""The compiled planning kernels (:mod:`gait_env.core.plan_kernels`) against the numpy forms
+"""The compiled planning kernels (:mod:`gait_env.core.kernels.plan_kernels`) against the numpy forms
 they stand for: contact plan, footholds and stance feet (no MuJoCo)."""
 
 from __future__ import annotations
@@ -8,10 +8,10 @@ import pytest
 from conftest import HIP_POS_BODY
 from test_scalar_paths import assert_same
 
-from gait_env.core.footstep import FootstepConfig, centrifugal_setting, plan_footholds
-from gait_env.core.gaits import default_library
-from gait_env.core.plan_kernels import clock_contact_plan, footholds, stance_feet, touchdown_times
-from gait_env.core.scheduler import GaitScheduler
+from gait_env.core.gait.gaits import default_library
+from gait_env.core.gait.scheduler import GaitScheduler
+from gait_env.core.kernels.plan_kernels import clock_contact_plan, footholds, stance_feet, touchdown_times
+from gait_env.core.planning.footstep import FootstepConfig, centrifugal_setting, plan_footholds
 
 LIBRARY = default_library()
 

@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from gait_env.process_pool import run_in_order
+from gait_env.studies.process_pool import run_in_order
 
 
 def _square(job: int) -> int:

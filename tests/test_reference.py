@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from gait_env.core.gaits import GaitTuning
-from gait_env.core.reference import (
+from gait_env.core.gait.gaits import GaitTuning
+from gait_env.core.planning.reference import (
     ATTITUDE_TRIM_MAX_RAD,
     ATTITUDE_TRIM_MIN_SPEED_M_S,
     ATTITUDE_TRIM_RATE_RAD_S,

@@ -1,7 +1,7 @@
 """The MPC step's float arithmetic against the numpy forms it replaced: equal to the bit.
 
 The controller's per-MPC-step planning (body reference, measured state) runs in scalar
-arithmetic, or compiled (the reference's states, :mod:`gait_env.core.plan_kernels`), because
+arithmetic, or compiled (the reference's states, :mod:`gait_env.core.kernels.plan_kernels`), because
 numpy's per-call overhead on 2-, 3- and 4-vectors cost more than the arithmetic. Each op is the
 one the vector form did, so the closed loop's trajectories stay the same; these tests hold each
 piece to the plain numpy form (no MuJoCo but for the rpy test).
@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gait_env.core.mpc import STATE_DIM
-from gait_env.core.reference import BodyReference, Command, ReferenceConfig, wrap_angle
+from gait_env.core.mpc.convex_mpc import STATE_DIM
+from gait_env.core.planning.reference import BodyReference, Command, ReferenceConfig, wrap_angle
 from gait_env.core.spatial import GRAVITY_M_S2
 
 
@@ -127,7 +127,7 @@ def test_reference_update_and_trajectory_are_the_numpy_forms(ramp_over_horizon: 
 
 
 def test_rpy_floats_are_the_numpy_rpy() -> None:
-    from gait_env.robot import MiniCheetah
+    from gait_env.sim.robot import MiniCheetah
 
     robot = MiniCheetah()
     robot.reset_home()

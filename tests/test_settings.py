@@ -13,8 +13,8 @@ import yaml
 
 from gait_env.config_loader import packaged_config
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import GaitTuning, get_gait
-from gait_env.core.reference import BodyReference, Command, ReferenceConfig
+from gait_env.core.gait.gaits import GaitTuning, get_gait
+from gait_env.core.planning.reference import BodyReference, Command, ReferenceConfig
 from gait_env.core.settings import (
     SETTINGS,
     GaitSettings,
@@ -146,7 +146,7 @@ def test_the_gallop_entered_turning_left_fast_gets_its_mirror_images_table_and_t
 
 
 def test_the_controller_makes_the_mirror_choice_from_its_command() -> None:
-    from gait_env.closed_loop import ClosedLoop
+    from gait_env.control.closed_loop import ClosedLoop
 
     loop = ClosedLoop("gallop", command=Command(vx=2.0, yaw_rate=0.5))
     controller = loop.controller

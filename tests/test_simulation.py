@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from gait_env.closed_loop import fall_reason
+from gait_env.control.closed_loop import fall_reason
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.reference import Command
+from gait_env.core.planning.reference import Command
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
-from gait_env.gait_run import RunSpec, run_closed_loop
-from gait_env.plotting import plot_contacts, plot_tracking
-from gait_env.robot import MiniCheetah
+from gait_env.plots.plotting import plot_contacts, plot_tracking
+from gait_env.sim.robot import MiniCheetah
+from gait_env.studies.gait_run import RunSpec, run_closed_loop
 
 SUMMARY_KEYS = {
     "gait", "speed_cmd", "lateral_cmd", "yaw_rate_cmd", "duration_s", "fell", "mean_speed_error",
@@ -142,7 +142,7 @@ def test_fall_detection() -> None:
 
 
 def test_a_fall_ends_the_run(monkeypatch, tmp_path) -> None:
-    import gait_env.closed_loop as closed_loop
+    import gait_env.control.closed_loop as closed_loop
 
     def start_on_the_side(robot: MiniCheetah, seed: int) -> None:
         qpos, qvel = robot.get_state()
@@ -202,7 +202,7 @@ def test_fall_check_refresh_steps_as_mj_forward(gait: str, speed: float) -> None
     """The fall check refreshes the position and velocity stages only: the run steps on the
     same, bit for bit, as with a full mj_forward at every boundary, and the data it reads is
     mj_forward's."""
-    from gait_env.closed_loop import ClosedLoop
+    from gait_env.control.closed_loop import ClosedLoop
 
     loops = [ClosedLoop(gait, seed=3, command=Command(speed)) for _ in range(2)]
     partial, full = loops

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from gait_env.closed_loop import ClosedLoop
+from gait_env.control.closed_loop import ClosedLoop
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.reference import Command
+from gait_env.core.planning.reference import Command
 
 
 def _forward_speeds(gait: str, command: Command, config: ControllerConfig, duration_s: float) -> tuple:

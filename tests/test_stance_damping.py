@@ -10,10 +10,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from gait_env.closed_loop import ClosedLoop
+from gait_env.control.closed_loop import ClosedLoop
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import default_library, get_gait
-from gait_env.core.reference import Command
+from gait_env.core.gait.gaits import default_library, get_gait
+from gait_env.core.planning.reference import Command
 
 # Different along each trunk axis, so that a gain applied in the wrong frame shows.
 KD = (20.0, 35.0, 50.0)

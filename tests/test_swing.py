@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gait_env.core.swing import LIFT_FRACTION, swing_reference
+from gait_env.core.kernels.swing import LIFT_FRACTION, swing_reference
 
 START = np.array([[0.10, -0.11, 0.018], [-0.30, 0.11, 0.018]])
 END = np.array([[0.35, -0.09, 0.018], [-0.05, 0.14, 0.030]])

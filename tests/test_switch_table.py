@@ -20,7 +20,7 @@ import yaml
 from gait_env.cli import main
 from gait_env.envs.env_config import EnvConfig
 from gait_env.errors import ConfigError
-from gait_env.switch_cases import (
+from gait_env.studies.switch_cases import (
     SWITCHES_FILE,
     SwitchCase,
     check_schedule,
@@ -28,8 +28,8 @@ from gait_env.switch_cases import (
     load_switch_config,
     select_cases,
 )
-from gait_env.switch_table import average_ranks, plan_table, spearman, summarize_case, summarize_table
-from gait_env.transition_run import switch_tick
+from gait_env.studies.switch_run import switch_tick
+from gait_env.studies.switch_table import average_ranks, plan_table, spearman, summarize_case, summarize_table
 
 ENV_GAITS = ("trot", "bound", "gallop")
 CASE_KEYS = {

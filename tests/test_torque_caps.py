@@ -1,4 +1,4 @@
-"""The pose-dependent normal-force caps (gait_env.core.torque_caps) and their use in the MPC.
+"""The pose-dependent normal-force caps (gait_env.core.mpc.torque_caps) and their use in the MPC.
 
 The caps' claim is checked against MuJoCo's own map of a point force to joint torques
 (``mj_applyFT``), not the Jacobian the caps are computed from; the MPC's use of them on every
@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 from conftest import INERTIA_BODY, MASS_KG, random_problem
 
-from gait_env.closed_loop import ClosedLoop
-from gait_env.core.gaits import GaitTuning
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.core.gait.gaits import GaitTuning
 from gait_env.core.legs import NUM_LEGS
-from gait_env.core.mpc import ConvexMPC, MPCConfig
-from gait_env.core.reference import Command
-from gait_env.core.torque_caps import first_step_caps, stance_force_caps
+from gait_env.core.mpc.convex_mpc import ConvexMPC, MPCConfig
+from gait_env.core.mpc.torque_caps import first_step_caps, stance_force_caps
+from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
-from gait_env.robot import MiniCheetah
+from gait_env.sim.robot import MiniCheetah
 
 MU = 0.4
 

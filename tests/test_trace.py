@@ -1,4 +1,4 @@
-"""``gait-env trace`` and :mod:`gait_env.episode_trace`: every leg tick sampled, the episode
+"""``gait-env trace`` and :mod:`gait_env.studies.episode_trace`: every leg tick sampled, the episode
 unchanged by the sampling, the MPC's forces inside its friction pyramid, and one-line errors."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from short_env import SHORT
 from baselines.evaluate import make_policy, parse_policies
 from gait_env.cli import main
 from gait_env.envs import register_envs
-from gait_env.episode_trace import TRACE_FPS, friction_use, record_episode
+from gait_env.studies.episode_trace import TRACE_FPS, friction_use, record_episode
 
 SEED = 4
 

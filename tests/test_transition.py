@@ -9,13 +9,21 @@ import numpy as np
 import pytest
 import qpsolvers
 
-import gait_env.candidate_eval
-import gait_env.core.mpc_dense_batch
-from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
+import gait_env.control.candidate_eval
+import gait_env.core.mpc.mpc_dense_batch
 from gait_env.cli import main
 from gait_env.config_loader import from_dict, read_yaml
-from gait_env.controller import LocomotionController
-from gait_env.core.candidates import (
+from gait_env.control.candidate_eval import (
+    coming_reference,
+    evaluate_candidates,
+    evaluation_mpc,
+    plan_candidates,
+)
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import get_gait
+from gait_env.core.mpc.convex_mpc import SolveStatus
+from gait_env.core.mpc.daqp_dense import DaqpDense
+from gait_env.core.planning.candidates import (
     TRANSITIONS_FILE,
     CandidateMode,
     CandidateResult,
@@ -31,12 +39,9 @@ from gait_env.core.candidates import (
     count_failures,
     horizon_steps,
 )
-from gait_env.core.daqp_dense import DaqpDense
-from gait_env.core.gaits import get_gait
-from gait_env.core.mpc import SolveStatus
-from gait_env.core.reference import Command
+from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
-from gait_env.robot import MiniCheetah
+from gait_env.sim.robot import MiniCheetah
 
 DT = 0.026
 
@@ -101,7 +106,7 @@ def test_transitions_yaml_holds_the_defaults() -> None:
 def test_transitions_yaml_unknown_key_names_it(tmp_path) -> None:
     path = tmp_path / "t.yaml"
     path.write_text("transition:\n  grid: 4\n")
-    from gait_env.core.candidates import load_transition_settings
+    from gait_env.core.planning.candidates import load_transition_settings
 
     with pytest.raises(ConfigError, match="grid"):
         load_transition_settings(path)
@@ -306,11 +311,11 @@ def test_a_programming_error_in_candidate_evaluation_raises(
 ) -> None:
     """Only a solver's own failure is a FAILED candidate; a bug must not become "cost inf"."""
     if where == "condense":  # the candidates' batched condensation on the default dense path
-        monkeypatch.setattr(gait_env.core.mpc_dense_batch, "plan_problems", _raise_bug)
+        monkeypatch.setattr(gait_env.core.mpc.mpc_dense_batch, "plan_problems", _raise_bug)
     elif where == "solver":  # the default solver's dense path
         monkeypatch.setattr(DaqpDense, "solve", _raise_bug)
     else:
-        monkeypatch.setattr(gait_env.candidate_eval, where, _raise_bug)
+        monkeypatch.setattr(gait_env.control.candidate_eval, where, _raise_bug)
     config = TransitionConfig(method=method)
     target = get_gait("gallop")
     with pytest.raises(_Bug):

@@ -4,11 +4,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from gait_env.closed_loop import ClosedLoop
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.control.whole_body import WholeBodyStance
 from gait_env.core.controller_config import ControllerConfig, LegControlConfig
-from gait_env.core.reference import Command
-from gait_env.robot import MiniCheetah
-from gait_env.whole_body import WholeBodyStance
+from gait_env.core.planning.reference import Command
+from gait_env.sim.robot import MiniCheetah
 
 
 def _standing_robot(seed: int) -> MiniCheetah:
@@ -119,7 +119,7 @@ def test_the_gaits_that_use_it_are_the_bound_the_gallop_and_the_pronk():
     the controller's default is off."""
     from dataclasses import replace
 
-    from gait_env.core.gaits import default_library
+    from gait_env.core.gait.gaits import default_library
 
     assert not LegControlConfig().whole_body
     forces = np.tile([2.0, -1.0, 22.0], (4, 1))

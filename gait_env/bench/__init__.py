@@ -25,8 +25,8 @@ problems are then replayed:
   default solver and, alternating run by run, with piqp's dense path.
 - ``whole_body``: a 1.5 m/s bound with its whole-body stance map and without, alternating in
   the same run: both real-time factors, their ratio and the map's cost per leg tick.
-- ``leg_tick``: the leg-control tick's torque step, compiled (:mod:`gait_env.leg_tick`) against
-  its numpy reference (:mod:`gait_env.leg_tick_reference`), timed tick by tick on the same
+- ``leg_tick``: the leg-control tick's torque step, compiled (:mod:`gait_env.control.leg_tick`) against
+  its numpy reference (:mod:`gait_env.control.leg_tick_twin`), timed tick by tick on the same
   states of a trot and a bound, with the ratio; and the trot's real-time factor with each.
 - ``env``: decisions per second of ``GaitTransition-v1`` in one process, in SB3's
   ``SubprocVecEnv`` and in gymnasium's ``AsyncVectorEnv`` with 2 workers, on the same episodes,

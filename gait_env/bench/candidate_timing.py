@@ -23,20 +23,20 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from gait_env.candidate_eval import (
+from gait_env.control.candidate_eval import (
     coming_reference,
     evaluate_candidates,
     evaluate_candidates_reference,
     evaluation_mpc,
     plan_switches,
 )
-from gait_env.closed_loop import ClosedLoop
-from gait_env.controller import LocomotionController
-from gait_env.core import mpc_dense
-from gait_env.core.candidates import EvalHorizon, TransitionConfig, candidate_phases, horizon_steps
-from gait_env.core.gaits import Gait, get_gait
-from gait_env.core.mpc_dense_batch import plan_problems
-from gait_env.core.reference import Command
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import Gait, get_gait
+from gait_env.core.mpc import mpc_dense
+from gait_env.core.mpc.mpc_dense_batch import plan_problems
+from gait_env.core.planning.candidates import EvalHorizon, TransitionConfig, candidate_phases, horizon_steps
+from gait_env.core.planning.reference import Command
 
 if TYPE_CHECKING:
     from gait_env.bench.recording import BenchContext

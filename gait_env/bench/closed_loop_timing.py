@@ -27,7 +27,7 @@ def _real_time_factor(loop: Any, duration_s: float) -> float:
 def _load_kernels(gait: Any, command: Any) -> None:
     """Tick a throwaway loop once, so that no timed run pays the first call of the compiled
     kernels (numba loading them from its disk cache: some 0.3 s, a third of a 10 s run)."""
-    from gait_env.closed_loop import ClosedLoop
+    from gait_env.control.closed_loop import ClosedLoop
 
     ClosedLoop(gait, command=command).tick()
 
@@ -37,10 +37,10 @@ def section_whole_body(ctx: BenchContext) -> dict[str, Any]:
     run by run in this process, and the map's cost per leg tick (median runs), ms."""
     from dataclasses import replace
 
-    from gait_env.closed_loop import ClosedLoop
+    from gait_env.control.closed_loop import ClosedLoop
     from gait_env.core.controller_config import ControllerConfig
-    from gait_env.core.gaits import get_gait
-    from gait_env.core.reference import Command
+    from gait_env.core.gait.gaits import get_gait
+    from gait_env.core.planning.reference import Command
 
     with_map = get_gait(WHOLE_BODY_GAIT)
     without_map = replace(with_map, tuning=replace(with_map.tuning, whole_body=False))

@@ -1,8 +1,8 @@
 """Bench section ``leg_tick``: the leg-control tick, compiled against its numpy reference.
 
 Per tick, on the same states: while a closed loop runs, each tick's torques are computed by
-:func:`gait_env.leg_tick_reference.reference_leg_torques` (then clipped into ``ctrl`` as
-``apply_leg_torques`` does) and by the compiled :class:`gait_env.leg_tick.LegTick` (clipped into
+:func:`gait_env.control.leg_tick_twin.reference_leg_torques` (then clipped into ``ctrl`` as
+``apply_leg_torques`` does) and by the compiled :class:`gait_env.control.leg_tick.LegTick` (clipped into
 ``ctrl`` too), the two in alternating order, each timed; the compiled torques drive the robot.
 On a 1.0 m/s trot and a 1.5 m/s bound (whole-body map on). Then the trot's real-time factor
 with each tick driving the whole loop, run by run alternating, with the ratio.
@@ -17,7 +17,7 @@ import numpy as np
 
 from gait_env.bench.closed_loop_timing import WHOLE_BODY_GAIT, WHOLE_BODY_SPEED_M_S, _real_time_factor
 from gait_env.bench.recording import BENCH_GAIT, BENCH_SPEED_M_S, BenchContext
-from gait_env.leg_tick_reference import reference_apply
+from gait_env.control.leg_tick_twin import reference_apply
 
 # Ticks not timed at the start of a run: the kernel's first call loads (or compiles) it.
 WARMUP_TICKS = 50
@@ -25,8 +25,8 @@ WARMUP_TICKS = 50
 
 def _timed_ticks(gait: str, speed_m_s: float, duration_s: float) -> dict[str, Any]:
     """Per-tick time of the reference and the compiled torque step on one run's states, us."""
-    from gait_env.closed_loop import ClosedLoop
-    from gait_env.core.reference import Command
+    from gait_env.control.closed_loop import ClosedLoop
+    from gait_env.core.planning.reference import Command
 
     loop = ClosedLoop(gait, command=Command(vx=speed_m_s))
     leg_tick = loop.controller._leg_tick

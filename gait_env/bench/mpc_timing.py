@@ -21,9 +21,9 @@ from gait_env.bench.recording import (
     stats_ms,
     timed,
 )
-from gait_env.core.daqp_dense import DAQP_PRIMAL_TOL_N, DaqpDense
-from gait_env.core.mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCSolution
-from gait_env.core.piqp_dense import FORCE_BOUND_N, PiqpDense
+from gait_env.core.mpc.convex_mpc import SOLVER_OPTIONS, CondensedQP, ConvexMPC, MPCSolution
+from gait_env.core.mpc.daqp_dense import DAQP_PRIMAL_TOL_N, DaqpDense
+from gait_env.core.mpc.piqp_dense import FORCE_BOUND_N, PiqpDense
 
 # qpsolvers names compared in the solvers section (those installed are used).
 COMPARED_SOLVERS: tuple[str, ...] = ("piqp", "daqp", "proxqp", "clarabel", "quadprog")
@@ -163,7 +163,7 @@ def section_mpc(ctx: BenchContext) -> dict[str, Any]:
     solver = rec.mpc_config.solver
     out["mpc"] = {
         "solver": solver,
-        "path": f"{solver} dense (gait_env.core.mpc_dense)" if _mpc_for(rec, 10).dense else "qpsolvers",
+        "path": f"{solver} dense (gait_env.core.mpc.mpc_dense)" if _mpc_for(rec, 10).dense else "qpsolvers",
         "baseline": "qpsolvers + piqp from ConvexMPC.build, alternating with the dense paths",
         "gait": BENCH_GAIT,
         "speed_m_s": BENCH_SPEED_M_S,

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from gait_env.core.mpc import MPCConfig
+from gait_env.core.mpc.convex_mpc import MPCConfig
 
 BENCH_GAIT = "trot"
 BENCH_SPEED_M_S = 1.0
@@ -45,8 +45,8 @@ class Recording:
 def trot_loop(config: Any = None):
     """A robot at home and a trot controller commanded to the bench speed (imports MuJoCo);
     ``config``: a ``ControllerConfig`` (None: the defaults)."""
-    from gait_env.closed_loop import ClosedLoop
-    from gait_env.core.reference import Command
+    from gait_env.control.closed_loop import ClosedLoop
+    from gait_env.core.planning.reference import Command
 
     return ClosedLoop(BENCH_GAIT, config, command=Command(vx=BENCH_SPEED_M_S))
 

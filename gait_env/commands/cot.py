@@ -1,7 +1,7 @@
 """``gait-env cot``: cost of transport against speed for every gait, as tables, a JSON and a figure.
 
 Runs every gait of ``configs/cot.yaml`` at every commanded speed from several perturbed starts in
-a process pool (see :mod:`gait_env.cost_of_transport`), prints the table of each measure
+a process pool (see :mod:`gait_env.studies.cost_of_transport`), prints the table of each measure
 (mechanical and electrical estimate) with the least-CoT gait per speed and the crossovers, and
 writes ``cot.json`` and ``cot.png`` to the output directory (each atomically). It reports falls; it
 does not fail on them (exit 0). Every input is checked before the directory is created.
@@ -21,7 +21,7 @@ from gait_env.errors import ConfigError, UsageError
 from gait_env.io import format_value as fmt
 
 if TYPE_CHECKING:
-    from gait_env.cost_of_transport import CotConfig
+    from gait_env.studies.cost_of_transport import CotConfig
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -73,7 +73,7 @@ def _speeds(text: str) -> tuple[float, ...]:
 
 def _resolve(args: argparse.Namespace) -> CotConfig:
     """The sweep to run, from the config and the options; any bad input raises here."""
-    from gait_env.cost_of_transport import load_cot_config
+    from gait_env.studies.cost_of_transport import load_cot_config
 
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a directory")
@@ -152,9 +152,9 @@ def crossover_lines(data: dict[str, Any], measure: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, run the sweep, write the JSON and the figure, print the tables."""
-    from gait_env.cost_of_transport import jobs, run_cot
-    from gait_env.cot_plot import plot_cot
     from gait_env.io import write_json
+    from gait_env.plots.cot_plot import plot_cot
+    from gait_env.studies.cost_of_transport import jobs, run_cot
 
     config = _resolve(args)
     source = str(args.config) if args.config is not None else "configs/cot.yaml"

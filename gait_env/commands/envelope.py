@@ -1,7 +1,7 @@
 """``gait-env envelope``: the command envelope of every gait, as tables, a JSON and heat maps.
 
 Runs every grid point of ``configs/envelope.yaml`` from several perturbed starts in a process
-pool (see :mod:`gait_env.envelope`), prints one table per gait and the total falls, and writes
+pool (see :mod:`gait_env.studies.envelope`), prints one table per gait and the total falls, and writes
 ``envelope.json`` and ``envelope_<gait>.png`` to the output directory. It reports falls; it does
 not fail on them (exit 0). Every input is checked before the directory is created.
 """
@@ -20,7 +20,7 @@ from gait_env.errors import ConfigError, UsageError
 from gait_env.io import format_value as fmt
 
 if TYPE_CHECKING:
-    from gait_env.envelope import EnvelopeConfig
+    from gait_env.studies.envelope import EnvelopeConfig
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -76,7 +76,7 @@ def gait_table(gait: str, entry: dict[str, Any]) -> str:
 
 def _resolve(args: argparse.Namespace) -> EnvelopeConfig:
     """The envelope to run, from the config and the options; any bad input raises here."""
-    from gait_env.envelope import load_envelope_config
+    from gait_env.studies.envelope import load_envelope_config
 
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a directory")
@@ -109,9 +109,9 @@ def _resolve(args: argparse.Namespace) -> EnvelopeConfig:
 
 def run(args: argparse.Namespace) -> int:
     """Validate, run the envelope, write the JSON and the heat maps, print the tables."""
-    from gait_env.envelope import jobs, run_envelope
-    from gait_env.envelope_plot import plot_gait_envelope
     from gait_env.io import write_json
+    from gait_env.plots.envelope_plot import plot_gait_envelope
+    from gait_env.studies.envelope import jobs, run_envelope
 
     config = _resolve(args)
     source = str(args.config) if args.config is not None else "configs/envelope.yaml"

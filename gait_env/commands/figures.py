@@ -25,7 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Validate, run every scenario, write the figures and the report."""
     controller_config = load(ControllerConfig, args.config)
-    from gait_env.figures import make_figures
+    from gait_env.studies.figures import make_figures
 
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

@@ -17,11 +17,11 @@ from typing import Any
 from gait_env.commands.options import finite_float
 from gait_env.config_loader import load, write_resolved
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.reference import Command
+from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
-from gait_env.gait_run import RunSpec, run_closed_loop
 from gait_env.io import format_value as fmt
 from gait_env.io import write_json
+from gait_env.studies.gait_run import RunSpec, run_closed_loop
 
 PROGRESS_MIN_DURATION_S = 5.0  # shorter runs get no progress bar, s
 
@@ -143,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
     write_resolved(config, out / "config.yaml")
     write_json(summary, out / "summary.json")
     if not args.no_plot:
-        from gait_env.plotting import plot_tracking
+        from gait_env.plots.plotting import plot_tracking
 
         plot_tracking(result, out / "tracking.png")
     print(format_summary(summary))

@@ -54,7 +54,7 @@ def transition_table(rows: list[dict[str, Any]]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gait_env.survey import run_survey
+    from gait_env.studies.survey import run_survey
 
     if args.jobs < 1:
         raise UsageError(f"--jobs must be >= 1, got {args.jobs}")

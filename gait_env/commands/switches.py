@@ -1,6 +1,6 @@
 """``gait-env switches``: every switch the env can ask for, at every candidate phase.
 
-Runs the cases of ``configs/switches.yaml`` (see :mod:`gait_env.switch_table`), one closed loop
+Runs the cases of ``configs/switches.yaml`` (see :mod:`gait_env.studies.switch_table`), one closed loop
 per case and candidate phase, in a pool of processes. Writes ``DIR/switches.json`` (every run's
 predicted cost, fall and realized cost; per case the argmin phase, the share of falls and the
 rank correlation of predicted and realized cost) and ``DIR/switches.png``, and prints the table
@@ -73,9 +73,9 @@ def _patterns(text: str | None) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     """Validate, run every case and phase, write the outputs; 0 on success (falls are results)."""
     from gait_env.envs.env_config import load_env_config
-    from gait_env.switch_cases import SWITCHES_FILE, load_switch_config
-    from gait_env.switch_plot import plot_table
-    from gait_env.switch_table import plan_table, run_table
+    from gait_env.plots.switch_plot import plot_table
+    from gait_env.studies.switch_cases import SWITCHES_FILE, load_switch_config
+    from gait_env.studies.switch_table import plan_table, run_table
 
     workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     if workers < 1:

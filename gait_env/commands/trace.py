@@ -6,7 +6,7 @@
 Writes ``DIR/trace.json`` (the samples of the last ``--window`` simulated seconds: attitude,
 planned and measured contacts, the MPC's foot forces and their share of the friction pyramid,
 the joint torques' share of their limits, speed and command; every decision of the episode)
-and ``DIR/trace.png`` (:mod:`gait_env.trace_plot`), and prints how the episode ended. What a
+and ``DIR/trace.png`` (:mod:`gait_env.plots.trace_plot`), and prints how the episode ended. What a
 fall looks like from the inside: which foot was planned down but not touching, which joint
 saturated, how the attitude left its reference. Every input is checked before the directory is
 created; both files are written atomically.
@@ -50,8 +50,8 @@ def run(args: argparse.Namespace) -> int:
 
     from baselines.evaluate import make_policy
     from gait_env.envs.env_config import EnvConfig
-    from gait_env.episode_trace import TRACE_FPS, record_episode
-    from gait_env.trace_plot import plot_trace
+    from gait_env.plots.trace_plot import plot_trace
+    from gait_env.studies.episode_trace import TRACE_FPS, record_episode
 
     choice = resolve_episode(args)
     config = EnvConfig() if choice.config is None else choice.config

@@ -16,11 +16,11 @@ from typing import Any
 
 from gait_env.commands.options import finite_float
 from gait_env.config_loader import load
-from gait_env.core.candidates import CandidateMode, EvalHorizon, load_transition_settings
 from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.planning.candidates import CandidateMode, EvalHorizon, load_transition_settings
 from gait_env.errors import ConfigError
 from gait_env.io import write_json
-from gait_env.transition_run import (
+from gait_env.studies.switch_run import (
     REALIZED_WINDOW_S,
     TransitionSpec,
     min_duration_s,
@@ -132,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     summary = result.summary()
     write_json(summary, out / "transition.json")
     if not args.no_plot:
-        from gait_env.plotting import plot_transition_contacts, plot_transition_forces
+        from gait_env.plots.plotting import plot_transition_contacts, plot_transition_forces
 
         plot_transition_contacts(result, out / "contacts.png")
         plot_transition_forces(result, out / "forces.png")

@@ -4,7 +4,7 @@
     gait-env video --policy ppo:runs/ppo --env GaitTransitionBlind-v1 --out ppo.gif
 
 Frames are rendered offscreen (headless: OSMesa or EGL, whichever loads, unless ``MUJOCO_GL``
-says otherwise; see :mod:`gait_env.headless_gl`) from a camera that follows the trunk, at the
+says otherwise; see :mod:`gait_env.sim.headless_gl`) from a camera that follows the trunk, at the
 env's ``render.fps`` frames per simulated second. Where nothing can render, the command says
 so in one line (exit 2) before it simulates or writes anything.
 """
@@ -24,8 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gait_env.headless_gl import RenderingUnavailable, require_offscreen_rendering
-    from gait_env.video_frames import VIDEO_SUFFIXES
+    from gait_env.sim.headless_gl import RenderingUnavailable, require_offscreen_rendering
+    from gait_env.sim.video_frames import VIDEO_SUFFIXES
 
     if args.out.suffix.lower() not in VIDEO_SUFFIXES:
         raise UsageError(f"--out must end in .mp4 or .gif, got {args.out}")
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     import gymnasium
 
     from baselines.evaluate import make_policy
-    from gait_env.video_frames import annotate, write_video
+    from gait_env.sim.video_frames import annotate, write_video
 
     choice = resolve_episode(args)
     kwargs = {} if choice.config is None else {"config": choice.config}

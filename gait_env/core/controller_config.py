@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gait_env.config_loader import check_range, check_vector
-from gait_env.core.footstep import FootstepConfig
-from gait_env.core.mpc import MPCConfig
-from gait_env.core.reference import ReferenceConfig
+from gait_env.core.mpc.convex_mpc import MPCConfig
+from gait_env.core.planning.footstep import FootstepConfig
+from gait_env.core.planning.reference import ReferenceConfig
 from gait_env.errors import ConfigError
 
 
@@ -49,7 +49,7 @@ class LegControlConfig:
             their 300 phases at 0.5 in the one-step table; at 0.15 none, at 0.1 2 phases. The
             trot's outward corner holds its command at 0.1 to 0.5 alike.
         whole_body: map the MPC's forces to stance torques through the whole robot's dynamics
-            (:mod:`gait_env.whole_body`), so that the trunk gets the acceleration the MPC
+            (:mod:`gait_env.control.whole_body`), so that the trunk gets the acceleration the MPC
             predicted although the legs, 60 % of the mass, move. Off by default; the bound,
             gallop and pronk turn it on in ``configs/gaits.yaml`` (it makes the trot fall at
             2 m/s). Compiled with the leg tick it costs about 0.006 ms per leg tick (a 1.5 m/s

@@ -3,7 +3,7 @@
 A setting has a controller-wide value (a field of
 :class:`~gait_env.core.controller_config.ControllerConfig`, overridden by
 ``configs/controller.yaml``) and, for some settings, a per-gait override (a field of the gait's
-:class:`~gait_env.core.gaits.GaitTuning`, set in ``configs/gaits.yaml``). :func:`resolve` gives
+:class:`~gait_env.core.gait.gaits.GaitTuning`, set in ``configs/gaits.yaml``). :func:`resolve` gives
 a gait table's effective values, frozen (:class:`GaitSettings`): the gait's own value where it
 sets one, else the controller-wide value. The controller, the body reference, the leg tick (and
 its numpy twin) and the candidates read a gait's settings from there, and nowhere else applies
@@ -23,7 +23,7 @@ and reach, and the reference's yaw-acceleration and position-error limits (all i
 **The mirror choice.** A gait with a ``mirror_turning_left_rad_s`` runs its mirror image (left
 and right legs swapped) while the command turns left faster than that: :func:`table_for_turn`
 chooses, when the gait starts or is entered. The controller owns the call
-(:meth:`gait_env.controller.LocomotionController.gait_to_enter`); each table has its own
+(:meth:`gait_env.control.controller.LocomotionController.gait_to_enter`); each table has its own
 settings' ``trim_key``, so a gait and its mirror image integrate their own trims.
 
 Pure: no MuJoCo, no simulator.
@@ -35,11 +35,11 @@ import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from gait_env.core.gaits import Gait, gait_for_turn, get_gait
+from gait_env.core.gait.gaits import Gait, gait_for_turn, get_gait
 
 if TYPE_CHECKING:
     from gait_env.core.controller_config import ControllerConfig
-    from gait_env.core.footstep import FootstepConfig
+    from gait_env.core.planning.footstep import FootstepConfig
 
 T = TypeVar("T")
 
@@ -237,7 +237,7 @@ def config_value(config: ControllerConfig, path: str) -> Any:
 class GaitSettings:
     """The effective settings of one gait table (a gait or its mirror image) under one
     controller config: one field per :data:`SETTINGS` entry (its units in the entry's name;
-    see :class:`~gait_env.core.gaits.GaitTuning` and the config classes), plus:
+    see :class:`~gait_env.core.gait.gaits.GaitTuning` and the config classes), plus:
 
     Attributes:
         gait_name: the gait's library name.
@@ -309,7 +309,7 @@ def table_for_turn(gait: Gait, yaw_rate: float) -> Gait:
     """The mirror choice: the table to run ``gait`` with when it starts or is entered under a
     command turning at ``yaw_rate`` (rad/s, positive to the left): its mirror image turning left
     faster than its ``mirror_turning_left_rad_s``, else itself (the same objects each time,
-    :func:`gait_env.core.gaits.gait_for_turn`)."""
+    :func:`gait_env.core.gait.gaits.gait_for_turn`)."""
     return gait_for_turn(gait, yaw_rate)
 
 

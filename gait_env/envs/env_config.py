@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gait_env.config_loader import check_fields, load, packaged_config
-from gait_env.core.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.core.controller_config import ControllerConfig
+from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
 from gait_env.envs.episodes import EpisodeConfig, min_duration_s, speed_bands
 from gait_env.errors import ConfigError
 

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from gait_env.closed_loop import LoopSnapshot
-from gait_env.core.candidates import CandidateResult
-from gait_env.core.gaits import Gait
+from gait_env.control.closed_loop import LoopSnapshot
+from gait_env.core.gait.gaits import Gait
+from gait_env.core.planning.candidates import CandidateResult
 from gait_env.envs.env_config import RewardConfig
 from gait_env.envs.episodes import CommandProfile
 

@@ -6,7 +6,7 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-from gait_env.core.candidates import EvalHorizon, EvalMethod
+from gait_env.core.planning.candidates import EvalHorizon, EvalMethod
 from gait_env.envs.env_config import EnvConfig
 from gait_env.errors import ConfigError
 

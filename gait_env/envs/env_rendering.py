@@ -12,13 +12,13 @@ import mujoco
 import numpy as np
 
 from gait_env.envs.env_config import RenderConfig
-from gait_env.headless_gl import (
+from gait_env.sim.headless_gl import (
     RenderingUnavailable,
     active_backend,
     require_offscreen_rendering,
     unavailable_message,
 )
-from gait_env.robot import MiniCheetah
+from gait_env.sim.robot import MiniCheetah
 
 
 def has_display() -> bool:

@@ -1,6 +1,6 @@
 """The env's simulation between two stops: one decision interval of the closed loop.
 
-:class:`IntervalSimulator` owns the :class:`~gait_env.closed_loop.ClosedLoop`, the command
+:class:`IntervalSimulator` owns the :class:`~gait_env.control.closed_loop.ClosedLoop`, the command
 profile being followed and the decision point pending, and knows when to stop: at a decision
 point (the schedule asks for a new gait, at least ``min_dwell_s`` after the last switch, on an
 MPC-step boundary), a fall, or the profile's end. It also gives the snapshot and restore of all
@@ -18,10 +18,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from gait_env.candidate_eval import evaluate_candidates
-from gait_env.closed_loop import ClosedLoop
-from gait_env.core.candidates import candidate_phases
-from gait_env.core.gaits import Gait
+from gait_env.control.candidate_eval import evaluate_candidates
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.core.gait.gaits import Gait
+from gait_env.core.planning.candidates import candidate_phases
 from gait_env.envs.env_config import EnvConfig
 from gait_env.envs.env_interval import Decision, EnvSnapshot, Interval
 from gait_env.envs.episodes import CommandProfile

@@ -9,8 +9,8 @@ import numpy as np
 from gymnasium import spaces
 
 if TYPE_CHECKING:
-    from gait_env.core.scheduler import GaitScheduler
-    from gait_env.robot import MiniCheetah
+    from gait_env.core.gait.scheduler import GaitScheduler
+    from gait_env.sim.robot import MiniCheetah
 
 # Observation bounds (the observation is clipped to them; only a robot in a wild fall reaches them).
 _ANGLE_BOUND = np.pi

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gait_env.config_loader import check_fields, check_range
-from gait_env.core.reference import Command
+from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
 
 

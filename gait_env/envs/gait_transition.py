@@ -14,10 +14,10 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from gait_env.closed_loop import ClosedLoop
-from gait_env.controller import LocomotionController
-from gait_env.core.candidates import count_failures
-from gait_env.core.gaits import Gait, get_gait
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import Gait, get_gait
+from gait_env.core.planning.candidates import count_failures
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.envs.env_config import EnvConfig, load_env_config
 from gait_env.envs.env_interval import Decision, EnvSnapshot, Interval, interval_info, reward_terms
@@ -28,7 +28,7 @@ from gait_env.envs.env_spaces import check_action, observation_space, observe
 from gait_env.envs.env_threads import one_blas_thread
 from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
 from gait_env.errors import ConfigError
-from gait_env.robot import MiniCheetah
+from gait_env.sim.robot import MiniCheetah
 
 
 class GaitTransitionEnv(gym.Env, EzPickle):
@@ -75,7 +75,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     | 18+2G .. 17+2G+K | the K candidates' predicted costs, normalized            |            | [0, 1]    |
 
     The predicted cost of candidate k is the optimal value of the MPC's QP (eq. 14) over the
-    evaluation horizon with that candidate's contact plan (:func:`gait_env.candidate_eval.
+    evaluation horizon with that candidate's contact plan (:func:`gait_env.control.candidate_eval.
     evaluate_candidates`); normalized as (c_k - min c) / (max c - min c + 1e-9), so that 0 marks
     the argmin choice and 1 the worst; a failed evaluation counts as 1. At the end of an
     episode (no decision pending) the costs are 0.
@@ -151,7 +151,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     ## Rendering
     "rgb_array": an offscreen MuJoCo render from a camera that follows the trunk. Headless,
     ``import gait_env`` picks OSMesa or EGL, whichever loads (a ``MUJOCO_GL`` you set is
-    kept; see :mod:`gait_env.headless_gl`); where neither loads, everything but rendering
+    kept; see :mod:`gait_env.sim.headless_gl`); where neither loads, everything but rendering
     works and `render` raises ``RenderingUnavailable`` naming the Debian packages to
     install. "human": MuJoCo's passive viewer, synchronized at ``render.fps`` in simulated
     time (needs a display). Between decisions, :meth:`set_frame_callback` receives the env

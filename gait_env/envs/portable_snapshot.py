@@ -11,7 +11,7 @@ not the env. From an :class:`~gait_env.envs.env_interval.EnvSnapshot`, it keeps:
   stopped at the decision right after an ``mj_forward`` of this state, the fall check).
 - the controller (scheduler, reference, MPC, stats, leg and whole-body state), pickled with
   the robot left out (each env has its own; the pickle names it and the loading env puts in
-  its robot) and its :class:`~gait_env.core.mpc.ConvexMPC` by its constructor's arguments
+  its robot) and its :class:`~gait_env.core.mpc.convex_mpc.ConvexMPC` by its constructor's arguments
   (its 500 kB of tables are caches of them, rebuilt once per episode in each process);
 - the tick count, the time of the last switch, the trunk position at the last MPC step, the
   pending decision (with the candidate phases and predicted costs), the command profile.
@@ -30,11 +30,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from gait_env.closed_loop import LoopSnapshot
-from gait_env.core.mpc import ConvexMPC, MPCSolution
+from gait_env.control.closed_loop import LoopSnapshot
+from gait_env.core.mpc.convex_mpc import ConvexMPC, MPCSolution
 from gait_env.envs.env_interval import Decision, EnvSnapshot
 from gait_env.envs.episodes import CommandProfile
-from gait_env.robot import MiniCheetah
+from gait_env.sim.robot import MiniCheetah
 
 # What mj_step needs of MjData to go on exactly as the parent would (see the module docstring).
 MJ_STATE = mujoco.mjtState.mjSTATE_INTEGRATION

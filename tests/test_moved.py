@@ -1,0 +1,49 @@
+"""The old import paths of the modules that moved into folders: the same objects, a warning."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+
+from gait_env._moved import MOVED_MODULES
+
+
+def _run(code: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+
+
+def test_an_old_path_gives_the_same_object_and_warns_once() -> None:
+    code = (
+        "import warnings\n"
+        "warnings.simplefilter('always')\n"
+        "with warnings.catch_warnings(record=True) as seen:\n"
+        "    from gait_env.closed_loop import ClosedLoop as old\n"
+        "    import gait_env.closed_loop\n"
+        "    from gait_env.core.mpc import ConvexMPC as old_mpc\n"
+        "    from gait_env.core.mpc import ConvexMPC\n"
+        "from gait_env.control.closed_loop import ClosedLoop\n"
+        "from gait_env.core.mpc.convex_mpc import ConvexMPC as new_mpc\n"
+        "assert old is ClosedLoop and old_mpc is new_mpc\n"
+        "assert sys.modules['gait_env.closed_loop'] is sys.modules['gait_env.control.closed_loop']\n"
+        "assert ClosedLoop.__module__ == 'gait_env.control.closed_loop'\n"
+        "messages = [str(w.message) for w in seen if w.category is DeprecationWarning]\n"
+        "assert len(messages) == 2, messages\n"
+        "assert 'gait_env.control.closed_loop' in messages[0], messages\n"
+        "assert 'gait_env.core.mpc.convex_mpc' in messages[1], messages\n"
+        "assert all(w.filename == '<string>' for w in seen), [w.filename for w in seen]\n"
+    )
+    done = _run("import sys\n" + code)
+    assert done.returncode == 0, done.stderr
+
+
+def test_the_new_paths_do_not_warn() -> None:
+    imports = "\n".join(f"import {new}" for new in sorted(set(MOVED_MODULES.values())))
+    done = _run(f"import warnings\nwarnings.simplefilter('error', DeprecationWarning)\n{imports}\n")
+    assert done.returncode == 0, done.stderr
+
+
+def test_every_old_path_names_a_module_that_exists() -> None:
+    for old, new in MOVED_MODULES.items():
+        assert importlib.util.find_spec(new) is not None, new
+        assert old.startswith("gait_env.") and old != new
