@@ -1,4 +1,4 @@
-"""Compare evaluated policies with argmin (the seed paper's eq. 16): bootstrap CIs, paired
+"""Compare evaluated policies with argmin (the paper's eq. 16): bootstrap CIs, paired
 differences, agreement with argmin and the oracle, the IQM over training seeds, a per-switch table.
 
 The input is one or more ``evaluation.json`` dicts written by ``gait-env evaluate`` on the SAME

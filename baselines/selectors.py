@@ -11,7 +11,7 @@ call ``attach(env)`` (any wrapper of a :class:`~gait_env.envs.gait_transition.Ga
 ``obs`` serves only for its shape (one observation at a time: these selectors are not
 vectorized).
 
-- ``argmin``: the seed paper's eq. 16, the candidate of least predicted MPC cost (in the
+- ``argmin``: the paper's eq. 16, the candidate of least predicted MPC cost (in the
   ``Blind`` variant the env evaluates the candidates on request).
 - ``oracle``: tries every candidate in a copy of the simulation (MuJoCo data and controller
   state, restored exactly afterwards) up to the next decision point or ``window_s`` of

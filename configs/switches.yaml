@@ -15,7 +15,7 @@
 # thresholds 1.6 and 2.3 m/s and hysteresis 0.1 m/s) must be switches the env asks for: speed_from
 # where the schedule keeps from_gait, speed_to where it leaves from_gait for to_gait (checked, an
 # error names the entry). Here each speed sits 0.2 m/s past a threshold (0.1 past its hysteresis);
-# trot <-> gallop spans both thresholds. The other entries are the seed paper's other switches,
+# trot <-> gallop spans both thresholds. The other entries are the paper's other switches,
 # straight. Case names: FROM-TO, with -yaw+W / -yaw-W when turning (e.g. trot-bound-yaw+0.5);
 # with `gait-env switches --switch-steps N` each switch is also decided at each of the next N - 1
 # MPC steps, cases FROM-TO@+K (the gait being left then at another phase of its cycle).
@@ -32,7 +32,7 @@ switches:
   - {from_gait: gallop, to_gait: bound, speed_from: 2.5, speed_to: 2.1, yaw_rates_rad_s: [0.0, 0.5, -0.5]}
   - {from_gait: trot, to_gait: gallop, speed_from: 1.4, speed_to: 2.5, yaw_rates_rad_s: [0.0, 0.5, -0.5]}
   - {from_gait: gallop, to_gait: trot, speed_from: 2.5, speed_to: 1.4, yaw_rates_rad_s: [0.0, 0.5, -0.5]}
-  # the seed paper's other switches: trot to pace, pronk and walk and back, straight
+  # the paper's other switches: trot to pace, pronk and walk and back, straight
   - {from_gait: trot, to_gait: pace, speed_from: 0.5, speed_to: 0.5}
   - {from_gait: pace, to_gait: trot, speed_from: 0.5, speed_to: 0.5}
   - {from_gait: trot, to_gait: pronk, speed_from: 0.5, speed_to: 0.5}

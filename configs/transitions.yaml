@@ -10,13 +10,13 @@
 
 transition:
   candidates: grid     # grid: grid_size equally spaced entry phases of the target gait;
-                       # offsets: only its distinct phase offsets (the seed code's candidates)
+                       # offsets: only its distinct phase offsets (the paper's code's candidates)
   grid_size: 10        # candidates per target period (10 = one per 0.026 s MPC step of a 0.26 s period)
   horizon: full        # evaluation horizon: full = one target period, half = half of it (MPC steps, rounded up)
   method: qp           # qp: optimal MPC QP cost; rollout: closed-loop MPC rollout on the lumped model
 
 schedule:
-  # The commanded forward speed picks the desired gait (seed section III): gaits[i] up to
+  # The commanded forward speed picks the desired gait (the paper's section III): gaits[i] up to
   # upper_speeds_m_s[i], the last gait above the last threshold. The seed code used trot to
   # 2 m/s, gallop to 3 m/s and bound above; in MuJoCo this robot's bound holds 1-2.5 m/s and
   # its gallop 1.5-3 m/s, gallop to bound falls from 2.5 m/s up, and trot/bound at 1.4-1.8

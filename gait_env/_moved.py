@@ -72,8 +72,46 @@ MOVED_MODULES: dict[str, str] = {
     "gait_env.core.swing": "gait_env.core.kernels.swing",
 }
 
-# Module -> {old public name: its new name in that module}.
-RENAMED: dict[str, dict[str, str]] = {}
+# Module -> {old public name: its new name in that module} (issue 24's names: one word,
+# switch, for a gait change; a numpy twin named NAME_twin; a gait's run run_gait).
+RENAMED: dict[str, dict[str, str]] = {
+    "gait_env.studies.switch_run": {
+        "TransitionSpec": "SwitchSpec",
+        "TransitionRunResult": "SwitchRunResult",
+        "run_transition": "run_switch",
+    },
+    "gait_env.core.planning.candidates": {
+        "TransitionConfig": "SwitchConfig",
+        "TransitionSettings": "SwitchSettings",
+        "load_transition_settings": "load_switch_settings",
+    },
+    "gait_env.studies.survey": {
+        "TransitionCase": "SurveySwitchCase",
+        "TRANSITION_CASES": "SWITCH_CASES",
+    },
+    "gait_env.studies.figure_scenarios": {
+        "transition_record": "switch_record",
+    },
+    "gait_env.plots.plotting": {
+        "plot_transition_contacts": "plot_switch_contacts",
+        "plot_transition_forces": "plot_switch_forces",
+    },
+    "gait_env.studies.gait_run": {
+        "run_closed_loop": "run_gait",
+    },
+    "gait_env.control.leg_tick_twin": {
+        "reference_leg_torques": "leg_torques_twin",
+        "reference_apply": "apply_twin",
+    },
+    "gait_env.control.candidate_eval": {
+        "evaluate_candidates_reference": "evaluate_candidates_twin",
+    },
+    "gait_env.core.mpc.mpc_dense": {
+        "step_terms_numpy": "step_terms_twin",
+        "plan_problem_numpy": "plan_problem_twin",
+        "condense_numpy": "condense_twin",
+    },
+}
 
 
 def _caller_stacklevel() -> int:

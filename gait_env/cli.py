@@ -27,7 +27,7 @@ COMMANDS: dict[str, str] = {
     "bench": "Benchmark the MPC, the solvers and the closed loop; print a table and write JSON.",
     "transition": "Run a gait transition at a chosen candidate phase; write transition.json and plots.",
     "switches": "Run every switch the env can ask for at every candidate phase; write the switch table.",
-    "figures": "Reproduce the seed paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md.",
+    "figures": "Reproduce the paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md.",
     "train": "Train a PPO or DQN agent on a GaitTransition env with stable-baselines3.",
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
     "collect": "Record every candidate's realized and predicted cost at each decision (cost model data).",

@@ -177,7 +177,7 @@ def test_the_leg_tick_section_times_each_tick_under_its_own_name(monkeypatch: py
     from gait_env.control.leg_tick import LegTick
 
     clock = _FakeClock(monkeypatch)
-    twin, compiled = leg_tick_timing.reference_apply, LegTick.apply
+    twin, compiled = leg_tick_timing.apply_twin, LegTick.apply
 
     def charged_twin(controller, stance) -> None:
         twin(controller, stance)
@@ -187,7 +187,7 @@ def test_the_leg_tick_section_times_each_tick_under_its_own_name(monkeypatch: py
         compiled(self, controller, stance)
         clock.now_s += 10e-6
 
-    monkeypatch.setattr(leg_tick_timing, "reference_apply", charged_twin)
+    monkeypatch.setattr(leg_tick_timing, "apply_twin", charged_twin)
     monkeypatch.setattr(LegTick, "apply", charged_compiled)
     ctx = bench.BenchContext(quick=True, record_s=0.3, repeats=1, closed_loop_s=0.3, closed_loop_runs=1)
     result = bench.SECTIONS["leg_tick"](ctx)

@@ -11,7 +11,7 @@ from gait_env.control.candidate_eval import (
     candidate_scores,
     coming_reference,
     evaluate_candidates,
-    evaluate_candidates_reference,
+    evaluate_candidates_twin,
     plan_candidates,
     plan_switches,
     reference_scores,
@@ -26,7 +26,7 @@ from gait_env.core.mpc.mpc_dense_batch import plan_problems
 from gait_env.core.planning.candidates import (
     EvalHorizon,
     SharedCondensation,
-    TransitionConfig,
+    SwitchConfig,
     argmin_candidate,
     candidate_phases,
     horizon_steps,
@@ -109,7 +109,7 @@ def _assert_scores_equal_reference(
     controller: LocomotionController, target: str, horizon: EvalHorizon
 ) -> None:
     gait = get_gait(target)
-    config = TransitionConfig(horizon=horizon)
+    config = SwitchConfig(horizon=horizon)
     phases = candidate_phases(gait, config)
     steps = horizon_steps(gait, DT, horizon)
     # The plans and feet: without copies, the same as from switched copies of the scheduler.
@@ -131,7 +131,7 @@ def _assert_scores_equal_reference(
     assert int(np.argmin(new.costs)) == int(np.argmin(old.costs))
     # The same through the results the controller's callers get (eq. 16's choice included).
     results = evaluate_candidates(controller, gait, phases, config)
-    reference = evaluate_candidates_reference(controller, gait, phases, config)
+    reference = evaluate_candidates_twin(controller, gait, phases, config)
     np.testing.assert_allclose([r.total_cost for r in results], [r.total_cost for r in reference], rtol=1e-9)
     assert argmin_candidate(results) == argmin_candidate(reference)
     assert [r.status for r in results] == [r.status for r in reference]

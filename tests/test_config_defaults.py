@@ -7,7 +7,7 @@ import pytest
 
 from gait_env.config_loader import load, packaged_config
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.planning.candidates import TransitionSettings
+from gait_env.core.planning.candidates import SwitchSettings
 from gait_env.envs.env_config import EnvConfig
 
 
@@ -15,7 +15,7 @@ from gait_env.envs.env_config import EnvConfig
     ("name", "cls"),
     [
         ("controller.yaml", ControllerConfig),
-        ("transitions.yaml", TransitionSettings),
+        ("transitions.yaml", SwitchSettings),
         ("env.yaml", EnvConfig),
     ],
 )
@@ -25,6 +25,6 @@ def test_the_yaml_spells_the_code_defaults(name: str, cls: type) -> None:
 
 def test_the_env_and_the_transitions_share_one_schedule() -> None:
     env = load(EnvConfig, packaged_config("env.yaml"))
-    transitions = load(TransitionSettings, packaged_config("transitions.yaml"))
+    transitions = load(SwitchSettings, packaged_config("transitions.yaml"))
     assert env.schedule == transitions.schedule
     assert env.transition == transitions.transition

@@ -100,13 +100,13 @@ def test_late_touchdown_gives_a_late_foot_no_force_and_reaches_down() -> None:
     _run(controller, 0.5)
     stance = controller.scheduler.contacts()
     leg = int(np.flatnonzero(stance)[0])
-    controller._awaiting_touchdown[leg] = True  # as if this foot had not touched down yet
+    controller._late_feet[leg] = True  # as if this foot had not touched down yet
     controller.mpc_step()
     assert np.all(controller.stance_forces[leg] == 0.0)
     assert controller.late_feet()[leg]
     robot.begin_step()
     tau_late = controller.leg_torques(stance)
-    controller._awaiting_touchdown[leg] = False
+    controller._late_feet[leg] = False
     tau_down = controller.leg_torques(stance)
     assert not np.allclose(tau_late[leg], tau_down[leg])
     robot.end_step()

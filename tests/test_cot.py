@@ -25,7 +25,7 @@ from gait_env.studies.cost_of_transport import (
     motor_currents_a,
     run_with_joule,
 )
-from gait_env.studies.gait_run import RunSpec, run_closed_loop
+from gait_env.studies.gait_run import RunSpec, run_gait
 
 # The published constants, typed here again on purpose: the module's must equal them.
 KT, R, I_FACTOR = 0.05, 0.173, 1.5
@@ -99,10 +99,10 @@ def test_the_electrical_estimate_on_a_known_torque_and_velocity(speed: float) ->
 
 
 def test_the_sweeps_run_is_run_closed_loops_run() -> None:
-    """The sweep's own loop (for the per-tick torques) gives run_closed_loop's run exactly."""
+    """The sweep's own loop (for the per-tick torques) gives run_gait's run exactly."""
     spec = RunSpec("trot", (1.0, 0.0, 0.0), 1.5, 2)
     mine, joule_j = run_with_joule(spec)
-    theirs = run_closed_loop(spec)
+    theirs = run_gait(spec)
     assert mine.cost_of_transport() == theirs.cost_of_transport()
     assert mine.mean_positive_power_w == theirs.mean_positive_power_w
     assert (mine.fell, mine.sim_time_s, mine.mpc_solves) == (

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from short_env import SHORT
 
-from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
+from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, SwitchConfig
 from gait_env.envs import ENV_IDS, register_envs
 from gait_env.envs.env_config import DEFAULT_ENV_CONFIG_FILE, EnvConfig, load_env_config
 from gait_env.envs.env_spaces import normalized_costs
@@ -320,7 +320,7 @@ def test_config_file_holds_the_defaults_and_errors_name_the_key(tmp_path):
     with pytest.raises(ConfigError, match="too short"):
         GaitTransitionEnv(SHORT, episode_s=1.0)
     with pytest.raises(ConfigError, match="grid"):
-        dataclasses.replace(SHORT, transition=TransitionConfig(candidates=CandidateMode.OFFSETS))
+        dataclasses.replace(SHORT, transition=SwitchConfig(candidates=CandidateMode.OFFSETS))
 
 
 def test_constructor_overrides():

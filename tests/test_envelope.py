@@ -15,7 +15,7 @@ from gait_env.cli import main
 from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
 from gait_env.studies.envelope import METRICS, GaitGrid, load_envelope_config, run_envelope
-from gait_env.studies.gait_run import RunSpec, run_closed_loop
+from gait_env.studies.gait_run import RunSpec, run_gait
 
 # Two gaits, a lateral axis for one of them; --quick keeps every value (ends and nearest zero).
 TINY_ENVELOPE = """
@@ -152,7 +152,7 @@ def test_quick_envelope_outputs_aggregates_and_worker_independence(
 
     # One run recomputed by hand: the envelope's |vx error| is the run summary's speed error.
     spec = RunSpec("trot", (0.5, 0.0, 0.5), 1.5, seed=2)
-    summary = run_closed_loop(spec).summary()
+    summary = run_gait(spec).summary()
     record = trot[0]["runs"][1]
     assert record["mean_abs_vx_error_m_s"] == pytest.approx(summary["mean_speed_error"], rel=1e-12)
 

@@ -23,13 +23,13 @@ from gait_env.commands.options import finite_float
 from gait_env.config_loader import check_range, load
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gait.gaits import Gait, GaitTuning
-from gait_env.core.planning.candidates import TransitionSettings
+from gait_env.core.planning.candidates import SwitchSettings
 from gait_env.core.planning.reference import Command
 from gait_env.envs.env_config import EnvConfig
 from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.errors import ConfigError
 from gait_env.studies.gait_run import RunSpec
-from gait_env.studies.switch_run import TransitionSpec
+from gait_env.studies.switch_run import SwitchSpec
 
 NON_FINITE = ("nan", "inf", "-inf", "NaN", "1e999")  # 1e999 overflows to inf
 
@@ -134,12 +134,12 @@ def test_the_console_script_refuses_nan(tmp_path: Path) -> None:
 CONFIG_ROOTS: list[tuple[type, dict[str, typing.Any]]] = [
     (ControllerConfig, {}),
     (EnvConfig, {}),
-    (TransitionSettings, {}),
+    (SwitchSettings, {}),
     (PPOHyperparams, {}),
     (GaitTuning, {}),
     (Gait, {"name": "g", "period_s": 0.26, "offsets": (0.0, 0.5, 0.5, 0.0), "duty": (0.5,) * 4}),
     (RunSpec, {"gait": "trot"}),
-    (TransitionSpec, {"from_gait": "trot", "to_gait": "bound", "speed_from": 1.0, "speed_to": 1.0,
+    (SwitchSpec, {"from_gait": "trot", "to_gait": "bound", "speed_from": 1.0, "speed_to": 1.0,
                       "switch_time_s": 1.0}),
 ]  # fmt: skip
 

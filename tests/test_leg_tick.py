@@ -12,13 +12,13 @@ import pytest
 from gait_env.control.closed_loop import ClosedLoop
 from gait_env.control.controller import LocomotionController
 from gait_env.control.leg_tick import LegTick
-from gait_env.control.leg_tick_twin import reference_apply, reference_leg_torques
+from gait_env.control.leg_tick_twin import apply_twin, leg_torques_twin
 from gait_env.core.controller_config import ControllerConfig, LegControlConfig
 from gait_env.core.gait.gaits import get_gait
 from gait_env.core.kernels import leg_kernels, whole_body_kernels
 from gait_env.core.planning.reference import Command
 from gait_env.sim.robot import MiniCheetah
-from gait_env.studies.gait_run import RunSpec, run_closed_loop
+from gait_env.studies.gait_run import RunSpec, run_gait
 
 # Torques agree to float rounding (they are some 1e-15 apart): N m, and relative.
 TOL = 1e-9
@@ -93,7 +93,7 @@ def test_the_compiled_torques_are_the_reference_torques(recorded):
     for state in states:
         robot.set_state(state.qpos, state.qvel)  # kinematics, mass matrix and bias as mj_step1 made them
         controller = state.controller
-        expected = reference_leg_torques(controller, state.stance)
+        expected = leg_torques_twin(controller, state.stance)
         got = controller.leg_torques(state.stance)
         np.testing.assert_allclose(got, expected, rtol=TOL, atol=TOL)
         # apply() writes the same, clipped, into ctrl.
@@ -173,9 +173,9 @@ _TIMING_KEYS = {"mpc_solve_ms", "mpc_build_ms", "mpc_qp_ms", "real_time_factor",
 def test_a_closed_loop_run_is_the_reference_run(gait, speed, monkeypatch):
     """2 s of the trot and of the bound: the same trajectory and summary with either tick."""
     spec = RunSpec(gait, Command(vx=speed), duration_s=2.0, seed=1)
-    compiled = run_closed_loop(spec, log_every_ticks=5)
-    monkeypatch.setattr(LegTick, "apply", staticmethod(reference_apply))
-    reference = run_closed_loop(spec, log_every_ticks=5)
+    compiled = run_gait(spec, log_every_ticks=5)
+    monkeypatch.setattr(LegTick, "apply", staticmethod(apply_twin))
+    reference = run_gait(spec, log_every_ticks=5)
     assert not compiled.fell
     for key, value in reference.log.arrays().items():
         np.testing.assert_allclose(compiled.log.arrays()[key], value, rtol=1e-8, atol=1e-8, err_msg=key)

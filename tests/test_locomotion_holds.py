@@ -13,7 +13,7 @@ import pytest
 import gait_env  # noqa: F401  (registers the env ids)
 from gait_env.control.closed_loop import ClosedLoop
 from gait_env.core.planning.reference import Command
-from gait_env.studies.gait_run import RunSpec, run_closed_loop
+from gait_env.studies.gait_run import RunSpec, run_gait
 
 # A command inside each gait's envelope that exercises it (turning where the gait turns).
 GAIT_COMMANDS = {
@@ -32,7 +32,7 @@ def test_every_gait_holds_a_turning_command(gait: str) -> None:
     the command, and, looser, from the first second on (the ramp from the stand counts there:
     the bound's 0.089 m/s, the most of the six, against 0.055 from 3 s on)."""
     command = GAIT_COMMANDS[gait]
-    result = run_closed_loop(RunSpec(gait, command, 6.0, seed=2))
+    result = run_gait(RunSpec(gait, command, 6.0, seed=2))
     assert not result.fell, f"{gait} fell ({result.fall_reason}) at {result.sim_time_s:.2f} s"
     late = result.log.time_s >= 3.0
     assert np.mean(np.abs(result.log.lin_vel_body[late, 0] - command.vx)) < 0.1
@@ -42,7 +42,7 @@ def test_every_gait_holds_a_turning_command(gait: str) -> None:
 
 def test_the_trot_turns_at_one_rad_per_second_without_rolling() -> None:
     """1 m/s at 1 rad/s: the roll stays small and the body does not drift outward."""
-    result = run_closed_loop(RunSpec("trot", Command(1.0, 0.0, 1.0), 5.0, seed=1))
+    result = run_gait(RunSpec("trot", Command(1.0, 0.0, 1.0), 5.0, seed=1))
     assert not result.fell
     settled = result.settled()
     roll_deg = np.degrees(result.log.rpy[settled, 0])
@@ -53,7 +53,7 @@ def test_the_trot_turns_at_one_rad_per_second_without_rolling() -> None:
 def test_the_gallop_turns_left_at_three_m_per_s() -> None:
     """3 m/s at +0.75 rad/s, in the gallop's mirror image: before it (the table that holds turns
     to the right), this run fell at 3.2 s, and 5 of 5 starts fell within 5.4 s."""
-    result = run_closed_loop(RunSpec("gallop", Command(3.0, 0.0, 0.75), 5.0, seed=3))
+    result = run_gait(RunSpec("gallop", Command(3.0, 0.0, 0.75), 5.0, seed=3))
     assert not result.fell, f"fell ({result.fall_reason}) at {result.sim_time_s:.2f} s"
 
 

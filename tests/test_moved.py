@@ -6,7 +6,7 @@ import importlib.util
 import subprocess
 import sys
 
-from gait_env._moved import MOVED_MODULES
+from gait_env._moved import MOVED_MODULES, RENAMED
 
 
 def _run(code: str) -> subprocess.CompletedProcess:
@@ -47,3 +47,28 @@ def test_every_old_path_names_a_module_that_exists() -> None:
     for old, new in MOVED_MODULES.items():
         assert importlib.util.find_spec(new) is not None, new
         assert old.startswith("gait_env.") and old != new
+
+
+def test_a_renamed_name_gives_the_new_one_and_warns() -> None:
+    code = (
+        "import warnings\n"
+        "warnings.simplefilter('always')\n"
+        "with warnings.catch_warnings(record=True) as seen:\n"
+        "    from gait_env.gait_run import run_closed_loop\n"
+        "    from gait_env.core.candidates import TransitionConfig\n"
+        "from gait_env.studies.gait_run import run_gait\n"
+        "from gait_env.core.planning.candidates import SwitchConfig\n"
+        "assert run_closed_loop is run_gait and TransitionConfig is SwitchConfig\n"
+        "messages = [str(w.message) for w in seen if w.category is DeprecationWarning]\n"
+        "assert any('run_gait' in m for m in messages), messages\n"
+        "assert any('SwitchConfig' in m for m in messages), messages\n"
+    )
+    done = _run(code)
+    assert done.returncode == 0, done.stderr
+
+
+def test_every_renamed_name_exists_under_its_new_name() -> None:
+    for module, names in RENAMED.items():
+        loaded = importlib.import_module(module)
+        for old, new in names.items():
+            assert hasattr(loaded, new) and old not in vars(loaded), (module, old, new)

@@ -14,7 +14,7 @@ from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
 from gait_env.plots.plotting import plot_contacts, plot_tracking
 from gait_env.sim.robot import MiniCheetah
-from gait_env.studies.gait_run import RunSpec, run_closed_loop
+from gait_env.studies.gait_run import RunSpec, run_gait
 
 SUMMARY_KEYS = {
     "gait", "speed_cmd", "lateral_cmd", "yaw_rate_cmd", "duration_s", "fell", "mean_speed_error",
@@ -28,7 +28,7 @@ TIMING_KEYS = {"mpc_solve_ms", "mpc_build_ms", "mpc_qp_ms", "real_time_factor", 
 @pytest.fixture(scope="module")
 def trot_run():
     """A 3 s trot at 0.5 m/s from a perturbed start (shared by several tests)."""
-    return run_closed_loop(RunSpec("trot", Command(0.5), 3.0, seed=3))
+    return run_gait(RunSpec("trot", Command(0.5), 3.0, seed=3))
 
 
 def test_spec_accepts_a_tuple_command() -> None:
@@ -55,7 +55,7 @@ def test_spec_rejects_bad_values(kwargs: dict, named: str) -> None:
 
 
 def test_logs_have_documented_shapes() -> None:
-    result = run_closed_loop(RunSpec("trot", Command(0.5), 0.5))
+    result = run_gait(RunSpec("trot", Command(0.5), 0.5))
     log = result.log
     n = len(log)
     assert n == result.mpc_solves == 20  # one row per MPC step: ceil(0.5 s / 0.026 s)
@@ -71,8 +71,8 @@ def test_logs_have_documented_shapes() -> None:
 
 def test_same_seed_same_logs_different_seed_different() -> None:
     spec = RunSpec("trot", Command(0.5), 0.6, seed=7)
-    a, b = run_closed_loop(spec), run_closed_loop(spec)
-    c = run_closed_loop(RunSpec("trot", Command(0.5), 0.6, seed=8))
+    a, b = run_gait(spec), run_gait(spec)
+    c = run_gait(RunSpec("trot", Command(0.5), 0.6, seed=8))
     for name, values in a.log.arrays().items():
         np.testing.assert_array_equal(values, b.log.arrays()[name], err_msg=name)
     sa, sb = a.summary(), b.summary()
@@ -86,15 +86,15 @@ def test_same_seed_same_logs_different_seed_different() -> None:
 def test_seed_zero_starts_exactly_at_home() -> None:
     robot = MiniCheetah()
     robot.reset_home()
-    log = run_closed_loop(RunSpec("stand", Command(), 0.1, seed=0)).log
+    log = run_gait(RunSpec("stand", Command(), 0.1, seed=0)).log
     np.testing.assert_array_equal(log.pos[0], robot.base_pos_world())
     np.testing.assert_array_equal(log.lin_vel_world[0], np.zeros(3))
-    perturbed = run_closed_loop(RunSpec("stand", Command(), 0.1, seed=1)).log
+    perturbed = run_gait(RunSpec("stand", Command(), 0.1, seed=1)).log
     assert 0.0 < np.abs(perturbed.lin_vel_world[0]).max() <= 0.05
 
 
 def test_standing_holds_height_and_carries_the_weight() -> None:
-    result = run_closed_loop(RunSpec("stand", Command(), 2.0))
+    result = run_gait(RunSpec("stand", Command(), 2.0))
     log, nominal = result.log, result.nominal_height_m
     assert not result.fell
     assert np.abs(log.pos[:, 2] - nominal).max() < 0.01
@@ -150,7 +150,7 @@ def test_a_fall_ends_the_run(monkeypatch, tmp_path) -> None:
         robot.set_state(qpos, qvel)
 
     monkeypatch.setattr(closed_loop, "perturb_initial_state", start_on_the_side)
-    result = run_closed_loop(RunSpec("trot", Command(0.5), 2.0))
+    result = run_gait(RunSpec("trot", Command(0.5), 2.0))
     assert result.fell and result.fall_reason == "tilt"
     assert result.sim_time_s == 0.0 and len(result.log) == 0
     summary = result.summary()
@@ -180,7 +180,7 @@ def test_figures_are_written(trot_run, tmp_path) -> None:
 
 def test_trot_one_metre_per_second_for_ten_seconds() -> None:
     # About 1 s of wall time at 10x real time, so it stays in the default run.
-    summary = run_closed_loop(RunSpec("trot", Command(1.0), 10.0, seed=1)).summary()
+    summary = run_gait(RunSpec("trot", Command(1.0), 10.0, seed=1)).summary()
     assert not summary["fell"]
     assert summary["mean_speed_error"] < 0.1
     assert abs(summary["mean_height_m"] - summary["nominal_height_m"]) < 0.02
@@ -191,7 +191,7 @@ def test_trot_one_metre_per_second_for_ten_seconds() -> None:
 @pytest.mark.parametrize("speed", [0.5, 1.0, 1.5])
 @pytest.mark.parametrize("seed", [1, 2, 3, 4])
 def test_trot_holds_from_perturbed_starts(speed: float, seed: int) -> None:
-    summary = run_closed_loop(RunSpec("trot", Command(speed), 10.0, seed=seed)).summary()
+    summary = run_gait(RunSpec("trot", Command(speed), 10.0, seed=seed)).summary()
     assert not summary["fell"]
     assert summary["mean_speed_error"] < 0.1
     assert abs(summary["mean_height_m"] - summary["nominal_height_m"]) < 0.02

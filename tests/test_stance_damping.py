@@ -86,7 +86,7 @@ def test_the_damping_force_is_kd_times_the_feet_velocity_against_a_planted_foot(
     for name, loop in (("damped", damped), ("plain", plain)):
         loop.robot.set_state(qpos, qvel)
         loop.controller.stance_forces = np.tile([0.0, 0.0, 20.0], (4, 1))
-        loop.controller._awaiting_touchdown[:] = late
+        loop.controller._late_feet[:] = late
         torques[name] = loop.controller.leg_torques(stance)
     expected = _hand_damping(robot, qpos, qvel, jacs, legs=(0, 2))
     for leg in range(4):

@@ -21,7 +21,7 @@ from baselines.hyperparams import PPOHyperparams, load_hyperparams
 from baselines.training import DEFAULT_HYPERPARAMS_FILE, TrainArgs, validate
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
-from gait_env.core.planning.candidates import TransitionConfig
+from gait_env.core.planning.candidates import SwitchConfig
 from gait_env.envs import ENV_IDS
 from gait_env.envs.env_spaces import normalized_costs
 from gait_env.envs.gait_transition import GaitTransitionEnv
@@ -206,7 +206,7 @@ class PlainlyBestCandidate(gymnasium.Wrapper):
 
 
 def identity_env() -> PlainlyBestCandidate:
-    config = dataclasses.replace(SHORT, transition=TransitionConfig(grid_size=IDENTITY_GRID))
+    config = dataclasses.replace(SHORT, transition=SwitchConfig(grid_size=IDENTITY_GRID))
     return PlainlyBestCandidate(gymnasium.wrappers.TimeLimit(GaitTransitionEnv(config), 64))
 
 

@@ -31,8 +31,8 @@ from gait_env.core.planning.candidates import (
     EvalMethod,
     SharedCondensation,
     SpeedGaitSchedule,
-    TransitionConfig,
-    TransitionSettings,
+    SwitchConfig,
+    SwitchSettings,
     argmax_candidate,
     argmin_candidate,
     candidate_phases,
@@ -64,7 +64,7 @@ def trotting() -> LocomotionController:
 
 @pytest.mark.parametrize("k", [2, 10, 13])
 def test_grid_candidates(k: int) -> None:
-    phases = candidate_phases(get_gait("gallop"), TransitionConfig(grid_size=k))
+    phases = candidate_phases(get_gait("gallop"), SwitchConfig(grid_size=k))
     assert len(phases) == k
     np.testing.assert_allclose(np.diff(phases), 1.0 / k)
     assert phases[0] == 0.0 and phases[-1] < 1.0
@@ -72,14 +72,14 @@ def test_grid_candidates(k: int) -> None:
 
 def test_default_grid_is_one_candidate_per_mpc_step() -> None:
     gait = get_gait("trot")
-    assert len(candidate_phases(gait, TransitionConfig())) == round(gait.period_s / DT) == 10
+    assert len(candidate_phases(gait, SwitchConfig())) == round(gait.period_s / DT) == 10
 
 
 @pytest.mark.parametrize(
     ("gait", "offsets"), [("trot", [0.0, 0.5]), ("gallop", [0.0, 0.2, 0.7, 0.9]), ("pronk", [0.0])]
 )
 def test_offsets_candidates_are_the_distinct_offsets(gait: str, offsets: list[float]) -> None:
-    phases = candidate_phases(get_gait(gait), TransitionConfig(candidates=CandidateMode.OFFSETS))
+    phases = candidate_phases(get_gait(gait), SwitchConfig(candidates=CandidateMode.OFFSETS))
     np.testing.assert_allclose(phases, offsets)
 
 
@@ -93,23 +93,23 @@ def test_horizon_steps_full_and_half() -> None:
 
 def test_config_rejects_bad_values() -> None:
     with pytest.raises(ConfigError, match="grid_size"):
-        TransitionConfig(grid_size=1)
+        SwitchConfig(grid_size=1)
     with pytest.raises(ConfigError, match="horizon"):
-        TransitionConfig(horizon="quarter")
-    assert TransitionConfig(method="rollout").method is EvalMethod.ROLLOUT
+        SwitchConfig(horizon="quarter")
+    assert SwitchConfig(method="rollout").method is EvalMethod.ROLLOUT
 
 
 def test_transitions_yaml_holds_the_defaults() -> None:
-    assert from_dict(TransitionSettings, read_yaml(TRANSITIONS_FILE)) == TransitionSettings()
+    assert from_dict(SwitchSettings, read_yaml(TRANSITIONS_FILE)) == SwitchSettings()
 
 
 def test_transitions_yaml_unknown_key_names_it(tmp_path) -> None:
     path = tmp_path / "t.yaml"
     path.write_text("transition:\n  grid: 4\n")
-    from gait_env.core.planning.candidates import load_transition_settings
+    from gait_env.core.planning.candidates import load_switch_settings
 
     with pytest.raises(ConfigError, match="grid"):
-        load_transition_settings(path)
+        load_switch_settings(path)
 
 
 # --- transition plans ------------------------------------------------------------------------------
@@ -174,7 +174,7 @@ def test_shared_condensation_equals_a_fresh_build(trotting: LocomotionController
     x0 = trotting.measured_state()
     x_ref, vel, yaw_rate = coming_reference(trotting, steps)
     shared = SharedCondensation(mpc, x0, x_ref)
-    phases = candidate_phases(get_gait(target), TransitionConfig())
+    phases = candidate_phases(get_gait(target), SwitchConfig())
     schedulers = [_candidate(trotting, target, p, steps) for p in phases]
     plans, feet = plan_candidates(trotting, schedulers, steps, vel, yaw_rate)
     for plan, foot in zip(plans, feet, strict=True):
@@ -199,7 +199,7 @@ def test_plan_candidates_equals_the_controllers_plan(trotting: LocomotionControl
 
 def test_evaluate_costs_equal_from_scratch_costs(trotting: LocomotionController) -> None:
     target = get_gait("gallop")
-    config = TransitionConfig()
+    config = SwitchConfig()
     results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
     steps = horizon_steps(target, DT, EvalHorizon.FULL)
     mpc = evaluation_mpc(trotting, steps)
@@ -222,7 +222,7 @@ def test_candidate_costs_equal_clarabels_optimum_of_each_fresh_qp(
     """The candidates' costs (daqp's dense path, shared condensation) equal the optimum of each
     candidate's QP built from scratch and solved by clarabel at 1e-13, to 1e-9 relative."""
     gait = get_gait(target)
-    config = TransitionConfig()
+    config = SwitchConfig()
     results = evaluate_candidates(trotting, gait, candidate_phases(gait, config), config)
     steps = horizon_steps(gait, DT, EvalHorizon.FULL)
     mpc = evaluation_mpc(trotting, steps)
@@ -248,7 +248,7 @@ def test_evaluation_does_not_change_the_controller(trotting: LocomotionControlle
         trotting.scheduler.gait,
     )
     target = get_gait("bound")
-    evaluate_candidates(trotting, target, candidate_phases(target, TransitionConfig()), TransitionConfig())
+    evaluate_candidates(trotting, target, candidate_phases(target, SwitchConfig()), SwitchConfig())
     np.testing.assert_array_equal(trotting.scheduler.contact_plan(20, DT), before[0])
     np.testing.assert_array_equal(trotting.reference.pos_xy, before[1])
     assert trotting.scheduler.gait is before[2]
@@ -256,16 +256,16 @@ def test_evaluation_does_not_change_the_controller(trotting: LocomotionControlle
 
 def test_half_horizon_evaluates(trotting: LocomotionController) -> None:
     target = get_gait("gallop")
-    config = TransitionConfig(horizon=EvalHorizon.HALF)
+    config = SwitchConfig(horizon=EvalHorizon.HALF)
     results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
     assert all(math.isfinite(r.total_cost) for r in results)
-    full = evaluate_candidates(trotting, target, candidate_phases(target, config), TransitionConfig())
+    full = evaluate_candidates(trotting, target, candidate_phases(target, config), SwitchConfig())
     assert all(h.total_cost < f.total_cost for h, f in zip(results, full, strict=True))
 
 
 def test_rollout_method_returns_finite_costs(trotting: LocomotionController) -> None:
     target = get_gait("gallop")
-    config = TransitionConfig(method=EvalMethod.ROLLOUT, candidates=CandidateMode.OFFSETS)
+    config = SwitchConfig(method=EvalMethod.ROLLOUT, candidates=CandidateMode.OFFSETS)
     results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
     assert len(results) == 4
     for r in results:
@@ -280,7 +280,7 @@ def test_a_solver_failure_is_a_counted_failed_candidate(
 ) -> None:
     # daqp, the default solver, reports no solution (the qpsolvers path: tests/test_mpc.py).
     monkeypatch.setattr(DaqpDense, "solve", lambda *a, **k: None)
-    config = TransitionConfig(method=method, candidates=CandidateMode.OFFSETS)
+    config = SwitchConfig(method=method, candidates=CandidateMode.OFFSETS)
     target = get_gait("gallop")
     results = evaluate_candidates(trotting, target, candidate_phases(target, config), config)
     assert [r.status for r in results] == [SolveStatus.FAILED] * len(results)
@@ -316,7 +316,7 @@ def test_a_programming_error_in_candidate_evaluation_raises(
         monkeypatch.setattr(DaqpDense, "solve", _raise_bug)
     else:
         monkeypatch.setattr(gait_env.control.candidate_eval, where, _raise_bug)
-    config = TransitionConfig(method=method)
+    config = SwitchConfig(method=method)
     target = get_gait("gallop")
     with pytest.raises(_Bug):
         evaluate_candidates(trotting, target, candidate_phases(target, config), config)
@@ -327,7 +327,7 @@ def test_a_bad_target_raises_rather_than_failing_every_candidate(trotting: Locom
         period_s = 0.26
 
     with pytest.raises((AttributeError, TypeError)):
-        evaluate_candidates(trotting, Broken(), np.array([0.0, 0.5]), TransitionConfig())  # type: ignore[arg-type]
+        evaluate_candidates(trotting, Broken(), np.array([0.0, 0.5]), SwitchConfig())  # type: ignore[arg-type]
 
 
 # --- the choice ------------------------------------------------------------------------------------
@@ -367,7 +367,7 @@ def test_known_answer_keeping_the_stance_feet_down_is_picked(trotting: Locomotio
     plan_keep, plan_fly = keep.contact_plan(steps, DT), fly.contact_plan(steps, DT)
     assert plan_keep[0, stance].all()  # stance feet stay down
     assert not plan_fly[:3].any()  # all four feet in the air
-    results = evaluate_candidates(trotting, target, np.array([0.5, 0.0]), TransitionConfig())
+    results = evaluate_candidates(trotting, target, np.array([0.5, 0.0]), SwitchConfig())
     assert argmin_candidate(results) == 1
     assert results[0].total_cost > 2.0 * results[1].total_cost
 

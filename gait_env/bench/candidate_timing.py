@@ -1,13 +1,13 @@
 """Benchmark section ``transition``: time to score every transition candidate.
 
-The robot trots in MuJoCo at :data:`BENCH_SPEEDS_M_S` [0] (2 m/s, where the seed code
+The robot trots in MuJoCo at :data:`BENCH_SPEEDS_M_S` [0] (2 m/s, where the paper's code
 switched trot to gallop) for :data:`SETTLE_S`; if the trot does not hold there, the next
 slower speed is used (the JSON says which). At that real state, at an MPC step
 boundary, every grid candidate of the switch to gallop is evaluated repeatedly (one BLAS
 thread) at the full and the half horizon; the section reports the median wall time of
 one whole evaluation (all candidates), ms, on the controller's path
 (:func:`evaluate_candidates`: the switches planned together, the QPs built in one batch)
-and on its reference (:func:`evaluate_candidates_reference`: a copied scheduler and one
+and on its reference (:func:`evaluate_candidates_twin`: a copied scheduler and one
 build per candidate), the two alternating in the same run, with the ratio; also their thread
 CPU times (the machine is shared: what other work takes shows in the wall time only) and the
 time of the fast path's QP solves alone.
@@ -26,7 +26,7 @@ from threadpoolctl import threadpool_limits
 from gait_env.control.candidate_eval import (
     coming_reference,
     evaluate_candidates,
-    evaluate_candidates_reference,
+    evaluate_candidates_twin,
     evaluation_mpc,
     plan_switches,
 )
@@ -35,7 +35,7 @@ from gait_env.control.controller import LocomotionController
 from gait_env.core.gait.gaits import Gait, get_gait
 from gait_env.core.mpc import mpc_dense
 from gait_env.core.mpc.mpc_dense_batch import plan_problems
-from gait_env.core.planning.candidates import EvalHorizon, TransitionConfig, candidate_phases, horizon_steps
+from gait_env.core.planning.candidates import EvalHorizon, SwitchConfig, candidate_phases, horizon_steps
 from gait_env.core.planning.reference import Command
 
 if TYPE_CHECKING:
@@ -79,9 +79,9 @@ def measure(controller: LocomotionController, horizon: EvalHorizon, repeats: int
     QPs' solves alone (the MPC's cost solver; the QPs built once). The CPU times leave out what the machine's
     other work takes from the wall time."""
     target = get_gait(TO_GAIT)
-    config = TransitionConfig(horizon=horizon)
+    config = SwitchConfig(horizon=horizon)
     phases = candidate_phases(target, config)
-    paths = (evaluate_candidates, evaluate_candidates_reference)
+    paths = (evaluate_candidates, evaluate_candidates_twin)
     wall: tuple[list[float], list[float]] = ([], [])
     cpu: tuple[list[float], list[float]] = ([], [])
     steps = horizon_steps(target, controller.config.mpc.dt_s, horizon)

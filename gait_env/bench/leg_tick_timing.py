@@ -1,7 +1,7 @@
 """Bench section ``leg_tick``: the leg-control tick, compiled against its numpy reference.
 
 Per tick, on the same states: while a closed loop runs, each tick's torques are computed by
-:func:`gait_env.control.leg_tick_twin.reference_leg_torques` (then clipped into ``ctrl`` as
+:func:`gait_env.control.leg_tick_twin.leg_torques_twin` (then clipped into ``ctrl`` as
 ``apply_leg_torques`` does) and by the compiled :class:`gait_env.control.leg_tick.LegTick` (clipped into
 ``ctrl`` too), the two in alternating order, each timed; the compiled torques drive the robot.
 On a 1.0 m/s trot and a 1.5 m/s bound (whole-body map on). Then the trot's real-time factor
@@ -17,7 +17,7 @@ import numpy as np
 
 from gait_env.bench.closed_loop_timing import WHOLE_BODY_GAIT, WHOLE_BODY_SPEED_M_S, _real_time_factor
 from gait_env.bench.recording import BENCH_GAIT, BENCH_SPEED_M_S, BenchContext
-from gait_env.control.leg_tick_twin import reference_apply
+from gait_env.control.leg_tick_twin import apply_twin
 
 # Ticks not timed at the start of a run: the kernel's first call loads (or compiles) it.
 WARMUP_TICKS = 50
@@ -39,7 +39,7 @@ def _timed_ticks(gait: str, speed_m_s: float, duration_s: float) -> dict[str, An
         first_ref = count[0] % 2 == 0
         for name in ("reference", "compiled") if first_ref else ("compiled", "reference"):
             start = time.perf_counter()
-            (reference_apply if name == "reference" else compiled)(controller, stance)
+            (apply_twin if name == "reference" else compiled)(controller, stance)
             if count[0] >= WARMUP_TICKS:
                 samples[name].append(time.perf_counter() - start)
         if not first_ref:
@@ -77,7 +77,7 @@ def section_leg_tick(ctx: BenchContext) -> dict[str, Any]:
         for name in ("reference", "compiled"):
             loop = trot_loop()
             if name == "reference":
-                loop.controller._leg_tick.apply = reference_apply
+                loop.controller._leg_tick.apply = apply_twin
             factors[name].append(_real_time_factor(loop, duration))
     ref_rtf, new_rtf = float(np.median(factors["reference"])), float(np.median(factors["compiled"]))
     return {

@@ -1,4 +1,4 @@
-"""``gait-env figures``: the seed paper's figures from closed-loop MuJoCo runs.
+"""``gait-env figures``: the paper's figures from closed-loop MuJoCo runs.
 
 Writes ``figN.png`` and ``figN.json`` for N = 1 .. 11 and ``REPORT.md`` (each claim of
 the paper beside what the simulation shows) into ``--out``. ``--quick`` runs short

@@ -21,7 +21,7 @@ from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
 from gait_env.io import format_value as fmt
 from gait_env.io import write_json
-from gait_env.studies.gait_run import RunSpec, run_closed_loop
+from gait_env.studies.gait_run import RunSpec, run_gait
 
 PROGRESS_MIN_DURATION_S = 5.0  # shorter runs get no progress bar, s
 
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {out} exists and is not a directory")
 
     with _sim_time_bar(spec.duration_s) as progress:
-        result = run_closed_loop(spec, config, progress=progress)
+        result = run_gait(spec, config, progress=progress)
     summary = result.summary()
     out.mkdir(parents=True, exist_ok=True)
     write_resolved(config, out / "config.yaml")

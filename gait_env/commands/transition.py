@@ -17,15 +17,15 @@ from typing import Any
 from gait_env.commands.options import finite_float
 from gait_env.config_loader import load
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.planning.candidates import CandidateMode, EvalHorizon, load_transition_settings
+from gait_env.core.planning.candidates import CandidateMode, EvalHorizon, load_switch_settings
 from gait_env.errors import ConfigError
 from gait_env.io import write_json
 from gait_env.studies.switch_run import (
     REALIZED_WINDOW_S,
-    TransitionSpec,
+    SwitchSpec,
     min_duration_s,
     parse_phase_choice,
-    run_transition,
+    run_switch,
 )
 
 
@@ -75,7 +75,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plot", action="store_true", help="skip the PNGs")
 
 
-def build_spec(args: argparse.Namespace, controller_config: ControllerConfig) -> TransitionSpec:
+def build_spec(args: argparse.Namespace, controller_config: ControllerConfig) -> SwitchSpec:
     """The run from the arguments (a ConfigError for any bad value).
 
     The switch happens at the first MPC step at or after ``--at``; the run must go on for
@@ -97,7 +97,7 @@ def build_spec(args: argparse.Namespace, controller_config: ControllerConfig) ->
                 f"which falls on the MPC step at {needed - REALIZED_WINDOW_S:.3f} s for --at {args.at:g}: "
                 f"give at least {needed:.3f} s (the realized cost covers the second after the switch)"
             )
-    return TransitionSpec(
+    return SwitchSpec(
         from_gait=args.from_gait,
         to_gait=args.to_gait,
         speed_from=args.speed_from,
@@ -111,7 +111,7 @@ def build_spec(args: argparse.Namespace, controller_config: ControllerConfig) ->
 
 def run(args: argparse.Namespace) -> int:
     """Validate, run, write the outputs; 0 on success (a fall is reported, not an error)."""
-    settings = load_transition_settings(args.transitions)
+    settings = load_switch_settings(args.transitions)
     config = settings.transition
     changes = {
         name: value
@@ -126,16 +126,16 @@ def run(args: argparse.Namespace) -> int:
     controller_config = load(ControllerConfig, args.config)
     spec = build_spec(args, controller_config)
     spec.check_index(config)
-    result = run_transition(spec, config, controller_config)
+    result = run_switch(spec, config, controller_config)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     summary = result.summary()
     write_json(summary, out / "transition.json")
     if not args.no_plot:
-        from gait_env.plots.plotting import plot_transition_contacts, plot_transition_forces
+        from gait_env.plots.plotting import plot_switch_contacts, plot_switch_forces
 
-        plot_transition_contacts(result, out / "contacts.png")
-        plot_transition_forces(result, out / "forces.png")
+        plot_switch_contacts(result, out / "contacts.png")
+        plot_switch_forces(result, out / "forces.png")
     print(format_summary(summary))
     print(f"wrote {out / 'transition.json'}")
     return 0

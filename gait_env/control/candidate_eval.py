@@ -1,4 +1,4 @@
-"""Scoring transition candidates from a running controller (seed section III, eq. 16).
+"""Scoring transition candidates from a running controller (the paper's section III, eq. 16).
 
 The mathematics (the candidate phases, the evaluation horizon, the shared condensation of
 every candidate's QP, the choice) is :mod:`gait_env.core.planning.candidates`; this module reads the
@@ -16,6 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from gait_env._moved import renamed
 from gait_env.control.controller import LocomotionController
 from gait_env.core.gait.gaits import Gait
 from gait_env.core.gait.scheduler import GaitScheduler
@@ -29,7 +30,7 @@ from gait_env.core.planning.candidates import (
     EvalHorizon,
     EvalMethod,
     SharedCondensation,
-    TransitionConfig,
+    SwitchConfig,
     horizon_steps,
     rollout_feet,
 )
@@ -295,7 +296,7 @@ def _evaluate_rollout(
 
 
 def evaluate_candidates(
-    controller: LocomotionController, target: Gait, phases: np.ndarray, config: TransitionConfig
+    controller: LocomotionController, target: Gait, phases: np.ndarray, config: SwitchConfig
 ) -> list[CandidateResult]:
     """Score each entry phase of ``target`` from the controller's measured state now.
 
@@ -316,8 +317,8 @@ def evaluate_candidates(
     return _evaluate_qp(controller, target, phases, steps)
 
 
-def evaluate_candidates_reference(
-    controller: LocomotionController, target: Gait, phases: np.ndarray, config: TransitionConfig
+def evaluate_candidates_twin(
+    controller: LocomotionController, target: Gait, phases: np.ndarray, config: SwitchConfig
 ) -> list[CandidateResult]:
     """:func:`evaluate_candidates` (method ``qp``) through :func:`reference_scores`: the plain
     path, per candidate, that the fast one must equal (the bench times both)."""
@@ -326,3 +327,7 @@ def evaluate_candidates_reference(
     steps = horizon_steps(target, controller.config.mpc.dt_s, config.horizon)
     phases = np.atleast_1d(np.asarray(phases, dtype=float))
     return _evaluate_qp(controller, target, phases, steps, scores_of=reference_scores)
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

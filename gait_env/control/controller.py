@@ -129,7 +129,7 @@ class LocomotionController:
         self.footholds = robot.feet_pos_world().copy()
         self.liftoff_pos = robot.feet_pos_world().copy()
         self._stance = self.scheduler.contacts()
-        self._awaiting_touchdown = np.zeros(NUM_LEGS, dtype=bool)
+        self._late_feet = np.zeros(NUM_LEGS, dtype=bool)
         self._set_late_touchdown(self.gait_settings(gait).late_touchdown)
         self._solution_age = 0
         self._tick = 0
@@ -197,11 +197,11 @@ class LocomotionController:
                     # _swing_start_s is still the start of the mode that just ended: a swing
                     # begun before the clock in force (a switch) is not waited for.
                     swung_in_gait = self._swing_start_s >= self.scheduler.clock_now.start_s
-                    self._awaiting_touchdown |= changed & stance & swung_in_gait
-                    self._awaiting_touchdown &= stance
+                    self._late_feet |= changed & stance & swung_in_gait
+                    self._late_feet &= stance
                 self._update_swing_timing()
             self._stance = stance
-        if self._late_touchdown and self._awaiting_touchdown.any():
+        if self._late_touchdown and self._late_feet.any():
             self._update_touchdowns()
         if self._tick % self._mpc_every_ticks == 0:
             self.mpc_step()
@@ -220,19 +220,19 @@ class LocomotionController:
         window = self.gait_settings(sched.gait).late_touchdown_window
         stance_s = np.maximum(self._swing_end_s - self._swing_start_s, 1e-9)
         waited = sched.time_s - self._swing_start_s >= window * stance_s
-        self._awaiting_touchdown &= ~(self.robot.feet_in_contact() | waited)
+        self._late_feet &= ~(self.robot.feet_in_contact() | waited)
 
     def late_feet(self) -> np.ndarray:
         """(4,) bool, read-only view: feet in a planned stance that have not touched the ground
         yet (all False while the gait in force does not wait for them, see
         :meth:`_set_late_touchdown`; nothing is allocated per tick)."""
-        return self._awaiting_touchdown
+        return self._late_feet
 
     def _set_late_touchdown(self, on: bool) -> None:
         """Wait for late feet if the gait in force's ``late_touchdown`` says so; a gait that
         does not wait ends every wait, in place (the leg tick holds the array)."""
         if not on and self._late_touchdown:
-            self._awaiting_touchdown[:] = False
+            self._late_feet[:] = False
         self._late_touchdown = on
 
     def plan_horizon(

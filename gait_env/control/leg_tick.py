@@ -12,7 +12,7 @@ writes the torques.
 from __future__ import annotations
 
 import ctypes
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import mujoco
 import numpy as np
@@ -22,9 +22,35 @@ from gait_env.core.legs import NUM_LEGS
 from gait_env.sim.robot import NUM_LEG_JOINTS, MiniCheetah
 
 if TYPE_CHECKING:
-    from gait_env.control.controller import LocomotionController
     from gait_env.control.whole_body import WholeBodyStance
+    from gait_env.core.controller_config import ControllerConfig
     from gait_env.core.gait.gaits import Gait
+    from gait_env.core.gait.scheduler import GaitScheduler
+    from gait_env.core.settings import GaitSettings
+
+
+class LegPlan(Protocol):
+    """What a leg tick reads of the controller's plan (the controller is one: the tick sits
+    below it and imports none of its code).
+
+    Arrays are (4, ...) in the leg order of :mod:`gait_env.core.legs`, world frame, m and N.
+    """
+
+    robot: MiniCheetah
+    config: ControllerConfig
+    scheduler: GaitScheduler
+    ground_foot_z: float
+    stance_forces: np.ndarray  # (4, 3) the MPC's first forces, N
+    liftoff_pos: np.ndarray  # (4, 3) where each swing lifted off, m
+    footholds: np.ndarray  # (4, 3) where each swing lands, m
+    _whole_body: WholeBodyStance | None
+    _late_feet: np.ndarray  # (4,) bool: stance feet not down yet (late touchdown)
+    _swing_start_s: np.ndarray  # (4,) s
+    _swing_end_s: np.ndarray  # (4,) s
+
+    def gait_settings(self, gait: Gait) -> GaitSettings: ...
+
+    def late_feet(self) -> np.ndarray: ...
 
 
 class LegTick:
@@ -78,7 +104,7 @@ class LegTick:
         at += NUM_LEGS * NUM_LEG_JOINTS
         self._mass = work[at:].reshape(nv, nv)
 
-    def _update_gains(self, controller: LocomotionController) -> None:
+    def _update_gains(self, controller: LegPlan) -> None:
         """Rebuild the gains array if the gait or the whole-body map changed since the last tick."""
         gait, whole_body = controller.scheduler.gait, controller._whole_body
         key = self._gains_for
@@ -134,19 +160,19 @@ class LegTick:
         self._views = (data, span)
         return self._views
 
-    def torques(self, controller: LocomotionController, stance: np.ndarray) -> np.ndarray:
+    def torques(self, controller: LegPlan, stance: np.ndarray) -> np.ndarray:
         """(4, 3) joint torques, N m, unclipped, of the state after ``begin_step``: a buffer
         refilled at each call (the same law as its numpy twin,
-        :func:`gait_env.control.leg_tick_twin.reference_leg_torques`)."""
+        :func:`gait_env.control.leg_tick_twin.leg_torques_twin`)."""
         self._run(controller, stance, False)
         return self.tau
 
-    def apply(self, controller: LocomotionController, stance: np.ndarray) -> None:
+    def apply(self, controller: LegPlan, stance: np.ndarray) -> None:
         """Compute the torques and write them, clipped to the actuators' range, to ``ctrl``
         (what ``robot.apply_leg_torques(torques(...))`` does, in one call)."""
         self._run(controller, stance, True)
 
-    def _run(self, controller: LocomotionController, stance: np.ndarray, to_ctrl: bool) -> None:
+    def _run(self, controller: LegPlan, stance: np.ndarray, to_ctrl: bool) -> None:
         # The gains' check inline (this runs every tick; the rebuild only at a gait change).
         key = self._gains_for
         scheduler = controller.scheduler
@@ -161,7 +187,7 @@ class LegTick:
             self._ids,
             self._work,
             stance,
-            controller._awaiting_touchdown,  # late_feet(), without the call
+            controller._late_feet,  # late_feet(), without the call
             controller.stance_forces,
             controller.liftoff_pos,
             controller.footholds,

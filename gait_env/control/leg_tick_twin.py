@@ -1,11 +1,12 @@
-"""The plain numpy leg-control law, kept as the reference of the compiled one.
+"""The numpy twin of the compiled leg-control tick: the same law, written plainly, to hold the
+compiled one to.
 
-:func:`reference_leg_torques` is the controller's leg law as it was written before the tick was
-compiled (:mod:`gait_env.control.leg_tick`): MuJoCo's foot Jacobians (``mj_jacSite``), numpy leg by leg
-and :class:`gait_env.control.whole_body.WholeBodyStance` for the stance map. ``tests/test_leg_tick.py``
-holds the compiled tick to it on recorded trot and bound states, and ``gait-env bench --sections
-leg_tick`` times the two on the same states (both through :func:`reference_apply`). Nothing in
-the loop calls it.
+:func:`leg_torques_twin` is the leg law of :mod:`gait_env.control.leg_tick` in numpy: MuJoCo's
+foot Jacobians (``mj_jacSite``), numpy leg by leg and
+:class:`gait_env.control.whole_body.WholeBodyStance` for the stance map.
+``tests/test_leg_tick.py`` holds the compiled tick to it on recorded trot and bound states, and
+``gait-env bench --sections leg_tick`` times the two on the same states (both through
+:func:`apply_twin`). Nothing in the loop calls it.
 """
 
 from __future__ import annotations
@@ -14,18 +15,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gait_env._moved import renamed
 from gait_env.core.kernels.swing import swing_reference
 
 if TYPE_CHECKING:
-    from gait_env.control.controller import LocomotionController
+    from gait_env.control.leg_tick import LegPlan
 
 
-def reference_leg_torques(controller: LocomotionController, stance: np.ndarray) -> np.ndarray:
+def leg_torques_twin(controller: LegPlan, stance: np.ndarray) -> np.ndarray:
     """(4, 3) joint torques, N m, of the controller's state now (read after ``begin_step``):
     MPC forces for stance legs (with their damping), swing PD for the others, the whole-body map
     where the gait asks for it. Unclipped (the robot clips when it applies them)."""
     damping = stance_damping_forces(controller, stance)
-    tau = _reference_leg_torques(controller, stance, damping)
+    tau = _leg_law_twin(controller, stance, damping)
     if controller.gait_settings(controller.scheduler.gait).whole_body:
         # A late foot is not in contact: the map treats it as a swing leg.
         contact = stance & ~controller.late_feet()
@@ -36,7 +38,7 @@ def reference_leg_torques(controller: LocomotionController, stance: np.ndarray) 
     return tau
 
 
-def stance_damping_forces(controller: LocomotionController, stance: np.ndarray) -> np.ndarray:
+def stance_damping_forces(controller: LegPlan, stance: np.ndarray) -> np.ndarray:
     """(4, 3) each stance foot's damping force, world frame, N (zero for swing and late feet):
     ``R (Kd * (R^T (omega x (foot - trunk) - v_foot)))``, ``Kd`` the gait's ``stance_kd`` along the
     trunk's axes, ``omega`` the trunk's angular velocity (world), ``v_foot`` the foot's (world)."""
@@ -54,15 +56,13 @@ def stance_damping_forces(controller: LocomotionController, stance: np.ndarray) 
     return damping
 
 
-def reference_apply(controller: LocomotionController, stance: np.ndarray) -> None:
-    """The tick's torque step as it was: :func:`reference_leg_torques`, then the robot's
+def apply_twin(controller: LegPlan, stance: np.ndarray) -> None:
+    """The tick's torque step as it was: :func:`leg_torques_twin`, then the robot's
     ``apply_leg_torques`` (the clip into ``ctrl``). A drop-in for ``LegTick.apply``'s call."""
-    controller.robot.apply_leg_torques(reference_leg_torques(controller, stance))
+    controller.robot.apply_leg_torques(leg_torques_twin(controller, stance))
 
 
-def _reference_leg_torques(
-    controller: LocomotionController, stance: np.ndarray, damping: np.ndarray
-) -> np.ndarray:
+def _leg_law_twin(controller: LegPlan, stance: np.ndarray, damping: np.ndarray) -> np.ndarray:
     robot, cfg = controller.robot, controller.config.legs
     settings = controller.gait_settings(controller.scheduler.gait)
     feet_pos, feet_vel, jac_stacked = robot.leg_kinematics()
@@ -101,3 +101,7 @@ def _reference_leg_torques(
         qdd = np.linalg.solve(robot.leg_jacobians()[swing], acc_des[:, :, None])
         tau[swing] += (robot.leg_mass_matrices()[swing] @ qdd)[:, :, 0]
     return tau
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from gait_env.config_loader import check_fields, load, packaged_config
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, TransitionConfig
+from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, SwitchConfig
 from gait_env.envs.episodes import EpisodeConfig, min_duration_s, speed_bands
 from gait_env.errors import ConfigError
 
@@ -104,7 +104,7 @@ class EnvConfig:
     """
 
     schedule: SpeedGaitSchedule = field(default_factory=SpeedGaitSchedule)
-    transition: TransitionConfig = field(default_factory=TransitionConfig)
+    transition: SwitchConfig = field(default_factory=SwitchConfig)
     episode: EpisodeConfig = field(default_factory=EpisodeConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)

@@ -22,7 +22,7 @@ ENV_KWARGS: dict[str, tuple[str | None, Callable[[Any], dict[str, Any]]]] = {
     "gaits": ("schedule", lambda v: {"gaits": tuple(v)}),
     "upper_speeds_m_s": ("schedule", lambda v: {"upper_speeds_m_s": _floats(v)}),
     "hysteresis_m_s": ("schedule", lambda v: {"hysteresis_m_s": float(v)}),
-    # Passed as given: TransitionConfig takes integers only (2.7 is an error, not 2).
+    # Passed as given: SwitchConfig takes integers only (2.7 is an error, not 2).
     "grid_size": ("transition", lambda v: {"grid_size": v}),
     "eval_horizon": ("transition", lambda v: {"horizon": EvalHorizon(v)}),
     "eval_method": ("transition", lambda v: {"method": EvalMethod(v)}),

@@ -42,7 +42,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
     schedule asks for a new gait, the episode stops at a *decision point*: the agent chooses the
     phase at which the robot enters the target gait, from a grid of K candidate phases. The
     convex MPC, the footstep planner and the leg controllers do the rest. The analytic choice
-    of the seed paper (eq. 16) is the candidate of least predicted MPC cost; this env asks
+    of the paper (eq. 16) is the candidate of least predicted MPC cost; this env asks
     whether an agent can do better.
 
     One `step` is one decision: the env switches gait at the chosen phase and simulates on

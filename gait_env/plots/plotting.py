@@ -21,11 +21,12 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from gait_env._moved import renamed
 from gait_env.core.legs import LEG_NAMES, NUM_LEGS
 
 if TYPE_CHECKING:
     from gait_env.studies.gait_run import RunResult
-    from gait_env.studies.switch_run import TransitionRunResult
+    from gait_env.studies.switch_run import SwitchRunResult
 
 AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 STANCE_COLOR = "0.25"
@@ -64,7 +65,7 @@ def _tracking_row(
 
 
 def plot_tracking(result: RunResult, path: str | Path) -> Path:
-    """The tracking figure of a run (layout of the seed paper's Fig. 3), written to ``path``.
+    """The tracking figure of a run (layout of the paper's Fig. 3), written to ``path``.
 
     Rows: body angles roll, pitch, yaw (deg) with their reference dashed; position error
     x, y, z minus the reference (m); world angular velocity (rad/s) with reference;
@@ -169,7 +170,7 @@ def time_window(t: np.ndarray, start: float, end: float) -> np.ndarray:
     return (t >= start - 1e-9) & (t <= end + 1e-9)
 
 
-def fell_note(result: TransitionRunResult | RunResult) -> str:
+def fell_note(result: SwitchRunResult | RunResult) -> str:
     """ " - FELL at t s (reason)" for a run that fell, else ""."""
     if not result.fell:
         return ""
@@ -178,7 +179,7 @@ def fell_note(result: TransitionRunResult | RunResult) -> str:
 
 
 def _switch_window(
-    result: TransitionRunResult, window_s: tuple[float, float] | None
+    result: SwitchRunResult, window_s: tuple[float, float] | None
 ) -> tuple[np.ndarray, np.ndarray]:
     """The log's (n,) times and the (n,) bool rows from ``window_s`` = (before, after) s around
     the switch (default :data:`AROUND_SWITCH_S`)."""
@@ -187,8 +188,8 @@ def _switch_window(
     return t, time_window(t, result.switch_time_s - before, result.switch_time_s + after)
 
 
-def plot_transition_contacts(
-    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
+def plot_switch_contacts(
+    result: SwitchRunResult, path: Path, window_s: tuple[float, float] | None = None
 ) -> Path:
     """Planned (top) and measured (bottom) contacts around the switch, dotted at the switch."""
     t, w = _switch_window(result, window_s)
@@ -214,8 +215,8 @@ def plot_transition_contacts(
     return save_figure(fig, path)
 
 
-def plot_transition_forces(
-    result: TransitionRunResult, path: Path, window_s: tuple[float, float] | None = None
+def plot_switch_forces(
+    result: SwitchRunResult, path: Path, window_s: tuple[float, float] | None = None
 ) -> Path:
     """The MPC's normal force of each foot around the switch, N."""
     t, w = _switch_window(result, window_s)
@@ -238,3 +239,7 @@ def plot_transition_forces(
         f"MPC foot forces, {s.from_gait} to {s.to_gait} (phase {result.chosen_phase:.2f}){fell_note(result)}"
     )
     return save_figure(fig, path)
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

@@ -258,12 +258,12 @@ class CotJob:
 
 
 def run_with_joule(spec: RunSpec) -> tuple[RunResult, float]:
-    """``run_closed_loop(spec)`` under the default controller, and the run's Joule energy, J.
+    """``run_gait(spec)`` under the default controller, and the run's Joule energy, J.
 
     The same loop, tick for tick (the fall check and the log rows at MPC steps), with the motors'
     losses (:func:`joule_power_w` of the applied torques) summed over the ticks it runs:
-    :func:`gait_env.studies.gait_run.run_closed_loop` offers no per-tick hook. tests/test_cot.py checks
-    that the RunResult equals run_closed_loop's.
+    :func:`gait_env.studies.gait_run.run_gait` offers no per-tick hook. tests/test_cot.py checks
+    that the RunResult equals run_gait's.
     """
     config = ControllerConfig()
     loop = ClosedLoop(spec.gait, config, spec.seed, spec.command)
@@ -466,7 +466,7 @@ def run_cot(
     start); ``least`` per speed the least-CoT gait of each measure; ``crossovers`` per measure
     (:func:`find_crossovers`); ``env_schedule`` the speed schedule of ``configs/transitions.yaml``.
     """
-    from gait_env.core.planning.candidates import load_transition_settings
+    from gait_env.core.planning.candidates import load_switch_settings
     from gait_env.studies.process_pool import run_in_order
 
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -520,7 +520,7 @@ def run_cot(
         ]
     for row in least:
         row["froude"] = float(froude_number(row["speed_cmd_m_s"], hip_height_m))
-    schedule = load_transition_settings().schedule
+    schedule = load_switch_settings().schedule
     data["least"] = least
     data["crossovers"] = crossovers
     data["env_schedule"] = {"source": "configs/transitions.yaml", **to_dict(schedule)}

@@ -46,7 +46,7 @@ from gait_env.studies.gait_run import (
     SETTLE_S,
     RunResult,
     RunSpec,
-    run_closed_loop,
+    run_gait,
 )
 from gait_env.studies.process_pool import run_in_order
 
@@ -285,7 +285,7 @@ def run_job(job: EnvelopeJob) -> dict[str, Any]:
     """Run one job (BLAS at one thread); its JSON-ready record. A top-level function, so that
     a spawned worker process can run it."""
     with threadpool_limits(1):
-        result = run_closed_loop(RunSpec(job.gait, job.command, job.duration_s, job.seed))
+        result = run_gait(RunSpec(job.gait, job.command, job.duration_s, job.seed))
     record = {
         "gait": job.gait,
         "vx_m_s": job.command.vx,

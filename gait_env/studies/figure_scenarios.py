@@ -11,12 +11,13 @@ from typing import Any
 
 import numpy as np
 
+from gait_env._moved import renamed
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gait.gaits import Gait
-from gait_env.core.planning.candidates import EvalHorizon, TransitionConfig
+from gait_env.core.planning.candidates import EvalHorizon, SwitchConfig
 from gait_env.plots.plotting import AROUND_SWITCH_S, time_window
-from gait_env.studies.gait_run import RunResult, RunSpec, run_closed_loop
-from gait_env.studies.switch_run import TransitionRunResult, TransitionSpec, run_transition
+from gait_env.studies.gait_run import RunResult, RunSpec, run_gait
+from gait_env.studies.switch_run import SwitchRunResult, SwitchSpec, run_switch
 
 CONTACT_WINDOW_S = 1.0  # span of the contact diagrams, s
 
@@ -71,16 +72,16 @@ class ScenarioRuns:
         if key not in self._cache:
             speed = self.config.trot_speed_m_s if gait == "trot" else self.config.bound_speed_m_s
             spec = RunSpec(gait, (speed, 0.0, 0.0), self.config.single_duration_s)
-            self._cache[key] = run_closed_loop(spec, self.controller_config)
+            self._cache[key] = run_gait(spec, self.controller_config)
         return self._cache[key]
 
     def transition(
         self, to_gait: str, choice: str, horizon: EvalHorizon = EvalHorizon.FULL
-    ) -> TransitionRunResult:
+    ) -> SwitchRunResult:
         key = ("transition", to_gait, choice, horizon)
         if key not in self._cache:
             c = self.config
-            spec = TransitionSpec(
+            spec = SwitchSpec(
                 "trot",
                 to_gait,
                 c.transition_speed_from_m_s,
@@ -89,11 +90,11 @@ class ScenarioRuns:
                 choice,
                 c.transition_duration_s,
             )
-            self._cache[key] = run_transition(spec, TransitionConfig(horizon=horizon), self.controller_config)
+            self._cache[key] = run_switch(spec, SwitchConfig(horizon=horizon), self.controller_config)
         return self._cache[key]
 
 
-def around_switch(result: TransitionRunResult) -> np.ndarray:
+def around_switch(result: SwitchRunResult) -> np.ndarray:
     """(n,) bool: the log rows from AROUND_SWITCH_S[0] before the switch to [1] after it."""
     t, switch = result.log.time_s, result.switch_time_s
     return time_window(t, switch - AROUND_SWITCH_S[0], switch + AROUND_SWITCH_S[1])
@@ -119,7 +120,7 @@ def tracking_stats(result: RunResult, settle_s: float) -> dict[str, Any]:
     }
 
 
-def transition_record(result: TransitionRunResult) -> dict[str, Any]:
+def switch_record(result: SwitchRunResult) -> dict[str, Any]:
     summary = result.summary()
     t = result.log.time_s
     w = around_switch(result)
@@ -130,7 +131,7 @@ def transition_record(result: TransitionRunResult) -> dict[str, Any]:
     return summary
 
 
-def flight_stats(result: TransitionRunResult) -> dict[str, Any]:
+def flight_stats(result: SwitchRunResult) -> dict[str, Any]:
     """How the switch treated the feet: stance legs kept down, and flight in the second after."""
     log, ts = result.log, result.switch_time_s
     t = log.time_s
@@ -183,3 +184,7 @@ def run_period(gait: Gait, speed: float, duration_s: float, config: ControllerCo
         "fell": reason is not None,
         "fall_reason": reason,
     }
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

@@ -1,4 +1,4 @@
-"""The seed paper's figures from closed-loop MuJoCo runs, and a report of its claims.
+"""The paper's figures from closed-loop MuJoCo runs, and a report of its claims.
 
 :func:`make_figures` runs every scenario, writes ``figN.png`` and ``figN.json`` (the
 numbers behind the plot) for N = 1 .. 11 into a directory, and ``REPORT.md``, which sets
@@ -28,14 +28,14 @@ import numpy as np
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gait.gaits import Gait, get_gait
 from gait_env.core.legs import LEG_NAMES
-from gait_env.core.planning.candidates import EvalHorizon, TransitionConfig, candidate_phases
+from gait_env.core.planning.candidates import EvalHorizon, SwitchConfig, candidate_phases
 from gait_env.io import write_json
 from gait_env.plots.plotting import (
     AROUND_SWITCH_S,
     fell_note,
     plot_contacts,
-    plot_transition_contacts,
-    plot_transition_forces,
+    plot_switch_contacts,
+    plot_switch_forces,
     save_figure,
     time_window,
 )
@@ -46,8 +46,8 @@ from gait_env.studies.figure_scenarios import (
     around_switch,
     last_window,
     run_period,
+    switch_record,
     tracking_stats,
-    transition_record,
 )
 from gait_env.studies.figures_report import FIGURE_IDS, build_report
 
@@ -150,7 +150,7 @@ def _fig4(runs: ScenarioRuns, out: Path) -> dict[str, Any]:
                 title=title,
                 markers=[(result.switch_time_s, "switch")],
             )
-        data[name.replace(" ", "_")] = transition_record(result)
+        data[name.replace(" ", "_")] = switch_record(result)
     fig.suptitle("Fig. 4: trot to gallop, planned contacts of the lowest- and highest-cost candidates")
     save_figure(fig, out / "fig4.png")
     return data
@@ -200,7 +200,7 @@ def _fig6(runs: ScenarioRuns, out: Path) -> dict[str, Any]:
         "period_s": bound.period_s,
         "candidates": [c.to_dict() for c in result.candidates],
         "chosen": result.chosen,
-        "candidate_phases": candidate_phases(bound, TransitionConfig()),
+        "candidate_phases": candidate_phases(bound, SwitchConfig()),
     }
 
 
@@ -255,13 +255,13 @@ def _fig7(runs: ScenarioRuns, out: Path) -> dict[str, Any]:
 
 def _fig8(runs: ScenarioRuns, out: Path) -> dict[str, Any]:
     result = runs.transition("bound", "best")
-    plot_transition_contacts(result, out / "fig8.png")
-    return transition_record(result)
+    plot_switch_contacts(result, out / "fig8.png")
+    return switch_record(result)
 
 
 def _fig9(runs: ScenarioRuns, out: Path) -> dict[str, Any]:
     result = runs.transition("bound", "best")
-    plot_transition_forces(result, out / "fig9.png")
+    plot_switch_forces(result, out / "fig9.png")
     t = result.log.time_s
     w = around_switch(result)
     before = w & (t < result.switch_time_s)
@@ -339,7 +339,7 @@ def make_figures(
         data[number] = makers[number]()
         write_json(data[number], out / f"fig{number}.json")
     if only is None:
-        data["bound_worst"] = transition_record(runs.transition("bound", "worst"))  # type: ignore[index]
+        data["bound_worst"] = switch_record(runs.transition("bound", "worst"))  # type: ignore[index]
         report = build_report(data, config, quick)
         tmp = out / f".REPORT.md.{os.getpid()}.tmp"
         tmp.write_text(report)

@@ -1,6 +1,6 @@
 """The closed-loop runner: one gait at one commanded velocity in MuJoCo, logged and summarised.
 
-:func:`run_closed_loop` builds the robot and the :class:`LocomotionController`, ticks
+:func:`run_gait` builds the robot and the :class:`LocomotionController`, ticks
 the loop for the spec's duration (or until the robot falls) and returns a
 :class:`RunResult` with the logs (one row per MPC step by default), the MPC timing
 and a JSON-ready :meth:`RunResult.summary`.
@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from gait_env._moved import renamed
 from gait_env.config_loader import check_range, check_seed
 from gait_env.control.closed_loop import ClosedLoop
 from gait_env.core.controller_config import ControllerConfig
@@ -164,7 +165,7 @@ class Recorder:
 
 @dataclass
 class RunResult:
-    """Outcome of :func:`run_closed_loop`.
+    """Outcome of :func:`run_gait`.
 
     Attributes:
         spec: what was run.
@@ -259,7 +260,7 @@ def _percentile(values: np.ndarray, q: float) -> float:
     return float(np.percentile(values, q)) if len(values) else math.nan
 
 
-def run_closed_loop(
+def run_gait(
     spec: RunSpec,
     config: ControllerConfig | None = None,
     progress: Callable[[float], None] | None = None,
@@ -327,3 +328,7 @@ def run_closed_loop(
         mpc_failures=stats.mpc_failures,
         mpc_solves=stats.mpc_solves,
     )
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

@@ -2,7 +2,7 @@
 
 Every case runs 20 s from the home keyframe (seed 0). Locomotion cases hold one gait at
 one command; transition cases switch at 10 s to the candidate of least MPC cost
-(seed eq. 16). :func:`run_survey` returns one summary row per case; the ``gait-env
+(the paper's eq. 16). :func:`run_survey` returns one summary row per case; the ``gait-env
 survey`` command prints them as a Markdown table and writes them as JSON.
 """
 
@@ -12,9 +12,10 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
+from gait_env._moved import renamed
 from gait_env.core.planning.reference import Command
-from gait_env.studies.gait_run import RunSpec, run_closed_loop
-from gait_env.studies.switch_run import TransitionSpec, run_transition
+from gait_env.studies.gait_run import RunSpec, run_gait
+from gait_env.studies.switch_run import SwitchSpec, run_switch
 
 DURATION_S = 20.0
 
@@ -29,7 +30,7 @@ class GaitCase:
 
 
 @dataclass(frozen=True)
-class TransitionCase:
+class SurveySwitchCase:
     """A switch from one gait at one speed to another gait at another speed, m/s."""
 
     from_gait: str
@@ -52,28 +53,28 @@ GAIT_CASES: tuple[GaitCase, ...] = (
 # The speeds sit on either side of the speed schedule's thresholds (trot / bound at
 # 1.6 m/s, bound / gallop at 2.3 m/s) where the gaits meet; the others at the speeds the
 # target gaits hold.
-TRANSITION_CASES: tuple[TransitionCase, ...] = (
-    TransitionCase("trot", "bound", 1.4, 1.8),
-    TransitionCase("trot", "gallop", 1.8, 2.4),
-    TransitionCase("gallop", "bound", 2.5, 2.1),
-    TransitionCase("bound", "trot", 1.8, 1.4),
-    TransitionCase("trot", "pace", 0.5, 0.5),
-    TransitionCase("trot", "pronk", 0.5, 0.5),
-    TransitionCase("walk", "trot", 0.3, 0.5),
+SWITCH_CASES: tuple[SurveySwitchCase, ...] = (
+    SurveySwitchCase("trot", "bound", 1.4, 1.8),
+    SurveySwitchCase("trot", "gallop", 1.8, 2.4),
+    SurveySwitchCase("gallop", "bound", 2.5, 2.1),
+    SurveySwitchCase("bound", "trot", 1.8, 1.4),
+    SurveySwitchCase("trot", "pace", 0.5, 0.5),
+    SurveySwitchCase("trot", "pronk", 0.5, 0.5),
+    SurveySwitchCase("walk", "trot", 0.3, 0.5),
 )
 
 
 def _run_gait(case: GaitCase) -> dict[str, Any]:
     spec = RunSpec(case.gait, Command(case.vx, 0.0, case.yaw_rate), DURATION_S, seed=0)
-    summary = run_closed_loop(spec).summary()
+    summary = run_gait(spec).summary()
     return {"kind": "gait", **summary}
 
 
-def _run_transition(case: TransitionCase) -> dict[str, Any]:
-    spec = TransitionSpec(
+def _run_switch(case: SurveySwitchCase) -> dict[str, Any]:
+    spec = SwitchSpec(
         case.from_gait, case.to_gait, case.speed_from, case.speed_to, DURATION_S / 2, "best", DURATION_S
     )
-    return {"kind": "transition", **run_transition(spec).summary()}
+    return {"kind": "transition", **run_switch(spec).summary()}
 
 
 def run_survey(jobs: int = 2, gaits: bool = True, transitions: bool = True) -> list[dict[str, Any]]:
@@ -83,5 +84,9 @@ def run_survey(jobs: int = 2, gaits: bool = True, transitions: bool = True) -> l
         if gaits:
             futures += [pool.submit(_run_gait, case) for case in GAIT_CASES]
         if transitions:
-            futures += [pool.submit(_run_transition, case) for case in TRANSITION_CASES]
+            futures += [pool.submit(_run_switch, case) for case in SWITCH_CASES]
         return [future.result() for future in futures]
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

@@ -1,6 +1,6 @@
 """One gait transition run in MuJoCo: trot at one speed, switch at a chosen candidate, go on.
 
-:func:`run_transition` starts the robot at home in ``from_gait`` at ``speed_from``. At
+:func:`run_switch` starts the robot at home in ``from_gait`` at ``speed_from``. At
 the first MPC step at or after ``switch_time_s`` it commands ``speed_to``, scores every
 candidate entry phase of ``to_gait`` (:func:`gait_env.control.candidate_eval.evaluate_candidates`),
 switches at the chosen one (``best`` = the argmin of eq. 16, ``worst`` = the argmax, or
@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from gait_env._moved import renamed
 from gait_env.config_loader import check_range, check_seed
 from gait_env.control.candidate_eval import evaluate_candidates, evaluation_mpc
 from gait_env.control.closed_loop import ClosedLoop
@@ -36,7 +37,7 @@ from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gait.gaits import get_gait
 from gait_env.core.planning.candidates import (
     CandidateResult,
-    TransitionConfig,
+    SwitchConfig,
     argmax_candidate,
     argmin_candidate,
     candidate_phases,
@@ -84,7 +85,7 @@ def parse_phase_choice(choice: str | int) -> str | int:
 
 
 @dataclass(frozen=True)
-class TransitionSpec:
+class SwitchSpec:
     """One transition run.
 
     Attributes:
@@ -124,7 +125,7 @@ class TransitionSpec:
         check_range("duration_s", self.duration_s, 0.0, MAX_DURATION_S)
         check_seed("seed", self.seed)
 
-    def check_index(self, config: TransitionConfig) -> None:
+    def check_index(self, config: SwitchConfig) -> None:
         """A candidate index must exist among the candidates of ``config``."""
         if isinstance(self.phase_choice, int):
             k = len(candidate_phases(get_gait(self.to_gait), config))
@@ -136,8 +137,8 @@ class TransitionSpec:
 
 
 @dataclass
-class TransitionRunResult:
-    """Outcome of :func:`run_transition`.
+class SwitchRunResult:
+    """Outcome of :func:`run_switch`.
 
     Attributes:
         spec: what was run; config: the candidate settings.
@@ -156,8 +157,8 @@ class TransitionRunResult:
         mpc_failures, mpc_solves: counts of the controller's MPC.
     """
 
-    spec: TransitionSpec
-    config: TransitionConfig
+    spec: SwitchSpec
+    config: SwitchConfig
     candidates: list[CandidateResult]
     chosen: int
     chosen_phase: float
@@ -227,13 +228,13 @@ def choose(results: list[CandidateResult], choice: str | int) -> int:
     return int(choice)
 
 
-def run_transition(
-    spec: TransitionSpec,
-    config: TransitionConfig | None = None,
+def run_switch(
+    spec: SwitchSpec,
+    config: SwitchConfig | None = None,
     controller_config: ControllerConfig | None = None,
-) -> TransitionRunResult:
+) -> SwitchRunResult:
     """Run one transition in MuJoCo (see the module docstring)."""
-    config = config or TransitionConfig()
+    config = config or SwitchConfig()
     spec.check_index(config)
     ccfg = controller_config or ControllerConfig()
     target = get_gait(spec.to_gait)
@@ -296,7 +297,7 @@ def run_transition(
     complete = fall_time is None or fall_time >= switch_time_s + REALIZED_WINDOW_S
     complete &= ticks_done * ccfg.leg_dt_s >= switch_time_s + REALIZED_WINDOW_S - 1e-9
     realized = float(np.sum(cost_arr[:n][window])) if complete and chosen >= 0 else math.nan
-    return TransitionRunResult(
+    return SwitchRunResult(
         spec=spec,
         config=config,
         candidates=results,
@@ -318,3 +319,7 @@ def run_transition(
         mpc_failures=controller.stats.mpc_failures,
         mpc_solves=controller.stats.mpc_solves,
     )
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

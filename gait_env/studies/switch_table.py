@@ -1,10 +1,10 @@
 """The switch table: every switch the env can ask for, at every candidate phase, in MuJoCo.
 
-The seed paper's selector (its eq. 16) enters the new gait at the candidate phase of least
+The paper's selector (its eq. 16) enters the new gait at the candidate phase of least
 predicted MPC cost. This module tests that claim over many switches instead of two: for every
 case of ``configs/switches.yaml`` (a switch from a steady gait, straight or turning) it runs one
 closed loop per candidate phase of the grid, each from the same steady start and each with
-:func:`gait_env.studies.switch_run.run_transition`, and sets the predicted cost of each phase beside
+:func:`gait_env.studies.switch_run.run_switch`, and sets the predicted cost of each phase beside
 what happened in MuJoCo: whether the robot fell, and otherwise the realized cost over the second
 after the switch (the MPC's stage cost on the measured state).
 
@@ -33,7 +33,7 @@ from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gait.gaits import get_gait
 from gait_env.core.planning.candidates import (
     SpeedGaitSchedule,
-    TransitionConfig,
+    SwitchConfig,
     argmin_candidate,
     candidate_phases,
 )
@@ -46,7 +46,7 @@ from gait_env.studies.switch_cases import (
     expand_cases,
     select_cases,
 )
-from gait_env.studies.switch_run import REALIZED_WINDOW_S, TransitionSpec, run_transition
+from gait_env.studies.switch_run import REALIZED_WINDOW_S, SwitchSpec, run_switch
 
 MIN_RANK_POINTS = 3  # fewer points than this make any rank correlation +-1 or undefined
 
@@ -86,14 +86,14 @@ class RunTask:
 
     case_index: int
     phase_index: int
-    spec: TransitionSpec
-    transition: TransitionConfig
+    spec: SwitchSpec
+    transition: SwitchConfig
     controller: ControllerConfig
 
 
 def run_task(task: RunTask) -> dict[str, Any]:
     """Run one task (the pool's worker: top level, so that spawned processes can import it)."""
-    result = run_transition(task.spec, task.transition, task.controller)
+    result = run_switch(task.spec, task.transition, task.controller)
     switched = result.chosen >= 0
     return {
         "case_index": task.case_index,
@@ -246,14 +246,14 @@ class TablePlan:
     phases: tuple[float, ...]
     tasks: tuple[RunTask, ...]
     config: SwitchTableConfig
-    transition: TransitionConfig
+    transition: SwitchConfig
     controller: ControllerConfig
     schedule: SpeedGaitSchedule
 
 
 def plan_table(
     config: SwitchTableConfig,
-    transition: TransitionConfig,
+    transition: SwitchConfig,
     controller: ControllerConfig,
     schedule: SpeedGaitSchedule,
     quick: bool = False,
@@ -298,7 +298,7 @@ def plan_table(
         switch_s = config.switch_time_s + case.switch_step * controller.mpc.dt_s
         duration = switch_s + REALIZED_WINDOW_S + 2.0 * controller.mpc.dt_s
         for k in indices:
-            spec = TransitionSpec(
+            spec = SwitchSpec(
                 from_gait=case.from_gait,
                 to_gait=case.to_gait,
                 speed_from=case.speed_from,

@@ -1,4 +1,4 @@
-"""Gaits as data (seed II-A): a period, and per leg a phase offset and a duty factor.
+"""Gaits as data (the paper's II-A): a period, and per leg a phase offset and a duty factor.
 
 A leg is in stance while its own progress ``(phase - offset) mod 1`` is below its
 duty factor, and in swing for the rest of the period. ``phase`` is the gait clock
@@ -164,7 +164,7 @@ class Gait:
         return self.leg_progress(phase) < self.duty_array
 
     def distinct_offsets(self) -> tuple[float, ...]:
-        """The distinct phase offsets of this gait, sorted (the seed code's candidates)."""
+        """The distinct phase offsets of this gait, sorted (the candidates of the paper's code)."""
         return tuple(sorted({round(o, 9) for o in self.offsets}))
 
     def with_period(self, period_s: float) -> Gait:

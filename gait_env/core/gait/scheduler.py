@@ -1,4 +1,4 @@
-"""Phase-based gait scheduler (seed II-A), with switches between gaits.
+"""Phase-based gait scheduler (the paper's II-A), with switches between gaits.
 
 The scheduler runs a gait clock and answers, for every leg, whether it is in
 stance now, how long it has been in its current mode (stance or swing), how long

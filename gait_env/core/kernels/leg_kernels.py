@@ -6,7 +6,7 @@ arithmetic. Here the same law runs as scalar loops, compiled once and cached on 
 (``cache=True``), so a new process loads it instead of compiling it again.
 
 What :func:`leg_tick` computes is, to float rounding, what
-:func:`gait_env.control.leg_tick_twin.reference_leg_torques` computes with MuJoCo's and numpy's
+:func:`gait_env.control.leg_tick_twin.leg_torques_twin` computes with MuJoCo's and numpy's
 functions (``tests/test_leg_tick.py``):
 
 - the feet's translational Jacobians from the kinematics MuJoCo already holds after mj_step1

@@ -1,7 +1,7 @@
 r"""The dense MPC's per-step build, compiled: :mod:`gait_env.core.mpc.mpc_dense` in scalar loops.
 
 The mathematics, the frames and the units are :mod:`gait_env.core.mpc.mpc_dense`'s (its module
-docstring); its numpy functions ``step_terms_numpy`` and ``plan_problem_numpy`` are the plain
+docstring); its numpy functions ``step_terms_twin`` and ``plan_problem_twin`` are the plain
 statement of the same arithmetic, and the tests hold these kernels to them and to
 :meth:`ConvexMPC.build`. Why compiled: the arrays are small (h <= 16 steps, n <= 64 forces), so
 numpy's per-call overhead was most of the build (about 0.19 ms of 0.22 at h = 10 in some 60

@@ -1,4 +1,4 @@
-r"""The MPC's QP for the foot forces, condensed over the horizon (seed eq. 5 to 15, Di Carlo 2018).
+r"""The MPC's QP for the foot forces, condensed over the horizon (the paper's eq. 5 to 15, Di Carlo 2018).
 
 State (13,), world frame:  x = [Theta, p, omega, v, g]
     Theta = (roll, pitch, yaw) rad, p = body position m, omega = angular velocity
@@ -11,7 +11,7 @@ Dynamics of step k (eq. 8, 12, 13), with small roll and pitch (eq. 5, 6, 7):
     A_k: Theta += R_z(psi_k)^T omega dt,  p += v dt,  v_z += g dt
     B_k: omega += I_w^{-1} [r_i]_x f_i dt,  v += f_i dt / m
     I_w = R_z(psi_k) I_body R_z(psi_k)^T,  r_i = foot_i - p_k  (moment arms)
-(The seed writes R_z(psi) for the world-to-yaw-frame rotation; with the usual
+(The paper writes R_z(psi) for the world-to-yaw-frame rotation; with the usual
 R_z it is its transpose.) psi_k comes from the reference, the contact plan and the
 feet from the footstep plan, and p_k, the body position the moment arms are taken
 about, from the *measured* position moved on by the reference velocity

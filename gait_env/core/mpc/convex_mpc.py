@@ -1,6 +1,6 @@
 r"""The convex MPC: builds the QP of :mod:`gait_env.core.mpc.condensed_qp` and solves it.
 
-The QP, with the state, the dynamics, the cost and the constraints it is made of (seed eq. 5
+The QP, with the state, the dynamics, the cost and the constraints it is made of (the paper's eq. 5
 to 15), is stated in :mod:`gait_env.core.mpc.condensed_qp`; its settings are
 :class:`~gait_env.core.mpc.mpc_config.MPCConfig`. Here: :class:`ConvexMPC`, which solves it, and
 the result of a solve (:class:`MPCSolution`, :class:`SolveStatus`).

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gait_env._moved import renamed
 from gait_env.core.kernels import mpc_kernels
 from gait_env.core.mpc.lumped_model import STATE_DIM
 
@@ -252,7 +253,7 @@ class DenseProblem:
 
     def predict(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
         """(h, 13) predicted x_1 .. x_h for the solution y (3n,) and its stance forces (n, 3)
-        (compiled: :func:`mpc_kernels.predict_kernel`; :meth:`predict_numpy` is the plain one)."""
+        (compiled: :func:`mpc_kernels.predict_kernel`; :meth:`predict_twin` is the plain one)."""
         return mpc_kernels.predict_kernel(
             np.ascontiguousarray(forces, dtype=float),
             np.ascontiguousarray(y, dtype=float),
@@ -263,7 +264,7 @@ class DenseProblem:
             self.tables.pv_gain,
         )
 
-    def predict_numpy(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    def predict_twin(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
         """:meth:`predict` in numpy (the plain statement, kept for the tests)."""
         tb = self.tables
         h = tb.horizon
@@ -305,7 +306,7 @@ class StepTerms:
 def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
     """The part of the QP set by the state, the reference and the yaw: shared by every contact plan.
 
-    Compiled (:func:`mpc_kernels.step_terms_kernel`); :func:`step_terms_numpy` is the same in numpy.
+    Compiled (:func:`mpc_kernels.step_terms_kernel`); :func:`step_terms_twin` is the same in numpy.
     """
     tb = tables
     h = tb.horizon
@@ -333,7 +334,7 @@ def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> Step
     return StepTerms(free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y, tb)
 
 
-def step_terms_numpy(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
+def step_terms_twin(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
     """:func:`step_terms` in numpy: the plain statement of the arithmetic (tests, reference)."""
     tb = tables
     h = tb.horizon
@@ -387,7 +388,7 @@ def kernel_tables(terms: StepTerms) -> tuple[np.ndarray, ...]:
 def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
     """The QP in y of one contact plan (h, 4) and its feet ((h, 4, 3) or (4, 3), world, m).
 
-    Compiled (:func:`mpc_kernels.plan_kernel`); :func:`plan_problem_numpy` is the same in numpy.
+    Compiled (:func:`mpc_kernels.plan_kernel`); :func:`plan_problem_twin` is the same in numpy.
     """
     tb = terms.tables
     active = np.ascontiguousarray(contact_plan, dtype=bool)
@@ -405,7 +406,7 @@ def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndar
     )
 
 
-def plan_problem_numpy(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
+def plan_problem_twin(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
     """:func:`plan_problem` in numpy: the plain statement of the arithmetic (tests, reference)."""
     tb = terms.tables
     h = tb.horizon
@@ -437,8 +438,12 @@ def condense(
     return plan_problem(step_terms(tables, x0, x_ref), feet_world, contact_plan)
 
 
-def condense_numpy(
+def condense_twin(
     tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray, feet_world: np.ndarray, contact_plan: np.ndarray
 ) -> DenseProblem:
     """:func:`condense` in numpy (tests, reference)."""
-    return plan_problem_numpy(step_terms_numpy(tables, x0, x_ref), feet_world, contact_plan)
+    return plan_problem_twin(step_terms_twin(tables, x0, x_ref), feet_world, contact_plan)
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

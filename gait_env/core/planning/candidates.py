@@ -1,4 +1,4 @@
-r"""Gait transitions chosen by the least MPC cost (seed section III, eq. 16).
+r"""Gait transitions chosen by the least MPC cost (the paper's section III, eq. 16).
 
 When the robot must change gait, every phase at which it could enter the target gait
 is a candidate. Each candidate gives a contact plan (the scheduler's switch rules:
@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gait_env._moved import renamed
 from gait_env.config_loader import check_range, from_dict, packaged_config, read_yaml
 from gait_env.core.gait.gaits import Gait, get_gait
 from gait_env.core.kernels import mpc_kernels
@@ -69,7 +70,7 @@ class CandidateMode(str, enum.Enum):
     """Which entry phases of the target gait are candidates."""
 
     GRID = "grid"  # grid_size equally spaced phases across one period
-    OFFSETS = "offsets"  # the seed code's: only the distinct phase offsets of the target gait
+    OFFSETS = "offsets"  # as the paper's code: only the distinct phase offsets of the target gait
 
 
 class EvalHorizon(str, enum.Enum):
@@ -87,7 +88,7 @@ class EvalMethod(str, enum.Enum):
 
 
 @dataclass(frozen=True)
-class TransitionConfig:
+class SwitchConfig:
     """How transition candidates are generated and scored.
 
     Attributes:
@@ -116,7 +117,7 @@ class TransitionConfig:
         check_range("grid_size", self.grid_size, 2, 1000)
 
 
-def candidate_phases(target: Gait, config: TransitionConfig) -> np.ndarray:
+def candidate_phases(target: Gait, config: SwitchConfig) -> np.ndarray:
     """(K,) entry phases of ``target`` in [0, 1), increasing."""
     if config.candidates is CandidateMode.OFFSETS:
         return np.array(target.distinct_offsets(), dtype=float) % 1.0
@@ -361,7 +362,7 @@ def argmax_candidate(results: list[CandidateResult]) -> int:
 
 @dataclass(frozen=True)
 class SpeedGaitSchedule:
-    """The commanded speed picks the desired gait (seed section III).
+    """The commanded speed picks the desired gait (the paper's section III).
 
     Attributes:
         gaits: gait names from slow to fast.
@@ -371,7 +372,7 @@ class SpeedGaitSchedule:
             range by more than this, m/s (so a speed at a threshold does not flip gaits).
     """
 
-    # Not the seed code's (trot to 2 m/s, gallop to 3, bound above): in MuJoCo this robot's
+    # Not as the paper's code (trot to 2 m/s, gallop to 3, bound above): in MuJoCo this robot's
     # bound holds 1 to 2.5 m/s and its gallop 1.5 to 3 m/s, and gallop to bound falls at
     # 2.5 m/s and above, while trot/bound at 1.4-1.8 m/s and bound/gallop at 2.1-2.5 m/s
     # hold both ways (20 s runs, two seeds each).
@@ -411,17 +412,21 @@ class SpeedGaitSchedule:
 
 
 @dataclass(frozen=True)
-class TransitionSettings:
+class SwitchSettings:
     """The contents of ``configs/transitions.yaml``: candidate settings and the speed schedule."""
 
-    transition: TransitionConfig = field(default_factory=TransitionConfig)
+    transition: SwitchConfig = field(default_factory=SwitchConfig)
     schedule: SpeedGaitSchedule = field(default_factory=SpeedGaitSchedule)
 
 
 TRANSITIONS_FILE = packaged_config("transitions.yaml")
 
 
-def load_transition_settings(path: str | Path | None = None) -> TransitionSettings:
+def load_switch_settings(path: str | Path | None = None) -> SwitchSettings:
     """Defaults overridden by a YAML file (default: the packaged ``configs/transitions.yaml``)."""
     path = TRANSITIONS_FILE if path is None else Path(path)
-    return from_dict(TransitionSettings, read_yaml(path), source=str(path))
+    return from_dict(SwitchSettings, read_yaml(path), source=str(path))
+
+
+# The old names of this module's renamed functions and classes, for one release (with a warning).
+__getattr__ = renamed(__name__)

@@ -1,4 +1,4 @@
-"""Footstep planner (seed eq. 1 to 4, after Kim et al. 2019).
+"""Footstep planner (the paper's eq. 1 to 4, after Kim et al. 2019).
 
     r_i = p_shoulder,i + p_symmetry + p_centrifugal                          (1)
     p_shoulder,i = p + R_z(psi) l_i        (the hip, where it will be at touchdown)  (2)
@@ -16,7 +16,7 @@ outward at 0.12 m/s; with the offset, 1.6 degrees and 0.02 m/s (8 s runs).
 Cheetah-Software also rotates the hip on by half the stance's yaw; that changed
 nothing measurable here, so it is left out.
 
-Eq. 4 is used as Cheetah-Software computes it, with h / g. The seed paper prints
+Eq. 4 is used as Cheetah-Software computes it, with h / g. The paper prints
 sqrt(h / g), which is not a length (s m/s^2 = m/s): with it the offset is six
 times larger at h = 0.29 m and a 0.5 m/s trot turning at 1 rad/s falls.
 """
@@ -39,7 +39,7 @@ class FootstepConfig:
         raibert_gain: k of eq. 3, s.
         max_offset_m: the horizontal offset of a foothold from its hip is clipped to +- this, m.
         use_centrifugal: include eq. 4.
-        centrifugal_gain: the factor of eq. 4's (h / g) v x w, 1/2 in the seed paper and
+        centrifugal_gain: the factor of eq. 4's (h / g) v x w, 1/2 in the paper and
             Cheetah-Software (see :data:`CENTRIFUGAL_GAIN`).
         lateral_offset_m: the stance point of each leg lies this far outward of its ab/ad
             joint, m (the hip link; the home pose's feet).
