@@ -40,14 +40,14 @@ def test_leg_kernels_import_and_cache_with_no_writable_package_or_home(tmp_path)
     numba would raise "no locator available" at import; the cache goes to the temp folder."""
     source = Path(gait_env.__file__).parent
     shutil.copytree(source, tmp_path / "gait_env", ignore=shutil.ignore_patterns("__pycache__"))
-    (tmp_path / "gait_env" / "core" / "__pycache__").write_text("")  # a file: no folder there
+    (tmp_path / "gait_env" / "core" / "kernels" / "__pycache__").write_text("")  # a file: no folder there
     (tmp_path / "tmp").mkdir()
     environ = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
     environ.update(PYTHONPATH=str(tmp_path), HOME=str(_unwritable(tmp_path)), TMPDIR=str(tmp_path / "tmp"))
     code = (
         "import numpy as np\n"
         "from numba.core import config\n"
-        "from gait_env.core import leg_kernels\n"
+        "from gait_env.core.kernels import leg_kernels\n"
         f"assert leg_kernels.__file__.startswith({str(tmp_path)!r}), leg_kernels.__file__\n"
         "leg_kernels.positive_power_w(np.ones(12), np.ones(18))\n"
         "print(config.CACHE_DIR)\n"
@@ -78,4 +78,5 @@ def test_an_index_older_than_a_kernel_source_is_dropped_with_its_data(tmp_path) 
 def test_the_cache_checks_cover_the_files_compiled_into_the_kernels() -> None:
     names = {p.name for p in kernel_cache.KERNEL_SOURCES}
     assert {"swing.py", "spatial.py", "leg_kernels.py", "whole_body_kernels.py", "kernel_basics.py"} <= names
+    assert "gait_clock.py" in names  # compiled into the plan kernels and the switch batch
     assert all(p.exists() for p in kernel_cache.KERNEL_SOURCES)

@@ -42,6 +42,15 @@ _QUIET_MARGIN_S = 1e-6
 
 
 @functools.cache
+def _clock_kernels() -> ModuleType:
+    """:mod:`gait_env.core.kernels.gait_clock`, imported at the first compiled query (as
+    :func:`_plan_kernels`)."""
+    from gait_env.core.kernels import gait_clock
+
+    return gait_clock
+
+
+@functools.cache
 def _plan_kernels() -> ModuleType:
     """:mod:`gait_env.core.kernels.plan_kernels`, imported at the first compiled query (the scheduler stays
     importable without numba's start-up) and kept: a ``from ... import`` inside the query cost
@@ -87,33 +96,22 @@ class _Clock:
         skip its evaluation until then. Conservative: a crossing that rounding puts at
         ``time_s`` itself makes the answer ``time_s``, so nothing is skipped.
         """
-        phase = (self.phase_at_start + (time_s - self.start_s) / self.gait.period_s) % 1.0
-        period = self.gait.period_s
-        until = np.inf
-        for leg in range(NUM_LEGS):
-            duty = self.gait.duty[leg]
-            if duty < 1.0:
-                progress = (phase - self.gait.offsets[leg]) % 1.0
-                left = (duty - progress) if progress < duty else (1.0 - progress)
-                until = min(until, time_s + left * period)
-            for hold in (self.swing_hold_until_s[leg], self.stance_hold_until_s[leg]):
-                if hold > time_s:
-                    until = min(until, float(hold))
-        return until - _QUIET_MARGIN_S
+        return _clock_kernels().clock_quiet_until_s(*self.kernel_args(), float(time_s)) - _QUIET_MARGIN_S
 
     def contacts_now(self, time_s: float) -> np.ndarray:
-        """(4,) bool planned stance at one time: the per-tick fast path of :meth:`contacts`."""
-        phase = (self.phase_at_start + (time_s - self.start_s) / self.gait.period_s) % 1.0
-        stance = (phase - self._offsets) % 1.0 < self._duty
-        stance &= self.swing_hold_until_s <= time_s
-        stance |= self.stance_hold_until_s > time_s
+        """(4,) bool planned stance at one time (compiled): the per-tick path of :meth:`contacts`."""
+        stance = np.empty(NUM_LEGS, dtype=bool)
+        _clock_kernels().clock_contacts(*self.kernel_args(), float(time_s), stance)
         return stance
 
     def phase(self, time_s: float | np.ndarray) -> np.ndarray:
+        """The phase at time(s) ``time_s``: the numpy twin of
+        :func:`gait_env.core.kernels.gait_clock.clock_phase`, for arrays of times."""
         return np.mod(self.phase_at_start + (np.asarray(time_s) - self.start_s) / self.gait.period_s, 1.0)
 
     def contacts(self, time_s: float | np.ndarray) -> np.ndarray:
-        """(..., 4) bool planned stance at absolute time(s) ``time_s``."""
+        """(..., 4) bool planned stance at absolute time(s) ``time_s``: the numpy twin of
+        :func:`gait_env.core.kernels.gait_clock.clock_contacts`, for arrays of times."""
         time_s = np.asarray(time_s, dtype=float)
         # Gait.contacts, with the offsets and duties as arrays once.
         stance = np.mod(self.phase(time_s)[..., None] - self._offsets, 1.0) < self._duty
@@ -121,29 +119,21 @@ class _Clock:
         stance = np.where(t < self.swing_hold_until_s, False, stance)
         return np.where(t < self.stance_hold_until_s, True, stance)
 
-    def _gait_next_change_s(self, leg: int, time_s: float) -> float:
-        """Absolute time of the gait's own next stance/swing change of ``leg`` after ``time_s``."""
-        duty = self.gait.duty[leg]
-        if duty >= 1.0:
-            return np.inf
-        # phase() in float arithmetic (Python's % on floats is np.mod, bit for bit).
-        period = self.gait.period_s
-        phase = (self.phase_at_start + (time_s - self.start_s) / period) % 1.0
-        progress = (phase - self.gait.offsets[leg]) % 1.0
-        left = (duty - progress) if progress < duty else (1.0 - progress)
-        return time_s + left * period
-
     def next_change_s(self, leg: int, time_s: float) -> float:
-        """Absolute time at which ``leg`` next changes mode after ``time_s``, holds included."""
-        for hold in (self.swing_hold_until_s[leg], self.stance_hold_until_s[leg]):
-            if time_s < hold:
-                stance_during = bool(self.contacts(time_s)[leg])
-                # The mode just after the hold: at the hold itself the phase may round either way.
-                after_hold = float(hold) + 1e-9
-                if bool(self.contacts(after_hold)[leg]) != stance_during:
-                    return float(hold)
-                return self._gait_next_change_s(leg, after_hold)
-        return self._gait_next_change_s(leg, time_s)
+        """Absolute time at which ``leg`` next changes mode after ``time_s``, holds included
+        (:func:`gait_env.core.kernels.gait_clock.clock_leg_next_change_s`)."""
+        return float(
+            _clock_kernels().clock_leg_next_change_s(
+                self.phase_at_start,
+                self.start_s,
+                self.gait.period_s,
+                float(self._offsets[leg]),
+                float(self._duty[leg]),
+                float(self.swing_hold_until_s[leg]),
+                float(self.stance_hold_until_s[leg]),
+                float(time_s),
+            )
+        )
 
 
 class GaitScheduler:
@@ -351,7 +341,7 @@ class GaitScheduler:
         A stance that began before the last reset counts from the reset.
         """
         gait = clock.gait
-        progress = (float(clock.phase(time_s)) - gait.offsets[leg]) % 1.0
+        progress = _clock_kernels().leg_progress(float(clock.phase(time_s)), gait.offsets[leg])
         start = time_s - progress * gait.period_s  # where the gait's own stance began
         if clock.stance_hold_until_s[leg] > time_s or start < clock.start_s:
             # Down since before this clock: a stance carried over a switch (held) or the reset.

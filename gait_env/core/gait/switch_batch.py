@@ -16,7 +16,6 @@ clock (a swing in progress finishes first, whatever the entry phase).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,13 +24,17 @@ from numba import njit
 from gait_env.core.gait.gaits import Gait
 from gait_env.core.gait.scheduler import _NEVER, GaitScheduler
 from gait_env.core.kernels import kernel_cache
+from gait_env.core.kernels.gait_clock import (
+    after_hold_s,
+    clock_phase,
+    held_stance,
+    leg_in_stance,
+    next_change_s,
+)
 from gait_env.core.legs import NUM_LEGS
 
 # Before the first @njit(cache=True): a cache folder where numba would find none.
 kernel_cache.configure()
-
-# The scheduler's nudge past a hold's end, s (_Clock.next_change_s): the same value here.
-_AFTER_HOLD_S = 1e-9
 
 
 @dataclass
@@ -84,21 +87,6 @@ def switched_plans(
 
 
 @njit(cache=True)
-def _mod1(x: float) -> float:
-    """np.mod(x, 1.0): Python's float modulo, which numpy's is (fmod, then + 1 below zero)."""
-    return x % 1.0
-
-
-@njit(cache=True)
-def _next_change(phase, offset, duty, times_s, period_s):
-    """A leg's next stance/swing change after ``times_s`` at clock ``phase``, absolute s
-    (_Clock._gait_next_change_s: the same arithmetic)."""
-    progress = _mod1(phase - offset)
-    left = duty - progress if progress < duty else 1.0 - progress
-    return math.inf if duty >= 1.0 else times_s + left * period_s
-
-
-@njit(cache=True)
 def _switched_kernel(
     entry, now, horizon, dt_s, period_s, offsets, duty, swing_hold, stance_before, min_swing_s, limited,
     start, stance_duration_s, max_stance_s, never,
@@ -116,10 +104,10 @@ def _switched_kernel(
     at_after = np.empty(NUM_LEGS)
     for i in range(k):
         # A leg in stance that the target puts in swing lifts, unless that swing would be short.
-        phase_now = _mod1(entry[i] + (now - now) / period_s)
+        phase_now = clock_phase(entry[i], now, period_s, now)
         for leg in range(NUM_LEGS):
-            stance_after = _mod1(phase_now - offsets[leg]) < duty[leg]
-            touchdown_s = _next_change(phase_now, offsets[leg], duty[leg], now, period_s)
+            stance_after = leg_in_stance(phase_now, offsets[leg], duty[leg])
+            touchdown_s = next_change_s(phase_now, offsets[leg], duty[leg], now, period_s)
             short = stance_before[leg] and not stance_after and (touchdown_s - now < min_swing_s[leg])
             if limited:
                 short = short and (touchdown_s - start[leg]) + stance_duration_s[leg] <= max_stance_s
@@ -128,27 +116,29 @@ def _switched_kernel(
             use_swing = now < swing_hold[leg]
             held[leg] = use_swing or (now < stance_hold[leg])
             hold[leg] = swing_hold[leg] if use_swing else (stance_hold[leg] if held[leg] else np.nan)
-            at_after[leg] = hold[leg] + _AFTER_HOLD_S if held[leg] else now
+            at_after[leg] = after_hold_s(hold[leg]) if held[leg] else now
         # The new clocks with the holds applied (_Clock.contacts): the steps' midpoints, now,
         # and each leg at its at_after.
         for q in range(horizon + 1):
             t = now + (q + 0.5) * dt_s if q < horizon else now
-            phase = _mod1(entry[i] + (t - now) / period_s)
+            phase = clock_phase(entry[i], now, period_s, t)
             for leg in range(NUM_LEGS):
-                stance = False if t < swing_hold[leg] else _mod1(phase - offsets[leg]) < duty[leg]
-                stance = True if t < stance_hold[leg] else stance
+                stance = held_stance(
+                    leg_in_stance(phase, offsets[leg], duty[leg]), t, swing_hold[leg], stance_hold[leg]
+                )
                 if q < horizon:
                     plans[i, q, leg] = stance
                 else:
                     contacts[i, leg] = stance
         for leg in range(NUM_LEGS):
             t = at_after[leg]
-            phase = _mod1(entry[i] + (t - now) / period_s)
-            stance_at = False if t < swing_hold[leg] else _mod1(phase - offsets[leg]) < duty[leg]
-            stance_at = True if t < stance_hold[leg] else stance_at
+            phase = clock_phase(entry[i], now, period_s, t)
+            stance_at = held_stance(
+                leg_in_stance(phase, offsets[leg], duty[leg]), t, swing_hold[leg], stance_hold[leg]
+            )
             if held[leg] and stance_at != contacts[i, leg]:
                 change_s = hold[leg]
             else:
-                change_s = _next_change(phase, offsets[leg], duty[leg], t, period_s)
+                change_s = next_change_s(phase, offsets[leg], duty[leg], t, period_s)
             time_left[i, leg] = change_s - now
     return plans, contacts, time_left

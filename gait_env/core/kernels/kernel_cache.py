@@ -23,7 +23,9 @@ from pathlib import Path
 
 KERNEL_DIR = Path(__file__).resolve().parent
 CORE_DIR = KERNEL_DIR.parent
-KERNEL_MODULES = ("kernel_basics", "whole_body_kernels", "leg_kernels", "plan_kernels")
+KERNEL_MODULES = ("kernel_basics", "gait_clock", "whole_body_kernels", "leg_kernels", "plan_kernels")
+# The switch batch compiles the gait clock's code too, from its own folder.
+SWITCH_BATCH = CORE_DIR / "gait" / "switch_batch.py"
 # Every file whose code the compiled kernels hold.
 KERNEL_SOURCES = (
     *(KERNEL_DIR / f"{name}.py" for name in (*KERNEL_MODULES, "swing")),
@@ -31,7 +33,7 @@ KERNEL_SOURCES = (
 )
 # The modules numba names the kernels' cache files by (swing_point, compiled in leg_kernels, is
 # cached as swing's).
-CACHED_MODULES = (*KERNEL_MODULES, "swing")
+CACHED_MODULES = (*KERNEL_MODULES, "swing", SWITCH_BATCH.stem)
 
 _configured = False
 
@@ -84,16 +86,18 @@ def cache_dirs() -> list[Path]:
     ``NUMBA_CACHE_DIR`` and the user-wide one (these two in numba's subfolder for this package)."""
     from numba.core import config
 
-    folders = [KERNEL_DIR / "__pycache__"]
+    sources = (KERNEL_DIR / "leg_kernels.py", SWITCH_BATCH)
+    folders = [source.parent / "__pycache__" for source in sources]
     try:  # numba's private naming of its subfolders: a numba without it leaves those unchecked
         from numba.core.caching import _CacheLocator
 
-        sub = _CacheLocator.get_suitable_cache_subpath(str(KERNEL_DIR / "leg_kernels.py"))
+        subs = [_CacheLocator.get_suitable_cache_subpath(str(source)) for source in sources]
     except (ImportError, AttributeError):
         return folders
-    folders.append(Path(user_cache_dir()) / sub)
-    if config.CACHE_DIR:
-        folders.append(Path(config.CACHE_DIR) / sub)
+    for sub in subs:
+        folders.append(Path(user_cache_dir()) / sub)
+        if config.CACHE_DIR:
+            folders.append(Path(config.CACHE_DIR) / sub)
     return folders
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from gait_env.core.kernels import kernel_basics  # noqa: F401  (first: it sets up numba's cache)
+from gait_env.core.kernels.gait_clock import clock_contacts, clock_leg_next_change_s
 from gait_env.core.spatial import GRAVITY_M_S2
 
 
@@ -50,48 +51,17 @@ def clock_contact_plan(
     """
     for k in range(out.shape[0]):
         t = time_s + (k + 0.5) * dt_s
-        phase = (phase_at_start + (t - start_s) / period_s) % 1.0
-        for leg in range(out.shape[1]):
-            stance = (phase - offsets[leg]) % 1.0 < duty[leg]
-            if t < swing_hold_until_s[leg]:
-                stance = False
-            if t < stance_hold_until_s[leg]:
-                stance = True
-            out[k, leg] = stance
-
-
-@njit(cache=True)
-def _clock_stance(
-    phase_at_start: float,
-    start_s: float,
-    period_s: float,
-    offset: float,
-    duty: float,
-    swing_hold_until_s: float,
-    stance_hold_until_s: float,
-    t: float,
-) -> bool:
-    """One leg's planned stance at time ``t`` under one clock (``_Clock.contacts``' rules)."""
-    phase = (phase_at_start + (t - start_s) / period_s) % 1.0
-    stance = (phase - offset) % 1.0 < duty
-    if t < swing_hold_until_s:
-        stance = False
-    if t < stance_hold_until_s:
-        stance = True
-    return stance
-
-
-@njit(cache=True)
-def _gait_next_change_s(
-    phase_at_start: float, start_s: float, period_s: float, offset: float, duty: float, t: float
-) -> float:
-    """The gait's own next stance/swing change of one leg after ``t``, s (``_Clock``'s)."""
-    if duty >= 1.0:
-        return np.inf
-    phase = (phase_at_start + (t - start_s) / period_s) % 1.0
-    progress = (phase - offset) % 1.0
-    left = (duty - progress) if progress < duty else (1.0 - progress)
-    return t + left * period_s
+        clock_contacts(
+            phase_at_start,
+            start_s,
+            period_s,
+            offsets,
+            duty,
+            swing_hold_until_s,
+            stance_hold_until_s,
+            t,
+            out[k],
+        )
 
 
 @njit(cache=True)
@@ -106,34 +76,23 @@ def clock_time_left(
     time_s: float,
     out: np.ndarray,
 ) -> None:
-    """Time until each leg next changes mode under one clock (no switch pending), s, into ``out``.
-
-    ``_Clock.next_change_s(leg, time_s) - time_s`` for every leg, op for op: a hold still to end
-    ends the mode at the hold, unless the gait's own mode just after it is the same (then the
-    gait's next change after the hold); else the gait's own next change. inf for a leg that
-    never lifts.
+    """Time until each leg next changes mode under one clock (no switch pending), s, into ``out``:
+    :func:`gait_env.core.kernels.gait_clock.clock_leg_next_change_s` less ``time_s`` (inf for a
+    leg that never lifts).
 
     Args: the clock as for :func:`clock_contact_plan`; out: (4,) float, written.
     """
     for leg in range(out.shape[0]):
-        off, d = offsets[leg], duty[leg]
-        swing_hold, stance_hold = swing_hold_until_s[leg], stance_hold_until_s[leg]
-        change = _gait_next_change_s(phase_at_start, start_s, period_s, off, d, time_s)
-        for hold in (swing_hold, stance_hold):
-            if time_s < hold:
-                during = _clock_stance(
-                    phase_at_start, start_s, period_s, off, d, swing_hold, stance_hold, time_s
-                )
-                # The mode just after the hold: at the hold itself the phase may round either way.
-                after_hold = hold + 1e-9
-                after = _clock_stance(
-                    phase_at_start, start_s, period_s, off, d, swing_hold, stance_hold, after_hold
-                )
-                if after != during:
-                    change = hold
-                else:
-                    change = _gait_next_change_s(phase_at_start, start_s, period_s, off, d, after_hold)
-                break
+        change = clock_leg_next_change_s(
+            phase_at_start,
+            start_s,
+            period_s,
+            offsets[leg],
+            duty[leg],
+            swing_hold_until_s[leg],
+            stance_hold_until_s[leg],
+            time_s,
+        )
         out[leg] = change - time_s
 
 
