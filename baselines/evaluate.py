@@ -13,7 +13,7 @@ episodes) of:
   tries count). A timing: it is listed in the JSON's ``timing_keys``.
 
 and the counts ``fall_count``, ``decisions``, ``mpc_failures`` (failed MPC solves in the loop)
-and ``candidate_failures`` (transition candidates whose QP the solver failed on; argmin and
+and ``candidate_failures`` (switch candidates whose QP the solver failed on; argmin and
 the cost observation treat them as the worst).
 
 Policies are named ``argmin``, ``oracle``, ``random``, ``fixed`` or ``ppo:PATH`` (a model saved

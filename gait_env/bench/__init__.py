@@ -76,7 +76,7 @@ def register_section(name: str, fn: Callable[[BenchContext], dict[str, Any]]) ->
 
 
 def section_transition(context: BenchContext) -> dict[str, Any]:
-    """Time to evaluate every transition candidate (see :mod:`gait_env.bench.candidate_timing`)."""
+    """Time to evaluate every switch candidate (see :mod:`gait_env.bench.candidate_timing`)."""
     from gait_env.bench.candidate_timing import section_transition as run
 
     return run(context)

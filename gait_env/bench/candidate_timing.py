@@ -1,4 +1,4 @@
-"""Benchmark section ``transition``: time to score every transition candidate.
+"""Benchmark section ``transition``: time to score every switch candidate.
 
 The robot trots in MuJoCo at :data:`BENCH_SPEEDS_M_S` [0] (2 m/s, where the paper's code
 switched trot to gallop) for :data:`SETTLE_S`; if the trot does not hold there, the next

@@ -1,4 +1,4 @@
-"""Scoring transition candidates from a running controller (the paper's section III, eq. 16).
+"""Scoring switch candidates from a running controller (the paper's section III, eq. 16).
 
 The mathematics (the candidate phases, the evaluation horizon, the shared condensation of
 every candidate's QP, the choice) is :mod:`gait_env.core.planning.candidates`; this module reads the

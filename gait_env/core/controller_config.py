@@ -19,7 +19,8 @@ from gait_env.errors import ConfigError
 
 @dataclass(frozen=True)
 class LegControlConfig:
-    """Gains of the leg controllers (Cheetah-Software's values by default).
+    """Gains of the leg controllers (Cheetah-Software's values by default). The measurements
+    behind each value are in ``docs/controller.md``, one section per setting.
 
     Attributes:
         swing_apex_m: swing-foot rise at mid-swing, m.
@@ -38,27 +39,18 @@ class LegControlConfig:
             Only a foot whose swing began in the gait in force is waited for: the first stance
             after a switch begins where the new gait's phase puts it, not where a late swing
             ended. Off by default (a gait's ``late_touchdown`` overrides it; ``gaits.yaml``
-            turns it on for the trot). On for every gait, argmin on 100 env episodes (seed
-            10000) fell in 4 instead of 0 and tracked worse (cost 72 against 33).
+            turns it on for the trot, which slid outward in fast turns on feet not yet down).
         reach_down_m: how far below the ground a late foot reaches, m.
         late_touchdown_window: a late foot is waited for up to this fraction of its stance;
-            after that it is taken as down, contact or not. Leaving the gallop for the trot
-            (2.5 to 1.4 m/s) the trot pitches 15 to 25 degrees nose down for a second, and
-            waiting longer for its late front feet tipped it over: in the switch table at
-            every switch step argmin's phase fell in 3 of those 30 cases at 0.25 and 5 of
-            their 300 phases at 0.5 in the one-step table; at 0.15 none, at 0.1 2 phases. The
-            trot's outward corner holds its command at 0.1 to 0.5 alike.
+            after that it is taken as down, contact or not: a trot pitched nose down after the
+            gallop tipped over waiting longer for its late front feet.
         whole_body: map the MPC's forces to stance torques through the whole robot's dynamics
             (:mod:`gait_env.control.whole_body`), so that the trunk gets the acceleration the MPC
             predicted although the legs, 60 % of the mass, move. Off by default; the bound,
-            gallop and pronk turn it on in ``configs/gaits.yaml`` (it makes the trot fall at
-            2 m/s). Compiled with the leg tick it costs about 0.006 ms per leg tick (a 1.5 m/s
-            bound: 27.2x real time against 29.5x without, alternating in one run,
-            ``gait-env bench --sections whole_body``); its numpy form cost 0.3 ms.
+            gallop and pronk turn it on in ``configs/gaits.yaml`` (the trot runs better
+            without it); compiled with the leg tick.
         whole_body_accel_weight: in that map, the weight of a trunk-acceleration error against
-            a force change, accelerations scaled by mass and inertia to forces. argmin on 100
-            env episodes (seed 10000) fell in 21, 15 and 19 with 1, 3 and 10 (differences
-            within the noise of 100 episodes); 0.1 held fewer gallop runs.
+            a force change, accelerations scaled by mass and inertia to forces.
     """
 
     swing_apex_m: float = 0.06

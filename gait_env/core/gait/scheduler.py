@@ -52,9 +52,9 @@ def _clock_kernels() -> ModuleType:
 
 @functools.cache
 def _plan_kernels() -> ModuleType:
-    """:mod:`gait_env.core.kernels.plan_kernels`, imported at the first compiled query (the scheduler stays
-    importable without numba's start-up) and kept: a ``from ... import`` inside the query cost
-    1.7 us a call."""
+    """:mod:`gait_env.core.kernels.plan_kernels`, imported at the first compiled query (the
+    scheduler stays importable without numba's start-up) and kept: a ``from ... import`` inside
+    each query would cost more than the query."""
     from gait_env.core.kernels import plan_kernels
 
     return plan_kernels
@@ -224,7 +224,7 @@ class GaitScheduler:
         """
         if len(self._clocks) > 1:  # a switch pending: each step from the clock in force then
             return self.contacts_at(self.time_s + (np.arange(horizon) + 0.5) * dt_s)
-        # One clock: compiled, the same arithmetic as contacts_at's (a 40 us numpy path).
+        # One clock: compiled, the same arithmetic as contacts_at's numpy path.
         clock = self._clocks[0]
         plan = np.empty((horizon, NUM_LEGS), dtype=bool)
         _plan_kernels().clock_contact_plan(*clock.kernel_args(), self.time_s, dt_s, plan)
@@ -244,8 +244,7 @@ class GaitScheduler:
         if len(self._clocks) > 1:
             left = self.time_left_in_mode_plain_s()  # a switch pending: rare, the plain rules
         else:
-            # One clock: compiled, _Clock.next_change_s's arithmetic for all legs at once (the
-            # loop over legs cost 22 us an MPC step).
+            # One clock: compiled, _Clock.next_change_s's arithmetic for all legs at once.
             clock = self._clocks[0]
             left = np.empty(NUM_LEGS)
             _plan_kernels().clock_time_left(*clock.kernel_args(), self.time_s, left)
@@ -278,9 +277,8 @@ class GaitScheduler:
     def advance(self, dt_s: float) -> None:
         """Move the clock on by ``dt_s`` seconds."""
         self.time_s += dt_s
-        # Between mode changes (all but some 8 ticks of a gait cycle's 130) nothing can change:
-        # skip the evaluation, 15 us of numpy on 4-vectors. A switch or a reset makes a new
-        # clock list, which ends the shortcut.
+        # Between mode changes (most ticks of a gait cycle) nothing can change: skip the
+        # evaluation. A switch or a reset makes a new clock list, which ends the shortcut.
         if self.time_s < self._quiet_until_s and self._clocks is self._quiet_clocks:
             return
         while len(self._clocks) > 1 and self._clocks[1].start_s <= self.time_s:

@@ -1,14 +1,13 @@
 """What K immediate switches to one gait would plan, computed at once and without copying.
 
-Scoring transition candidates (:mod:`gait_env.core.planning.candidates`) needs, for every entry phase,
-what a copy of the scheduler would answer after ``switch(target, phase)``: its contact plan over
-the horizon, its contacts now and each leg's time left in its mode. A copy per candidate (a
-deepcopy, 0.2 ms each) and the scheduler's per-leg Python loops cost more than the candidates'
-QPs, so this module evaluates the same rules (:meth:`GaitScheduler.switch`,
-:meth:`_Clock.next_change_s`) for all phases in one compiled loop (numba; as numpy arrays it
-took 0.29 ms for ten phases, in some 40 small array operations). The arithmetic is the
-scheduler's own, operation for operation, so the answers are the same bit for bit
-(``tests/test_candidate_batch.py`` compares them with real switched copies).
+Scoring switch candidates (:mod:`gait_env.core.planning.candidates`) needs, for every entry
+phase, what a copy of the scheduler would answer after ``switch(target, phase)``: its contact plan
+over the horizon, its contacts now and each leg's time left in its mode. A deepcopy per candidate
+and the scheduler's per-leg Python loops would cost more than the candidates' QPs, so this module
+evaluates the same rules (:meth:`GaitScheduler.switch`, :meth:`_Clock.next_change_s`) for all
+phases in one compiled loop, on the clock of :mod:`gait_env.core.kernels.gait_clock` as the
+scheduler reads it, so the answers are the same bit for bit (``tests/test_candidate_batch.py``
+compares them with real switched copies).
 
 What is shared: the clock in force now and, for a leg swinging now, its touchdown on that
 clock (a swing in progress finishes first, whatever the entry phase).

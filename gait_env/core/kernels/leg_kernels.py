@@ -121,8 +121,8 @@ def foot_kinematics(
             feet_vel[i, r] = v
 
 
-# Inlined into packed_leg_tick, its one compiled caller: a call there passed 24 array structs
-# (with their reference counts) per tick; inlined, the tick ran 0.4 us faster (5.4 -> 5.0 us).
+# Inlined into packed_leg_tick, its one compiled caller: a call there would pass 24 array structs
+# (with their reference counts) every tick.
 @njit(cache=True, inline="always")
 def leg_tick(
     qpos: np.ndarray,

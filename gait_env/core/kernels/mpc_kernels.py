@@ -4,8 +4,8 @@ The mathematics, the frames and the units are :mod:`gait_env.core.mpc.mpc_dense`
 docstring); its numpy functions ``step_terms_twin`` and ``plan_problem_twin`` are the plain
 statement of the same arithmetic, and the tests hold these kernels to them and to
 :meth:`ConvexMPC.build`. Why compiled: the arrays are small (h <= 16 steps, n <= 64 forces), so
-numpy's per-call overhead was most of the build (about 0.19 ms of 0.22 at h = 10 in some 60
-numpy calls); one call here does the whole step. What changes in the writing, not the value:
+numpy's per-call overhead over some 60 calls would be most of the build; one call here does the
+whole step. What changes in the writing, not the value:
 
 - the affine map from (x0, x_ref) (``HorizonTables.affine``, mostly zeros) is written out
   term by term;

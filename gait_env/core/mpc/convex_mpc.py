@@ -8,11 +8,11 @@ the result of a solve (:class:`MPCSolution`, :class:`SolveStatus`).
 The solver is named explicitly; every solve returns a status. The default, ``daqp``, and
 ``piqp`` take a fast path: the same QP written in friction coordinates and condensed from
 tables kept per horizon (:mod:`gait_env.core.mpc.mpc_dense`), passed to the solver directly.
-daqp's dual active-set method (:mod:`gait_env.core.mpc.daqp_dense`) ends on an exact optimum, its
-forces within 1.4e-5 N of clarabel's at 1e-12, and solves in 0.041 ms at horizon 10 where piqp's
-dense interior point (:mod:`gait_env.core.mpc.piqp_dense`, within its stated 0.016 N,
-``piqp_dense.FORCE_BOUND_N``) takes 0.118 ms (the bench, same run). Every other solver, and
-either of these with ``dense=False``, goes through qpsolvers from :meth:`ConvexMPC.build`.
+daqp's dual active-set method (:mod:`gait_env.core.mpc.daqp_dense`) ends on an exact optimum
+(its forces within 1.4e-5 N of clarabel's at 1e-12) and is the faster; piqp's dense interior point
+(:mod:`gait_env.core.mpc.piqp_dense`) is within its stated ``piqp_dense.FORCE_BOUND_N``. Every
+other solver, and either of these with ``dense=False``, goes through qpsolvers from
+:meth:`ConvexMPC.build`.
 """
 
 from __future__ import annotations

@@ -3,12 +3,10 @@ r"""daqp's dual active-set solver for the MPC's QP in friction coordinates
 
 The controller's default solver. The MPC's QP is small and dense (3 n variables for n stance
 forces: 60 in a trot at horizon 10, 96 at 16) and few of its constraints bind, the case an
-active-set method is made for: Cheetah-Software solves the same QP with qpOASES. On the bench's
-recorded 1 m/s trot ``daqp.solve`` takes 1 to 2 iterations (4 at most); the solve (with the
-forces' unpacking, ``gait-env bench``'s ``mpc_h*_solve_ms``) took 0.041 ms at horizon 10 and
-0.094 ms at 16, where piqp's dense interior point (:mod:`gait_env.core.mpc.piqp_dense`) took 0.118
-and 0.242 ms in the same run (build and solve: 0.082 against 0.146 ms at horizon 10; a run on a
-slower hour of the machine measured 0.070 against 0.193 ms a solve, ``docs/bench.json``).
+active-set method is made for: Cheetah-Software solves the same QP with qpOASES. It takes a few
+iterations a solve and is faster than piqp's dense interior point
+(:mod:`gait_env.core.mpc.piqp_dense`) at every horizon (``gait-env bench``'s ``mpc_h*_solve_ms``;
+the figures in ``docs/bench.json``).
 
 **The constraints.** In y the pyramid is the bounds 0 <= s <= 2 mu f_max / sigma, a >= 0,
 c >= 0, which daqp takes as simple bounds (the first 3 n entries of its bound vectors), and the

@@ -1,6 +1,6 @@
 """The dense QPs (:mod:`gait_env.core.mpc.mpc_dense`) of K contact plans from one state, built together.
 
-Scoring transition candidates builds K QPs that share the state's part (:class:`StepTerms`) and
+Scoring switch candidates builds K QPs that share the state's part (:class:`StepTerms`) and
 differ in their plans and feet. One compiled call (:func:`mpc_kernels.batch_kernel`) builds all
 K, each with :func:`mpc_dense.plan_problem`'s kernel arithmetic (the same function fills each
 plan's H, q and S), into one flat buffer; each problem's arrays are views of it. The tests

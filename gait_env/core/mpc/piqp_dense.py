@@ -47,7 +47,7 @@ from gait_env.core.mpc.mpc_dense import FORCE_SCALE_N
 PIQP_GAP_ABS = 1e-8
 PIQP_RESIDUAL_N = 1e-7  # passed to piqp in y units, divided by sigma
 FORCE_BOUND_N = 0.016  # sqrt(PIQP_GAP_ABS / alpha) at alpha = 4e-5, the default force weight
-# Where the optimal cost is itself the result (scoring transition candidates, eq. 16), the
+# Where the optimal cost is itself the result (scoring switch candidates, eq. 16), the
 # gap is the cost's error: candidate costs are 1.4 to 3.8 (trot at 1 and 2 m/s into gallop or
 # bound), and 1e-10 keeps them within 3e-11 relative of clarabel's at 1e-13 (1e-9: 2e-10).
 COST_GAP_ABS = 1e-10

@@ -89,7 +89,7 @@ class EvalMethod(str, enum.Enum):
 
 @dataclass(frozen=True)
 class SwitchConfig:
-    """How transition candidates are generated and scored.
+    """How switch candidates are generated and scored.
 
     Attributes:
         candidates: ``grid`` (``grid_size`` phases) or ``offsets`` (the target's distinct offsets).

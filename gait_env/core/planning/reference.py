@@ -38,7 +38,7 @@ none. The trim the MPC is handed moves toward the gait's at most ``lateral_trim_
 fast, so that a gait switch does not step the MPC's lateral speed (stepped, argmin's phase
 fell in the switch table's gallop to trot turning left). The trim changes what the MPC tracks
 (:meth:`BodyReference.trajectory`), not the reference the env's tracking cost is measured
-against (``trajectory(..., trimmed=False)``). The transition candidates' predicted costs (eq. 16)
+against (``trajectory(..., trimmed=False)``). The switch candidates' predicted costs (eq. 16)
 are taken against the trimmed reference, the one the MPC tracks, on a copy that integrates the
 trim of the gait in force (after a switch the MPC's trim differs from it by at most one rate
 step, 0.008 m/s); the footstep planner uses the untrimmed reference velocity.
