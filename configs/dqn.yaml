@@ -2,7 +2,7 @@
 #
 #   gait-env train --algo dqn --env GaitTransition-v1 --config configs/dqn.yaml --out runs/dqn_v1
 #
-# Keys are the fields of baselines.hyperparams.DQNHyperparams; a key left out keeps its default.
+# Keys are the fields of baselines.rl.hyperparams.DQNHyperparams; a key left out keeps its default.
 # An unknown key (or env id) or an out-of-range value is an error naming the key and this file.
 # A decision is nearly a contextual bandit (gamma 0.9 per decision), the action space is the 10
 # candidate phases: a replay buffer holding the whole budget, a short warm-up, epsilon falling

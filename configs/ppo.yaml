@@ -2,7 +2,7 @@
 #
 #   gait-env train --algo ppo --env GaitTransition-v1 --config configs/ppo.yaml --out runs/ppo_v1
 #
-# Keys are the fields of baselines.hyperparams.PPOHyperparams; a key left out keeps its default.
+# Keys are the fields of baselines.rl.hyperparams.PPOHyperparams; a key left out keeps its default.
 # An unknown key (or env id) or an out-of-range value is an error naming the key and this file.
 # One step is one gait-transition decision (a handful per 12 s episode), and decisions are
 # nearly independent of each other: a short discount, small networks, small rollouts. The
@@ -11,7 +11,7 @@
 GaitTransition-v1:
   n_timesteps: 100000       # decisions over all envs; --timesteps overrides
   collector: async         # each worker steps its own env a whole rollout: 1.86x one env process here,
-                           # lockstep SubprocVecEnv 1.40x (python -m baselines.rollout_bench)
+                           # lockstep SubprocVecEnv 1.40x (python -m baselines.rl.rollout_bench)
   n_envs: null             # null: 1 per core with async (2 here), 2 per core with lockstep; --n-envs overrides
   n_steps: 512             # steps per env per rollout: 1024 decisions per update with 2 envs (~150 episodes)
   batch_size: 128          # 8 minibatches per epoch of a 1024-decision rollout

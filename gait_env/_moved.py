@@ -1,11 +1,13 @@
 """Old import paths that still work for one release, with a DeprecationWarning.
 
 The modules moved into folders by layer (``sim/``, ``control/``, ``studies/``, ``plots/``; in
-``core/``: ``mpc/``, ``gait/``, ``planning/``, ``kernels/``), and a few public names were renamed.
+``core/``: ``mpc/``, ``gait/``, ``planning/``, ``kernels/``; in ``baselines/``: ``selection/``,
+``evaluation/``, ``rl/``, ``analysis/``), and a few public names were renamed.
 Rather than a shim file at every old path, :data:`MOVED_MODULES` lists them once and
-:func:`install` (run by ``import gait_env``) puts a finder on ``sys.meta_path`` that imports the
-new module under the old name, warning once: ``from gait_env.closed_loop import ClosedLoop``
-gives the same class as ``from gait_env.control.closed_loop import ClosedLoop``. A name renamed
+:func:`install` (run by ``import gait_env`` and ``import baselines``) puts a finder on
+``sys.meta_path`` that imports the new module under the old name, warning once:
+``from gait_env.closed_loop import ClosedLoop`` gives the same class as
+``from gait_env.control.closed_loop import ClosedLoop``. A name renamed
 inside its module is forwarded by that module's ``__getattr__`` from :func:`renamed`.
 """
 
@@ -70,6 +72,33 @@ MOVED_MODULES: dict[str, str] = {
     "gait_env.core.plan_kernels": "gait_env.core.kernels.plan_kernels",
     "gait_env.core.whole_body_kernels": "gait_env.core.kernels.whole_body_kernels",
     "gait_env.core.swing": "gait_env.core.kernels.swing",
+    # baselines/ by layer: selection, evaluation, rl (training), analysis.
+    "baselines.selectors": "baselines.selection.selectors",
+    "baselines.oracle_pool": "baselines.selection.oracle_pool",
+    "baselines.policies": "baselines.selection.policies",
+    "baselines.cost_model": "baselines.selection.cost_model",
+    "baselines.decision_data": "baselines.selection.decision_data",
+    "baselines.evaluate": "baselines.evaluation.evaluate",
+    "baselines.episode_runner": "baselines.evaluation.episode_runner",
+    "baselines.episode_pool": "baselines.evaluation.episode_pool",
+    "baselines.episode_worker": "baselines.evaluation.episode_worker",
+    "baselines.evaluation_report": "baselines.evaluation.evaluation_report",
+    "baselines.ray_actor": "baselines.evaluation.ray_actor",
+    "baselines.ray_backend": "baselines.evaluation.ray_backend",
+    "baselines.collect": "baselines.evaluation.collect",
+    "baselines.training": "baselines.rl.training",
+    "baselines.hyperparams": "baselines.rl.hyperparams",
+    "baselines.validation": "baselines.rl.validation",
+    "baselines.sweep": "baselines.rl.sweep",
+    "baselines.ray_training": "baselines.rl.ray_training",
+    "baselines.async_rollouts": "baselines.rl.async_rollouts",
+    "baselines.throughput": "baselines.rl.throughput",
+    "baselines.rollout_bench": "baselines.rl.rollout_bench",
+    "baselines.run_files": "baselines.rl.run_files",
+    "baselines.comparison": "baselines.analysis.comparison",
+    "baselines.comparison_plot": "baselines.analysis.comparison_plot",
+    "baselines.learning_curves": "baselines.analysis.learning_curves",
+    "baselines.model_card": "baselines.analysis.model_card",
 }
 
 # Module -> {old public name: its new name in that module} (issue 24's names: one word,

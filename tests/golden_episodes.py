@@ -30,7 +30,7 @@ def record_episode(env_id: str, seed: int, policy: str) -> dict[str, Any]:
     """One episode of ``env_id`` from ``reset(seed=seed)`` under ``policy`` (argmin, or random
     actions from ``numpy.random.default_rng(seed)``): its actions, rewards, return and final
     observation, as JSON-ready lists."""
-    from baselines.selectors import ArgminSelector
+    from baselines.selection.selectors import ArgminSelector
 
     env = gymnasium.make(env_id)
     try:

@@ -1,4 +1,4 @@
-"""Tests of the asynchronous PPO rollouts (:mod:`baselines.async_rollouts`) on short episodes.
+"""Tests of the asynchronous PPO rollouts (:mod:`baselines.rl.async_rollouts`) on short episodes.
 
 One small run (3 envs in 2 workers: groups of 2 and 1, 2 rollouts of 4 steps) is recorded once
 per module: every rollout as the workers returned it, the reset's raw observations, and a copy
@@ -26,10 +26,10 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from baselines.async_rollouts import AsyncPPO, AsyncRolloutCollector, Rollout, normalize_step_rewards
-from baselines.evaluate import PolicySpec, evaluate, resolve_model_path
-from baselines.hyperparams import PPOHyperparams
-from baselines.training import make_env
+from baselines.evaluation.evaluate import PolicySpec, evaluate, resolve_model_path
+from baselines.rl.async_rollouts import AsyncPPO, AsyncRolloutCollector, Rollout, normalize_step_rewards
+from baselines.rl.hyperparams import PPOHyperparams
+from baselines.rl.training import make_env
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 from gait_env.errors import ConfigError

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from test_env import SHORT, make_short, make_short_blind
 
-from baselines.evaluate import evaluate, parse_policies, write_outputs
-from baselines.selectors import SelectorName, selector
+from baselines.evaluation.evaluate import evaluate, parse_policies, write_outputs
+from baselines.selection.selectors import SelectorName, selector
 from gait_env.cli import main
 from gait_env.commands.evaluate import format_table, format_transitions
 from gait_env.errors import UsageError
@@ -186,8 +186,8 @@ class _FirstAction:
 
 
 def test_a_fall_is_charged_to_the_switch_of_the_interval_it_ended():
-    from baselines.episode_runner import run_episode
-    from baselines.evaluation_report import by_transition
+    from baselines.evaluation.episode_runner import run_episode
+    from baselines.evaluation.evaluation_report import by_transition
 
     result = run_episode(_ScriptedEnv(), _FirstAction(), seed=0)
     assert result.transitions == ["trot->bound", "bound->gallop"]
@@ -200,8 +200,8 @@ def test_a_fall_is_charged_to_the_switch_of_the_interval_it_ended():
 
 
 def test_a_fall_before_any_decision_has_a_row_of_its_own():
-    from baselines.episode_runner import run_episode
-    from baselines.evaluation_report import BEFORE_FIRST_DECISION, by_transition
+    from baselines.evaluation.episode_runner import run_episode
+    from baselines.evaluation.evaluation_report import BEFORE_FIRST_DECISION, by_transition
 
     class FallsAtOnce(_ScriptedEnv):
         STEPS = ((_ScriptedEnv.STEPS[1][0], True),)

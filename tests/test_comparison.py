@@ -1,4 +1,4 @@
-"""``gait-env compare`` and :mod:`baselines.comparison`: known answers on synthetic evaluations.
+"""``gait-env compare`` and :mod:`baselines.analysis.comparison`: known answers on synthetic evaluations.
 
 The statistics (a paired difference of exactly +1, the IQM of known matrices, a bootstrap CI that
 holds the true mean and shrinks with n), the agreement shares and regrets on a hand-made oracle
@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from baselines.comparison import (
+from baselines.analysis.comparison import (
     bootstrap_mean,
     combine_evaluations,
     compare,

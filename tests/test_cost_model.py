@@ -9,7 +9,8 @@ pytest.importorskip("sklearn")
 
 from short_env import SHORT
 
-from baselines.cost_model import (
+from baselines.evaluation.evaluate import evaluate, parse_policies
+from baselines.selection.cost_model import (
     CostModel,
     CostModelParams,
     argmin_choices,
@@ -17,8 +18,7 @@ from baselines.cost_model import (
     decision_scores,
     search,
 )
-from baselines.decision_data import DecisionData, decisions_from_evaluation, state_width
-from baselines.evaluate import evaluate, parse_policies
+from baselines.selection.decision_data import DecisionData, decisions_from_evaluation, state_width
 from gait_env.cli import main
 from gait_env.envs.env_spaces import normalized_costs
 

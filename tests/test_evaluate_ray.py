@@ -19,8 +19,8 @@ import pytest
 import yaml
 from short_env import SHORT
 
-from baselines.evaluate import evaluate, parse_policies, without_timings
-from baselines.ray_actor import EpisodeActor, code_fingerprint
+from baselines.evaluation.evaluate import evaluate, parse_policies, without_timings
+from baselines.evaluation.ray_actor import EpisodeActor, code_fingerprint
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 
@@ -146,7 +146,7 @@ def test_a_copy_of_the_packages_has_the_same_fingerprint(tmp_path) -> None:
         source = Path(package.__file__).parent
         shutil.copytree(source, tmp_path / source.name, ignore=shutil.ignore_patterns("__pycache__"))
     assert not (tmp_path / "gait_env" / "configs").is_symlink()
-    code = "from baselines.ray_actor import code_fingerprint; print(code_fingerprint()[0])"
+    code = "from baselines.evaluation.ray_actor import code_fingerprint; print(code_fingerprint()[0])"
     environ = {**os.environ, "PYTHONPATH": str(tmp_path)}
     done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=environ, capture_output=True,
                           text=True, check=True, timeout=120)  # fmt: skip

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from short_env import SHORT
 
-from baselines.evaluate import TIMING_KEYS, evaluate, parse_policies, without_timings
+from baselines.evaluation.evaluate import TIMING_KEYS, evaluate, parse_policies, without_timings
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from baselines.hyperparams import PPOHyperparams
+from baselines.rl.hyperparams import PPOHyperparams
 from gait_env.cli import build_parser, main
 from gait_env.commands.options import finite_float
 from gait_env.config_loader import check_range, load

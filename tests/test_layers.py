@@ -32,6 +32,10 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gait_env.plots",),
     ("gait_env.studies", "gait_env.envs"),
     ("baselines",),
+    ("baselines.selection",),
+    ("baselines.evaluation",),
+    ("baselines.rl", "baselines.analysis"),
+    ("baselines.train_ppo",),  # a deprecated re-export of baselines.rl's names
     ("gait_env.bench",),
     ("gait_env.commands",),
     ("gait_env.cli",),
@@ -161,12 +165,15 @@ def test_the_layer_rule_orders_the_folders() -> None:
     assert layer_of("gait_env.sim.robot") < layer_of("gait_env.control.leg_tick")
     assert layer_of("gait_env.control.closed_loop")[0] < layer_of("gait_env.studies.gait_run")[0]
     assert layer_of("gait_env.studies.envelope")[0] == layer_of("gait_env.envs.episodes")[0]
+    assert layer_of("baselines.selection.selectors") < layer_of("baselines.evaluation.evaluate")
+    assert layer_of("baselines.evaluation.evaluate")[0] < layer_of("baselines.rl.training")[0]
+    assert layer_of("baselines.rl.training")[0] == layer_of("baselines.analysis.comparison")[0]
 
 
 def test_no_folder_holds_more_than_a_dozen_modules() -> None:
     folders = {p.parent for package in PACKAGES for p in (ROOT / package).rglob("__init__.py")}
-    # commands/: one module per gait-env command, found by its name (gait_env.cli); baselines/
-    # is not split yet.
-    for folder in sorted(folders - {ROOT / "baselines", ROOT / "gait_env" / "commands"}):
+    assert ROOT / "baselines" / "evaluation" in folders
+    # commands/: one module per gait-env command, found by its name (gait_env.cli).
+    for folder in sorted(folders - {ROOT / "gait_env" / "commands"}):
         modules = [p for p in folder.glob("*.py") if p.name != "__init__.py"]
         assert len(modules) <= 13, f"{folder}: {len(modules)} modules"

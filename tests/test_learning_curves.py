@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.learning_curves import curve_summary, oracle_mean, read_curve
+from baselines.analysis.learning_curves import curve_summary, oracle_mean, read_curve
 from gait_env.cli import main
 
 SEEDS = [20_000_000, 20_000_001]

@@ -46,7 +46,29 @@ def test_the_new_paths_do_not_warn() -> None:
 def test_every_old_path_names_a_module_that_exists() -> None:
     for old, new in MOVED_MODULES.items():
         assert importlib.util.find_spec(new) is not None, new
-        assert old.startswith("gait_env.") and old != new
+        assert old.startswith(("gait_env.", "baselines.")) and old != new
+        assert old.split(".")[0] == new.split(".")[0], (old, new)
+
+
+def test_an_old_baselines_path_gives_the_same_module_and_warns() -> None:
+    # ``import baselines`` installs the finder itself: no ``import gait_env`` first.
+    code = (
+        "import sys, warnings\n"
+        "warnings.simplefilter('always')\n"
+        "with warnings.catch_warnings(record=True) as seen:\n"
+        "    from baselines.selectors import ArgminSelector as old\n"
+        "    import baselines.evaluate\n"
+        "from baselines.selection.selectors import ArgminSelector\n"
+        "assert old is ArgminSelector and ArgminSelector.__module__ == 'baselines.selection.selectors'\n"
+        "assert sys.modules['baselines.evaluate'] is sys.modules['baselines.evaluation.evaluate']\n"
+        "messages = [str(w.message) for w in seen if w.category is DeprecationWarning]\n"
+        "assert len(messages) == 2, messages\n"
+        "assert 'baselines.selection.selectors' in messages[0], messages\n"
+        "assert 'baselines.evaluation.evaluate' in messages[1], messages\n"
+        "assert all(w.filename == '<string>' for w in seen), [w.filename for w in seen]\n"
+    )
+    done = _run(code)
+    assert done.returncode == 0, done.stderr
 
 
 def test_a_renamed_name_gives_the_new_one_and_warns() -> None:

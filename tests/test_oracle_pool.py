@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from short_env import SHORT
 
-from baselines.evaluate import default_oracle_workers, evaluate, parse_policies, without_timings
-from baselines.oracle_pool import OraclePool, OracleWorkerError
-from baselines.selectors import OracleSelector, selector
+from baselines.evaluation.evaluate import default_oracle_workers, evaluate, parse_policies, without_timings
+from baselines.selection.oracle_pool import OraclePool, OracleWorkerError
+from baselines.selection.selectors import OracleSelector, selector
 from gait_env.cli import main
 from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.envs.portable_snapshot import export_snapshot, import_snapshot
@@ -91,7 +91,7 @@ def test_bad_worker_counts_are_refused() -> None:
 
 
 def test_the_default_leaves_the_oracle_serial_when_the_episodes_use_every_core(monkeypatch) -> None:
-    monkeypatch.setattr("baselines.evaluate.available_cores", lambda: 2)
+    monkeypatch.setattr("baselines.evaluation.evaluate.available_cores", lambda: 2)
     assert default_oracle_workers(1) == 2
     assert default_oracle_workers(2) == default_oracle_workers(3) == 1
     assert default_oracle_workers(1, backend="ray") == 1
@@ -135,7 +135,7 @@ def test_oracle_pools_inside_episode_workers_give_the_serial_results_and_let_the
         "import json, sys\n"
         f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "from test_oracle_pool import EVAL_KWARGS\n"
-        "from baselines.evaluate import evaluate, parse_policies, without_timings\n"
+        "from baselines.evaluation.evaluate import evaluate, parse_policies, without_timings\n"
         "result = evaluate(parse_policies('oracle'), episodes=2, seed=100, env_kwargs=EVAL_KWARGS,\n"
         "                  progress=False, workers=2, oracle_workers=2)\n"
         "assert result['timing']['oracle_workers'] == 2\n"

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from baselines.training import DEFAULT_HYPERPARAMS_FILE
+from baselines.rl.training import DEFAULT_HYPERPARAMS_FILE
 from gait_env.config_loader import PACKAGE_CONFIG_DIR, packaged_config
 from gait_env.core.gait.gaits import GAIT_LIBRARY_FILE
 from gait_env.core.planning.candidates import TRANSITIONS_FILE

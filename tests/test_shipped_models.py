@@ -16,8 +16,8 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("sklearn")
 
-from baselines.evaluate import evaluate, parse_policies
-from baselines.model_card import REPRODUCE_EPISODES, policy_name, shipped_models
+from baselines.analysis.model_card import REPRODUCE_EPISODES, policy_name, shipped_models
+from baselines.evaluation.evaluate import evaluate, parse_policies
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 SHIPPED = shipped_models(MODELS)
@@ -49,3 +49,43 @@ def test_shipped_model_reproduces_its_card(model_dir: Path):
     (entry,) = result["policies"].values()
     returns = [e["return"] for e in entry["episodes"]]
     np.testing.assert_allclose(returns, replay["returns"], rtol=0, atol=1e-6)
+
+
+def _pickled_modules(data: bytes) -> set[str]:
+    """The modules a pickle names (its GLOBAL and STACK_GLOBAL operands)."""
+    import pickletools
+
+    names: set[str] = set()
+    strings: list[str] = []
+    for op, arg, _ in pickletools.genops(data):
+        if op.name == "GLOBAL":
+            names.add(str(arg).split(" ")[0])
+        elif op.name == "STACK_GLOBAL" and len(strings) >= 2:
+            names.add(strings[-2])
+        if isinstance(arg, str):
+            strings.append(arg)
+    return names
+
+
+@pytest.mark.parametrize("model_dir", SHIPPED, ids=lambda p: p.name)
+def test_shipped_pickles_name_no_module_of_the_project(model_dir: Path):
+    # Moving a module of gait_env or baselines cannot break a shipped model: its pickles (the
+    # cost model's blob, the VecNormalize statistics, the SB3 zip's serialized entries) name
+    # only numpy, scikit-learn, Stable-Baselines3 and torch.
+    import base64
+    import zipfile
+
+    blobs = [p.read_bytes() for p in model_dir.glob("*.pkl")]
+    for zipped in model_dir.glob("*.zip"):
+        data = json.loads(zipfile.ZipFile(zipped).read("data"))
+        blobs += [
+            base64.b64decode(v[":serialized:"])
+            for v in data.values()
+            if isinstance(v, dict) and ":serialized:" in v
+        ]
+    assert blobs, f"{model_dir.name} holds no pickle"
+    for blob in blobs:
+        named = _pickled_modules(blob)
+        assert named, model_dir.name
+        ours = sorted(m for m in named if m.split(".")[0] in ("gait_env", "baselines", "__main__"))
+        assert not ours, f"{model_dir.name} pickles name {ours}: map them in the loader"

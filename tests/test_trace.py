@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from short_env import SHORT
 
-from baselines.evaluate import make_policy, parse_policies
+from baselines.evaluation.evaluate import make_policy, parse_policies
 from gait_env.cli import main
 from gait_env.envs import register_envs
 from gait_env.studies.episode_trace import TRACE_FPS, friction_use, record_episode

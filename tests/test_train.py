@@ -1,4 +1,5 @@
-"""Tests of PPO training (``gait-env train``, :mod:`baselines.training`) on short GaitTransition episodes."""
+"""Tests of PPO training (``gait-env train``, :mod:`baselines.rl.training`) on short
+GaitTransition episodes."""
 
 from __future__ import annotations
 
@@ -16,9 +17,9 @@ pytest.importorskip("stable_baselines3")
 
 from short_env import SHORT
 
-from baselines.evaluate import PolicySpec, evaluate, parse_policies, resolve_model_path
-from baselines.hyperparams import PPOHyperparams, load_hyperparams
-from baselines.training import DEFAULT_HYPERPARAMS_FILE, TrainArgs, validate
+from baselines.evaluation.evaluate import PolicySpec, evaluate, parse_policies, resolve_model_path
+from baselines.rl.hyperparams import PPOHyperparams, load_hyperparams
+from baselines.rl.training import DEFAULT_HYPERPARAMS_FILE, TrainArgs, validate
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 from gait_env.core.planning.candidates import SwitchConfig

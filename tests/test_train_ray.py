@@ -14,8 +14,8 @@ import pytest
 import yaml
 from short_env import SHORT
 
-from baselines import ray_training
-from baselines.training import TrainArgs
+from baselines.rl import ray_training
+from baselines.rl.training import TrainArgs
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 

@@ -2,7 +2,7 @@
 
 One env (``GaitTransition-v1``'s settings unless given) runs seeded episodes; at every decision
 both oracles choose at the same state: the serial one (the K tries one after another here) and
-one with a pool of :data:`WORKERS` processes (:mod:`baselines.oracle_pool`), in alternating
+one with a pool of :data:`WORKERS` processes (:mod:`baselines.selection.oracle_pool`), in alternating
 order from one decision to the next so that both meet the same machine load. The env then
 steps with the choice (both must choose alike, with the same costs: ``same_costs``). The pool
 starts, and its workers build their envs, on an untimed first try.
@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from gait_env.envs.env_config import EnvConfig
 
 WORKERS = 2
-WINDOW_S = 1.0  # the oracle's default window (baselines.selectors.DEFAULT_ORACLE_WINDOW_S)
+WINDOW_S = 1.0  # the oracle's default window (baselines.selection.selectors.DEFAULT_ORACLE_WINDOW_S)
 DECISIONS, DECISIONS_QUICK = 16, 3
 FIRST_SEED = 0
 
@@ -42,7 +42,7 @@ def oracle_bench(
     """Time the serial and the pooled oracle on the same ``decisions`` decisions (module doc)."""
     from threadpoolctl import threadpool_limits
 
-    from baselines.selectors import OracleSelector
+    from baselines.selection.selectors import OracleSelector
     from gait_env.envs.bench_env import available_cores
     from gait_env.envs.gait_transition import GaitTransitionEnv
 

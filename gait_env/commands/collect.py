@@ -6,7 +6,7 @@
 runs the oracle (every candidate tried in a copy of the simulation, 1 s window) on the
 episodes of a seed split (``configs/evaluation.yaml``; ``train`` takes its upper half, which no
 training run's streams start from) and writes ``OUT/decisions.npz`` (observations, predicted
-and realized costs per decision: :mod:`baselines.decision_data`) with the evaluation it came
+and realized costs per decision: :mod:`baselines.selection.decision_data`) with the evaluation it came
 from (``OUT/evaluation.json``, ``OUT/evaluation.png``). ``--from-evaluation`` converts an
 existing evaluation holding the oracle instead. The cost model is fitted on these files
 (``gait-env fit-costmodel``).
@@ -35,8 +35,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.collect import collect
-    from baselines.decision_data import DECISIONS_FILE, decisions_from_evaluation, read_evaluation
+    from baselines.evaluation.collect import collect
+    from baselines.selection.decision_data import DECISIONS_FILE, decisions_from_evaluation, read_evaluation
     from gait_env.envs.seed_splits import load_splits
 
     if (args.split is None) == (args.from_evaluation is None):

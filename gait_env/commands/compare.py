@@ -5,7 +5,7 @@
         --groups "ppo=ppo:seed0+ppo:seed1+ppo:seed2" --out cmp
 
 combines the evaluation.json files (runs of ``gait-env evaluate`` on the same seeds) and writes
-``cmp/comparison.json`` (everything: :func:`baselines.comparison.compare`), ``cmp/comparison.md``
+``cmp/comparison.json`` (everything: :func:`baselines.analysis.comparison.compare`), ``cmp/comparison.md``
 (the tables, for the README) and ``cmp/paired_differences.png`` (each policy's paired return
 difference to argmin with its 95% CI); it prints the markdown. ``--models`` replays trained
 models offline at the oracle's recorded decisions (a model of 24 observation entries, trained on
@@ -76,10 +76,10 @@ def parse_groups(text: str | None) -> dict[str, list[str]]:
 
 
 def parse_models(text: str | None) -> dict[str, Any]:
-    """``"a=ppo:runs/a,b=dqn:runs/b"`` -> label -> :class:`baselines.policies.PolicySpec`
+    """``"a=ppo:runs/a,b=dqn:runs/b"`` -> label -> :class:`baselines.selection.policies.PolicySpec`
     (the model file found; a missing one is a UsageError)."""
-    from baselines.comparison import ARGMIN
-    from baselines.policies import parse_policies
+    from baselines.analysis.comparison import ARGMIN
+    from baselines.selection.policies import parse_policies
 
     models: dict[str, Any] = {}
     for item in (part.strip() for part in (text or "").split(",")):
@@ -132,11 +132,11 @@ def _make_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
 
 
 def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str, Any]:
-    """label -> :class:`baselines.policies.SB3Policy` for each model, checked against the spaces
+    """label -> :class:`baselines.selection.policies.SB3Policy` for each model, checked against the spaces
     of a real env: the oracle's env id for a model as wide as the recorded observations, the
     Blind id for a narrower one (each env made once)."""
-    from baselines.comparison import find_oracle, recorded_decisions
-    from baselines.policies import COSTMODEL_ALGO, SB3Policy
+    from baselines.analysis.comparison import find_oracle, recorded_decisions
+    from baselines.selection.policies import COSTMODEL_ALGO, SB3Policy
 
     if not models:
         return {}
@@ -156,7 +156,7 @@ def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str
     try:
         for label, spec in models.items():
             if spec.algo == COSTMODEL_ALGO:
-                from baselines.cost_model import CostModel, CostModelSelector
+                from baselines.selection.cost_model import CostModel, CostModelSelector
 
                 # It reads the state part of either id's observation and the raw predicted costs.
                 choosers[label] = CostModelSelector(CostModel.load(spec.path))
@@ -181,7 +181,7 @@ def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.comparison import (
+    from baselines.analysis.comparison import (
         ARGMIN,
         DEFAULT_RESAMPLES,
         check_groups,
@@ -207,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
     choosers = build_choosers(parse_models(args.models), combined)
     comparison = compare(combined, choosers, groups, n_resamples=resamples)
     # Everything is computed: only now is anything written (each file through a rename).
-    from baselines.comparison_plot import plot_paired_differences
+    from baselines.analysis.comparison_plot import plot_paired_differences
     from gait_env.io import write_json, write_text_atomic
 
     args.out.mkdir(parents=True, exist_ok=True)

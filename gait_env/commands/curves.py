@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.learning_curves import curve_summary, oracle_mean, plot_curves, read_curve
+    from baselines.analysis.learning_curves import curve_summary, oracle_mean, plot_curves, read_curve
 
     groups = {name: [read_curve(d) for d in dirs] for name, dirs in parse_groups(args.runs).items()}
     seeds = {tuple(c["seeds"]) for curves in groups.values() for c in curves}

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from gait_env.errors import UsageError
 
 if TYPE_CHECKING:
-    from baselines.policies import PolicySpec
+    from baselines.selection.policies import PolicySpec
     from gait_env.envs.env_config import EnvConfig
 
 
@@ -45,7 +45,7 @@ def resolve_episode(args: argparse.Namespace) -> EpisodeChoice:
     """Check ``--policy`` (exactly one), ``--env`` (a registered id) and load ``--config``."""
     import gymnasium
 
-    from baselines.evaluate import parse_policies
+    from baselines.evaluation.evaluate import parse_policies
     from gait_env.envs import register_envs
     from gait_env.envs.env_config import load_env_config
 

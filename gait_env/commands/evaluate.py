@@ -81,7 +81,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import gymnasium
 
-    from baselines.evaluate import evaluate, parse_policies, write_outputs
+    from baselines.evaluation.evaluate import evaluate, parse_policies, write_outputs
     from gait_env.envs import register_envs
     from gait_env.envs.env_config import load_env_config
 
@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
 
 def format_table(evaluation: dict[str, Any]) -> str:
     """A text table: one row per policy, mean +- std of each metric."""
-    from baselines.evaluate import METRICS
+    from baselines.evaluation.evaluate import METRICS
 
     header = ["policy", *METRICS]
     rows = [header]

@@ -26,7 +26,7 @@ GRIDS: tuple[str, ...] = ("small", "one")
 
 def grid(name: str) -> list[Any]:
     """The settings searched: ``small`` (2 targets x 2 learning rates x 2 tree sizes), ``one``."""
-    from baselines.cost_model import CostModelParams
+    from baselines.selection.cost_model import CostModelParams
 
     if name == "one":
         return [CostModelParams()]
@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
 
     import sklearn
 
-    from baselines.cost_model import argmin_choices, decision_scores, search
-    from baselines.decision_data import DecisionData, state_width
+    from baselines.selection.cost_model import argmin_choices, decision_scores, search
+    from baselines.selection.decision_data import DecisionData, state_width
 
     if args.out.exists() and (not args.out.is_dir() or any(args.out.iterdir())):
         raise UsageError(f"--out {args.out} exists and is not an empty directory")

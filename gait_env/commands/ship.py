@@ -7,7 +7,7 @@
 ``--model`` is a run's model directory (the run itself for its final model, ``RUN/best`` for its
 best validation checkpoint) or a cost model directory. ``--validation`` and ``--test`` name an
 evaluation file and the policy's label in it (``FILE:LABEL``). The card
-(:mod:`baselines.model_card`) gives the env id, algorithm, hyperparameters, budget, seed, wall
+(:mod:`baselines.analysis.model_card`) gives the env id, algorithm, hyperparameters, budget, seed, wall
 time, decisions per second, machine and commit, with the validation and test results and the
 returns of three test episodes that ``tests/test_shipped_models.py`` replays. Nothing is
 written if any input is bad (the directory appears complete or not at all).
@@ -47,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.model_card import ship
+    from baselines.analysis.model_card import ship
 
     if not args.model.is_dir():
         raise UsageError(f"--model {args.model} is not a directory")

@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
 
     import gymnasium
 
-    from baselines.evaluate import make_policy
+    from baselines.evaluation.evaluate import make_policy
     from gait_env.envs.env_config import EnvConfig
     from gait_env.plots.trace_plot import plot_trace
     from gait_env.studies.episode_trace import TRACE_FPS, record_episode

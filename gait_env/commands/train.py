@@ -5,7 +5,7 @@
     gait-env train --algo dqn --seeds 0,1,2 --backend ray --address HEAD:6379 --out runs/dqn_v1
 
 writes the run directory ``--out`` (model.zip, vecnormalize.pkl, best/, checkpoints/,
-validation.json, tb/, config.yaml, summary.json; see :mod:`baselines.training`); with
+validation.json, tb/, config.yaml, summary.json; see :mod:`baselines.rl.training`); with
 ``--seeds`` one such directory per seed, ``OUT/seed<S>``, run one after another, or each as a
 Ray task (``--backend ray``) holding its envs' CPUs. Then ``gait-env evaluate --policies
 argmin,ppo:runs/ppo_v1`` compares it with the selectors. Bad input (an unknown algorithm or env
@@ -21,7 +21,7 @@ from pathlib import Path
 from gait_env.commands.options import finite_float
 from gait_env.errors import UsageError
 
-ALGOS: tuple[str, ...] = ("ppo", "dqn")  # baselines.hyperparams.ALGOS (not imported: torch)
+ALGOS: tuple[str, ...] = ("ppo", "dqn")  # baselines.rl.hyperparams.ALGOS (not imported: torch)
 BACKENDS: tuple[str, ...] = ("serial", "ray")
 
 
@@ -103,8 +103,8 @@ def run(args: argparse.Namespace) -> int:
     if args.backend == "ray" and args.seeds is None:
         raise UsageError("--backend ray needs --seeds")
     seeds = None if args.seeds is None else parse_seeds(args.seeds)
-    from baselines.sweep import train_seeds
-    from baselines.training import TrainArgs, train
+    from baselines.rl.sweep import train_seeds
+    from baselines.rl.training import TrainArgs, train
 
     train_args = TrainArgs(
         out_dir=args.out,

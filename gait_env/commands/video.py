@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
 
     import gymnasium
 
-    from baselines.evaluate import make_policy
+    from baselines.evaluation.evaluate import make_policy
     from gait_env.sim.video_frames import annotate, write_video
 
     choice = resolve_episode(args)

@@ -1,6 +1,6 @@
 """The env's state at a decision point as a few kilobytes, loadable into another env of the same config.
 
-The oracle's worker processes (:mod:`baselines.oracle_pool`) each hold an env built once from
+The oracle's worker processes (:mod:`baselines.selection.oracle_pool`) each hold an env built once from
 the parent's config; at each decision they are sent a :class:`PortableSnapshot` of the parent,
 not the env. From an :class:`~gait_env.envs.env_interval.EnvSnapshot`, it keeps:
 

@@ -171,7 +171,7 @@ class _Recorder:
 
 def record_episode(env: Any, policy: Any, seed: int) -> EpisodeTrace:
     """Run one episode of ``env`` (a ``gymnasium.make``'d GaitTransition env built with
-    ``render.fps`` = :data:`TRACE_FPS`) under ``policy`` (``baselines.policies``: reset(seed),
+    ``render.fps`` = :data:`TRACE_FPS`) under ``policy`` (``baselines.selection.policies``: reset(seed),
     predict(obs)) and return its trace. The env is left open."""
     base = env.unwrapped
     recorder = _Recorder(base.robot.torque_limits())

@@ -1,9 +1,9 @@
 """``train --seeds ... --backend ray``: each seed's training run a Ray task, on whichever node Ray picks.
 
-Each run (:func:`baselines.training.train`) is one task that holds as many CPUs as it has training
+Each run (:func:`baselines.rl.training.train`) is one task that holds as many CPUs as it has training
 envs, capped at the largest node's CPUs (a task asking for more than any node has would never
 be placed). The task first checks that its node has the driver's gait_env
-(:func:`baselines.ray_actor.load_on_node`): a node with other code would train another model,
+(:func:`baselines.evaluation.ray_actor.load_on_node`): a node with other code would train another model,
 and a node without it says so in one line. The runs give the models of serial runs: ``train``
 is deterministic for a seed and a number of envs, and the number of envs is fixed here, on the
 driver, because the default follows the machine's cores and a node's may differ from the driver's.
@@ -17,8 +17,8 @@ naming the node and directory, and the run stays on that node.
 
 With no address, a local Ray with this machine's cores is started and shut down after. With an
 address, the cluster there is joined, after a check that something answers
-(:func:`baselines.ray_backend.check_address`), and left after. A Ray already initialized in this
-process is used as it is (:func:`baselines.ray_backend.ray_session`).
+(:func:`baselines.evaluation.ray_backend.check_address`), and left after. A Ray already initialized in this
+process is used as it is (:func:`baselines.evaluation.ray_backend.ray_session`).
 """
 
 from __future__ import annotations
@@ -30,12 +30,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from baselines import ray_actor
-from baselines.hyperparams import load_hyperparams
-from baselines.ray_actor import load_on_node
-from baselines.ray_backend import check_address, ray_session
-from baselines.throughput import available_cores, default_n_envs
-from baselines.training import MODEL_FILE, TrainArgs
+from baselines.evaluation import ray_actor
+from baselines.evaluation.ray_actor import load_on_node
+from baselines.evaluation.ray_backend import check_address, ray_session
+from baselines.rl.hyperparams import load_hyperparams
+from baselines.rl.throughput import available_cores, default_n_envs
+from baselines.rl.training import MODEL_FILE, TrainArgs
 from gait_env.errors import UsageError
 
 
@@ -79,13 +79,13 @@ def train_task(run_pickled: bytes, driver_code: tuple[str, str]) -> dict[str, An
     """On the node: ``{"node", "summary"}`` of the run, or ``{"node", "problem"}`` (one line).
 
     Ray ships this function by value, so it must reach only the standard library and
-    :mod:`baselines.ray_actor` (also shipped by value) before the node check. ``run_pickled`` is
+    :mod:`baselines.evaluation.ray_actor` (also shipped by value) before the node check. ``run_pickled`` is
     ``pickle.dumps`` of the TrainArgs, a baselines class that is unpickled only after the check."""
     node = socket.gethostname()
     run, problem = load_on_node(run_pickled, driver_code)
     if problem is not None:
         return {"node": node, "problem": problem}
-    from baselines.training import train
+    from baselines.rl.training import train
     from gait_env.errors import ConfigError, UsageError
 
     try:

@@ -17,7 +17,7 @@ from gait_env.errors import ConfigError
 
 ALGOS: tuple[str, ...] = ("ppo", "dqn")
 # How PPO collects its rollouts: "lockstep" (SB3's SubprocVecEnv, every env one step at a time)
-# or "async" (baselines.async_rollouts: each worker process steps its own envs a whole rollout).
+# or "async" (baselines.rl.async_rollouts: each worker process steps its own envs a whole rollout).
 COLLECTORS: tuple[str, ...] = ("lockstep", "async")
 
 
@@ -80,7 +80,7 @@ class PPOHyperparams:
     Attributes:
         n_timesteps: training budget, env steps (= decisions) over all envs.
         n_envs: parallel training envs (processes if more than one); None: the default of
-            :func:`baselines.throughput.default_n_envs`.
+            :func:`baselines.rl.throughput.default_n_envs`.
         n_steps: steps per env between updates (the rollout is n_steps x n_envs).
         batch_size: minibatch size of the updates.
         n_epochs: passes over each rollout.
@@ -94,7 +94,7 @@ class PPOHyperparams:
         policy_kwargs: the networks.
         normalize: observation and reward normalization.
         collector: how the rollouts are collected, one of :data:`COLLECTORS` ("lockstep": SB3's
-            synchronous vec env; "async": :mod:`baselines.async_rollouts`, one worker process per
+            synchronous vec env; "async": :mod:`baselines.rl.async_rollouts`, one worker process per
             core stepping its own envs, observation statistics frozen during a rollout).
     """
 
@@ -143,7 +143,7 @@ class DQNHyperparams:
 
     Attributes:
         n_timesteps: training budget, env steps (= decisions) over all envs.
-        n_envs: parallel training envs; None: :func:`baselines.throughput.default_n_envs`.
+        n_envs: parallel training envs; None: :func:`baselines.rl.throughput.default_n_envs`.
         learning_rate: Adam step size (constant).
         buffer_size: replay buffer capacity, transitions.
         learning_starts: transitions collected before the first update.

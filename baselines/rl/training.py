@@ -7,22 +7,22 @@
 
 One env step is one gait-transition decision, so ``timesteps`` counts decisions. The steps:
 
-1. the hyperparameters of the env id from ``configs/<algo>.yaml`` (:mod:`baselines.hyperparams`;
+1. the hyperparameters of the env id from ``configs/<algo>.yaml`` (:mod:`baselines.rl.hyperparams`;
    an unknown key is an error naming the key and the file), then the command line's overrides
    (timesteps, number of envs); the number of envs, unless the YAML or ``--n-envs`` gives one,
-   is :func:`baselines.throughput.default_n_envs` (the count that measured fastest here);
+   is :func:`baselines.rl.throughput.default_n_envs` (the count that measured fastest here);
 2. a probe env checks the env id and the env settings before anything is written;
 3. optionally (``throughput_probe_s`` > 0) one env steps alone in this process for that long,
    with random actions: the decisions per second of one env process, measured back to back
    with the run's own, for ``summary.json``;
 4. training envs (``SubprocVecEnv`` for more than one, else ``DummyVecEnv``) on the training
    split's seeds (env i of run seed s: ``configs/evaluation.yaml``'s ``train.start + 100 s + i``),
-   ``VecMonitor``, a step timer (:class:`baselines.throughput.VecStepTimer`), optionally
+   ``VecMonitor``, a step timer (:class:`baselines.rl.throughput.VecStepTimer`), optionally
    ``VecNormalize``; with PPO's ``collector: async``, an
-   :class:`baselines.async_rollouts.AsyncRolloutCollector` (one worker process per core, each
+   :class:`baselines.rl.async_rollouts.AsyncRolloutCollector` (one worker process per core, each
    stepping its own envs a whole rollout, counting and timing like the above) and ``AsyncPPO``;
 5. the model learns with a checkpoint callback, the validation callback
-   (:class:`baselines.validation.ValidationCallback`: the policy on the first ``eval_episodes``
+   (:class:`baselines.rl.validation.ValidationCallback`: the policy on the first ``eval_episodes``
    validation episodes every ``eval_freq`` decisions, the best kept in ``OUT/best``) and a
    progress bar; tensorboard logs go to ``OUT/tb``; after every rollout (PPO) or log interval
    (DQN) the log table shows ``time/decisions_per_s`` and ``time/env_decisions_per_s``;
@@ -63,8 +63,8 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor, VecNormalize
 from threadpoolctl import threadpool_limits
 
-from baselines.async_rollouts import AsyncPPO, AsyncRolloutCollector
-from baselines.hyperparams import (
+from baselines.rl.async_rollouts import AsyncPPO, AsyncRolloutCollector
+from baselines.rl.hyperparams import (
     ALGOS,
     Activation,
     DQNHyperparams,
@@ -73,15 +73,15 @@ from baselines.hyperparams import (
     default_hyperparams_file,
     load_hyperparams,
 )
-from baselines.run_files import MODEL_FILE, VECNORMALIZE_FILE, atomic_save
-from baselines.throughput import (
+from baselines.rl.run_files import MODEL_FILE, VECNORMALIZE_FILE, atomic_save
+from baselines.rl.throughput import (
     DecisionRateCallback,
     VecStepTimer,
     available_cores,
     default_n_envs,
     single_process_rate,
 )
-from baselines.validation import VALIDATION_FILE, ValidationCallback
+from baselines.rl.validation import VALIDATION_FILE, ValidationCallback
 from gait_env.config_loader import to_dict, write_resolved
 from gait_env.errors import ConfigError
 from gait_env.io import source_commit

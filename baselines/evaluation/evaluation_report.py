@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.episode_runner import EpisodeResult
+from baselines.evaluation.episode_runner import EpisodeResult
 
 METRICS: tuple[str, ...] = ("return", "tracking_cost", "falls", "cost_of_transport", "wall_ms_per_decision")
 # The keys of METRICS (in each summary and each episode) that are wall-clock timings.

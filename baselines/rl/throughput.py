@@ -35,8 +35,8 @@ def available_cores() -> int:
 # Measured on this 2-core machine with random actions (40 s per variant, env steps only): one
 # process 18.4 decisions/s, lockstep SubprocVecEnv with 4 envs 30.8 (1.67x), 8 envs 30.8, 12 envs
 # 29.9: two per core fill most of its idle time, more gain nothing. The asynchronous collector
-# (baselines.async_rollouts: each worker steps its own envs a whole rollout) waits only at the
-# rollout's end: python -m baselines.rollout_bench --seconds 25 --rounds 3 (medians of the rounds,
+# (baselines.rl.async_rollouts: each worker steps its own envs a whole rollout) waits only at the
+# rollout's end: python -m baselines.rl.rollout_bench --seconds 25 --rounds 3 (medians of the rounds,
 # untrained policy): one env 14.5 decisions/s, lockstep 4 envs 1.40x, async 2 workers x 1 env
 # 1.86x, 2 x 2 envs 1.65x. So one env per core there.
 ENVS_PER_CORE: dict[str, int] = {"lockstep": 2, "async": 1}

@@ -104,7 +104,7 @@ class OracleSelector(Selector):
         workers: processes trying the candidates (1: here, one after another). With more, a
             pool of that many spawned processes (at most one per candidate), each with an env
             built once from the attached env's config, tries them
-            (:mod:`baselines.oracle_pool`): the same costs and choices to the bit, in less wall
+            (:mod:`baselines.selection.oracle_pool`): the same costs and choices to the bit, in less wall
             time where cores are free. The pool starts at the first decision and lasts until
             :meth:`close` (or the end of a ``with`` block, or the selector's garbage collection).
     """
@@ -137,7 +137,7 @@ class OracleSelector(Selector):
 
     def _pooled_costs(self, env: Any) -> np.ndarray:
         """(K,) the tries' costs from the pool (made, or made anew for another config, here)."""
-        from baselines.oracle_pool import OraclePool
+        from baselines.selection.oracle_pool import OraclePool
         from gait_env.envs.portable_snapshot import export_snapshot
 
         if self._pool is not None and (self._pool.closed or self._pool.config != env.config):

@@ -2,7 +2,7 @@
 
 ::
 
-    python -m baselines.rollout_bench --seconds 20 --rounds 3 --out runs/rollout_bench.json
+    python -m baselines.rl.rollout_bench --seconds 20 --rounds 3 --out runs/rollout_bench.json
 
 In one run, alternating (each round visits every variant once, the order rotating from round
 to round, so that a change of the machine's load hits them alike):
@@ -11,8 +11,8 @@ to round, so that a change of the machine's load hits them alike):
   figure the others are divided by, measured next to them);
 - ``lockstep_4``: PPO's own ``collect_rollouts`` on ``SubprocVecEnv`` with 4 envs (the training
   default on 2 cores), ``VecMonitor``, step timer and ``VecNormalize`` as in training;
-- ``async_2x1`` / ``async_2x2``: :class:`baselines.async_rollouts.AsyncPPO` on an
-  :class:`~baselines.async_rollouts.AsyncRolloutCollector` of 2 workers with 1 / 2 envs each.
+- ``async_2x1`` / ``async_2x2``: :class:`baselines.rl.async_rollouts.AsyncPPO` on an
+  :class:`~baselines.rl.async_rollouts.AsyncRolloutCollector` of 2 workers with 1 / 2 envs each.
 
 After one unmeasured warm-up rollout each, the PPO variants collect with an untrained policy
 (near-uniform actions: early training) and never update it. Every rollout has about
@@ -44,10 +44,10 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
 from threadpoolctl import threadpool_limits
 
-from baselines.async_rollouts import AsyncPPO, AsyncRolloutCollector
-from baselines.hyperparams import load_hyperparams
-from baselines.throughput import available_cores
-from baselines.training import make_env, make_vec_env, normalized, sb3_policy_kwargs
+from baselines.rl.async_rollouts import AsyncPPO, AsyncRolloutCollector
+from baselines.rl.hyperparams import load_hyperparams
+from baselines.rl.throughput import available_cores
+from baselines.rl.training import make_env, make_vec_env, normalized, sb3_policy_kwargs
 
 ONE_ENV = "one_env"
 

@@ -3,7 +3,7 @@
 At each decision the oracle tries every candidate in a copy of the simulation (1 s window, the
 realized cost is minus the reward over it, a fall's penalty included), so an oracle evaluation
 already holds full-information labels. :func:`decisions_from_evaluation` turns the oracle's
-episodes of an ``evaluation.json`` into arrays (:func:`baselines.collect.collect` runs that
+episodes of an ``evaluation.json`` into arrays (:func:`baselines.evaluation.collect.collect` runs that
 evaluation first), and :class:`DecisionData` is what ``decisions.npz`` holds:
 
 - ``observations`` (N, 18 + 2G): the state part of each decision's observation (the env card's

@@ -47,7 +47,7 @@ from typing import Any, Protocol
 import numpy as np
 import scipy.stats
 
-from baselines.evaluation_report import BEFORE_FIRST_DECISION
+from baselines.evaluation.evaluation_report import BEFORE_FIRST_DECISION
 from gait_env.errors import UsageError
 from gait_env.io import json_ready
 
@@ -64,7 +64,8 @@ _IQM_CHUNK = 1000
 
 
 class OfflineChooser(Protocol):
-    """Picks a candidate for a recorded decision (as :meth:`baselines.policies.SB3Policy.choose_offline`)."""
+    """Picks a candidate for a recorded decision (as
+    :meth:`baselines.selection.policies.SB3Policy.choose_offline`)."""
 
     def choose_offline(self, observation: np.ndarray, predicted_costs: np.ndarray) -> int: ...
 

@@ -21,9 +21,9 @@ by stable-baselines3's ``PPO.save``: a ``.zip`` file, or a directory holding ``b
 or ``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations).
 
 The parts, each in its own module, and importable from here too: the policies
-(:mod:`baselines.policies`), one episode (:mod:`baselines.episode_runner`), where the episodes
-run (:mod:`baselines.episode_pool`) and what is reported of them
-(:mod:`baselines.evaluation_report`).
+(:mod:`baselines.selection.policies`), one episode (:mod:`baselines.evaluation.episode_runner`),
+where the episodes run (:mod:`baselines.evaluation.episode_pool`) and what is reported of them
+(:mod:`baselines.evaluation.evaluation_report`).
 
 With ``workers`` > 1 the episodes run in a pool of spawned processes, each holding its own env
 and policies (a PPO model is loaded in each) with BLAS at one thread. Every episode depends only
@@ -33,7 +33,7 @@ the completion order; only the timings differ: the metrics named in ``timing_key
 both, for comparisons.
 
 ``oracle_workers`` > 1 has the oracle try each decision's candidates in that many processes of
-its own (:mod:`baselines.oracle_pool`), for the same results; None gives it the cores the
+its own (:mod:`baselines.selection.oracle_pool`), for the same results; None gives it the cores the
 episodes leave free: cores // ``workers``, so that an evaluation whose episodes use every core
 keeps the oracle serial (and 1 with Ray, whose actors each hold one CPU).
 
@@ -48,9 +48,9 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from baselines.episode_pool import Done, Job, build_worker, run_jobs
-from baselines.episode_runner import EpisodeResult, run_episode
-from baselines.evaluation_report import (
+from baselines.evaluation.episode_pool import Done, Job, build_worker, run_jobs
+from baselines.evaluation.episode_runner import EpisodeResult, run_episode
+from baselines.evaluation.evaluation_report import (
     METRICS,
     TIMING_KEYS,
     episode_metrics,
@@ -59,7 +59,7 @@ from baselines.evaluation_report import (
     without_timings,
     write_outputs,
 )
-from baselines.policies import (
+from baselines.selection.policies import (
     PPO_MODEL_FILES,
     PPO_PREFIX,
     VECNORMALIZE_FILE,
@@ -143,7 +143,7 @@ def evaluate(
     if isinstance(oracle_workers, bool) or not isinstance(oracle_workers, int) or oracle_workers < 1:
         raise UsageError(f"--oracle-workers must be an integer of at least 1, got {oracle_workers!r}")
     if backend == "ray" and address is not None:
-        from baselines.ray_backend import check_address
+        from baselines.evaluation.ray_backend import check_address
 
         check_address(address)  # before the env is built: a closed port fails in seconds, not minutes
     seeds = list(range(seed, seed + episodes))

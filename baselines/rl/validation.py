@@ -28,9 +28,9 @@ import gymnasium
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from baselines.episode_runner import run_episode
-from baselines.run_files import BEST_DIR, BEST_MODEL_FILE, VECNORMALIZE_FILE, atomic_save
-from baselines.selectors import ArgminSelector
+from baselines.evaluation.episode_runner import run_episode
+from baselines.rl.run_files import BEST_DIR, BEST_MODEL_FILE, VECNORMALIZE_FILE, atomic_save
+from baselines.selection.selectors import ArgminSelector
 
 VALIDATION_FILE = "validation.json"
 

@@ -49,7 +49,7 @@ from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 
-from baselines.throughput import available_cores
+from baselines.rl.throughput import available_cores
 
 # ---- what travels between the processes -------------------------------------------------------
 
@@ -363,7 +363,7 @@ class AsyncRolloutCollector(VecEnv):
     time (see the module docstring). A ``VecEnv`` for SB3's wrappers (``VecNormalize``) and for
     seeding, reset and attribute access; ``step`` is not supported (use :class:`AsyncPPO`).
 
-    Like :class:`baselines.throughput.VecStepTimer` it counts ``step_s`` (wall seconds inside
+    Like :class:`baselines.rl.throughput.VecStepTimer` it counts ``step_s`` (wall seconds inside
     :meth:`collect`: the workers stepping, plus pickling and pipes) and ``decisions``.
 
     Args:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from baselines.training import TrainArgs, train, validate
+from baselines.rl.training import TrainArgs, train, validate
 from gait_env.errors import ConfigError
 
 
@@ -12,7 +12,7 @@ def train_seeds(
     args: TrainArgs, seeds: list[int], backend: str = "serial", address: str | None = None
 ) -> list[dict]:
     """One run per seed into ``args.out_dir / f"seed{s}"``, one after another (``serial``) or as
-    Ray tasks (``ray``: :mod:`baselines.ray_training`); the summaries in seed order."""
+    Ray tasks (``ray``: :mod:`baselines.rl.ray_training`); the summaries in seed order."""
     if not seeds:
         raise ConfigError("no seed given")
     if len(set(seeds)) != len(seeds):
@@ -23,7 +23,7 @@ def train_seeds(
     if backend == "serial":
         return [train(run) for run in runs]
     if backend == "ray":
-        from baselines.ray_training import train_on_ray  # imports ray only when asked for
+        from baselines.rl.ray_training import train_on_ray  # imports ray only when asked for
 
         return train_on_ray(runs, address)
     raise ConfigError(f"unknown backend {backend!r}; known: serial, ray")

@@ -1,7 +1,7 @@
 """One worker of ``evaluate``'s episodes: its env and policies, built once, and one episode a call.
 
-Apart from :mod:`baselines.episode_pool`, which dispatches the episodes, so that the Ray actor
-(:mod:`baselines.ray_actor`) can import it with no import cycle through the pool.
+Apart from :mod:`baselines.evaluation.episode_pool`, which dispatches the episodes, so that the Ray actor
+(:mod:`baselines.evaluation.ray_actor`) can import it with no import cycle through the pool.
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from baselines.episode_runner import EpisodeResult, run_episode
-from baselines.policies import PolicySpec, make_policy
+from baselines.evaluation.episode_runner import EpisodeResult, run_episode
+from baselines.selection.policies import PolicySpec, make_policy
 
 Job = tuple[int, int]  # (policy index, seed)
 Done = tuple[Job, EpisodeResult]

@@ -1,8 +1,9 @@
 """Where ``evaluate``'s episodes run: here or in a local pool of spawned processes
-(:func:`gait_env.studies.process_pool.run_in_order`), or on a Ray cluster (:mod:`baselines.ray_backend`).
+(:func:`gait_env.studies.process_pool.run_in_order`), or on a Ray cluster
+(:mod:`baselines.evaluation.ray_backend`).
 
 Each worker builds its env and its policies once
-(:func:`baselines.episode_worker.build_worker`; a PPO model is loaded
+(:func:`baselines.evaluation.episode_worker.build_worker`; a PPO model is loaded
 in each) and runs its episodes with BLAS at one thread. Every episode depends only on its seed,
 so where it runs changes no result, only the timings.
 """
@@ -12,8 +13,8 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 
-from baselines.episode_runner import EpisodeResult
-from baselines.episode_worker import Done, Job, WorkerArgs, build_worker, worker_episode
+from baselines.evaluation.episode_runner import EpisodeResult
+from baselines.evaluation.episode_worker import Done, Job, WorkerArgs, build_worker, worker_episode
 from gait_env.studies.process_pool import run_in_order
 
 __all__ = ["Done", "Job", "WorkerArgs", "build_worker", "run_jobs", "worker_episode"]
@@ -34,7 +35,7 @@ def run_jobs(
     None: one actor per CPU of the cluster, the number returned).
     """
     if backend == "ray":
-        from baselines.ray_backend import run_on_ray  # imports ray only when asked for
+        from baselines.evaluation.ray_backend import run_on_ray  # imports ray only when asked for
 
         return run_on_ray(jobs, worker_args, workers, address, on_done)
     setup = functools.partial(build_worker, *worker_args)

@@ -1,7 +1,7 @@
 """The learned cost model ("learned eq. 16"): a regressor of each candidate's realized cost.
 
 Eq. 16 takes the candidate of least *predicted* MPC cost. This model is fitted to the
-*realized* cost the oracle measured for every candidate (:mod:`baselines.decision_data`), from
+*realized* cost the oracle measured for every candidate (:mod:`baselines.selection.decision_data`), from
 what a selector sees at the decision: the state part of the observation and the candidates'
 predicted costs. The selector takes the candidate of least predicted realized cost. The
 decision is close to a contextual bandit, and the oracle's tries give full-information labels,
@@ -36,8 +36,8 @@ from typing import Any
 
 import numpy as np
 
-from baselines.decision_data import DecisionData, state_width
-from baselines.selectors import Selector
+from baselines.selection.decision_data import DecisionData, state_width
+from baselines.selection.selectors import Selector
 from gait_env.errors import UsageError
 
 MODEL_FILE = "costmodel.pkl"
@@ -248,7 +248,7 @@ def search(
 
 
 class LearnedSelectorName(str, enum.Enum):
-    """Selectors built from a fitted model (not among :class:`baselines.selectors.SelectorName`)."""
+    """Selectors built from a fitted model (not among :class:`baselines.selection.selectors.SelectorName`)."""
 
     COSTMODEL = "costmodel"
 

@@ -1,11 +1,11 @@
 """The Ray actor that runs ``evaluate``'s episodes, shipped to the cluster's workers by value.
 
-:mod:`baselines.ray_backend` registers this module with cloudpickle to be pickled by value, so
+:mod:`baselines.evaluation.ray_backend` registers this module with cloudpickle to be pickled by value, so
 that a worker can load the actor even where gait_env is missing or is other code than the
 driver's. The actor then says why (:meth:`EpisodeActor.problem`: one line naming the node)
 instead of dying in its creation with a traceback (``No module named ...``). For that, only
 the standard library is imported at module level; gait_env and baselines inside the methods.
-The check (:func:`load_on_node`) is also that of ``train``'s Ray tasks (:mod:`baselines.ray_training`).
+The check (:func:`load_on_node`) is also that of ``train``'s Ray tasks (:mod:`baselines.rl.ray_training`).
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ class EpisodeActor:
         worker_args, self.error = load_on_node(worker_args_pickled, driver_code)
         if self.error is not None:
             return
-        from baselines.episode_worker import build_worker
+        from baselines.evaluation.episode_worker import build_worker
         from gait_env.errors import ConfigError, UsageError
 
         try:
@@ -91,6 +91,6 @@ class EpisodeActor:
 
     def run(self, job: tuple[int, int]) -> Any:
         """``(job, EpisodeResult)`` of the episode of ``job`` = (policy index, seed)."""
-        from baselines.episode_worker import worker_episode
+        from baselines.evaluation.episode_worker import worker_episode
 
         return worker_episode(self.worker, job)

@@ -6,8 +6,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-MODEL_FILE = "model.zip"  # the final model; baselines.policies.PPO_MODEL_FILES
-VECNORMALIZE_FILE = "vecnormalize.pkl"  # its normalization statistics; baselines.policies.VECNORMALIZE_FILE
+MODEL_FILE = "model.zip"  # the final model; baselines.selection.policies.PPO_MODEL_FILES
+# its normalization statistics; baselines.selection.policies.VECNORMALIZE_FILE
+VECNORMALIZE_FILE = "vecnormalize.pkl"
 BEST_DIR = "best"  # the model of the best validation return, with its statistics
 BEST_MODEL_FILE = "best_model.zip"
 

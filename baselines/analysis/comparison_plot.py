@@ -1,9 +1,9 @@
-"""The comparison's figure, ``paired_differences.png`` (see :mod:`baselines.comparison`).
+"""The comparison's figure, ``paired_differences.png`` (see :mod:`baselines.analysis.comparison`).
 
 A horizontal forest plot: one row per policy (argmin, the reference, left out; the oracle in),
 its mean paired return difference to argmin (policy minus argmin, seed by seed) as a point and
 the 95% bootstrap CI as a bar, with a vertical line at 0: a bar wholly right of it is a policy
-that beats argmin on these episodes. Reads :func:`baselines.comparison.compare`'s dict (nan as None).
+that beats argmin on these episodes. Reads :func:`baselines.analysis.comparison.compare`'s dict (nan as None).
 """
 
 from __future__ import annotations

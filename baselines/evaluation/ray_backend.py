@@ -1,11 +1,11 @@
 """``evaluate``'s episodes on a Ray cluster: one actor per worker, each holding its env and policies.
 
-Each actor (:class:`baselines.ray_actor.EpisodeActor`, one CPU) checks that its node has the
-driver's gait_env, builds its worker once (:func:`baselines.episode_worker.build_worker`: the env,
+Each actor (:class:`baselines.evaluation.ray_actor.EpisodeActor`, one CPU) checks that its node has the
+driver's gait_env, builds its worker once (:func:`baselines.evaluation.episode_worker.build_worker`: the env,
 and every policy, a PPO model loaded in each) and then runs one episode per call, BLAS at one
 thread. With no address, a local Ray is started (with ``workers`` CPUs) and shut down after;
 with one, the cluster there is joined (and left after). Ray is imported only here; the address
-check and the Ray session are shared with ``train --backend ray`` (:mod:`baselines.ray_training`).
+check and the Ray session are shared with ``train --backend ray`` (:mod:`baselines.rl.ray_training`).
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ import socket
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, Any
 
-from baselines import ray_actor
+from baselines.evaluation import ray_actor
 from gait_env.errors import UsageError
 
 if TYPE_CHECKING:  # annotations only, no import at run time
-    from baselines.episode_worker import Done, EpisodeResult, Job, WorkerArgs
+    from baselines.evaluation.episode_worker import Done, EpisodeResult, Job, WorkerArgs
 
 # How long the address check waits for a TCP connection, s. A head on the same network answers in
 # milliseconds; ray.init itself, pointed at a port nobody listens on, retries for many minutes.
@@ -106,7 +106,8 @@ def run_on_ray(
     called as each completes; and that number of actors. Ray as :func:`ray_session` gives it
     (a local one of ``workers`` CPUs if none runs and ``address`` is None). A UsageError if an
     actor's node lacks this gait_env. ``address`` is not checked here: the caller does
-    (:func:`check_address`, as :func:`baselines.evaluate.evaluate` does before it builds any env)."""
+    (:func:`check_address`, as :func:`baselines.evaluation.evaluate.evaluate` does before it
+    builds any env)."""
     with ray_session(address, workers) as ray:
         from ray.util import ActorPool
 

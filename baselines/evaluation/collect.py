@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from baselines.decision_data import DECISIONS_FILE, DecisionData, decisions_from_evaluation
-from baselines.evaluate import evaluate, parse_policies, write_outputs
+from baselines.evaluation.evaluate import evaluate, parse_policies, write_outputs
+from baselines.selection.decision_data import DECISIONS_FILE, DecisionData, decisions_from_evaluation
 
 
 def collect(

@@ -1,10 +1,10 @@
 """The policies ``evaluate`` runs: parsed from their names, and built to act in an env.
 
 A policy is named ``argmin``, ``oracle``, ``random``, ``fixed`` (the analytic selectors of
-:mod:`baselines.selectors`), ``ppo:PATH`` or ``dqn:PATH``: a model saved by stable-baselines3's
+:mod:`baselines.selection.selectors`), ``ppo:PATH`` or ``dqn:PATH``: a model saved by stable-baselines3's
 ``PPO.save`` (``DQN.save``), a ``.zip`` file or a directory holding ``best_model.zip`` or
 ``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations; or
-``costmodel:PATH``, the learned cost model of :mod:`baselines.cost_model` (a directory holding
+``costmodel:PATH``, the learned cost model of :mod:`baselines.selection.cost_model` (a directory holding
 ``costmodel.pkl``).
 """
 
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.selectors import SelectorName, selector
+from baselines.selection.selectors import SelectorName, selector
 from gait_env.errors import UsageError
 
 PPO_PREFIX = "ppo:"
@@ -158,7 +158,7 @@ class SB3Policy:
 def make_policy(spec: PolicySpec, env: Any, oracle_workers: int = 1) -> Any:
     """The policy of ``spec``, acting in ``env`` (the oracle with ``oracle_workers`` processes)."""
     if spec.path is not None and spec.algo == COSTMODEL_ALGO:
-        from baselines.cost_model import CostModel, CostModelSelector
+        from baselines.selection.cost_model import CostModel, CostModelSelector
 
         return CostModelSelector(CostModel.load(spec.path), env)
     if spec.path is not None:

@@ -1,6 +1,6 @@
 """Learning curves of training runs: validation return against decisions, over seeds.
 
-Each run directory holds ``validation.json`` (:mod:`baselines.validation`): the policy's return on
+Each run directory holds ``validation.json`` (:mod:`baselines.rl.validation`): the policy's return on
 the same validation episodes at every evaluation, and argmin's on them. Runs of one learner
 (its seeds) are grouped; the figure shows, per learner, the mean over its seeds at each
 evaluation with a 95% CI band (a bootstrap over seeds of the seed means, ``scipy.stats.bootstrap``;
