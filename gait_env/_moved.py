@@ -135,10 +135,11 @@ RENAMED: dict[str, dict[str, str]] = {
     "gait_env.control.candidate_eval": {
         "evaluate_candidates_reference": "evaluate_candidates_twin",
     },
+    # The pure numpy twins moved to gait_env.core.twins (a dotted new name: another module's).
     "gait_env.core.mpc.mpc_dense": {
-        "step_terms_numpy": "step_terms_twin",
-        "plan_problem_numpy": "plan_problem_twin",
-        "condense_numpy": "condense_twin",
+        "step_terms_numpy": "gait_env.core.twins.step_terms_twin",
+        "plan_problem_numpy": "gait_env.core.twins.plan_problem_twin",
+        "condense_numpy": "gait_env.core.twins.condense_twin",
     },
 }
 
@@ -200,14 +201,17 @@ def install() -> None:
 
 def renamed(module: str, forward_to: str | None = None) -> Callable[[str], Any]:
     """A module ``__getattr__`` for ``module``: an old name of :data:`RENAMED` gives the new
-    one, with a warning; with ``forward_to`` (a package that took an old module's path), any
-    other name of that module is looked up there, with a warning."""
+    one (in ``module``, or in another if the new name is dotted), with a warning; with
+    ``forward_to`` (a package that took an old module's path), any other name of that module is
+    looked up there, with a warning."""
 
     def __getattr__(name: str) -> Any:
         new_name = RENAMED.get(module, {}).get(name)
         if new_name is not None:
-            _warn(f"{module}.{name}", f"{module}.{new_name}")
-            value = getattr(sys.modules[module], new_name)
+            # A dotted new name is another module's: the name moved as well as renamed.
+            where, _, attr = new_name.rpartition(".") if "." in new_name else (module, "", new_name)
+            _warn(f"{module}.{name}", f"{where}.{attr}")
+            value = getattr(importlib.import_module(where), attr)
             setattr(sys.modules[module], name, value)  # warned once
             return value
         if forward_to is not None and not name.startswith("__"):

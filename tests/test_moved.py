@@ -93,4 +93,22 @@ def test_every_renamed_name_exists_under_its_new_name() -> None:
     for module, names in RENAMED.items():
         loaded = importlib.import_module(module)
         for old, new in names.items():
-            assert hasattr(loaded, new) and old not in vars(loaded), (module, old, new)
+            where, _, attr = new.rpartition(".") if "." in new else (module, "", new)
+            assert hasattr(importlib.import_module(where), attr), (module, old, new)
+            assert old not in vars(loaded), (module, old, new)
+
+
+def test_a_twin_that_moved_module_is_found_from_its_old_name() -> None:
+    code = (
+        "import warnings\n"
+        "warnings.simplefilter('always')\n"
+        "with warnings.catch_warnings(record=True) as seen:\n"
+        "    from gait_env.core.mpc.mpc_dense import condense_numpy\n"
+        "from gait_env.core.twins import condense_twin\n"
+        "assert condense_numpy is condense_twin\n"
+        "messages = [str(w.message) for w in seen if w.category is DeprecationWarning]\n"
+        "assert messages == ['gait_env.core.mpc.mpc_dense.condense_numpy moved to '\n"
+        "    'gait_env.core.twins.condense_twin; the old path goes in the next release'], messages\n"
+    )
+    done = _run(code)
+    assert done.returncode == 0, done.stderr

@@ -1,6 +1,6 @@
-"""The compiled dense build (mpc_kernels) against the plain numpy statement of mpc_dense, to rounding.
+"""The compiled dense build (mpc_kernels) against its numpy twins (gait_env.core.twins), to rounding.
 
-Independent checks: the numpy versions (``*_numpy``) are the first implementation, written with
+Independent checks: the numpy twins (``*_twin``) are the first implementation, written with
 numpy's array algebra (the affine table, einsum, gathers); the kernels are scalar loops written
 from the formulas. test_mpc_dense.py holds both to ConvexMPC.build.
 """
@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from conftest import INERTIA_BODY, MASS_KG, random_problem
 
+from gait_env.core import twins
 from gait_env.core.gait.gaits import default_library
 from gait_env.core.kernels import mpc_kernels
 from gait_env.core.mpc import mpc_dense
@@ -45,7 +46,7 @@ def test_step_terms_kernel_equals_numpy(mpc: ConvexMPC, rng: np.random.Generator
         for _ in range(4):
             p = random_problem(rng, horizon=horizon)
             got = mpc_dense.step_terms(tables, p.x0, p.x_ref)
-            want = mpc_dense.step_terms_twin(tables, p.x0, p.x_ref)
+            want = twins.step_terms_twin(tables, p.x0, p.x_ref)
             for name in TERM_FIELDS:
                 _close(getattr(got, name), getattr(want, name))
             assert got.constant == pytest.approx(want.constant, rel=1e-13)
@@ -58,9 +59,9 @@ def test_plan_kernel_equals_numpy(mpc: ConvexMPC, rng: np.random.Generator, hori
     for i in range(10):
         p = random_problem(rng, horizon=horizon)
         feet = p.feet[0] if i % 3 == 0 else p.feet
-        terms = mpc_dense.step_terms_twin(tables, p.x0, p.x_ref)
+        terms = twins.step_terms_twin(tables, p.x0, p.x_ref)
         got = mpc_dense.plan_problem(terms, feet, p.plan)
-        want = mpc_dense.plan_problem_twin(terms, feet, p.plan)
+        want = twins.plan_problem_twin(terms, feet, p.plan)
         np.testing.assert_array_equal(got.step_of, want.step_of)
         _close(got.hessian, want.hessian)
         _close(got.gradient, want.gradient)
@@ -77,7 +78,7 @@ def test_batch_kernel_equals_numpy_per_plan(mpc: ConvexMPC, rng: np.random.Gener
     terms = mpc_dense.step_terms(mpc.horizon_tables(horizon), problems[0].x0, problems[0].x_ref)
     batched = plan_problems(terms, feet, plans)
     for problem, foot, plan in zip(batched, feet, plans, strict=True):
-        want = mpc_dense.plan_problem_twin(terms, foot, plan)
+        want = twins.plan_problem_twin(terms, foot, plan)
         np.testing.assert_array_equal(problem.step_of, want.step_of)
         if want.num_forces:
             _close(problem.hessian, want.hessian)
@@ -93,10 +94,10 @@ def test_prediction_and_solution_kernels_equal_numpy(
     tables = mpc.horizon_tables(horizon)
     for _ in range(5):
         p = random_problem(rng, horizon=horizon)
-        problem = mpc_dense.condense_twin(tables, p.x0, p.x_ref, p.feet, p.plan)
+        problem = twins.condense_twin(tables, p.x0, p.x_ref, p.feet, p.plan)
         y = rng.normal(0.0, 0.05, 3 * problem.num_forces)
         stance = problem.forces(y)
-        _close(problem.predict(y, stance), problem.predict_twin(y, stance))
+        _close(problem.predict(y, stance), twins.predict_twin(problem, y, stance))
         forces, got_stance = np.zeros((horizon, 4, 3)), np.empty((problem.num_forces, 3))
         cost, finite = mpc_kernels.solution_kernel(
             y, problem.hessian, problem.gradient, problem.active, tables.transform, forces, got_stance

@@ -105,13 +105,14 @@ class _Clock:
         return stance
 
     def phase(self, time_s: float | np.ndarray) -> np.ndarray:
-        """The phase at time(s) ``time_s``: the numpy twin of
-        :func:`gait_env.core.kernels.gait_clock.clock_phase`, for arrays of times."""
+        """The phase at time(s) ``time_s``: :func:`gait_env.core.kernels.gait_clock.clock_phase`'s
+        arithmetic in numpy, for arrays of times."""
         return np.mod(self.phase_at_start + (np.asarray(time_s) - self.start_s) / self.gait.period_s, 1.0)
 
     def contacts(self, time_s: float | np.ndarray) -> np.ndarray:
-        """(..., 4) bool planned stance at absolute time(s) ``time_s``: the numpy twin of
-        :func:`gait_env.core.kernels.gait_clock.clock_contacts`, for arrays of times."""
+        """(..., 4) bool planned stance at absolute time(s) ``time_s``:
+        :func:`gait_env.core.kernels.gait_clock.clock_contacts`' arithmetic in numpy, for arrays of
+        times."""
         time_s = np.asarray(time_s, dtype=float)
         # Gait.contacts, with the offsets and duties as arrays once.
         stance = np.mod(self.phase(time_s)[..., None] - self._offsets, 1.0) < self._duty

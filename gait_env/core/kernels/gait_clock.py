@@ -5,8 +5,8 @@ The scheduler (:mod:`gait_env.core.gait.scheduler`), the plan kernels
 (:mod:`gait_env.core.kernels.plan_kernels`) and the switch batch
 (:mod:`gait_env.core.gait.switch_batch`) all call these, so that their answers agree bit for bit:
 the same operations in the same order wherever a clock is read. The scheduler's array forms
-(``_Clock.phase`` and ``_Clock.contacts`` over many times) are the numpy twins of
-:func:`clock_phase` and :func:`clock_leg_stance`.
+(``_Clock.phase`` and ``_Clock.contacts`` over many times) write the same arithmetic in numpy;
+the loop uses them (plans over a horizon), so they are not twins kept beside it.
 
 A clock runs one gait from ``start_s`` (s) with phase ``phase_at_start`` then; its phase at
 ``t`` is ``(phase_at_start + (t - start_s) / period_s) mod 1`` (Python's float modulo: numba's

@@ -1,11 +1,11 @@
 r"""The dense MPC's per-step build, compiled: :mod:`gait_env.core.mpc.mpc_dense` in scalar loops.
 
 The mathematics, the frames and the units are :mod:`gait_env.core.mpc.mpc_dense`'s (its module
-docstring); its numpy functions ``step_terms_twin`` and ``plan_problem_twin`` are the plain
-statement of the same arithmetic, and the tests hold these kernels to them and to
-:meth:`ConvexMPC.build`. Why compiled: the arrays are small (h <= 16 steps, n <= 64 forces), so
-numpy's per-call overhead over some 60 calls would be most of the build; one call here does the
-whole step. What changes in the writing, not the value:
+docstring); its numpy twins (:mod:`gait_env.core.twins`: ``step_terms_twin``,
+``plan_problem_twin``, ``predict_twin``) are the plain statement of the same arithmetic, and the
+tests hold these kernels to them and to :meth:`ConvexMPC.build`. Why compiled: the arrays are
+small (h <= 16 steps, n <= 64 forces), so numpy's per-call overhead over some 60 calls would be
+most of the build; one call here does the whole step. What changes in the writing, not the value:
 
 - the affine map from (x0, x_ref) (``HorizonTables.affine``, mostly zeros) is written out
   term by term;

@@ -42,7 +42,6 @@ constant with :meth:`ConvexMPC.build` to rounding.
 from __future__ import annotations
 
 import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -253,7 +252,8 @@ class DenseProblem:
 
     def predict(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
         """(h, 13) predicted x_1 .. x_h for the solution y (3n,) and its stance forces (n, 3)
-        (compiled: :func:`mpc_kernels.predict_kernel`; :meth:`predict_twin` is the plain one)."""
+        (compiled: :func:`mpc_kernels.predict_kernel`; :func:`gait_env.core.twins.predict_twin`
+        is the plain one)."""
         return mpc_kernels.predict_kernel(
             np.ascontiguousarray(forces, dtype=float),
             np.ascontiguousarray(y, dtype=float),
@@ -263,20 +263,6 @@ class DenseProblem:
             self.theta_gain,
             self.tables.pv_gain,
         )
-
-    def predict_twin(self, y: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        """:meth:`predict` in numpy (the plain statement, kept for the tests)."""
-        tb = self.tables
-        h = tb.horizon
-        per_step = tb.per_step(self.step_of)  # (h, n): sums the forces of each step
-        d_omega = (per_step @ (self.angular @ y.reshape(-1, 3, 1))[:, :, 0]).reshape(-1)  # dw_s
-        lin = tb.pv_gain @ (per_step @ forces)  # (2h, 3): p then v
-        states = self.free.copy()
-        states[:, 0:3] += (self.theta_gain @ d_omega).reshape(h, 3)
-        states[:, 6:9] += np.cumsum(d_omega.reshape(h, 3), axis=0)
-        states[:, 3:6] += lin[:h]
-        states[:, 9:12] += lin[h:]
-        return states
 
 
 @dataclass
@@ -306,7 +292,8 @@ class StepTerms:
 def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
     """The part of the QP set by the state, the reference and the yaw: shared by every contact plan.
 
-    Compiled (:func:`mpc_kernels.step_terms_kernel`); :func:`step_terms_twin` is the same in numpy.
+    Compiled (:func:`mpc_kernels.step_terms_kernel`); :func:`gait_env.core.twins.step_terms_twin` is
+    the same in numpy.
     """
     tb = tables
     h = tb.horizon
@@ -334,41 +321,6 @@ def step_terms(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> Step
     return StepTerms(free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y, tb)
 
 
-def step_terms_twin(tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray) -> StepTerms:
-    """:func:`step_terms` in numpy: the plain statement of the arithmetic (tests, reference)."""
-    tb = tables
-    h = tb.horizon
-    # Yaw of each step's linearization: the measured one, then the reference's.
-    cs1 = tb.cs1
-    cs1[0, 0], cs1[0, 1] = math.cos(x0[2]), math.sin(x0[2])
-    cs1[1:, 0] = np.cos(x_ref[:-1, 2])
-    cs1[1:, 1] = np.sin(x_ref[:-1, 2])
-    cum_rot_t = ((tb.lower @ cs1) @ tb.rot_t_basis).reshape(h, 3, 3)  # C_k
-    inertia_inv = ((cs1[:, :, None] * cs1[:, None, :]).reshape(h, 9) @ tb.inertia_basis).reshape(h, 3, 3)
-
-    buf = tb.in_buffer
-    buf[:STATE_DIM] = x0
-    buf[STATE_DIM:] = x_ref.reshape(-1)
-    lin = tb.affine @ buf
-    n_res = STATE_DIM * h
-    residual = lin[:n_res].reshape(h, STATE_DIM)
-    residual[:, 0:3] += cum_rot_t @ x0[6:9]
-    origins = lin[n_res : n_res + 3 * h].reshape(h, 3)
-    grad_lin_y = lin[n_res + 3 * h : n_res + 6 * h].reshape(h, 3)
-    grad_omega = lin[n_res + 6 * h :]  # omega rows of the gradient per dw, (3h,)
-    res_q2 = residual * tb.q2
-    constant = 0.5 * float(np.vdot(residual, res_q2))
-
-    # Theta_{k+1} per dw_s: C_k - C_s for k >= s, rows (k, axis), columns (s, axis).
-    theta = cum_rot_t[:, :, None, :] - np.swapaxes(cum_rot_t, 0, 1)[None]
-    theta *= tb.later_theta
-    theta = theta.reshape(3 * h, 3 * h)
-    weighted_ang = theta.T @ (tb.q2_theta * theta) + tb.omega_weighted  # 2 M per dw, (3h, 3h)
-    grad_ang = theta.T @ res_q2[:, 0:3].reshape(-1) + grad_omega
-    free = residual + x_ref
-    return StepTerms(free, constant, origins, inertia_inv, theta, weighted_ang, grad_ang, grad_lin_y, tb)
-
-
 def kernel_tables(terms: StepTerms) -> tuple[np.ndarray, ...]:
     """The arrays the plan kernels (:func:`mpc_kernels.plan_kernel`, ``batch_kernel``) take after
     the plans and the feet, in their order."""
@@ -388,7 +340,8 @@ def kernel_tables(terms: StepTerms) -> tuple[np.ndarray, ...]:
 def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
     """The QP in y of one contact plan (h, 4) and its feet ((h, 4, 3) or (4, 3), world, m).
 
-    Compiled (:func:`mpc_kernels.plan_kernel`); :func:`plan_problem_twin` is the same in numpy.
+    Compiled (:func:`mpc_kernels.plan_kernel`); :func:`gait_env.core.twins.plan_problem_twin` is the
+    same in numpy.
     """
     tb = terms.tables
     active = np.ascontiguousarray(contact_plan, dtype=bool)
@@ -406,43 +359,11 @@ def plan_problem(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndar
     )
 
 
-def plan_problem_twin(terms: StepTerms, feet_world: np.ndarray, contact_plan: np.ndarray) -> DenseProblem:
-    """:func:`plan_problem` in numpy: the plain statement of the arithmetic (tests, reference)."""
-    tb = terms.tables
-    h = tb.horizon
-    active = np.asarray(contact_plan, dtype=bool)
-    step_of, leg_of = np.nonzero(active)
-    n = len(step_of)
-    feet = feet_world[leg_of] if feet_world.ndim == 2 else feet_world[step_of, leg_of]
-    arms = feet - terms.origins[step_of]
-    # dw of force j per y_j: I_w(psi_s)^-1 [r_j]_x dt sigma T.
-    ang = terms.inertia_inv[step_of] @ (arms @ tb.arm_to_phi).reshape(n, 3, 3)
-    ang_t = np.swapaxes(ang, 1, 2)
-    # H[(j, a), (l, c)] = S_j^T M_w[s_j, s_l] S_l + (sigma T)^T M_lin[s_j, s_l] (sigma T) + reg.
-    index = tb.gather_index(step_of)
-    right = ang_t @ terms.weighted_ang.take(index).reshape(n, 3, 3 * n)  # (l, c, (j, b)): M is symmetric
-    both = right.reshape(3 * n, n, 3).transpose(1, 0, 2) @ ang  # (j, (l, c), a)
-    hessian = np.add(both.transpose(0, 2, 1), tb.lin_y.take(index).reshape(n, 3, 3 * n)).reshape(3 * n, 3 * n)
-    hessian += tb.force_reg(n)
-    gradient = (ang_t @ terms.grad_ang.reshape(h, 3)[step_of][:, :, None]).reshape(-1)
-    gradient += terms.grad_lin_y[step_of].reshape(-1)
-    return DenseProblem(
-        hessian, gradient, terms.constant, active, step_of, ang, terms.free, terms.theta_gain, tb
-    )
-
-
 def condense(
     tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray, feet_world: np.ndarray, contact_plan: np.ndarray
 ) -> DenseProblem:
     """The QP of one MPC step in y (arguments as :meth:`ConvexMPC.build`)."""
     return plan_problem(step_terms(tables, x0, x_ref), feet_world, contact_plan)
-
-
-def condense_twin(
-    tables: HorizonTables, x0: np.ndarray, x_ref: np.ndarray, feet_world: np.ndarray, contact_plan: np.ndarray
-) -> DenseProblem:
-    """:func:`condense` in numpy (tests, reference)."""
-    return plan_problem_twin(step_terms_twin(tables, x0, x_ref), feet_world, contact_plan)
 
 
 # The old names of this module's renamed functions and classes, for one release (with a warning).

@@ -4,7 +4,8 @@ Scoring switch candidates builds K QPs that share the state's part (:class:`Step
 differ in their plans and feet. One compiled call (:func:`mpc_kernels.batch_kernel`) builds all
 K, each with :func:`mpc_dense.plan_problem`'s kernel arithmetic (the same function fills each
 plan's H, q and S), into one flat buffer; each problem's arrays are views of it. The tests
-compare the problems with :func:`mpc_dense.plan_problem` and :func:`mpc_dense.plan_problem_twin`.
+compare the problems with :func:`mpc_dense.plan_problem` and its numpy twin
+(:func:`gait_env.core.twins.plan_problem_twin`).
 """
 
 from __future__ import annotations
