@@ -42,9 +42,10 @@ def _evaluation_mpc(mass_kg: float, inertia: tuple[float, ...], config: MPCConfi
     return ConvexMPC(mass_kg, np.array(inertia).reshape(3, 3), config)
 
 
-# Per controller MPC: {steps: (its config, its mass, the evaluation MPC)}. The lru_cache's key (a
-# new config and the inertia's tuple, hashed) costs 18 us a call; this check of the same objects
-# costs 1 us and gives the same MPC (the body is fixed: nothing changes an MPC's inertia in place).
+# Per controller MPC: {steps: (its config, its mass, the evaluation MPC)}. An lru_cache would
+# hash a new config and the inertia's tuple at every call; this identity check of the same
+# objects is far cheaper and gives the same MPC (the body is fixed: nothing changes an MPC's
+# inertia in place).
 _EVALUATION: weakref.WeakKeyDictionary[ConvexMPC, dict[int, tuple]] = weakref.WeakKeyDictionary()
 
 
@@ -101,7 +102,7 @@ def _plan_feet(
     robot = controller.robot
     k = len(plans)
     to_touchdown = np.where(contacts, time_left_s + swing_s, time_left_s)
-    # Copies by assignment (np.broadcast_to and np.tile cost 10 us each here; the same values).
+    # Copies by assignment (the same values as np.broadcast_to and np.tile, without their overhead).
     stance_all = np.empty((k, NUM_LEGS))
     stance_all[:] = stance_s
     hips = np.empty((k, NUM_LEGS, 3))

@@ -158,8 +158,8 @@ class ClosedLoop:
         The controller's split steps leave kinematics and contacts one step behind qpos;
         after this they describe the state now (call it at an MPC-step boundary). The
         position and velocity stages only (:meth:`MiniCheetah.refresh_kinematics`: the check
-        and the state reads need no more, and mj_forward's acceleration stage cost 10 us more
-        at every boundary); the run steps on the same, bit for bit.
+        and the state reads need no more, and mj_forward's acceleration stage would be paid at
+        every boundary for nothing); the run steps on the same, bit for bit.
         """
         self.robot.refresh_kinematics()
         return fall_reason(self.robot)

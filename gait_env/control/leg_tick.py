@@ -152,7 +152,7 @@ class LegTick:
     def _data_views(self, data: mujoco.MjData) -> tuple[mujoco.MjData, np.ndarray]:
         """(data, a float64 view of its buffer over the arrays the kernel reads), taken once per
         MjData (a fixed-size array of MjData keeps its place in the buffer for the MjData's
-        life; each attribute access costs some 0.25 us), and their offsets into the layout."""
+        life; each attribute access makes a new array), and their offsets into the layout."""
         arrays = (data.qpos, data.qvel, data.site_xpos, data.xmat, data.xanchor, data.xaxis)
         arrays += (data.qfrc_bias, data.ctrl, data.M)
         span, offsets = _span_view(arrays)

@@ -13,7 +13,7 @@ of that code. So the env limits itself, for the duration of each call only:
   simulate), so that constructing or stepping an env never changes the thread settings of
   the caller's process (a learner's torch or numpy keeps its own);
 - the controller of the loaded thread pools is built once per process (building one scans
-  the loaded libraries, ~5 ms; entering its limit costs ~40 us, against ~0.2 s a step);
+  the loaded libraries, far dearer than entering its limit, which is small against a step);
 - nested calls (``step`` asks for the candidate costs) enter the limit once.
 """
 

@@ -131,8 +131,8 @@ class CommandProfile:
 
     def _values_at(self, time_s: float) -> list[float]:
         """:meth:`value_at` as three floats: (1 - w) v_i + w v_(i+1) entry by entry, the
-        operations numpy did on the (3,) rows (the same bits), without its per-call overhead
-        (15 us an MPC step on 3-vectors)."""
+        operations numpy did on the (3,) rows (the same bits), without its per-call overhead,
+        which dominates on 3-vectors."""
         times = self.times_s.tolist()
         i = bisect.bisect_right(times, time_s) - 1  # np.searchsorted(..., side="right") - 1
         if i < 0:

@@ -74,8 +74,8 @@ class MiniCheetah:
         # (4,) the foot sites' ids, in the leg order.
         self.foot_site_ids: np.ndarray = self._foot_sites
         # The same rows of site_xpos as a slice where the ids are consecutive (the MJCF's only
-        # sites are the feet): ``site_xpos[foot_site_rows]`` is then a view, not the 2 us copy of
-        # a fancy index (for readers that copy what they read).
+        # sites are the feet): ``site_xpos[foot_site_rows]`` is then a view, not the copy a fancy
+        # index makes (for readers that copy what they read).
         ids = self._foot_sites
         consecutive = bool(np.all(np.diff(ids) == 1))
         self.foot_site_rows: slice | np.ndarray = slice(int(ids[0]), int(ids[-1]) + 1) if consecutive else ids
@@ -221,7 +221,7 @@ class MiniCheetah:
         """:meth:`base_rpy` as three floats, for the MPC step's scalar arithmetic.
 
         libm's atan2 and asin (``math``): numpy's scalar calls gave the same bits on this
-        project's x86-64 machine, at some 1 us a call more.
+        project's x86-64 machine, at a per-call overhead larger than the arithmetic.
         """
         r = self.data.xmat[self._trunk].tolist()
         return (math.atan2(r[7], r[8]), -math.asin(min(max(r[6], -1.0), 1.0)), math.atan2(r[3], r[0]))
@@ -355,8 +355,8 @@ class MiniCheetah:
         """For each active contact between a robot geom and a ground geom, the robot geom's foot
         index (0..3), or -1 if it is not a foot; in contact order.
 
-        A loop over Python lists: there are a handful of contacts, and the numpy form (boolean
-        masks, fancy indexing, a concatenate) cost 15 to 30 us a call on 2 contacts.
+        A loop over Python lists: there are a handful of contacts, too few for the numpy form's
+        boolean masks, fancy indexing and concatenate to pay their per-call overhead.
         """
         is_robot, is_ground, foot_index = self._is_robot_list, self._is_ground_list, self._foot_index_list
         feet = []
@@ -381,7 +381,8 @@ class MiniCheetah:
 
     def positive_joint_power_w(self) -> float:
         """Positive mechanical power of the joints now, sum_j max(tau_j qdot_j, 0), W."""
-        # Compiled: the numpy form, np.maximum(force * qvel[6:], 0).sum(), cost ~5 us a tick.
+        # Compiled: the numpy form, np.maximum(force * qvel[6:], 0).sum(), is per-call overhead
+        # on 12 entries, every tick.
         # The two arrays are views taken once per MjData (each attribute access makes a new one).
         views = self._power_views
         if views is None or views[0] is not self.data:

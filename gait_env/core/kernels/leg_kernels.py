@@ -1,9 +1,9 @@
 """The leg-control tick's arithmetic, compiled (numba): all four legs in one call.
 
 With four legs of three joints, every array of the tick is 3 or 4 long: numpy spent its time
-in per-call overhead (about 1 us an operation, some 100 operations a tick) rather than in
-arithmetic. Here the same law runs as scalar loops, compiled once and cached on disk
-(``cache=True``), so a new process loads it instead of compiling it again.
+in per-call overhead (some 100 operations a tick) rather than in arithmetic. Here the same law
+runs as scalar loops, compiled once and cached on disk (``cache=True``), so a new process loads
+it instead of compiling it again.
 
 What :func:`leg_tick` computes is, to float rounding, what
 :func:`gait_env.control.leg_tick_twin.leg_torques_twin` computes with MuJoCo's and numpy's
@@ -163,8 +163,8 @@ def leg_tick(
         stance_forces: (4, 3) the MPC's ground forces on the feet, world, N.
         liftoff, footholds: (4, 3) each swing's start and end, world, m.
         swing_start, swing_end: (4,) each swing's start and end times, s. time_s: now, s.
-        gains: (NUM_GAINS,) see the ``GAIN_*`` layout (the arguments are few because each
-            costs numba's dispatcher some 0.2 us a call).
+        gains: (NUM_GAINS,) see the ``GAIN_*`` layout (the arguments are few because numba's
+            dispatcher unboxes each at every call).
         feedforward: add the swing legs' ``M_leg J^-1 a_des``.
         whole_body: replace the contact legs' torques by the whole-body map's.
         jac: (4, 3, nv) scratch, out: the feet's Jacobians. feet_vel: (4, 3) scratch, out.
@@ -350,7 +350,7 @@ def packed_leg_tick(
     to_ctrl: bool,
 ) -> None:
     """:func:`leg_tick` with MuJoCo's arrays and the scratch packed: half the arguments (numba's
-    dispatcher unboxes each at some 0.1 us a call), and the dense mass matrix filled here from
+    dispatcher unboxes each at every call), and the dense mass matrix filled here from
     ``MjData.M`` instead of by a call of mj_fullM (an exact copy either way).
 
     Args:

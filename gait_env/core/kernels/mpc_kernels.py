@@ -55,8 +55,8 @@ def step_terms_kernel(
     grad_lin_y,
 ):
     """The part of the QP set by the state, the reference and the yaw (``mpc_dense.step_terms``),
-    into the caller's arrays (numba's boxing of a returned array costs some 1 us; a fresh
-    ``np.empty`` passed in, a fifth of that).
+    into the caller's arrays (numba's boxing of a returned array costs more than a fresh
+    ``np.empty`` passed in).
 
     Args:
         x0: (13,) measured state; x_ref: (h, 13) reference x_1 .. x_h.

@@ -7,8 +7,8 @@ horizon, which feet are down
 (:meth:`gait_env.core.gait.scheduler.GaitScheduler.contact_plan`), where each foot lands next
 (:func:`gait_env.core.planning.footstep.plan_footholds`) and where the stance feet stand over the
 horizon (:meth:`gait_env.control.controller.LocomotionController.plan_horizon`). In numpy these are
-some 40 calls on arrays of 4 to 40 entries, 150 us an MPC step of per-call overhead; here one
-compiled call each. Every kernel does, op for op, what its numpy form does (``%`` is Python's
+some 40 calls on arrays of 4 to 40 entries, mostly per-call overhead; here one compiled call
+each. Every kernel does, op for op, what its numpy form does (``%`` is Python's
 and numpy's float remainder, ``np.clip`` is min(max), ``np.cross`` keeps its zero terms, sin
 and cos are libm's), so the results are the same to the bit (``tests/test_plan_kernels.py``).
 

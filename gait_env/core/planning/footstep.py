@@ -108,7 +108,7 @@ def plan_footholds(
     offset = 0.5 * stance_duration_s[:, None] * vel_xy + config.raibert_gain * (vel_xy - cmd_xy)
     if config.use_centrifugal:
         height = max(float(base_pos_world[2]), 0.05)
-        # np.cross(vel_xy, (0, 0, yaw_rate_cmd)) written out (np.cross costs 50 us on 3-vectors):
+        # np.cross(vel_xy, (0, 0, yaw_rate_cmd)) written out (np.cross is slow on 3-vectors):
         # the same products and differences as numpy's, so the same bits.
         vx, vy, r = vel_xy[0], vel_xy[1], yaw_rate_cmd
         turn = np.array([vy * r - 0.0 * 0.0, 0.0 * 0.0 - vx * r, vx * 0.0 - vy * 0.0])

@@ -187,7 +187,7 @@ class ReferenceConfig:
 def _plan_kernels() -> ModuleType:
     """:mod:`gait_env.core.kernels.plan_kernels`, imported at the first trajectory (the settings here stay
     importable without numba's start-up) and kept: a ``from ... import`` inside
-    :meth:`BodyReference.trajectory` cost 1.7 us a call."""
+    :meth:`BodyReference.trajectory` would be paid at every call."""
     from gait_env.core.kernels import plan_kernels
 
     return plan_kernels
@@ -352,7 +352,7 @@ class BodyReference:
         """Ramp toward ``command``, integrate the desired pose over ``dt_s``, and the trims.
 
         Scalar arithmetic, op for op what the (2,)-vector form did (np.clip is min(max)):
-        numpy's per-call overhead on 2-vectors cost 50 us an MPC step.
+        on 2-vectors numpy's per-call overhead is most of the cost.
 
         Args:
             dt_s: time step, s.
@@ -408,8 +408,8 @@ class BodyReference:
         the trims) by at most ``max_accel_m_s2 x k x dt_s``.
 
         Compiled (:func:`gait_env.core.kernels.plan_kernels.reference_states`), each op the one the
-        (h,)-vector form did (``arange * dt``, the sequential cumsum of the positions): numpy's
-        per-call overhead on 10 entries cost 70 us an MPC step.
+        (h,)-vector form did (``arange * dt``, the sequential cumsum of the positions): on 10
+        entries numpy's per-call overhead is most of the cost.
         """
         vx, vy = self.vel_body.tolist()
         tx, ty = self.target_body
