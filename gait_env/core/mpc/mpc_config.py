@@ -49,11 +49,8 @@ class MPCConfig:
     horizon_steps: int = 10
     dt_s: float = 0.026
     mu: float = 0.4
-    # Cheetah-Software caps a foot at 120 N. Here the bound and gallop press against that cap
-    # in their one- and two-foot stances, and a bound turning at 2 to 3 m/s fell (2 of 12
-    # commands of an 8 s sweep); at 180 N none fell. The joints stay within their limits at
-    # 2.5 m/s; a bound at 3 m/s turning at 0.75 rad/s clips its torques 5 to 18% of the time
-    # (1 to 4% at 120 N, where it rolled to 30 degrees).
+    # Above Cheetah-Software's 120 N: the bound and gallop press against a foot's cap in their
+    # one- and two-foot stances (measurements: docs/controller.md#fz_max_n).
     fz_max_n: float = 180.0
     state_weights: tuple[float, ...] = DEFAULT_STATE_WEIGHTS
     force_weight: float = 4e-5

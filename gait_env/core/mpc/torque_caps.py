@@ -20,19 +20,8 @@ pyramid whose signs match the binding joint's Jacobian row, that joint reaches e
 **Why a margin below 1.** The torques a leg applies are not ``-J^T f`` alone: where the gait
 maps the forces through the whole robot's dynamics (:mod:`gait_env.control.whole_body`) the map moves
 the forces and adds the legs' own inertial and bias torques, and the force is held for an MPC
-step while the leg moves. The margin leaves that room. Measured on the gallop's envelope
-(``gait-env envelope --gaits gallop``, 10 s a run), before the gallop's lateral trim
-(:mod:`gait_env.core.planning.reference`), which keeps these 0 falls:
-
-- no cap: 16 of 125 runs fell (5 starts a point), all at 3.5 m/s turning, where the stance
-  joints sat at their torque limits in 2 to 6% of the ticks (8 s at 0.75 rad/s);
-- the cap at 0.75: 0 of 250 fell (10 starts a point); the stance joints reached their limits
-  in at most 0.1% of the ticks (8 s at 3.5 m/s turning at 0.75 and -0.375 rad/s, and at
-  2.5 m/s straight);
-- at 0.8, 11 of 250 fell; at 0.6 the gallop could not push hard enough to hold 3 m/s
-  turning at 0.375 rad/s (17 of 20 runs fell);
-- an exact cap on ``|J^T f|`` at 0.5 to 0.85 (six rows per foot in the QP, not a bound on
-  f_z) kept the planned torques inside and not the applied ones: as many falls as no cap.
+step while the leg moves. The margin leaves that room; its value and
+the runs behind it are in ``docs/controller.md#stance_torque_margin``.
 """
 
 from __future__ import annotations
