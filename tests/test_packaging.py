@@ -135,6 +135,7 @@ SMALLEST: dict[str, list[str]] = {
     "envelope": ["envelope", "--quick", "--gaits", "pace", "--workers", "1", "--out", "envelope"],
     "switches": ["switches", "--quick", "--cases", "trot-pace", "--workers", "1", "--out", "switches"],
     "bench": ["bench", "--quick", "--out", "bench.json"],
+    "cot": ["cot", "--quick", "--workers", "1", "--no-progress", "--out", "cot"],
     "train": [
         "train", "--algo", "ppo", "--env", "GaitTransition-v1", "--timesteps", "64", "--n-envs", "1",
         "--seed", "0", "--eval-episodes", "1", "--throughput-probe", "0", "--out", "ppo",
@@ -165,6 +166,7 @@ OUTPUTS: dict[str, list[str]] = {
     "envelope": ["envelope/envelope.json", "envelope/envelope_pace.png"],
     "switches": ["switches/switches.json", "switches/switches.png"],
     "bench": ["bench.json"],
+    "cot": ["cot/cot.json", "cot/cot.png"],
     "train": ["ppo/model.zip", "ppo/summary.json"],
     "evaluate": ["eval/evaluation.json", "eval/evaluation.png"],
     "collect": ["collect_val/decisions.npz", "collect_val/evaluation.json"],
