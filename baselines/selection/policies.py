@@ -1,9 +1,11 @@
 """The policies ``evaluate`` runs: parsed from their names, and built to act in an env.
 
 A policy is named ``argmin``, ``oracle``, ``random``, ``fixed`` (the analytic selectors of
-:mod:`baselines.selection.selectors`), ``ppo:PATH`` or ``dqn:PATH``: a model saved by stable-baselines3's
-``PPO.save`` (``DQN.save``), a ``.zip`` file or a directory holding ``best_model.zip`` or
-``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the observations; or
+:mod:`baselines.selection.selectors`; in a GaitChoice env ``speed``, ``cot``, ``argmin``, ``oracle`` and
+``random``, those of :mod:`baselines.gait_choice_selectors`), ``ppo:PATH`` or ``dqn:PATH``: a
+model saved by stable-baselines3's ``PPO.save`` (``DQN.save``), a ``.zip`` file or a directory
+holding ``best_model.zip`` or ``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the
+observations; or
 ``costmodel:PATH``, the learned cost model of :mod:`baselines.selection.cost_model` (a directory holding
 ``costmodel.pkl``).
 """
@@ -17,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.gait_choice_selectors import ChoiceSelectorName, choice_selector, is_choice_env
 from baselines.selection.selectors import SelectorName, selector
 from gait_env.errors import UsageError
 
@@ -32,12 +35,14 @@ VECNORMALIZE_FILE = "vecnormalize.pkl"
 
 @dataclass(frozen=True)
 class PolicySpec:
-    """A policy to evaluate: a selector name, or an SB3 model file (``path``) of ``algo``."""
+    """A policy to evaluate: a selector name (of the GaitTransition envs, ``selector``, and of the
+    GaitChoice envs, ``choice``: a name may be both), or an SB3 model file (``path``) of ``algo``."""
 
     label: str
     selector: SelectorName | None = None
     path: Path | None = None
     algo: str = "PPO"
+    choice: ChoiceSelectorName | None = None
 
 
 def ppo_label(path: str, prefix: str = PPO_PREFIX) -> str:
@@ -68,13 +73,13 @@ def parse_policies(text: str) -> list[PolicySpec]:
                 PolicySpec(ppo_label(path, prefix), path=resolve_model_path(path), algo=SB3_PREFIXES[prefix])
             )
             continue
-        try:
-            specs.append(PolicySpec(item, selector=SelectorName(item)))
-        except ValueError:
-            known = ", ".join(
-                [s.value for s in SelectorName] + [f"{p}PATH" for p in (*SB3_PREFIXES, COSTMODEL_PREFIX)]
-            )
-            raise UsageError(f"unknown policy {item!r}; known policies: {known}") from None
+        transition = next((s for s in SelectorName if s.value == item), None)
+        choice = next((s for s in ChoiceSelectorName if s.value == item), None)
+        if transition is None and choice is None:
+            names = dict.fromkeys([s.value for s in SelectorName] + [s.value for s in ChoiceSelectorName])
+            known = ", ".join([*names, *(f"{p}PATH" for p in (*SB3_PREFIXES, COSTMODEL_PREFIX))])
+            raise UsageError(f"unknown policy {item!r}; known policies: {known}")
+        specs.append(PolicySpec(item, selector=transition, choice=choice))
     if not specs:
         raise UsageError("no policy given")
     labels = [s.label for s in specs]
@@ -156,7 +161,26 @@ class SB3Policy:
 
 
 def make_policy(spec: PolicySpec, env: Any, oracle_workers: int = 1) -> Any:
-    """The policy of ``spec``, acting in ``env`` (the oracle with ``oracle_workers`` processes)."""
+    """The policy of ``spec``, acting in ``env`` (the oracle with ``oracle_workers`` processes); a
+    selector or cost model of the other family of envs is a UsageError naming it."""
+    env_name = type(env.unwrapped).__name__
+    if is_choice_env(env):
+        if (spec.path is None and spec.choice is None) or spec.algo == COSTMODEL_ALGO:
+            known = ", ".join(s.value for s in ChoiceSelectorName)
+            raise UsageError(
+                f"policy {spec.label!r} does not fit {env_name} (a GaitChoice env): its selectors are "
+                f"{known}, and ppo:PATH / dqn:PATH models trained on it"
+            )
+        if spec.path is None:
+            if spec.choice is ChoiceSelectorName.ORACLE:
+                return choice_selector(spec.choice, env, workers=oracle_workers)
+            return choice_selector(spec.choice, env)
+    elif spec.path is None and spec.selector is None:
+        known = ", ".join(s.value for s in SelectorName)
+        raise UsageError(
+            f"policy {spec.label!r} is a GaitChoice selector and does not fit {env_name}: "
+            f"its selectors are {known}"
+        )
     if spec.path is not None and spec.algo == COSTMODEL_ALGO:
         from baselines.selection.cost_model import CostModel, CostModelSelector
 

@@ -29,7 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policies",
         default=DEFAULT_POLICIES,
-        help=f"comma-separated: argmin, oracle, random, fixed, ppo:PATH (default {DEFAULT_POLICIES})",
+        help=f"comma-separated: argmin, oracle, random, fixed, ppo:PATH (default {DEFAULT_POLICIES}); "
+        "for --env GaitChoice-v1: speed, cot, argmin, oracle, random, ppo:PATH",
     )
     parser.add_argument(
         "--episodes", type=int, default=None, help="episodes per policy (default 5, or the whole --split)"
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     import gymnasium
 
     from baselines.evaluation.evaluate import evaluate, parse_policies, write_outputs
-    from gait_env.envs import register_envs
+    from gait_env.envs import CHOICE_ENTRY_POINT, register_envs
     from gait_env.envs.env_config import load_env_config
 
     register_envs()
@@ -116,11 +117,18 @@ def run(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise UsageError(f"--seed must be non-negative, got {args.seed}")
     if args.env not in gymnasium.registry:
-        known = ", ".join(sorted(k for k in gymnasium.registry if k.startswith("GaitTransition")))
+        known = ", ".join(
+            sorted(k for k in gymnasium.registry if k.startswith(("GaitTransition", "GaitChoice")))
+        )
         raise UsageError(f"unknown env id {args.env!r}; known: {known}")
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a directory")
-    env_kwargs = {} if args.config is None else {"config": load_env_config(args.config)}
+    if args.config is not None and gymnasium.spec(args.env).entry_point == CHOICE_ENTRY_POINT:
+        from gait_env.envs.gait_choice_config import load_choice_config
+
+        env_kwargs = {"config": load_choice_config(args.config)}
+    else:
+        env_kwargs = {} if args.config is None else {"config": load_env_config(args.config)}
     evaluation = evaluate(
         specs,
         args.env,

@@ -1,0 +1,287 @@
+"""Analytic gait selectors for the GaitChoice envs, with Stable-Baselines3's ``predict``.
+
+Like :mod:`baselines.selectors` for the GaitTransition envs: each selector is attached to the
+env it acts in (``choice_selector(name, env)``) and reads what it needs from the env (the
+command, the running gait, the predicted costs, a copy of the simulation); ``obs`` serves only
+for its shape. The action is the env's: a 0-d int64 gait action (0 keeps, 1 + i switches to
+gait i), or with ``choose_phase`` a (2,) int64 array of the gait action and eq. 16's phase
+index for that gait (the least predicted MPC cost; the phase the env takes by default).
+
+- ``speed``: the GaitTransition env's speed schedule (:class:`~gait_env.core.candidates.
+  SpeedGaitSchedule`, its defaults: trot up to 1.6 m/s, bound to 2.3, gallop above, with
+  0.1 m/s hysteresis) on the body reference's forward speed, as that env reads it; decided at
+  the GaitChoice cadence instead of at the first MPC step past a threshold.
+- ``cot``: the gait of least measured cost of transport at the commanded forward speed, from
+  ``gait-env cot``'s table (``docs/cot/cot.json``; the env's energy measure): its crossovers
+  (where the least-CoT gait changes, ``crossovers`` of the JSON) made into a speed schedule
+  with the speed schedule's hysteresis, 0.1 m/s: a gait is left only once the command is
+  0.1 m/s past its range, so that a command at a crossover does not flip gaits.
+- ``argmin``: the gait action of least predicted MPC cost (the observation's costs, raw; a
+  keep wins a tie with a switch to the running gait, which is the same action).
+- ``oracle``: tries every gait (keep, and a switch to each other at eq. 16's phase) in a copy of
+  the simulation for ``window_s`` (1 s) of simulated time, and takes the least realized cost
+  (minus the reward, a fall charged as the reward charges it): the GaitTransition oracle's
+  rollouts (the env's snapshot, run, restore), over gaits instead of phases. Its tries run
+  here, one after another (``workers`` is accepted for ``evaluate``'s sake; the process pool
+  of the GaitTransition oracle is not built for this env).
+- ``random``: a uniformly random action (seeded; reseeded by ``reset``).
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.selectors import DEFAULT_ORACLE_WINDOW_S
+from gait_env.core.candidates import SpeedGaitSchedule
+from gait_env.errors import UsageError
+
+# gait-env cot's table in the repository (``gait-env cot --out docs/cot``).
+DEFAULT_COT_FILE = Path(__file__).resolve().parents[1] / "docs" / "cot" / "cot.json"
+# The speed schedule's hysteresis (SpeedGaitSchedule's default), m/s.
+COT_HYSTERESIS_M_S = SpeedGaitSchedule().hysteresis_m_s
+
+
+class ChoiceSelectorName(str, enum.Enum):
+    """The analytic selectors of the GaitChoice envs."""
+
+    SPEED = "speed"
+    COT = "cot"
+    ARGMIN = "argmin"
+    ORACLE = "oracle"
+    RANDOM = "random"
+
+
+def is_choice_env(env: Any) -> bool:
+    """Whether ``env`` (or the env it wraps) is a GaitChoice env."""
+    return hasattr(env.unwrapped, "gait_costs")
+
+
+class ChoiceSelector:
+    """Base class: attach to a GaitChoice env, then ``predict`` like an SB3 policy."""
+
+    name: ChoiceSelectorName
+
+    def __init__(self, env: Any = None) -> None:
+        self._env = None
+        if env is not None:
+            self.attach(env)
+
+    def attach(self, env: Any) -> ChoiceSelector:
+        """Act in ``env`` (a GaitChoiceEnv or a wrapper of one); returns self."""
+        if not is_choice_env(env):
+            raise TypeError(f"{type(env.unwrapped).__name__} is not a GaitChoice env")
+        self._env = env.unwrapped
+        return self
+
+    @property
+    def env(self) -> Any:
+        if self._env is None:
+            raise RuntimeError(f"the {self.name.value} selector is not attached to an env: call attach(env)")
+        return self._env
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start an episode (the random selector reseeds)."""
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        """The env's action for the pending decision, and ``state`` unchanged."""
+        obs = np.asarray(observation)
+        if obs.ndim > 1 and obs.shape[0] != 1:
+            raise ValueError(f"the {self.name.value} selector acts in one env: got a batch of {obs.shape[0]}")
+        return self.action_of(self.choose_gait()), state
+
+    def action_of(self, gait_index: int) -> np.ndarray:
+        """The env action that runs gait ``gait_index`` (at eq. 16's phase with ``choose_phase``)."""
+        env = self.env
+        gait_action = env.gait_action(gait_index)
+        if not env.config.choose_phase:
+            return np.array(gait_action, dtype=np.int64)
+        return np.array([gait_action, env.entry_phase_index(gait_index)], dtype=np.int64)
+
+    def choose_gait(self) -> int:
+        """Index in the env's ``gaits`` of the gait to run from now."""
+        raise NotImplementedError
+
+
+class ScheduleSelector(ChoiceSelector):
+    """A speed schedule: the gait for a forward speed, with hysteresis (subclasses give both)."""
+
+    schedule: SpeedGaitSchedule
+
+    def speed_m_s(self) -> float:
+        raise NotImplementedError
+
+    def attach(self, env: Any) -> ChoiceSelector:
+        super().attach(env)
+        names = [g.name for g in self.env.gaits]
+        missing = [g for g in self.schedule.gaits if g not in names]
+        if missing:
+            raise UsageError(
+                f"the {self.name.value} schedule's gaits {missing} are not in the env's gaits {names}"
+            )
+        return self
+
+    def choose_gait(self) -> int:
+        env = self.env
+        names = [g.name for g in env.gaits]
+        desired = self.schedule.desired_gait(self.speed_m_s(), names[env.current_gait_index])
+        return names.index(desired)
+
+
+class SpeedScheduleSelector(ScheduleSelector):
+    """The GaitTransition env's speed schedule on the body reference's forward speed."""
+
+    name = ChoiceSelectorName.SPEED
+
+    def __init__(self, env: Any = None, schedule: SpeedGaitSchedule | None = None) -> None:
+        self.schedule = schedule or SpeedGaitSchedule()
+        super().__init__(env)
+
+    def speed_m_s(self) -> float:
+        return float(self.env.controller.reference.vel_body[0])
+
+
+def cot_schedule(path: str | Path = DEFAULT_COT_FILE, measure: str = "mechanical") -> SpeedGaitSchedule:
+    """The least-CoT gait against commanded speed of ``gait-env cot``'s JSON, as a speed schedule:
+    the gaits in the order the crossovers of ``measure`` pass them, switching at the crossover
+    speeds, with :data:`COT_HYSTERESIS_M_S`."""
+    path = Path(path)
+    if not path.is_file():
+        raise UsageError(f"the cot selector needs gait-env cot's table: {path} not found")
+    data = json.loads(path.read_text())
+    try:
+        least = [row[measure]["gait"] for row in data["least"] if row[measure] is not None]
+        crossings = data["crossovers"][measure]
+    except (KeyError, TypeError):
+        raise UsageError(f"{path} holds no least-CoT gaits and crossovers of the {measure} measure") from None
+    gaits = [least[0]] + [c["to"] for c in crossings]
+    for before, c in zip(gaits[:-1], crossings, strict=True):
+        if c["from"] != before:
+            raise UsageError(f"{path}: the {measure} crossovers do not chain ({before} then {c['from']})")
+    speeds = tuple(float(c["speed_m_s"]) for c in crossings)
+    return SpeedGaitSchedule(tuple(gaits), speeds, COT_HYSTERESIS_M_S)
+
+
+class CotScheduleSelector(ScheduleSelector):
+    """The gait of least measured CoT at the commanded forward speed, with hysteresis."""
+
+    name = ChoiceSelectorName.COT
+
+    def __init__(
+        self, env: Any = None, path: str | Path = DEFAULT_COT_FILE, measure: str | None = None
+    ) -> None:
+        self._path = path
+        self._measure = measure
+        self.schedule = SpeedGaitSchedule()  # replaced at attach, from the env's energy measure
+        super().__init__(env)
+
+    def attach(self, env: Any) -> ChoiceSelector:
+        measure = self._measure or env.unwrapped.config.reward.energy_measure.value
+        self.schedule = cot_schedule(self._path, measure)
+        return super().attach(env)
+
+    def speed_m_s(self) -> float:
+        return float(self.env.command_now()[0])
+
+
+class ArgminSelector(ChoiceSelector):
+    """The gait of least predicted MPC cost (keep on a tie; a failed gait never wins unless all fail)."""
+
+    name = ChoiceSelectorName.ARGMIN
+
+    def choose_gait(self) -> int:
+        env = self.env
+        costs = env.gait_costs()
+        current = env.current_gait_index
+        best = int(np.argmin(costs))
+        return current if costs[current] <= costs[best] else best
+
+
+class OracleSelector(ChoiceSelector):
+    """The gait of least realized cost over ``window_s`` of simulated time, each tried in a copy."""
+
+    name = ChoiceSelectorName.ORACLE
+
+    def __init__(
+        self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S, workers: int = 1
+    ) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"the oracle's workers must be an integer of at least 1, got {workers!r}")
+        super().__init__(env)
+        self.window_s = window_s
+        self.workers = workers
+        # (1 + G,) the realized cost of each gait action at the last decision, indexed as the
+        # env's actions and its info's candidate_costs (0 keeps: the entry of 1 + current
+        # again, not tried twice); None before one.
+        self.last_costs: np.ndarray | None = None
+
+    def choose_gait(self) -> int:
+        env = self.env
+        self.last_costs = None
+        current = env.current_gait_index
+        if not env.decision_pending:
+            return current
+        costs = np.array([env.rollout_cost(self.action_of(i), self.window_s) for i in range(env.num_gaits)])
+        self.last_costs = np.concatenate([[costs[current]], costs])
+        best = int(np.argmin(costs))
+        return current if costs[current] <= costs[best] else best
+
+    def close(self) -> None:
+        """Nothing to release (no worker processes); for the evaluators' sake."""
+
+
+class RandomSelector(ChoiceSelector):
+    """A uniformly random action from its own generator (``seed``; reseeded by ``reset``)."""
+
+    name = ChoiceSelectorName.RANDOM
+
+    def __init__(self, env: Any = None, seed: int | None = 0) -> None:
+        super().__init__(env)
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ):
+        env = self.env
+        gait_action = int(self.rng.integers(1 + env.num_gaits))
+        if not env.config.choose_phase:
+            return np.array(gait_action, dtype=np.int64), state
+        return np.array([gait_action, int(self.rng.integers(env.num_candidates))], dtype=np.int64), state
+
+
+CHOICE_SELECTORS: dict[ChoiceSelectorName, type[ChoiceSelector]] = {
+    ChoiceSelectorName.SPEED: SpeedScheduleSelector,
+    ChoiceSelectorName.COT: CotScheduleSelector,
+    ChoiceSelectorName.ARGMIN: ArgminSelector,
+    ChoiceSelectorName.ORACLE: OracleSelector,
+    ChoiceSelectorName.RANDOM: RandomSelector,
+}
+
+
+def choice_selector(name: str | ChoiceSelectorName, env: Any = None, **kwargs: Any) -> ChoiceSelector:
+    """The GaitChoice selector called ``name``, attached to ``env`` if given; an unknown name is a
+    ValueError naming it and the known ones."""
+    try:
+        key = ChoiceSelectorName(name)
+    except ValueError:
+        known = ", ".join(s.value for s in ChoiceSelectorName)
+        raise ValueError(f"unknown GaitChoice selector {name!r}; known: {known}") from None
+    return CHOICE_SELECTORS[key](env, **kwargs)
