@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 from collections.abc import Callable
@@ -30,7 +29,7 @@ from gait_env.envs.env_interval import interval_info
 from gait_env.envs.env_rendering import EnvRenderer, has_display
 from gait_env.envs.env_threads import one_blas_thread
 from gait_env.envs.episodes import CommandProfile, generate_profile
-from gait_env.envs.gait_choice_config import GaitChoiceConfig, load_choice_config
+from gait_env.envs.gait_choice_config import GaitChoiceConfig, apply_overrides, load_choice_config
 from gait_env.errors import ConfigError
 from gait_env.robot import MiniCheetah
 
@@ -212,7 +211,7 @@ class GaitChoiceEnv(gym.Env, EzPickle):
             raise ConfigError(
                 f"config must be a GaitChoiceConfig or a YAML path, got {type(config).__name__}"
             )
-        config = _apply_overrides(config, overrides)
+        config = apply_overrides(config, overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode {render_mode!r} is not supported; choose one of {self.metadata['render_modes']}"
@@ -457,26 +456,3 @@ class GaitChoiceEnv(gym.Env, EzPickle):
             ]
         )
         return info
-
-
-def _apply_overrides(config: GaitChoiceConfig, values: dict[str, Any]) -> GaitChoiceConfig:
-    """``config`` with the constructor's keyword overrides applied (None keeps a field)."""
-    top: dict[str, Any] = {}
-    reward: dict[str, Any] = {}
-    try:
-        for name in ("choose_phase", "observe_costs", "record_timing"):
-            if values[name] is not None:
-                top[name] = bool(values[name])
-        if values["decision_period_s"] is not None:
-            top["decision_period_s"] = float(values["decision_period_s"])
-        if values["episode_s"] is not None:
-            top["episode"] = dataclasses.replace(config.episode, duration_s=float(values["episode_s"]))
-        if values["energy_measure"] is not None:
-            reward["energy_measure"] = values["energy_measure"]  # ChoiceRewardConfig checks it
-        if values["energy_weight"] is not None:
-            reward["energy_weight"] = float(values["energy_weight"])
-        if reward:
-            top["reward"] = dataclasses.replace(config.reward, **reward)
-        return dataclasses.replace(config, **top)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None

@@ -11,9 +11,11 @@ out of range is a :class:`~gait_env.errors.ConfigError` that names the key (and 
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -193,3 +195,27 @@ class GaitChoiceConfig:
 def load_choice_config(path: str | Path | None = None) -> GaitChoiceConfig:
     """The defaults, overridden by the YAML file at ``path`` if given."""
     return load(GaitChoiceConfig, path)
+
+
+def apply_overrides(config: GaitChoiceConfig, values: dict[str, Any]) -> GaitChoiceConfig:
+    """``config`` with the env constructor's keyword overrides applied (None keeps a field); a bad
+    value is a ConfigError naming it."""
+    top: dict[str, Any] = {}
+    reward: dict[str, Any] = {}
+    try:
+        for name in ("choose_phase", "observe_costs", "record_timing"):
+            if values[name] is not None:
+                top[name] = bool(values[name])
+        if values["decision_period_s"] is not None:
+            top["decision_period_s"] = float(values["decision_period_s"])
+        if values["episode_s"] is not None:
+            top["episode"] = dataclasses.replace(config.episode, duration_s=float(values["episode_s"]))
+        if values["energy_measure"] is not None:
+            reward["energy_measure"] = values["energy_measure"]  # ChoiceRewardConfig checks it
+        if values["energy_weight"] is not None:
+            reward["energy_weight"] = float(values["energy_weight"])
+        if reward:
+            top["reward"] = dataclasses.replace(config.reward, **reward)
+        return dataclasses.replace(config, **top)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
