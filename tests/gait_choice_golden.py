@@ -6,7 +6,7 @@ with ``tests/golden/gait_choice_episodes.json``; running this file writes that J
     python tests/gait_choice_golden.py
 
 Regenerate it only together with a new env version (the env card's "Version History",
-:class:`gait_env.envs.gait_choice.GaitChoiceEnv`): a golden file rewritten under the same id
+:class:`gait_env.envs.choice.gait_choice.GaitChoiceEnv`): a golden file rewritten under the same id
 breaks the id's promise.
 """
 
@@ -31,7 +31,7 @@ def record_episode(env_id: str, seed: int, policy: str) -> dict[str, Any]:
     """One whole episode of ``env_id`` from ``reset(seed=seed)`` under ``policy`` (the GaitChoice
     argmin selector, or random gait actions from ``numpy.random.default_rng(seed)``): its
     actions, rewards, return, ending and final observation, as JSON-ready lists."""
-    from baselines.gait_choice_selectors import ArgminSelector
+    from baselines.selection.choice_selectors import ArgminSelector
 
     env = gymnasium.make(env_id)
     try:

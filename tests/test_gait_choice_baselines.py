@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from baselines.evaluate import evaluate, parse_policies
-from baselines.gait_choice_selectors import (
+from baselines.evaluation.evaluate import evaluate, parse_policies
+from baselines.selection.choice_selectors import (
     COT_HYSTERESIS_M_S,
     ChoiceSelectorName,
     CotScheduleSelector,
@@ -16,11 +16,11 @@ from baselines.gait_choice_selectors import (
     choice_selector,
     cot_schedule,
 )
-from baselines.policies import make_policy
+from baselines.selection.policies import make_policy
 from gait_env.cli import main
-from gait_env.core.candidates import SpeedGaitSchedule
-from gait_env.envs.choice_spaces import KEEP
-from gait_env.envs.gait_choice import GaitChoiceEnv
+from gait_env.core.planning.candidates import SpeedGaitSchedule
+from gait_env.envs.choice.choice_spaces import KEEP
+from gait_env.envs.choice.gait_choice import GaitChoiceEnv
 from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.errors import UsageError
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from gait_env.envs import CHOICE_ENV_IDS, register_envs
-from gait_env.envs.choice_spaces import KEEP
-from gait_env.envs.gait_choice import GaitChoiceEnv
-from gait_env.envs.gait_choice_config import (
+from gait_env.envs.choice.choice_spaces import KEEP
+from gait_env.envs.choice.gait_choice import GaitChoiceEnv
+from gait_env.envs.choice.gait_choice_config import (
     CHOICE_GAITS,
     DEFAULT_ENERGY_WEIGHT,
     EnergyMeasure,

@@ -2,7 +2,7 @@
 
 A policy is named ``argmin``, ``oracle``, ``random``, ``fixed`` (the analytic selectors of
 :mod:`baselines.selection.selectors`; in a GaitChoice env ``speed``, ``cot``, ``argmin``, ``oracle`` and
-``random``, those of :mod:`baselines.gait_choice_selectors`), ``ppo:PATH`` or ``dqn:PATH``: a
+``random``, those of :mod:`baselines.selection.choice_selectors`), ``ppo:PATH`` or ``dqn:PATH``: a
 model saved by stable-baselines3's ``PPO.save`` (``DQN.save``), a ``.zip`` file or a directory
 holding ``best_model.zip`` or ``model.zip``; a ``vecnormalize.pkl`` next to it normalizes the
 observations; or
@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.gait_choice_selectors import ChoiceSelectorName, choice_selector, is_choice_env
+from baselines.selection.choice_selectors import ChoiceSelectorName, choice_selector, is_choice_env
 from baselines.selection.selectors import SelectorName, selector
 from gait_env.errors import UsageError
 

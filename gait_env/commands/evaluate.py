@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a directory")
     if args.config is not None and gymnasium.spec(args.env).entry_point == CHOICE_ENTRY_POINT:
-        from gait_env.envs.gait_choice_config import load_choice_config
+        from gait_env.envs.choice.gait_choice_config import load_choice_config
 
         env_kwargs = {"config": load_choice_config(args.config)}
     else:

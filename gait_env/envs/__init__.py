@@ -11,9 +11,9 @@ ENV_IDS: tuple[str, ...] = ("GaitTransition-v1", "GaitTransitionBlind-v1")
 ENTRY_POINT = "gait_env.envs.gait_transition:GaitTransitionEnv"
 # An episode of 12 s holds a handful of decisions; min_dwell_s bounds them, this bounds them again.
 MAX_EPISODE_STEPS = 64
-# GaitChoice: which gait and when (gait_env.envs.gait_choice); a decision every 0.26 s, 47 in 12 s.
+# GaitChoice: which gait and when (gait_env.envs.choice.gait_choice); a decision every 0.26 s, 47 in 12 s.
 CHOICE_ENV_IDS: tuple[str, ...] = ("GaitChoice-v1", "GaitChoiceBlind-v1")
-CHOICE_ENTRY_POINT = "gait_env.envs.gait_choice:GaitChoiceEnv"
+CHOICE_ENTRY_POINT = "gait_env.envs.choice.gait_choice:GaitChoiceEnv"
 CHOICE_MAX_EPISODE_STEPS = 64
 
 

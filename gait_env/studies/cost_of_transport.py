@@ -64,11 +64,20 @@ from gait_env.config_loader import check_range, from_dict, packaged_config, read
 from gait_env.control.closed_loop import ClosedLoop
 from gait_env.core.controller_config import ControllerConfig
 from gait_env.core.gait.gaits import get_gait
-from gait_env.core.legs import NUM_LEGS
 from gait_env.core.planning.reference import Command
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.errors import ConfigError
 from gait_env.io import json_ready, source_commit
+from gait_env.sim.motors import (  # noqa: F401  (the actuator model, re-exported for cot's readers)
+    CURRENT_FACTOR,
+    GEAR_RATIOS,
+    JOULE_COEFF_W_PER_NM2,
+    MOTOR_KT_NM_PER_A,
+    MOTOR_RESISTANCE_OHM,
+    THREE_PHASE_LOSS_FACTOR,
+    joule_power_w,
+    motor_currents_a,
+)
 from gait_env.studies.gait_run import (
     MAX_DURATION_S,
     MAX_SPEED_X_M_S,
@@ -80,17 +89,6 @@ from gait_env.studies.gait_run import (
 )
 
 COT_FILE = packaged_config("cot.yaml")
-
-# Mini Cheetah actuators (Cheetah-Software MiniCheetah.h / ActuatorModel.h).
-MOTOR_KT_NM_PER_A = 0.05  # _motorKT: flux linkage times pole pairs
-MOTOR_RESISTANCE_OHM = 0.173  # _motorR
-GEAR_RATIOS: tuple[float, float, float] = (6.0, 6.0, 9.33)  # ab/ad, hip, knee
-CURRENT_FACTOR = 1.5  # i = tau_m / (1.5 KT)
-THREE_PHASE_LOSS_FACTOR = 1.5  # the three-phase reading's loss over i^2 R (recorded, not applied)
-# (12,) W per (N m)^2 of joint torque, leg-major as actuator_force: R / (gear 1.5 KT)^2.
-JOULE_COEFF_W_PER_NM2 = np.tile(
-    MOTOR_RESISTANCE_OHM / (np.asarray(GEAR_RATIOS) * CURRENT_FACTOR * MOTOR_KT_NM_PER_A) ** 2, NUM_LEGS
-)
 
 MIN_SPEED_M_S = 0.1
 MAX_STARTS = 100
@@ -108,20 +106,6 @@ MECHANICAL_DEFINITION = (
 )
 HIP_HEIGHT_SOURCE = "the MJCF's home keyframe trunk height (MiniCheetah.nominal_height); hips at trunk height"
 SPEED_FOR_COT = "mean measured body-frame forward speed over the whole run (RunResult.mean_forward_speed_m_s)"
-
-
-def motor_currents_a(joint_torques_nm: np.ndarray) -> np.ndarray:
-    """Each motor's current, A, from joint torques (4, 3) or (12,) N m (leg-major, joints ab/ad,
-    hip, knee): ``tau / gear / (1.5 KT)``; the same shape."""
-    tau = np.asarray(joint_torques_nm, dtype=float)
-    gears = np.asarray(GEAR_RATIOS)
-    return (tau.reshape(NUM_LEGS, 3) / gears / (CURRENT_FACTOR * MOTOR_KT_NM_PER_A)).reshape(tau.shape)
-
-
-def joule_power_w(joint_torques_nm: np.ndarray) -> float:
-    """The twelve motors' Joule losses, sum of ``i^2 R``, W, at joint torques (4, 3) or (12,) N m."""
-    tau = np.asarray(joint_torques_nm, dtype=float).reshape(-1)
-    return float(JOULE_COEFF_W_PER_NM2 @ (tau * tau))
 
 
 def froude_number(speed_m_s: float | np.ndarray, hip_height_m: float) -> float | np.ndarray:

@@ -1,7 +1,7 @@
 """The predicted MPC cost of each gait choice at a decision of the GaitChoice env (eq. 16's value).
 
 For a gait other than the one running: the least predicted cost over its K entry phases, each
-scored as the GaitTransition env scores its candidates (:func:`gait_env.candidate_eval.
+scored as the GaitTransition env scores its candidates (:func:`gait_env.control.candidate_eval.
 evaluate_candidates`: the optimal value of the MPC's QP over the evaluation horizon from the
 measured state, with that switch's contact plan), and that phase (eq. 16's choice).
 
@@ -19,17 +19,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.candidate_eval import coming_reference, evaluate_candidates, evaluation_mpc, plan_candidates
-from gait_env.controller import LocomotionController
-from gait_env.core.candidates import (
+from gait_env.control.candidate_eval import (
+    coming_reference,
+    evaluate_candidates,
+    evaluation_mpc,
+    plan_candidates,
+)
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import Gait
+from gait_env.core.planning.candidates import (
     CandidateResult,
     SharedCondensation,
-    TransitionConfig,
+    SwitchConfig,
     candidate_phases,
     count_failures,
     horizon_steps,
 )
-from gait_env.core.gaits import Gait
 
 
 @dataclass
@@ -59,7 +64,7 @@ class GaitOption:
         return count_failures(self.results)
 
 
-def keep_cost(controller: LocomotionController, config: TransitionConfig) -> float:
+def keep_cost(controller: LocomotionController, config: SwitchConfig) -> float:
     """Predicted MPC cost of keeping the running gait: the QP of eq. 14 over the evaluation
     horizon of the current gait with the unswitched schedule's contact plan (nan if it fails)."""
     gait = controller.scheduler.gait
@@ -71,7 +76,7 @@ def keep_cost(controller: LocomotionController, config: TransitionConfig) -> flo
     return float(shared.score(feet, plans).costs[0])
 
 
-def switch_option(controller: LocomotionController, gait: Gait, config: TransitionConfig) -> GaitOption:
+def switch_option(controller: LocomotionController, gait: Gait, config: SwitchConfig) -> GaitOption:
     """The option of switching to ``gait`` now, not yet evaluated (its table and K phases)."""
     target = controller.gait_to_enter(gait)
     return GaitOption(target, np.asarray(candidate_phases(target, config), dtype=float))
@@ -82,7 +87,7 @@ def keep_option(controller: LocomotionController) -> GaitOption:
     return GaitOption(controller.scheduler.gait, np.zeros(0), keep=True)
 
 
-def evaluate_option(controller: LocomotionController, option: GaitOption, config: TransitionConfig) -> float:
+def evaluate_option(controller: LocomotionController, option: GaitOption, config: SwitchConfig) -> float:
     """Score ``option`` (once): its candidates and its eq. 16 choice, or the keep cost; the
     wall time, ms (0 if it was scored already)."""
     if option.results is not None:

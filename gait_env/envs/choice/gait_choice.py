@@ -12,12 +12,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.utils import EzPickle
 
-from gait_env.closed_loop import ClosedLoop
-from gait_env.controller import LocomotionController
-from gait_env.core.gaits import Gait, get_gait
+from gait_env.control.closed_loop import ClosedLoop
+from gait_env.control.controller import LocomotionController
+from gait_env.core.gait.gaits import Gait, get_gait
 from gait_env.core.spatial import GRAVITY_M_S2
-from gait_env.envs.choice_simulator import ChoiceInterval, ChoiceSimulator, ChoiceSnapshot
-from gait_env.envs.choice_spaces import (
+from gait_env.envs.choice.choice_simulator import ChoiceInterval, ChoiceSimulator, ChoiceSnapshot
+from gait_env.envs.choice.choice_spaces import (
     KEEP,
     action_space,
     check_action,
@@ -25,13 +25,13 @@ from gait_env.envs.choice_spaces import (
     observe,
     reward_terms,
 )
+from gait_env.envs.choice.gait_choice_config import GaitChoiceConfig, apply_overrides, load_choice_config
 from gait_env.envs.env_interval import interval_info
 from gait_env.envs.env_rendering import EnvRenderer, has_display
 from gait_env.envs.env_threads import one_blas_thread
 from gait_env.envs.episodes import CommandProfile, generate_profile
-from gait_env.envs.gait_choice_config import GaitChoiceConfig, apply_overrides, load_choice_config
 from gait_env.errors import ConfigError
-from gait_env.robot import MiniCheetah
+from gait_env.sim.robot import MiniCheetah
 
 
 class GaitChoiceEnv(gym.Env, EzPickle):
@@ -83,7 +83,7 @@ class GaitChoiceEnv(gym.Env, EzPickle):
     | 18+G .. 17+2G   | each gait's predicted cost, normalized                   |            | [0, 1]    |
 
     Entries 0 - 11 and the phase and contacts are the GaitTransition env's. The predicted
-    cost of gait i (:mod:`gait_env.envs.choice_costs`) is, for a gait other than the one
+    cost of gait i (:mod:`gait_env.envs.choice.choice_costs`) is, for a gait other than the one
     running, eq. 16's value: the least, over its K entry phases, of the optimal value of the
     MPC's QP (eq. 14) over the evaluation horizon (one period) from the measured state with
     that switch's contact plan; for the running gait, the same QP with the running
@@ -102,7 +102,7 @@ class GaitChoiceEnv(gym.Env, EzPickle):
     - *reward_energy* = - ``reward.energy_weight`` x E, E the energy over the interval, J:
       ``mechanical`` (default) the positive joint work sum max(tau qdot, 0) dt, the envs'
       ``energy_j``; ``electrical`` that plus the motors' Joule losses
-      (:func:`gait_env.cost_of_transport.joule_power_w` of the applied torques, the convention
+      (:func:`gait_env.sim.motors.joule_power_w` of the applied torques, the convention
       of ``gait-env cot``);
     - *reward_fall* = - (``reward.fall_penalty`` + ``reward.fall_penalty_per_s`` x the time left
       in the command profile) if the robot fell in the interval, else 0, as in the
@@ -111,14 +111,14 @@ class GaitChoiceEnv(gym.Env, EzPickle):
     `reward = reward_tracking + reward_energy + reward_fall`, and each term is in `info`.
     The force term of the GaitTransition reward is left out: the energy term charges effort.
 
-    **The energy weight** (:data:`gait_env.envs.gait_choice_config.DEFAULT_ENERGY_WEIGHT`):
+    **The energy weight** (:data:`gait_env.envs.choice.gait_choice_config.DEFAULT_ENERGY_WEIGHT`):
     0.027 per J mechanical, 0.013 per J electrical, chosen so that the two terms have equal
     means over an episode of the default profiles under the GaitTransition speed schedule
-    (``baselines/gait_choice_selectors.py``'s ``speed``). Measured on 8 training-split episodes
+    (``baselines/selection/choice_selectors.py``'s ``speed``). Measured on 8 training-split episodes
     (seeds 105000000-105000007, the split's collection seeds), 12 s each, none fell: per
     episode the tracking cost was 33.3 +- 11.3 (mean +- sd), the energy 1220 +- 307 J
     mechanical and 2478 +- 488 J electrical; the ratios of the means, 0.0273 and 0.0134 per
-    J, rounded to two figures (``python -m baselines.gait_choice_scale --episodes 8`` repeats
+    J, rounded to two figures (``python -m baselines.analysis.choice_reward_weight --episodes 8`` repeats
     the measurement). The reward rate of running on is then about 5.5 a second, well below
     ``fall_penalty_per_s`` (40), so an early fall never pays.
 
@@ -153,7 +153,7 @@ class GaitChoiceEnv(gym.Env, EzPickle):
 
     ## Arguments
     `gymnasium.make("GaitChoice-v1", config=..., choose_phase=..., ...)`: ``config`` is a
-    :class:`~gait_env.envs.gait_choice_config.GaitChoiceConfig` or the path of a YAML file of
+    :class:`~gait_env.envs.choice.gait_choice_config.GaitChoiceConfig` or the path of a YAML file of
     its fields; each keyword below overrides one setting (None keeps it):
 
     | Keyword             | GaitChoiceConfig field         | Type                          |

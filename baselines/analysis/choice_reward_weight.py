@@ -1,15 +1,15 @@
 """How the GaitChoice reward's energy weight was chosen: tracking cost and energy per episode.
 
-Runs the GaitTransition speed schedule (:class:`baselines.gait_choice_selectors.
+Runs the GaitTransition speed schedule (:class:`baselines.selection.choice_selectors.
 SpeedScheduleSelector`) in ``GaitChoice-v1`` on training-split episodes (the split's collection
 seeds, :meth:`gait_env.envs.seed_splits.SeedSplits.collection_seeds`; never validation or test)
 and prints, per episode and over them, the tracking cost and the energy of both measures, and
 the weight that makes the two terms' means equal (mean tracking cost / mean energy, 1/J)::
 
-    python -m baselines.gait_choice_scale --episodes 6 --out /tmp/choice_scale.json
+    python -m baselines.analysis.choice_reward_weight --episodes 6 --out /tmp/choice_scale.json
 
-The env card (:class:`gait_env.envs.gait_choice.GaitChoiceEnv`, "The energy weight") gives the
-figures behind :data:`gait_env.envs.gait_choice_config.DEFAULT_ENERGY_WEIGHT`.
+The env card (:class:`gait_env.envs.choice.gait_choice.GaitChoiceEnv`, "The energy weight") gives the
+figures behind :data:`gait_env.envs.choice.gait_choice_config.DEFAULT_ENERGY_WEIGHT`.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def measure(episodes: int) -> dict[str, Any]:
     import gymnasium
     from threadpoolctl import threadpool_limits
 
-    from baselines.gait_choice_selectors import SpeedScheduleSelector
+    from baselines.selection.choice_selectors import SpeedScheduleSelector
     from gait_env.envs import register_envs
     from gait_env.envs.seed_splits import load_splits
 

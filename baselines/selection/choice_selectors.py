@@ -1,13 +1,13 @@
 """Analytic gait selectors for the GaitChoice envs, with Stable-Baselines3's ``predict``.
 
-Like :mod:`baselines.selectors` for the GaitTransition envs: each selector is attached to the
+Like :mod:`baselines.selection.selectors` for the GaitTransition envs: each selector is attached to the
 env it acts in (``choice_selector(name, env)``) and reads what it needs from the env (the
 command, the running gait, the predicted costs, a copy of the simulation); ``obs`` serves only
 for its shape. The action is the env's: a 0-d int64 gait action (0 keeps, 1 + i switches to
 gait i), or with ``choose_phase`` a (2,) int64 array of the gait action and eq. 16's phase
 index for that gait (the least predicted MPC cost; the phase the env takes by default).
 
-- ``speed``: the GaitTransition env's speed schedule (:class:`~gait_env.core.candidates.
+- ``speed``: the GaitTransition env's speed schedule (:class:`~gait_env.core.planning.candidates.
   SpeedGaitSchedule`, its defaults: trot up to 1.6 m/s, bound to 2.3, gallop above, with
   0.1 m/s hysteresis) on the body reference's forward speed, as that env reads it; decided at
   the GaitChoice cadence instead of at the first MPC step past a threshold.
@@ -36,12 +36,12 @@ from typing import Any
 
 import numpy as np
 
-from baselines.selectors import DEFAULT_ORACLE_WINDOW_S
-from gait_env.core.candidates import SpeedGaitSchedule
+from baselines.selection.selectors import DEFAULT_ORACLE_WINDOW_S
+from gait_env.core.planning.candidates import SpeedGaitSchedule
 from gait_env.errors import UsageError
 
 # gait-env cot's table in the repository (``gait-env cot --out docs/cot``).
-DEFAULT_COT_FILE = Path(__file__).resolve().parents[1] / "docs" / "cot" / "cot.json"
+DEFAULT_COT_FILE = Path(__file__).resolve().parents[2] / "docs" / "cot" / "cot.json"
 # The speed schedule's hysteresis (SpeedGaitSchedule's default), m/s.
 COT_HYSTERESIS_M_S = SpeedGaitSchedule().hysteresis_m_s
 

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from gymnasium import spaces
 
+from gait_env.envs.choice.gait_choice_config import ChoiceRewardConfig, EnergyMeasure
 from gait_env.envs.env_spaces import (
     _ANGLE_BOUND,
     ANG_VEL_BOUND_RAD_S,
@@ -15,12 +16,11 @@ from gait_env.envs.env_spaces import (
     LIN_VEL_BOUND_M_S,
     normalized_costs,
 )
-from gait_env.envs.gait_choice_config import ChoiceRewardConfig, EnergyMeasure
 
 if TYPE_CHECKING:
-    from gait_env.core.scheduler import GaitScheduler
-    from gait_env.envs.choice_simulator import ChoiceInterval
-    from gait_env.robot import MiniCheetah
+    from gait_env.core.gait.scheduler import GaitScheduler
+    from gait_env.envs.choice.choice_simulator import ChoiceInterval
+    from gait_env.sim.robot import MiniCheetah
 
 KEEP = 0  # the gait action that keeps the running gait; 1 + i switches to gait i
 

@@ -1,11 +1,11 @@
 """The GaitChoice env's simulation between two decisions, at a fixed cadence of simulated time.
 
-:class:`ChoiceSimulator` owns the :class:`~gait_env.closed_loop.ClosedLoop`, the command profile
+:class:`ChoiceSimulator` owns the :class:`~gait_env.control.closed_loop.ClosedLoop`, the command profile
 and the decision pending, and stops the simulation at a decision (every ``decision_mpc_steps``
 MPC steps from the start, the first at t = 0), a fall, or the profile's end. It accounts what
 the GaitTransition env accounts (:class:`~gait_env.envs.env_interval.Interval`: tracking and
 force costs, positive joint work, distance, MPC failures) and the motors' Joule losses besides
-(:func:`gait_env.cost_of_transport.joule_power_w` of the applied torques, tick by tick, as
+(:func:`gait_env.sim.motors.joule_power_w` of the applied torques, tick by tick, as
 ``gait-env cot`` sums them). It gives the snapshot, restore and rollout of all of that, as
 :class:`~gait_env.envs.env_simulator.IntervalSimulator` does for the GaitTransition env.
 """
@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.closed_loop import ClosedLoop, LoopSnapshot
-from gait_env.core.gaits import Gait
-from gait_env.cost_of_transport import joule_power_w
-from gait_env.envs.choice_costs import GaitOption, evaluate_option, keep_option, switch_option
+from gait_env.control.closed_loop import ClosedLoop, LoopSnapshot
+from gait_env.core.gait.gaits import Gait
+from gait_env.envs.choice.choice_costs import GaitOption, evaluate_option, keep_option, switch_option
+from gait_env.envs.choice.gait_choice_config import GaitChoiceConfig
 from gait_env.envs.env_interval import Interval
 from gait_env.envs.episodes import CommandProfile
-from gait_env.envs.gait_choice_config import GaitChoiceConfig
+from gait_env.sim.motors import joule_power_w
 
 
 @dataclass

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 
 from gait_env.config_loader import check_fields, check_range, load
-from gait_env.core.candidates import CandidateMode, TransitionConfig
 from gait_env.core.controller_config import ControllerConfig
-from gait_env.core.gaits import get_gait
+from gait_env.core.gait.gaits import get_gait
+from gait_env.core.planning.candidates import CandidateMode, SwitchConfig
 from gait_env.envs.env_config import RenderConfig
 from gait_env.envs.episodes import EpisodeConfig
 from gait_env.errors import ConfigError
@@ -40,12 +40,12 @@ class EnergyMeasure(str, enum.Enum):
     """Which energy the reward charges (``gait-env cot``'s two measures)."""
 
     MECHANICAL = "mechanical"  # positive joint work, sum max(tau qdot, 0) dt (ClosedLoop.tick)
-    ELECTRICAL = "electrical"  # that plus the motors' Joule losses (cost_of_transport.joule_power_w)
+    ELECTRICAL = "electrical"  # that plus the motors' Joule losses (gait_env.sim.motors.joule_power_w)
 
 
 # reward.energy_weight's default per measure, 1/J: the mean tracking cost of an episode over its
 # mean energy, under the GaitTransition speed schedule on 8 training-split episodes, to two
-# significant figures (``python -m baselines.gait_choice_scale`` measures it; the env card gives
+# significant figures (``python -m baselines.analysis.choice_reward_weight`` measures it; the env card gives
 # the figures).
 DEFAULT_ENERGY_WEIGHT: dict[EnergyMeasure, float] = {
     EnergyMeasure.MECHANICAL: 0.027,
@@ -133,7 +133,7 @@ class GaitChoiceConfig:
     start_gait: str = "trot"
     decision_period_s: float = DECISION_PERIOD_S
     speed_bands: int = 4
-    transition: TransitionConfig = field(default_factory=TransitionConfig)
+    transition: SwitchConfig = field(default_factory=SwitchConfig)
     episode: EpisodeConfig = field(default_factory=_choice_episode)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     reward: ChoiceRewardConfig = field(default_factory=ChoiceRewardConfig)
