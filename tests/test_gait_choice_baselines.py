@@ -92,6 +92,7 @@ def test_cot_schedule_follows_the_measured_crossovers():
 
 
 def test_cot_schedule_needs_the_table(tmp_path):
+    assert cot_schedule() == cot_schedule(measure="mechanical")  # the packaged schedule by default
     with pytest.raises(UsageError, match="not found"):
         cot_schedule(tmp_path / "cot.json")
     (tmp_path / "bad.json").write_text(json.dumps({"least": []}))

@@ -12,8 +12,9 @@ index for that gait (the least predicted MPC cost; the phase the env takes by de
   0.1 m/s hysteresis) on the body reference's forward speed, as that env reads it; decided at
   the GaitChoice cadence instead of at the first MPC step past a threshold.
 - ``cot``: the gait of least measured cost of transport at the commanded forward speed, from
-  ``gait-env cot``'s table (``docs/cot/cot.json``; the env's energy measure): its crossovers
-  (where the least-CoT gait changes, ``crossovers`` of the JSON) made into a speed schedule
+  ``gait-env cot``'s table (``docs/cot/cot.json``; the env's energy measure) as the package
+  ships it (``configs/cot_schedule.yaml``, :mod:`baselines.selection.cot_schedule`): its
+  crossovers (where the least-CoT gait changes) made into a speed schedule
   with the speed schedule's hysteresis, 0.1 m/s: a gait is left only once the command is
   0.1 m/s past its range, so that a command at a crossover does not flip gaits.
 - ``argmin``: the gait action of least predicted MPC cost (the observation's costs, raw; a
@@ -30,18 +31,16 @@ index for that gait (the least predicted MPC cost; the phase the env takes by de
 from __future__ import annotations
 
 import enum
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from baselines.selection.cot_schedule import load_schedule
 from baselines.selection.selectors import DEFAULT_ORACLE_WINDOW_S
 from gait_env.core.planning.candidates import SpeedGaitSchedule
-from gait_env.errors import UsageError
+from gait_env.errors import ConfigError, UsageError
 
-# gait-env cot's table in the repository (``gait-env cot --out docs/cot``).
-DEFAULT_COT_FILE = Path(__file__).resolve().parents[2] / "docs" / "cot" / "cot.json"
 # The speed schedule's hysteresis (SpeedGaitSchedule's default), m/s.
 COT_HYSTERESIS_M_S = SpeedGaitSchedule().hysteresis_m_s
 
@@ -151,25 +150,16 @@ class SpeedScheduleSelector(ScheduleSelector):
         return float(self.env.controller.reference.vel_body[0])
 
 
-def cot_schedule(path: str | Path = DEFAULT_COT_FILE, measure: str = "mechanical") -> SpeedGaitSchedule:
-    """The least-CoT gait against commanded speed of ``gait-env cot``'s JSON, as a speed schedule:
-    the gaits in the order the crossovers of ``measure`` pass them, switching at the crossover
-    speeds, with :data:`COT_HYSTERESIS_M_S`."""
-    path = Path(path)
-    if not path.is_file():
-        raise UsageError(f"the cot selector needs gait-env cot's table: {path} not found")
-    data = json.loads(path.read_text())
+def cot_schedule(path: str | Path | None = None, measure: str = "mechanical") -> SpeedGaitSchedule:
+    """The least-CoT gait against commanded speed as a speed schedule: the gaits in the order the
+    crossovers of ``measure`` pass them, switching at the crossover speeds, with
+    :data:`COT_HYSTERESIS_M_S`; from the packaged ``configs/cot_schedule.yaml`` (None) or from
+    ``path``, a ``gait-env cot`` JSON file or such a YAML file (:mod:`baselines.selection.cot_schedule`)."""
     try:
-        least = [row[measure]["gait"] for row in data["least"] if row[measure] is not None]
-        crossings = data["crossovers"][measure]
-    except (KeyError, TypeError):
-        raise UsageError(f"{path} holds no least-CoT gaits and crossovers of the {measure} measure") from None
-    gaits = [least[0]] + [c["to"] for c in crossings]
-    for before, c in zip(gaits[:-1], crossings, strict=True):
-        if c["from"] != before:
-            raise UsageError(f"{path}: the {measure} crossovers do not chain ({before} then {c['from']})")
-    speeds = tuple(float(c["speed_m_s"]) for c in crossings)
-    return SpeedGaitSchedule(tuple(gaits), speeds, COT_HYSTERESIS_M_S)
+        schedule = load_schedule(path, measure)
+    except ConfigError as exc:
+        raise UsageError(f"the cot selector: {exc}") from None
+    return SpeedGaitSchedule(schedule.gaits, schedule.switch_speeds_m_s, COT_HYSTERESIS_M_S)
 
 
 class CotScheduleSelector(ScheduleSelector):
@@ -177,9 +167,7 @@ class CotScheduleSelector(ScheduleSelector):
 
     name = ChoiceSelectorName.COT
 
-    def __init__(
-        self, env: Any = None, path: str | Path = DEFAULT_COT_FILE, measure: str | None = None
-    ) -> None:
+    def __init__(self, env: Any = None, path: str | Path | None = None, measure: str | None = None) -> None:
         self._path = path
         self._measure = measure
         self.schedule = SpeedGaitSchedule()  # replaced at attach, from the env's energy measure
