@@ -34,7 +34,7 @@ COMMANDS: dict[str, str] = {
     "fit-costmodel": "Fit the learned cost model (learned eq. 16) on collected decisions.",
     "curves": "Plot training runs' learning curves (validation return) against argmin and the oracle.",
     "ship": "Copy a trained selector into models/NAME with its card (results, budget, machine, commit).",
-    "compare": "Compare policies with argmin: bootstrap CIs, paired differences, agreement; a figure.",
+    "compare": "Compare policies with argmin (or --reference): bootstrap CIs, paired differences; a figure.",
     "video": "Record a video of one episode under a policy.",
     "trace": "Record one episode under a policy every leg tick; plot how it ended (a fall from the inside).",
 }

@@ -117,14 +117,14 @@ def test_a_policy_one_better_than_argmin_on_every_seed() -> None:
     argmin = [_episode(s, r) for s, r in enumerate(base)]
     better = [_episode(s, r + 1.0) for s, r in enumerate(base)]
     summary = policy_summary(better, argmin, RESAMPLES)
-    diff = summary["difference_to_argmin"]
+    diff = summary["difference_to_reference"]
     assert diff["mean"] == pytest.approx(1.0) and diff["n"] == 5
     assert diff["low"] == pytest.approx(1.0) and diff["high"] == pytest.approx(1.0)
     poi = summary["probability_of_improvement"]
     assert (poi["mean"], poi["low"], poi["high"]) == (1.0, 1.0, 1.0)
     # Against itself: a difference of 0, every seed a tie (half).
     same = policy_summary(argmin, argmin, RESAMPLES)
-    assert same["difference_to_argmin"]["mean"] == 0.0
+    assert same["difference_to_reference"]["mean"] == 0.0
     assert same["probability_of_improvement"]["mean"] == 0.5
 
 
@@ -244,7 +244,7 @@ def test_combining_evaluations_checks_the_seeds_and_the_labels() -> None:
     learned["policies"]["argmin"]["episodes"][0]["return"] = -1.0
     with pytest.raises(UsageError, match="'argmin' is in a and b with different returns"):
         combine_evaluations([("a", baselines), ("b", learned)])
-    with pytest.raises(UsageError, match="no 'argmin' policy"):
+    with pytest.raises(UsageError, match="the reference 'argmin' is not among the evaluated policies"):
         compare(
             combine_evaluations([("b", _evaluation([0, 1], {"p1": learned["policies"]["p1"]["episodes"]}))])
         )
@@ -298,7 +298,7 @@ def test_the_command_writes_its_three_files(tmp_path: Path, capsys) -> None:
         ("missing", "evaluation file not found"),
         ("seeds", "not on the same seeds"),
         ("group", "group 'ppo' names 'p9'"),
-        ("no_argmin", "no 'argmin' policy"),
+        ("no_argmin", "the reference 'argmin' is not among the evaluated policies"),
         ("model", "model not found"),
         ("resamples", "--resamples must be at least 100"),
     ],

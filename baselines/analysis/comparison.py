@@ -1,5 +1,6 @@
-"""Compare evaluated policies with argmin (the paper's eq. 16): bootstrap CIs, paired
-differences, agreement with argmin and the oracle, the IQM over training seeds, a per-switch table.
+"""Compare evaluated policies with a reference policy (argmin, the paper's eq. 16, by default;
+the speed schedule for GaitChoice): bootstrap CIs, paired differences, agreement with argmin and
+the oracle, the IQM over training seeds, a per-switch table.
 
 The input is one or more ``evaluation.json`` dicts written by ``gait-env evaluate`` on the SAME
 seeds (:func:`load_evaluations` / :func:`combine_evaluations` refuse others); :func:`compare`
@@ -12,13 +13,18 @@ What is estimated, and how:
   with a fixed generator seed (the same input gives the same numbers). Resampled: the episodes.
   A sample whose values are all equal has the CI [value, value] (no resample can differ; BCa
   itself is undefined there); fewer than 2 values have no CI (None).
-- ``difference_to_argmin``: the policy's return minus argmin's on the same seed, episode by
-  episode (paired), and the mean of those differences with its CI.
-- ``probability_of_improvement``: the share of seeds where the policy's return beats argmin's
-  (a tie counts half), with its CI: a paired P(return > argmin's return), not rliable's
-  all-pairs one, since both ran the same episodes.
+- ``difference_to_reference``: the policy's return minus the reference's (``settings.reference``,
+  argmin unless :func:`compare` is given another label) on the same seed, episode by episode
+  (paired), and the mean of those differences with its CI. With the reference argmin, the same
+  dict is also written as ``difference_to_argmin``, its key before the reference could be chosen
+  (for one release).
+- ``probability_of_improvement``: the share of seeds where the policy's return beats the
+  reference's (a tie counts half), with its CI: a paired P(return > reference's return), not
+  rliable's all-pairs one, since both ran the same episodes.
 - ``picks_argmin``: of the policy's own decisions where eq. 16's pick was recorded
-  (``predicted_argmin`` >= 0; -1 in the Blind env), the share where it took that candidate.
+  (``predicted_argmin`` >= 0; -1 in the Blind env), the share where it took that candidate (in a
+  GaitChoice env: where it ran the gait of eq. 16's least cost, a keep and a switch to the
+  running gait being the same choice).
 - ``offline``: at the oracle's recorded decisions (its observation, the K predicted and the K
   realized costs of a 1 s window), what each *offline chooser* would pick: the share of its picks
   that are the oracle's best (a least realized cost; with ties any least counts), the share that
@@ -31,7 +37,8 @@ What is estimated, and how:
 - ``groups``: for one learner trained on several seeds, the IQM (interquartile mean, the mean of
   the middle 50%) of the (training seed x episode) return matrix, pooled, with a stratified
   bootstrap CI (rliable's convention; see :func:`stratified_bootstrap_iqm`).
-- ``switches``: per switch ("bound->gallop"), see :func:`per_switch`.
+- ``switches``: per switch ("bound->gallop"; in a GaitChoice env, where no switch is asked for,
+  per gait switched to, "to gallop", and "gait kept"), see :func:`per_switch`.
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ from typing import Any, Protocol
 import numpy as np
 import scipy.stats
 
+from baselines.analysis.choice_decisions import GAIT_KEPT, choice_gaits, decisions_of
 from baselines.evaluation.evaluation_report import BEFORE_FIRST_DECISION
 from gait_env.errors import UsageError
 from gait_env.io import json_ready
@@ -96,7 +104,7 @@ def combine_evaluations(named: Sequence[tuple[str, dict[str, Any]]]) -> dict[str
     """Combine evaluations ``(name, evaluation dict)`` run on the same seeds.
 
     Returns ``{"seeds": [...], "sources": [names], "notes": [...], "policies": {label: {"env_id",
-    "env_kwargs", "source", "episodes"}}}``, each policy's episodes in the order of ``seeds``. A
+    "env_kwargs", "env_config", "source", "episodes"}}}``, each policy's episodes in the order of ``seeds``. A
     label in two evaluations is kept once if its returns agree seed for seed (the same policy run
     twice: evaluate is deterministic), else refused. Seeds that differ, or a policy whose
     episodes are not the evaluation's seeds, are a UsageError.
@@ -132,6 +140,7 @@ def combine_evaluations(named: Sequence[tuple[str, dict[str, Any]]]) -> dict[str
             policies[label] = {
                 "env_id": evaluation.get("env_id"),
                 "env_kwargs": evaluation.get("env_kwargs", {}),
+                "env_config": evaluation.get("env_config"),
                 "source": name,
                 "episodes": episodes,
             }
@@ -273,27 +282,31 @@ def stratified_bootstrap_iqm(
 
 
 # ---- the online metrics of one policy --------------------------------------------------------------
-def argmin_agreement(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+def argmin_agreement(episodes: list[dict[str, Any]], gaits: Sequence[str] | None = None) -> dict[str, Any]:
     """Of the policy's decisions where eq. 16's pick was recorded (``predicted_argmin[j]`` >= 0),
-    how many took it: ``{"decisions", "same", "share"}`` (share nan if none was recorded)."""
+    how many took it (in a GaitChoice env, ``gaits`` its gait list: ran its gait):
+    ``{"decisions", "same", "share"}`` (share nan if none was recorded)."""
     known = same = 0
     for e in episodes:
-        for action, pick in zip(e.get("actions", []), e.get("predicted_argmin", []), strict=False):
-            if pick is not None and pick >= 0:
+        for d in decisions_of(e, gaits):
+            if d.takes_argmin is not None:
                 known += 1
-                same += int(action == pick)
+                same += int(d.takes_argmin)
     return {"decisions": known, "same": same, "share": same / known if known else math.nan}
 
 
 def policy_summary(
     episodes: list[dict[str, Any]],
-    argmin_episodes: list[dict[str, Any]],
+    reference_episodes: list[dict[str, Any]],
     n_resamples: int = DEFAULT_RESAMPLES,
     seed: int = DEFAULT_BOOTSTRAP_SEED,
+    gaits: Sequence[str] | None = None,
 ) -> dict[str, Any]:
-    """One policy against argmin; both lists of episodes in the same seed order (n,).
+    """One policy against the reference policy; both lists of episodes in the same seed order (n,);
+    ``gaits``: a GaitChoice env's gait list (None: a GaitTransition env).
 
-    Returns the mean return, the paired difference to argmin (policy minus argmin, per seed),
+    Returns the mean return, the paired difference to the reference (policy minus reference, per
+    seed),
     the probability of improvement, falls (count, and share with a CI), the mean tracking cost
     and cost of transport (each ``bootstrap_mean``'s dict), and ``picks_argmin``.
     """
@@ -301,18 +314,18 @@ def policy_summary(
     def ci(values: np.ndarray) -> dict[str, Any]:
         return bootstrap_mean(values, n_resamples, seed)
 
-    returns, reference = _returns(episodes), _returns(argmin_episodes)
+    returns, reference = _returns(episodes), _returns(reference_episodes)
     falls = _values(episodes, "falls")
     return {
         "episodes": len(episodes),
         "return": ci(returns),
-        "difference_to_argmin": ci(returns - reference),
+        "difference_to_reference": ci(returns - reference),
         "probability_of_improvement": ci(paired_wins(returns, reference)),
         "falls": {"count": int(np.nansum(falls)), "share": ci(falls)},
         "tracking_cost": ci(_values(episodes, "tracking_cost")),
         "cost_of_transport": ci(_values(episodes, "cost_of_transport")),
         "decisions": int(sum(int(e.get("decisions", 0)) for e in episodes)),
-        "picks_argmin": argmin_agreement(episodes),
+        "picks_argmin": argmin_agreement(episodes, gaits),
     }
 
 
@@ -467,12 +480,14 @@ def per_switch(
     decisions: list[RecordedDecision],
     picks: Mapping[str, list[int | None]],
 ) -> dict[str, dict[str, Any]]:
-    """Per switch ("bound->gallop"), in order of first appearance:
+    """Per switch ("bound->gallop"; in a GaitChoice env per gait switched to, "to gallop", and
+    :data:`GAIT_KEPT`: see :func:`decisions_of`), in order of first appearance:
 
     - ``policies[label]``: ``decisions`` (the policy's decisions of that switch, over its
       episodes), ``falls`` (its episodes that fell in the interval after such a decision),
       ``departs_share`` (of those decisions where eq. 16's pick was recorded, the share where
-      the policy took another candidate; nan where none was recorded);
+      the policy took another candidate, or ran another gait, than eq. 16's; nan where none was
+      recorded);
     - ``oracle_decisions``: the oracle's recorded decisions of that switch, and
       ``mean_regret[chooser]``: at those, the mean realized cost of the chooser's pick above the
       least (argmin and each offline chooser).
@@ -486,17 +501,21 @@ def per_switch(
 
     for label, entry in policies.items():
         counts: dict[str, list[int]] = {}  # switch -> [decisions, falls, known, departs]
+        gaits = choice_gaits(entry.get("env_config"))
         for e in entry["episodes"]:
-            picks_e = e.get("predicted_argmin") or []
-            for j, name in enumerate(e.get("transitions") or []):
-                c = counts.setdefault(name, [0, 0, 0, 0])
-                row(name)
+            made = decisions_of(e, gaits)
+            for d in made:
+                c = counts.setdefault(d.row, [0, 0, 0, 0])
+                row(d.row)
                 c[0] += 1
-                if j < len(picks_e) and picks_e[j] is not None and picks_e[j] >= 0:
+                if d.takes_argmin is not None:
                     c[2] += 1
-                    c[3] += int(e["actions"][j] != picks_e[j])
+                    c[3] += int(not d.takes_argmin)
             if e.get("falls"):
-                name = e.get("fall_transition") or BEFORE_FIRST_DECISION
+                if gaits is None:
+                    name = e.get("fall_transition") or BEFORE_FIRST_DECISION
+                else:  # the fall ends the interval of the last decision
+                    name = made[-1].row if made else BEFORE_FIRST_DECISION
                 row(name)
                 counts.setdefault(name, [0, 0, 0, 0])[1] += 1
         for name, (n, falls, known, departs) in counts.items():
@@ -532,37 +551,49 @@ def check_groups(groups: Mapping[str, Sequence[str]] | None, labels: Sequence[st
             )
 
 
+def check_reference(reference: str, labels: Sequence[str]) -> None:
+    """A UsageError naming ``reference`` if it is not an evaluated policy."""
+    if reference not in labels:
+        raise UsageError(
+            f"the reference {reference!r} is not among the evaluated policies: {', '.join(labels)}"
+        )
+
+
 def compare(
     combined: dict[str, Any],
     choosers: Mapping[str, OfflineChooser] | None = None,
     groups: Mapping[str, Sequence[str]] | None = None,
     n_resamples: int = DEFAULT_RESAMPLES,
     seed: int = DEFAULT_BOOTSTRAP_SEED,
+    reference: str = ARGMIN,
 ) -> dict[str, Any]:
     """Everything, JSON-ready (nan as None), from :func:`combine_evaluations`' output.
+
+    ``reference``: the label every policy is paired with (its return difference and P(improvement));
+    one not among the evaluated policies is a UsageError naming it.
 
     ``choosers``: label -> offline chooser, replayed at the oracle's recorded decisions;
     ``groups``: name -> the labels of one learner's training seeds (for the IQM);
     ``n_resamples``, ``seed``: of every bootstrap. Keys: ``settings``, ``policies``
     (:func:`policy_summary` per label), ``offline`` (None without oracle records), ``groups``
     (name -> members, ``return_iqm`` and each member's mean return), ``argmin_iqm`` (argmin's
-    episodes as one row, for scale; None without groups), ``switches`` (:func:`per_switch`), ``notes``.
+    episodes as one row, for scale; None without groups or without argmin), ``switches``
+    (:func:`per_switch`), ``notes``.
     """
     policies = combined["policies"]
-    if ARGMIN not in policies:
-        raise UsageError(f"no {ARGMIN!r} policy in the evaluations (found: {', '.join(policies)})")
+    check_reference(reference, list(policies))
     check_groups(groups, list(policies))
     if n_resamples < 1:
         raise UsageError(f"the number of resamples must be at least 1, got {n_resamples}")
-    reference = policies[ARGMIN]["episodes"]
-    summaries = {
-        label: {
-            "env_id": entry["env_id"],
-            "source": entry["source"],
-            **policy_summary(entry["episodes"], reference, n_resamples, seed),
-        }
-        for label, entry in policies.items()
-    }
+    reference_episodes = policies[reference]["episodes"]
+    summaries = {}
+    for label, entry in policies.items():
+        summary = policy_summary(
+            entry["episodes"], reference_episodes, n_resamples, seed, choice_gaits(entry.get("env_config"))
+        )
+        if reference == ARGMIN:  # the key of the comparisons written before --reference
+            summary["difference_to_argmin"] = summary["difference_to_reference"]
+        summaries[label] = {"env_id": entry["env_id"], "source": entry["source"], **summary}
     oracle = find_oracle(policies)
     decisions = recorded_decisions(policies[oracle]["episodes"]) if oracle else []
     if choosers and not decisions:
@@ -592,7 +623,9 @@ def compare(
         }
     # argmin's IQM over its own episodes (one row), for scale beside the groups'.
     argmin_iqm = (
-        stratified_bootstrap_iqm(_returns(reference)[None, :], n_resamples, seed) if grouped else None
+        stratified_bootstrap_iqm(_returns(policies[ARGMIN]["episodes"])[None, :], n_resamples, seed)
+        if grouped and ARGMIN in policies
+        else None
     )
     seeds = combined["seeds"]
     return json_ready(
@@ -604,7 +637,7 @@ def compare(
                 "confidence": CONFIDENCE,
                 "n_resamples": n_resamples,
                 "bootstrap_seed": seed,
-                "reference": ARGMIN,
+                "reference": reference,
             },
             "policies": summaries,
             "offline": offline,
@@ -650,8 +683,10 @@ def markdown_report(comparison: dict[str, Any]) -> str:
     s = comparison["settings"]
     seeds = s["seeds"]
     span = f"seeds {seeds[0]}..{seeds[-1]}" if seeds else "no seeds"
+    ref = s["reference"]
+    named = f"{ref} (eq. 16)" if ref == ARGMIN else ref
     lines = [
-        f"Policies against argmin (eq. 16) on the same {s['episodes']} episodes ({span}); "
+        f"Policies against {named} on the same {s['episodes']} episodes ({span}); "
         f"{s['confidence']:.0%} bootstrap CIs over the episodes ({s['n_resamples']} resamples).",
         "",
     ]
@@ -661,7 +696,7 @@ def markdown_report(comparison: dict[str, Any]) -> str:
             [
                 label,
                 _ci(p["return"]),
-                _ci(p["difference_to_argmin"]),
+                _ci(p["difference_to_reference"]),
                 _ci(p["probability_of_improvement"], ".2f"),
                 f"{p['falls']['count']} ({_share(p['falls']['share']['mean'])})",
                 _ci(p["tracking_cost"]),
@@ -673,8 +708,8 @@ def markdown_report(comparison: dict[str, Any]) -> str:
         [
             "policy",
             "return",
-            "return − argmin",
-            "P(beats argmin)",
+            f"return − {ref}",
+            f"P(beats {ref})",
             "falls",
             "tracking cost",
             "CoT",
@@ -684,11 +719,12 @@ def markdown_report(comparison: dict[str, Any]) -> str:
     )
     lines += [
         "",
-        "return: mean episode return [95% CI]; return − argmin: the mean over seeds of the policy's "
-        "return minus argmin's on the same seed; P(beats argmin): the share of seeds where its return "
+        f"return: mean episode return [95% CI]; return − {ref}: the mean over seeds of the policy's "
+        f"return minus {ref}'s on the same seed; P(beats {ref}): the share of seeds where its return "
         "is higher (ties half); falls: episodes that fell (share); tracking cost: realized, sum of "
         "e^T Q e; CoT: cost of transport; = argmin: the share of its decisions where it took eq. 16's "
-        "candidate (n/a where eq. 16's pick was not recorded: the Blind env, older files).",
+        "candidate (in GaitChoice: ran the gait of least predicted cost; n/a where eq. 16's pick was "
+        "not recorded: the Blind envs, older files).",
     ]
     offline = comparison.get("offline")
     if offline:
@@ -748,7 +784,9 @@ def markdown_report(comparison: dict[str, Any]) -> str:
         lines += [
             "",
             "dec: the policy's decisions of that switch; falls: its episodes that fell after such a "
-            "decision; ≠ argmin: the share of those decisions where it took another candidate than eq. 16's.",
+            "decision; ≠ argmin: the share of those decisions where it took another candidate than eq. 16's "
+            f"(GaitChoice: rows by the gait switched to, '{GAIT_KEPT}' for a keep; ≠ argmin: another gait "
+            "than the least predicted cost's).",
         ]
         choosers = list(offline["choosers"]) if offline else []
         if choosers:

@@ -1,9 +1,10 @@
 """The comparison's figure, ``paired_differences.png`` (see :mod:`baselines.analysis.comparison`).
 
-A horizontal forest plot: one row per policy (argmin, the reference, left out; the oracle in),
-its mean paired return difference to argmin (policy minus argmin, seed by seed) as a point and
-the 95% bootstrap CI as a bar, with a vertical line at 0: a bar wholly right of it is a policy
-that beats argmin on these episodes. Reads :func:`baselines.analysis.comparison.compare`'s dict (nan as None).
+A horizontal forest plot: one row per policy (the reference, argmin unless ``compare --reference``
+names another, left out; the oracle in), its mean paired return difference to the reference
+(policy minus reference, seed by seed) as a point and the 95% bootstrap CI as a bar, with a
+vertical line at 0: a bar wholly right of it is a policy that beats the reference on these
+episodes. Reads :func:`baselines.analysis.comparison.compare`'s dict (nan as None).
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ from gait_env.plots.plotting import plt, save_figure
 
 
 def plot_paired_differences(comparison: dict[str, Any], path: str | Path) -> Path:
-    """Write the forest plot of the paired return differences to argmin to ``path`` (PNG)."""
+    """Write the forest plot of the paired return differences to the reference to ``path`` (PNG)."""
     reference = comparison["settings"]["reference"]
-    rows = [(label, p["difference_to_argmin"]) for label, p in comparison["policies"].items()]
+    rows = [(label, p["difference_to_reference"]) for label, p in comparison["policies"].items()]
     rows = [(label, cell) for label, cell in rows if label != reference and cell["mean"] is not None]
     fig, ax = plt.subplots(figsize=(7.0, 1.2 + 0.45 * max(len(rows), 1)))
     for y, (_, cell) in enumerate(reversed(rows)):  # the first policy on top

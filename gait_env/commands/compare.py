@@ -1,4 +1,5 @@
-"""``gait-env compare``: evaluated policies against argmin (eq. 16), with bootstrap CIs; a figure.
+"""``gait-env compare``: evaluated policies against a reference (argmin, eq. 16, by default), with
+bootstrap CIs; a figure.
 
     gait-env compare --evaluations eval/evaluation.json,eval_ppo/evaluation.json \\
         --models ppo0=ppo:runs/ppo/seed0,blind=ppo:runs/blind \\
@@ -7,12 +8,14 @@
 combines the evaluation.json files (runs of ``gait-env evaluate`` on the same seeds) and writes
 ``cmp/comparison.json`` (everything: :func:`baselines.analysis.comparison.compare`), ``cmp/comparison.md``
 (the tables, for the README) and ``cmp/paired_differences.png`` (each policy's paired return
-difference to argmin with its 95% CI); it prints the markdown. ``--models`` replays trained
+difference to the reference with its 95% CI); it prints the markdown. ``--reference LABEL``
+pairs every policy with LABEL instead of argmin (GaitChoice: ``--reference speed``, the
+GaitTransition speed schedule). ``--models`` replays trained
 models offline at the oracle's recorded decisions (a model of 24 observation entries, trained on
 GaitTransitionBlind-v1, is given the first 24 of the recorded 34). ``--groups`` names the labels
 of one learner's training seeds, for the IQM over them. Bad input (a missing file, evaluations
-on different seeds, no argmin, an unknown label in --groups, a missing model) ends with one error
-line and exit status 2, before anything is written.
+on different seeds, a reference not among the evaluated policies, an unknown label in --groups, a
+missing model) ends with one error line and exit status 2, before anything is written.
 """
 
 from __future__ import annotations
@@ -45,6 +48,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="NAME=LABEL+LABEL+...;...",
         help="evaluated policies that are one learner's training seeds, for the IQM over them",
+    )
+    parser.add_argument(
+        "--reference",
+        default="argmin",
+        metavar="LABEL",
+        help="the evaluated policy every other is paired with (default argmin; GaitChoice: speed)",
     )
     parser.add_argument(
         "--resamples",
@@ -182,9 +191,9 @@ def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str
 
 def run(args: argparse.Namespace) -> int:
     from baselines.analysis.comparison import (
-        ARGMIN,
         DEFAULT_RESAMPLES,
         check_groups,
+        check_reference,
         compare,
         load_evaluations,
         markdown_report,
@@ -198,14 +207,14 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {args.out} exists and is not a directory")
     combined = load_evaluations(paths)
     policies = combined["policies"]
-    if ARGMIN not in policies:
-        raise UsageError(
-            f"no {ARGMIN!r} policy in {', '.join(map(str, paths))} (found: {', '.join(policies)})"
-        )
+    try:
+        check_reference(args.reference, list(policies))
+    except UsageError as exc:
+        raise UsageError(f"{exc} (in {', '.join(map(str, paths))}; choose one with --reference)") from None
     groups = parse_groups(args.groups)
     check_groups(groups, list(policies))
     choosers = build_choosers(parse_models(args.models), combined)
-    comparison = compare(combined, choosers, groups, n_resamples=resamples)
+    comparison = compare(combined, choosers, groups, n_resamples=resamples, reference=args.reference)
     # Everything is computed: only now is anything written (each file through a rename).
     from baselines.analysis.comparison_plot import plot_paired_differences
     from gait_env.io import write_json, write_text_atomic
