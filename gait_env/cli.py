@@ -35,6 +35,7 @@ COMMANDS: dict[str, str] = {
     "curves": "Plot training runs' learning curves (validation return) against argmin and the oracle.",
     "ship": "Copy a trained selector into models/NAME with its card (results, budget, machine, commit).",
     "compare": "Compare policies with argmin (or --reference): bootstrap CIs, paired differences; a figure.",
+    "gaitmap": "Map the gait each selector runs against commanded speed, from a GaitChoice evaluation.",
     "video": "Record a video of one episode under a policy.",
     "trace": "Record one episode under a policy every leg tick; plot how it ended (a fall from the inside).",
 }

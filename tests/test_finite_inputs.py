@@ -45,6 +45,7 @@ VALID_ARGV: dict[str, list[str]] = {
     "trace": ["trace", "--seed", "1"],
     "train": ["train", "--timesteps", "8"],
     "cot": ["cot", "--quick"],
+    "gaitmap": ["gaitmap", "--evaluation", "evaluation.json"],  # refused before the file is read
 }  # fmt: skip
 FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("run", "--speed"),
@@ -60,6 +61,7 @@ FLOAT_OPTIONS: list[tuple[str, str]] = [
     ("train", "--throughput-probe"),
     ("cot", "--duration"),
     ("cot", "--yaw-rate"),
+    ("gaitmap", "--bin-width"),
 ]
 
 

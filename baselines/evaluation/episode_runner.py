@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from baselines.selection.choice_selectors import is_choice_env
+
 
 @dataclass
 class EpisodeResult:
@@ -39,11 +41,19 @@ class EpisodeResult:
     # interval ended in the fall (None: no fall, or a fall before the first decision).
     transitions: list[str] = field(default_factory=list)
     fall_transition: str | None = None
+    # GaitChoice envs only (None elsewhere, so that GaitTransition's records keep their keys):
+    # per decision, the forward speed commanded when it was taken, m/s, and the gait that ran
+    # after it (the info's ``chosen_gait``: the running gait on a keep), for the gait map.
+    commanded_speeds_m_s: list[float] | None = None
+    gaits: list[str] | None = None
 
 
 def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
     """One episode of ``policy`` in ``env`` from ``reset(seed=seed)``."""
     result = EpisodeResult(seed)
+    choice = is_choice_env(env)
+    if choice:
+        result.commanded_speeds_m_s, result.gaits = [], []
     policy.reset(seed)
     obs, info = env.reset(seed=seed)
     done = False
@@ -53,6 +63,8 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
         if decision:
             result.transitions.append(f"{info.get('current_gait')}->{info.get('target_gait')}")
             decision_obs = obs
+            if choice:
+                commanded_m_s = float(env.unwrapped.command_now()[0])
         start = time.perf_counter()
         action, _ = policy.predict(obs, deterministic=True)
         obs, reward, terminated, truncated, info = env.step(action)
@@ -73,6 +85,9 @@ def run_episode(env: Any, policy: Any, seed: int) -> EpisodeResult:
             result.wall_s += elapsed
             result.chosen_actions.append(int(np.asarray(action).reshape(-1)[0]))
             result.predicted_argmin.append(int(np.argmin(predicted)) if predicted is not None else -1)
+            if choice:
+                result.commanded_speeds_m_s.append(commanded_m_s)
+                result.gaits.append(str(info["chosen_gait"]))
             realized = getattr(policy, "last_costs", None)
             if realized is not None:
                 result.realized_candidate_costs.append([float(c) for c in realized])

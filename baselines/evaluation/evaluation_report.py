@@ -128,8 +128,9 @@ def candidate_spread(episodes: list[EpisodeResult]) -> dict[str, Any] | None:
 
 
 def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
-    """One episode's entry of the JSON."""
-    return {
+    """One episode's entry of the JSON (with ``commanded_speeds_m_s`` and ``gaits`` per decision
+    in a GaitChoice env)."""
+    record = {
         "seed": e.seed,
         **episode_metrics(e, weight_n),
         "force_cost": e.force_cost,
@@ -145,6 +146,10 @@ def episode_record(e: EpisodeResult, weight_n: float) -> dict[str, Any]:
         "transitions": e.transitions,
         "fall_transition": e.fall_transition,
     }
+    if e.gaits is not None:
+        record["commanded_speeds_m_s"] = e.commanded_speeds_m_s
+        record["gaits"] = e.gaits
+    return record
 
 
 def without_timings(evaluation: dict[str, Any]) -> dict[str, Any]:

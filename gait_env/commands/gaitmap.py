@@ -1,0 +1,71 @@
+"""``gait-env gaitmap``: the gait each selector runs against commanded speed, from a GaitChoice evaluation.
+
+    gait-env gaitmap --evaluation eval/evaluation.json --out maps
+
+reads one ``evaluation.json`` of ``gait-env evaluate --env GaitChoice-v1`` (or the Blind id) and
+writes ``maps/gait_map.json`` (:func:`baselines.analysis.gait_map.gait_map`: per policy and speed
+bin the share of its decisions in each gait), ``maps/gait_map.md`` (the gait run most per bin)
+and ``maps/gait_map.png`` (one panel per policy, with the speed schedule's switch speeds and the
+least-CoT crossovers marked); it prints the markdown. An evaluation written before evaluate
+recorded the commanded speed per decision has it rebuilt from the seeds' command profiles (the
+env is made, no step is taken). Bad input (a missing file, not an evaluation, a GaitTransition
+evaluation, a bin width that is not a positive number) ends with one error line and exit status
+2, before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from gait_env.commands.options import finite_float
+from gait_env.errors import UsageError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from baselines.analysis.gait_map import DEFAULT_BIN_WIDTH_M_S
+
+    parser.add_argument(
+        "--evaluation", type=Path, required=True, help="evaluation.json of gait-env evaluate on GaitChoice"
+    )
+    parser.add_argument(
+        "--bin-width",
+        type=finite_float,
+        default=DEFAULT_BIN_WIDTH_M_S,
+        metavar="M_S",
+        help=f"width of the commanded-speed bins, m/s (default {DEFAULT_BIN_WIDTH_M_S})",
+    )
+    parser.add_argument("--out", type=Path, required=True, help="output directory")
+
+
+def run(args: argparse.Namespace) -> int:
+    from baselines.analysis.gait_map import gait_map, markdown_table
+
+    if args.bin_width <= 0:
+        raise UsageError(f"--bin-width must be a positive number of m/s, got {args.bin_width}")
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out {args.out} exists and is not a directory")
+    path = args.evaluation
+    if not path.is_file():
+        raise UsageError(f"evaluation file not found: {path}")
+    try:
+        evaluation = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"cannot read {path} as JSON: {exc}") from None
+    if not isinstance(evaluation, dict) or not isinstance(evaluation.get("policies"), dict):
+        raise UsageError(f"{path} is not an evaluation.json (it needs 'seeds' and 'policies')")
+    result = gait_map(evaluation, args.bin_width)
+    result["settings"]["source"] = str(path)
+    # Everything is computed: only now is anything written (each file through a rename).
+    from baselines.analysis.gait_map_plot import plot_gait_map
+    from gait_env.io import write_json, write_text_atomic
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    report = markdown_table(result)
+    json_path = write_json(result, args.out / "gait_map.json")
+    md_path = write_text_atomic(args.out / "gait_map.md", report)
+    png_path = plot_gait_map(result, args.out / "gait_map.png")
+    print(report)
+    print(f"wrote {json_path}, {md_path} and {png_path}")
+    return 0
