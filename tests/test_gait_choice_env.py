@@ -98,6 +98,19 @@ def test_same_seed_same_episode_bit_for_bit():
     assert not np.array_equal(first[0][0], other[0][0])
 
 
+def test_an_episode_does_not_depend_on_what_the_env_ran_before():
+    """The first decision (t = 0, before any MPC step) scores its switches as in a fresh env: the
+    scheduler's stance limit of the last episode is not carried over (seeds where it was)."""
+    fresh_obs, fresh_info = make_short().reset(seed=30000001)
+    env = make_short()
+    rollout(env, 30000002)
+    obs, info = env.reset(seed=30000001)
+    np.testing.assert_array_equal(obs, fresh_obs)
+    np.testing.assert_array_equal(info["candidate_costs"], fresh_info["candidate_costs"])
+    np.testing.assert_array_equal(info["entry_phases"], fresh_info["entry_phases"])
+    assert rollout(env, 30000001)[1] == rollout(make_short(), 30000001)[1]
+
+
 def test_cadence_reward_terms_and_info():
     env = make_short()
     _, rewards, infos = rollout(env, 2)

@@ -57,7 +57,7 @@ class ChoiceSelectorName(str, enum.Enum):
 
 def is_choice_env(env: Any) -> bool:
     """Whether ``env`` (or the env it wraps) is a GaitChoice env."""
-    return hasattr(env.unwrapped, "gait_costs")
+    return hasattr(getattr(env, "unwrapped", env), "gait_costs")
 
 
 class ChoiceSelector:

@@ -155,12 +155,15 @@ class GaitScheduler:
 
     def __init__(self, gait: Gait, phase: float = 0.0, min_swing_fraction: float = 0.5) -> None:
         self.min_swing_fraction = min_swing_fraction
-        self.max_stance_s = np.inf
         self.reset(gait, phase)
 
     def reset(self, gait: Gait, phase: float = 0.0) -> None:
-        """Start over at time 0 in ``gait`` at ``phase``."""
+        """Start over at time 0 in ``gait`` at ``phase``, with no stance limit until the controller
+        sets one."""
         self.time_s = 0.0
+        # Not the last episode's: a switch scored before the first MPC step (GaitChoice decides at
+        # t = 0) would otherwise depend on what the env ran before.
+        self.max_stance_s = np.inf
         self._clocks = [_Clock(gait, 0.0, phase % 1.0)]
         self._stance = self._clocks[0].contacts(0.0).copy()
         self._mode_start_s = np.zeros(NUM_LEGS)
