@@ -6,7 +6,8 @@
 # An unknown key (or env id) or an out-of-range value is an error naming the key and this file.
 # A decision is nearly a contextual bandit (gamma 0.9 per decision), the action space is the 10
 # candidate phases: a replay buffer holding the whole budget, a short warm-up, epsilon falling
-# over the first fifth of the run.
+# over the first fifth of the run. Search on validation (docs/learning/dqn_search.md, 20000 decisions
+# a setting): these defaults against gamma 0 (-125.3 against -137.4, argmin -126.7); defaults kept.
 
 GaitTransition-v1:
   n_timesteps: 100000        # decisions over all envs; --timesteps overrides
