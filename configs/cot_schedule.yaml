@@ -7,7 +7,7 @@
 #
 # tests/test_cot_schedule.py checks these values equal what docs/cot/cot.json gives.
 source: docs/cot/cot.json
-sweep_commit: 72ec7118d65fea5e7714b96502e59ebb923128d7
+sweep_commit: bebbab956baaec6d1073abea4408867ae13787d3
 mechanical:
   gaits:
   - trot
