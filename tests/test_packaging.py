@@ -156,6 +156,7 @@ SMALLEST: dict[str, list[str]] = {
     ],
     "video": ["video", "--policy", "argmin", "--out", "episode.mp4"],
     "trace": ["trace", "--seed", "1", "--window", "1", "--out", "trace"],
+    "gaitmap": ["gaitmap", "--evaluation", "choice_eval/evaluation.json", "--out", "gaitmap"],
 }  # fmt: skip
 # What each run must leave behind.
 OUTPUTS: dict[str, list[str]] = {
@@ -176,10 +177,24 @@ OUTPUTS: dict[str, list[str]] = {
     "ship": ["models/ppo_small/card.json", "models/ppo_small/model.zip"],
     "video": ["episode.mp4"],
     "trace": ["trace/trace.json", "trace/trace.png"],
+    "gaitmap": ["gaitmap/gait_map.json", "gaitmap/gait_map.md", "gaitmap/gait_map.png"],
 }
 # What a row needs that another command must write first (fit-costmodel: decisions of other episodes).
 PREPARE: dict[str, list[list[str]]] = {
     "fit-costmodel": [["collect", "--split", "train", "--episodes", "1", "--out", "collect_train"]],
+    "gaitmap": [
+        [
+            "evaluate",
+            "--env",
+            "GaitChoice-v1",
+            "--policies",
+            "speed",
+            "--episodes",
+            "1",
+            "--out",
+            "choice_eval",
+        ]
+    ],
 }
 # The README's own first command, exactly.
 README_EVALUATE = "gait-env evaluate --policies argmin,oracle,random,fixed --episodes 3 --out runs/eval"
