@@ -342,6 +342,8 @@ def test_quick_table_argmin_holds(quick_tables: dict[int, Path]) -> None:
     """The quick table's acceptance (the full table's, slow, below): where eq. 16's phase is
     among the phases run, its run does not fall."""
     table = json.loads((quick_tables[2] / "switches.json").read_text())
+    ran = [c["name"] for c in table["cases"] if c["argmin_run"]]
+    assert ran, "no quick case ran eq. 16's phase: the check below would hold vacuously"
     assert table["summary"]["argmin_falls"] == 0
     assert not [c["name"] for c in table["cases"] if c["argmin_run"] and c["argmin_fell"]]
 
