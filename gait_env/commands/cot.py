@@ -12,11 +12,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import os
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gait_env.commands.options import finite_float
+from gait_env.commands.sweep_progress import run_sweep
 from gait_env.errors import ConfigError, UsageError
 from gait_env.io import format_value as fmt
 
@@ -159,34 +159,17 @@ def run(args: argparse.Namespace) -> int:
     config = _resolve(args)
     source = str(args.config) if args.config is not None else "configs/cot.yaml"
     n_runs = len(jobs(config))
-    print(
+    announce = (
         f"cot: {', '.join(config.gaits)} at {len(config.speeds_m_s)} speeds; {n_runs} runs of "
-        f"{config.duration_s:g} s ({config.starts} starts per point) in {args.workers} processes ...",
-        flush=True,
+        f"{config.duration_s:g} s ({config.starts} starts per point) in {args.workers} processes ..."
     )
-    args.out.mkdir(parents=True, exist_ok=True)
-    bar = None
-    if not args.no_progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n_runs, unit="run", desc="cot")
-    falls = 0
-
-    def on_done(record: dict[str, Any]) -> None:
-        nonlocal falls
-        falls += bool(record["fell"])
-        if bar is not None:
-            bar.set_postfix_str(f"{record['gait']}, {falls} falls", refresh=False)
-            bar.update()
-
-    start = time.perf_counter()
-    try:
-        data = run_cot(config, args.workers, on_done, source=source)
-    finally:
-        if bar is not None:
-            bar.close()
-    data["timing"] = {"workers": args.workers, "wall_time_s": time.perf_counter() - start}
-    data["settings"]["quick"] = bool(args.quick)
+    data = run_sweep(
+        args,
+        "cot",
+        announce,
+        n_runs,
+        lambda on_done: run_cot(config, args.workers, on_done, source=source),
+    )
     write_json(data, args.out / "cot.json")
     plot_cot(data, args.out / "cot.png")
     for measure in ("mechanical", "electrical"):
