@@ -86,6 +86,7 @@ from gait_env.studies.gait_run import (
     Recorder,
     RunResult,
     RunSpec,
+    finish_run,
 )
 
 COT_FILE = packaged_config("cot.yaml")
@@ -251,7 +252,7 @@ def run_with_joule(spec: RunSpec) -> tuple[RunResult, float]:
     """
     config = ControllerConfig()
     loop = ClosedLoop(spec.gait, config, spec.seed, spec.command)
-    controller, robot = loop.controller, loop.robot
+    robot = loop.robot
     n_ticks = round(spec.duration_s / config.leg_dt_s)
     recorder = Recorder()
     reason = None
@@ -271,25 +272,7 @@ def run_with_joule(spec: RunSpec) -> tuple[RunResult, float]:
                 recorder.add_reference(loop)
         if reason is None:
             reason = loop.fall_check()
-    sim_time_s = loop.ticks * config.leg_dt_s
-    stats = controller.stats
-    result = RunResult(
-        spec=spec,
-        solver=config.mpc.solver,
-        log=recorder.finish(),
-        fell=reason is not None,
-        fall_reason=reason,
-        sim_time_s=sim_time_s,
-        wall_time_s=time.perf_counter() - start,
-        mass_kg=controller.mass_kg,
-        nominal_height_m=controller.nominal_height_m,
-        mean_positive_power_w=energy_j / sim_time_s if sim_time_s > 0 else math.nan,
-        mpc_ms=np.asarray(stats.mpc_ms),
-        mpc_build_ms=np.asarray(stats.mpc_build_ms),
-        mpc_qp_ms=np.asarray(stats.mpc_solve_ms),
-        mpc_failures=stats.mpc_failures,
-        mpc_solves=stats.mpc_solves,
-    )
+    result = finish_run(spec, config, loop, recorder, reason, energy_j, time.perf_counter() - start)
     return result, joule_j
 
 

@@ -283,7 +283,7 @@ def run_gait(
     if log_every < 1:
         raise ConfigError(f"log_every_ticks = {log_every_ticks!r} must be at least 1")
     loop = ClosedLoop(spec.gait, config, spec.seed, spec.command)
-    controller, robot = loop.controller, loop.robot
+    robot = loop.robot
     n_ticks = round(spec.duration_s / config.leg_dt_s)
     recorder = Recorder()
     reason = None
@@ -310,6 +310,23 @@ def run_gait(
     sim_time_s = loop.ticks * config.leg_dt_s
     if progress is not None:
         progress(sim_time_s)
+    return finish_run(spec, config, loop, recorder, reason, energy_j, wall_s)
+
+
+def finish_run(
+    spec: RunSpec,
+    config: ControllerConfig,
+    loop: ClosedLoop,
+    recorder: Recorder,
+    reason: str | None,
+    energy_j: float,
+    wall_s: float,
+) -> RunResult:
+    """The RunResult of a finished run loop: its log, fall, times, mean positive power and the
+    controller's MPC statistics (shared with loops that add their own per-tick sums, such as
+    :func:`gait_env.studies.cost_of_transport.run_with_joule`)."""
+    controller = loop.controller
+    sim_time_s = loop.ticks * config.leg_dt_s
     stats = controller.stats
     return RunResult(
         spec=spec,
