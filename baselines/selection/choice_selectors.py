@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from baselines.selection.cot_schedule import load_schedule
-from baselines.selection.selectors import DEFAULT_ORACLE_WINDOW_S
+from baselines.selection.selectors import DEFAULT_ORACLE_WINDOW_S, AttachedSelector
 from gait_env.core.planning.candidates import SpeedGaitSchedule
 from gait_env.errors import ConfigError, UsageError
 
@@ -60,44 +60,19 @@ def is_choice_env(env: Any) -> bool:
     return hasattr(getattr(env, "unwrapped", env), "gait_costs")
 
 
-class ChoiceSelector:
+class ChoiceSelector(AttachedSelector):
     """Base class: attach to a GaitChoice env, then ``predict`` like an SB3 policy."""
 
     name: ChoiceSelectorName
+    env_kind = "GaitChoice"
 
-    def __init__(self, env: Any = None) -> None:
-        self._env = None
-        if env is not None:
-            self.attach(env)
+    @staticmethod
+    def accepts(base: Any) -> bool:
+        return is_choice_env(base)
 
-    def attach(self, env: Any) -> ChoiceSelector:
-        """Act in ``env`` (a GaitChoiceEnv or a wrapper of one); returns self."""
-        if not is_choice_env(env):
-            raise TypeError(f"{type(env.unwrapped).__name__} is not a GaitChoice env")
-        self._env = env.unwrapped
-        return self
-
-    @property
-    def env(self) -> Any:
-        if self._env is None:
-            raise RuntimeError(f"the {self.name.value} selector is not attached to an env: call attach(env)")
-        return self._env
-
-    def reset(self, seed: int | None = None) -> None:
-        """Start an episode (the random selector reseeds)."""
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = True,
-    ) -> tuple[np.ndarray, Any]:
-        """The env's action for the pending decision, and ``state`` unchanged."""
-        obs = np.asarray(observation)
-        if obs.ndim > 1 and obs.shape[0] != 1:
-            raise ValueError(f"the {self.name.value} selector acts in one env: got a batch of {obs.shape[0]}")
-        return self.action_of(self.choose_gait()), state
+    def action(self) -> np.ndarray:
+        """The env action that runs :meth:`choose_gait`'s gait."""
+        return self.action_of(self.choose_gait())
 
     def action_of(self, gait_index: int) -> np.ndarray:
         """The env action that runs gait ``gait_index`` (at eq. 16's phase with ``choose_phase``)."""
@@ -241,18 +216,12 @@ class RandomSelector(ChoiceSelector):
         if seed is not None:
             self.rng = np.random.default_rng(seed)
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = True,
-    ):
+    def action(self) -> np.ndarray:
         env = self.env
         gait_action = int(self.rng.integers(1 + env.num_gaits))
         if not env.config.choose_phase:
-            return np.array(gait_action, dtype=np.int64), state
-        return np.array([gait_action, int(self.rng.integers(env.num_candidates))], dtype=np.int64), state
+            return np.array(gait_action, dtype=np.int64)
+        return np.array([gait_action, int(self.rng.integers(env.num_candidates))], dtype=np.int64)
 
 
 CHOICE_SELECTORS: dict[ChoiceSelectorName, type[ChoiceSelector]] = {

@@ -41,21 +41,30 @@ class SelectorName(str, enum.Enum):
     FIXED = "fixed"
 
 
-class Selector:
-    """Base class: attach to an env, then ``predict`` like an SB3 policy."""
+class AttachedSelector:
+    """Base class of the analytic selectors (GaitTransition and GaitChoice): attach to an env,
+    then ``predict`` like an SB3 policy. Subclasses give :meth:`accepts` (which envs they act
+    in, named by ``env_kind``) and :meth:`action` (the action for the pending decision)."""
 
-    name: SelectorName
+    name: enum.Enum
+    # The kind of env the selector acts in, for the error attach raises on another.
+    env_kind: str
 
     def __init__(self, env: Any = None) -> None:
         self._env = None
         if env is not None:
             self.attach(env)
 
-    def attach(self, env: Any) -> Selector:
-        """Act in ``env`` (a GaitTransitionEnv or a wrapper of one); returns self."""
+    @staticmethod
+    def accepts(base: Any) -> bool:
+        """Whether the selector acts in ``base`` (an unwrapped env)."""
+        raise NotImplementedError
+
+    def attach(self, env: Any) -> AttachedSelector:
+        """Act in ``env`` (an env of ``env_kind`` or a wrapper of one); returns self."""
         base = env.unwrapped
-        if not hasattr(base, "pending_decision"):
-            raise TypeError(f"{type(base).__name__} is not a GaitTransition env")
+        if not self.accepts(base):
+            raise TypeError(f"{type(base).__name__} is not a {self.env_kind} env")
         self._env = base
         return self
 
@@ -75,11 +84,30 @@ class Selector:
         episode_start: np.ndarray | None = None,
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
-        """The action for the env's pending decision, as a 0-d int64 array, and ``state`` unchanged."""
+        """The env's action for the pending decision (:meth:`action`), and ``state`` unchanged."""
         obs = np.asarray(observation)
         if obs.ndim > 1 and obs.shape[0] != 1:
             raise ValueError(f"the {self.name.value} selector acts in one env: got a batch of {obs.shape[0]}")
-        return np.array(self.choose(), dtype=np.int64), state
+        return self.action(), state
+
+    def action(self) -> np.ndarray:
+        """The env action for the pending decision."""
+        raise NotImplementedError
+
+
+class Selector(AttachedSelector):
+    """Base class of the GaitTransition selectors: the action is :meth:`choose`'s entry phase."""
+
+    name: SelectorName
+    env_kind = "GaitTransition"
+
+    @staticmethod
+    def accepts(base: Any) -> bool:
+        return hasattr(base, "pending_decision")
+
+    def action(self) -> np.ndarray:
+        """The chosen candidate's index, as a 0-d int64 array."""
+        return np.array(self.choose(), dtype=np.int64)
 
     def choose(self) -> int:
         raise NotImplementedError
