@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
-from golden_episodes import GOLDEN_FILE, GOLDEN_SEEDS, POLICIES, record_episode
+from golden_episodes import GOLDEN_FILE, record_episode
+from golden_recording import assert_golden_covers, assert_replays_as_recorded
 
 from gait_env.envs import ENV_IDS
 
-TOLERANCE = 1e-9
 BUMP = (
     "a seeded episode of {env_id} changed ({what}): this change needs a new env version "
     "(bump the id in gait_env/envs/__init__.py, add it to the env card's Version History, "
@@ -28,36 +27,10 @@ GOLDEN = json.loads(GOLDEN_FILE.read_text())
 
 
 def test_golden_file_covers_every_registered_id():
-    pinned = {(r["env_id"], r["policy"], r["seed"]) for r in GOLDEN}
-    expected = {(e, p, s) for e in ENV_IDS for p in POLICIES for s in GOLDEN_SEEDS}
-    assert pinned == expected
-    # The episodes are not trivial: several decisions, and argmin and random differ somewhere.
-    assert all(len(r["actions"]) >= 3 for r in GOLDEN)
-    argmin = {(r["env_id"], r["seed"]): r["actions"] for r in GOLDEN if r["policy"] == "argmin"}
-    rand = {(r["env_id"], r["seed"]): r["actions"] for r in GOLDEN if r["policy"] == "random"}
-    assert any(argmin[k] != rand[k] for k in argmin)
+    assert_golden_covers(GOLDEN, ENV_IDS)
 
 
 @pytest.mark.parametrize("golden", GOLDEN, ids=lambda r: f"{r['env_id']}-{r['policy']}-{r['seed']}")
 def test_seeded_episode_replays_as_recorded(golden):
     replay = record_episode(golden["env_id"], golden["seed"], golden["policy"])
-    env_id = golden["env_id"]
-    assert replay["actions"] == golden["actions"], BUMP.format(env_id=env_id, what="the actions")
-    assert replay["terminated"] == golden["terminated"], BUMP.format(env_id=env_id, what="the ending")
-    np.testing.assert_allclose(
-        replay["rewards"],
-        golden["rewards"],
-        rtol=0,
-        atol=TOLERANCE,
-        err_msg=BUMP.format(env_id=env_id, what="the rewards"),
-    )
-    assert abs(replay["return"] - golden["return"]) <= TOLERANCE, BUMP.format(
-        env_id=env_id, what="the return"
-    )
-    np.testing.assert_allclose(
-        replay["final_observation"],
-        golden["final_observation"],
-        rtol=0,
-        atol=TOLERANCE,
-        err_msg=BUMP.format(env_id=env_id, what="the final observation"),
-    )
+    assert_replays_as_recorded(replay, golden, BUMP)
