@@ -5,44 +5,17 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import pytest
+from fake_evaluations import GAITS
+from fake_evaluations import episode as _episode
+from fake_evaluations import evaluation as _evaluation
 
 from baselines.analysis.choice_decisions import GAIT_KEPT, decisions_of
 from baselines.analysis.comparison import combine_evaluations, compare, markdown_report
 from gait_env.cli import main
 
 RESAMPLES = 300
-GAITS = ["walk", "trot", "gallop"]
-CHOICE_CONFIG = {"gaits": GAITS, "decision_period_s": 0.26, "reward": {"energy_measure": "mechanical"}}
-
-
-def _episode(seed: int, ret: float, **extra: Any) -> dict[str, Any]:
-    record = {
-        "seed": seed,
-        "return": ret,
-        "tracking_cost": 10.0,
-        "falls": 0.0,
-        "cost_of_transport": 0.6,
-        "actions": [0],
-        "predicted_argmin": [0],
-        "transitions": ["trot->trot"],
-        "fall_transition": None,
-    }
-    record.update(extra)
-    record["decisions"] = len(record["actions"])
-    return record
-
-
-def _evaluation(policies: dict[str, list[dict[str, Any]]], env_config: dict | None = None) -> dict[str, Any]:
-    seeds = [e["seed"] for e in next(iter(policies.values()))]
-    return {
-        "env_id": "GaitChoice-v1",
-        "env_config": CHOICE_CONFIG if env_config is None else env_config,
-        "seeds": seeds,
-        "policies": {label: {"summary": {}, "episodes": eps} for label, eps in policies.items()},
-    }
 
 
 # ---- compare --reference --------------------------------------------------------------------------

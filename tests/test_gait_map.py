@@ -10,6 +10,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from fake_evaluations import GAITS
+from fake_evaluations import episode as _episode
+from fake_evaluations import evaluation as _evaluation
 
 from baselines.analysis.gait_map import SPEED_REBUILT, SPEED_RECORDED, gait_map, rebuilt_speeds
 from baselines.evaluation.episode_runner import EpisodeResult
@@ -17,36 +20,6 @@ from baselines.evaluation.evaluate import evaluate, parse_policies
 from baselines.evaluation.evaluation_report import episode_record
 from gait_env.cli import main
 from gait_env.errors import UsageError
-
-GAITS = ["walk", "trot", "gallop"]
-CHOICE_CONFIG = {"gaits": GAITS, "decision_period_s": 0.26, "reward": {"energy_measure": "mechanical"}}
-
-
-def _episode(seed: int, ret: float, **extra: Any) -> dict[str, Any]:
-    record = {
-        "seed": seed,
-        "return": ret,
-        "tracking_cost": 10.0,
-        "falls": 0.0,
-        "cost_of_transport": 0.6,
-        "actions": [0],
-        "predicted_argmin": [0],
-        "transitions": ["trot->trot"],
-        "fall_transition": None,
-    }
-    record.update(extra)
-    record["decisions"] = len(record["actions"])
-    return record
-
-
-def _evaluation(policies: dict[str, list[dict[str, Any]]], env_config: dict | None = None) -> dict[str, Any]:
-    seeds = [e["seed"] for e in next(iter(policies.values()))]
-    return {
-        "env_id": "GaitChoice-v1",
-        "env_config": CHOICE_CONFIG if env_config is None else env_config,
-        "seeds": seeds,
-        "policies": {label: {"summary": {}, "episodes": eps} for label, eps in policies.items()},
-    }
 
 
 # ---- the gait map ---------------------------------------------------------------------------------
