@@ -13,6 +13,7 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 import pytest
+from rollouts import fixed_rollout
 from short_env import SHORT
 
 from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, SwitchConfig
@@ -37,16 +38,7 @@ def make_short_blind() -> GaitTransitionEnv:
 
 def rollout(env, seed: int, actions=(3, 7, 0, 5, 9, 1)):
     """(observations, rewards, infos) of one episode with a fixed action sequence."""
-    obs, info = env.reset(seed=seed)
-    observations, rewards, infos = [obs], [], [info]
-    for k in range(64):
-        obs, reward, terminated, truncated, info = env.step(actions[k % len(actions)])
-        observations.append(obs)
-        rewards.append(reward)
-        infos.append(info)
-        if terminated or truncated:
-            break
-    return observations, rewards, infos
+    return fixed_rollout(env, seed, actions)
 
 
 def test_registration_and_make():

@@ -7,6 +7,7 @@ import pickle
 import gymnasium
 import numpy as np
 import pytest
+from rollouts import fixed_rollout
 
 from gait_env.envs import CHOICE_ENV_IDS, register_envs
 from gait_env.envs.choice.choice_spaces import KEEP
@@ -29,19 +30,11 @@ def make_short(**kwargs) -> GaitChoiceEnv:
 
 def rollout(env, seed: int, actions=(0, 2, 5, 0, 4, 1, 0)):
     """(observations, rewards, infos) of one episode with a fixed sequence of gait actions."""
-    obs, info = env.reset(seed=seed)
-    observations, rewards, infos = [obs], [], [info]
-    for k in range(64):
-        action = actions[k % len(actions)]
-        if env.config.choose_phase:
-            action = np.array([action, k % env.num_candidates])
-        obs, reward, terminated, truncated, info = env.step(action)
-        observations.append(obs)
-        rewards.append(reward)
-        infos.append(info)
-        if terminated or truncated:
-            break
-    return observations, rewards, infos
+
+    def to_action(action, k):
+        return np.array([action, k % env.num_candidates]) if env.config.choose_phase else action
+
+    return fixed_rollout(env, seed, actions, to_action)
 
 
 def test_registration_spaces_and_defaults():
