@@ -79,13 +79,13 @@ from gait_env.sim.motors import (  # noqa: F401  (the actuator model, re-exporte
     motor_currents_a,
 )
 from gait_env.studies.gait_run import (
-    MAX_DURATION_S,
     MAX_SPEED_X_M_S,
     MAX_YAW_RATE_RAD_S,
-    SETTLE_S,
     Recorder,
     RunResult,
     RunSpec,
+    check_run_duration,
+    check_start_count,
     finish_run,
 )
 
@@ -156,16 +156,16 @@ class CotConfig:
         check_gaits("gaits", self.gaits)
         check_speeds("speeds_m_s", self.speeds_m_s)
         check_range("yaw_rate_rad_s", self.yaw_rate_rad_s, -MAX_YAW_RATE_RAD_S, MAX_YAW_RATE_RAD_S)
-        check_starts("starts", self.starts)
-        check_duration("duration_s", self.duration_s)
+        check_start_count("starts", self.starts, MAX_STARTS)
+        check_run_duration("duration_s", self.duration_s)
         check_range("max_fall_share", self.max_fall_share, 0.0, 1.0)
         check_range("max_speed_error_m_s", self.max_speed_error_m_s, 0.0, 10.0)
         check_range("max_speed_error_fraction", self.max_speed_error_fraction, 0.0, 10.0)
         q = self.quick
         check_gaits("quick.gaits", q.gaits)
         check_speeds("quick.speeds_m_s", q.speeds_m_s)
-        check_starts("quick.starts", q.starts)
-        check_duration("quick.duration_s", q.duration_s)
+        check_start_count("quick.starts", q.starts, MAX_STARTS)
+        check_run_duration("quick.duration_s", q.duration_s)
 
     def quick_version(self) -> CotConfig:
         """The ``--quick`` sweep: the quick gaits, speeds, starts and duration."""
@@ -202,22 +202,6 @@ def check_speeds(name: str, speeds: Sequence[float]) -> None:
         raise ConfigError(f"{name}: repeated speeds in {list(speeds)}")
     for i, speed in enumerate(speeds):
         check_range(f"{name}[{i}] (m/s)", speed, MIN_SPEED_M_S, MAX_SPEED_X_M_S)
-
-
-def check_starts(name: str, starts: int) -> None:
-    if isinstance(starts, bool) or not isinstance(starts, int) or not 1 <= starts <= MAX_STARTS:
-        raise ConfigError(f"{name} = {starts!r} must be an integer in [1, {MAX_STARTS}]")
-
-
-def check_duration(name: str, duration_s: float) -> None:
-    try:
-        ok = SETTLE_S < duration_s <= MAX_DURATION_S
-    except TypeError:
-        ok = False
-    if not ok:
-        raise ConfigError(
-            f"{name} = {duration_s!r} must be a number of seconds in ({SETTLE_S:g}, {MAX_DURATION_S:g}]"
-        )
 
 
 def load_cot_config(path: str | Path | None = None) -> CotConfig:

@@ -39,13 +39,14 @@ from gait_env.core.planning.reference import Command
 from gait_env.errors import ConfigError
 from gait_env.io import json_ready
 from gait_env.studies.gait_run import (
-    MAX_DURATION_S,
     MAX_SPEED_X_M_S,
     MAX_SPEED_Y_M_S,
     MAX_YAW_RATE_RAD_S,
     SETTLE_S,
     RunResult,
     RunSpec,
+    check_run_duration,
+    check_start_count,
     run_gait,
 )
 from gait_env.studies.process_pool import run_in_order
@@ -125,22 +126,9 @@ class GaitGrid:
         )
 
 
-def _check_seeds(name: str, seeds: int) -> None:
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= MAX_SEEDS:
-        raise ConfigError(f"{name} = {seeds!r} must be an integer in [1, {MAX_SEEDS}]")
-
-
 def _check_duration(name: str, duration_s: float) -> None:
     """In (SETTLE_S, MAX_DURATION_S]: the statistics leave out the first SETTLE_S s."""
-    try:
-        ok = SETTLE_S < duration_s <= MAX_DURATION_S
-    except TypeError:
-        ok = False
-    if not ok:
-        raise ConfigError(
-            f"{name} = {duration_s!r} must be a number of seconds in ({SETTLE_S:g}, {MAX_DURATION_S:g}] "
-            f"(the statistics leave out the first {SETTLE_S:g} s)"
-        )
+    check_run_duration(name, duration_s, f" (the statistics leave out the first {SETTLE_S:g} s)")
 
 
 @dataclass(frozen=True)
@@ -152,7 +140,7 @@ class QuickSettings:
     duration_s: float = 2.0
 
     def __post_init__(self) -> None:
-        _check_seeds("seeds", self.seeds)
+        check_start_count("seeds", self.seeds, MAX_SEEDS)
         _check_duration("duration_s", self.duration_s)
 
 
@@ -179,7 +167,7 @@ class EnvelopeConfig:
             get_gait(name)
             if not isinstance(grid, GaitGrid):
                 raise ConfigError(f"gaits.{name}: expected a GaitGrid, got {grid!r}")
-        _check_seeds("seeds", self.seeds)
+        check_start_count("seeds", self.seeds, MAX_SEEDS)
         _check_duration("duration_s", self.duration_s)
 
     def select(self, gaits: list[str]) -> EnvelopeConfig:

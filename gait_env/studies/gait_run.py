@@ -47,6 +47,25 @@ SETTLE_S = 1.0
 MIN_COT_SPEED_M_S = 0.05
 
 
+def check_start_count(name: str, starts: int, most: int) -> None:
+    """A study's perturbed starts per point: an integer in [1, ``most``] (a ConfigError names it)."""
+    if isinstance(starts, bool) or not isinstance(starts, int) or not 1 <= starts <= most:
+        raise ConfigError(f"{name} = {starts!r} must be an integer in [1, {most}]")
+
+
+def check_run_duration(name: str, duration_s: float, note: str = "") -> None:
+    """A study's simulated time per run: in (SETTLE_S, MAX_DURATION_S] s (a ConfigError names it,
+    with ``note`` after the range)."""
+    try:
+        ok = SETTLE_S < duration_s <= MAX_DURATION_S
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ConfigError(
+            f"{name} = {duration_s!r} must be a number of seconds in ({SETTLE_S:g}, {MAX_DURATION_S:g}]{note}"
+        )
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """What to run.
