@@ -15,6 +15,7 @@ import copy
 import math
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,78 @@ from gait_env.envs.env_interval import Decision, EnvSnapshot, Interval
 from gait_env.envs.episodes import CommandProfile
 
 
-class IntervalSimulator:
+class LoopSimulator:
+    """What the GaitTransition and GaitChoice simulators share: the closed loop and its episode
+    (profile, pending decision, trunk position at the last MPC-step boundary), the profile's time
+    left, the snapshot and restore of those, and the accounting at an MPC-step boundary up to the
+    decision rule (which each subclass adds in its ``_boundary``; the per-tick loop ``_run`` is
+    each subclass's own, so that it holds no extra calls).
+
+    Args:
+        config: the env's settings (``controller`` and ``render`` are read here).
+        start_gait: the gait the loop starts in.
+    """
+
+    def __init__(self, config: Any, start_gait: Gait) -> None:
+        self.config = config
+        self.loop = ClosedLoop(start_gait, config.controller)
+        self._mpc_every = config.controller.mpc_every_ticks
+        self._leg_dt = config.controller.leg_dt_s
+        self._frame_every_ticks = max(1, round(1.0 / (config.render.fps * self._leg_dt)))
+        self.on_frame: Callable[[], None] | None = None
+        self.profile: CommandProfile | None = None
+        self.pending: Any = None
+        self._prev_pos_xy = np.zeros(2)  # trunk position at the last MPC-step boundary, m (2,)
+        self._in_rollout = False
+
+    def time_left_s(self) -> float:
+        """Simulated time left in the command profile, s."""
+        return max(self.profile.duration_s - self.loop.robot.time, 0.0)
+
+    def _snapshot_fields(self) -> dict[str, Any]:
+        """The snapshot's shared fields (``loop``, ``prev_pos_xy``, ``pending``, ``profile``)."""
+        return {
+            "loop": self.loop.snapshot(),
+            "prev_pos_xy": self._prev_pos_xy.copy(),
+            "pending": copy.deepcopy(self.pending),
+            "profile": self.profile,
+        }
+
+    def _restore_fields(self, snap: Any) -> None:
+        """Put the shared fields back from ``snap`` (which stays usable for further restores)."""
+        self.loop.restore(snap.loop)
+        self._prev_pos_xy = snap.prev_pos_xy.copy()
+        self.pending = copy.deepcopy(snap.pending)
+        if snap.profile is not None:
+            self.profile = snap.profile
+
+    def _close_step(self, interval: Interval, first: bool) -> bool:
+        """At an MPC-step boundary: account the step just done (not at the ``first``), check for
+        a fall or the profile's end (True: the simulation stops here), else update the command."""
+        loop = self.loop
+        robot, controller = loop.robot, loop.controller
+        reason = loop.fall_check()
+        if not first:
+            # The state now against the reference for now of the MPC step just done.
+            tracking, force = loop.stage_cost(controller.measured_state(), loop.reference_next())
+            interval.cost_tracking += tracking
+            interval.cost_force += force
+            interval.mpc_steps += 1
+            pos_xy = robot.base_pos_world()[:2]
+            interval.distance_m += float(np.hypot(*(pos_xy - self._prev_pos_xy)))
+            self._prev_pos_xy = pos_xy
+        if reason is not None:
+            interval.fell, interval.fall_reason = True, reason
+            return True
+        now = robot.time
+        if now >= self.profile.duration_s - 1e-9:
+            interval.profile_end = True
+            return True
+        controller.set_command(self.profile.command_at(now))
+        return False
+
+
+class IntervalSimulator(LoopSimulator):
     """The closed loop of an env, run one decision interval at a time.
 
     Args:
@@ -39,19 +111,11 @@ class IntervalSimulator:
     """
 
     def __init__(self, config: EnvConfig, gaits: tuple[Gait, ...]) -> None:
-        self.config = config
+        super().__init__(config, gaits[0])
         self._gaits_by_name = {g.name: g for g in gaits}
         self._first_gait = gaits[0]
-        self.loop = ClosedLoop(gaits[0], config.controller)
-        self._mpc_every = config.controller.mpc_every_ticks
-        self._leg_dt = config.controller.leg_dt_s
-        self._frame_every_ticks = max(1, round(1.0 / (config.render.fps * self._leg_dt)))
-        self.on_frame: Callable[[], None] | None = None
-        self.profile: CommandProfile | None = None
         self.pending: Decision | None = None
         self._last_switch_s = 0.0
-        self._prev_pos_xy = np.zeros(2)  # trunk position at the last MPC-step boundary, m (2,)
-        self._in_rollout = False
 
     def start(self, profile: CommandProfile, rng: np.random.Generator, joint_noise_rad: float) -> Interval:
         """Start an episode on ``profile`` and simulate up to its first stop; what that accounts.
@@ -112,28 +176,14 @@ class IntervalSimulator:
         )
         decision.eval_ms = 1e3 * (time.perf_counter() - start)
 
-    def time_left_s(self) -> float:
-        """Simulated time left in the command profile, s."""
-        return max(self.profile.duration_s - self.loop.robot.time, 0.0)
-
     def snapshot(self) -> EnvSnapshot:
         """A copy of the whole simulation state (see :meth:`GaitTransitionEnv.snapshot`)."""
-        return EnvSnapshot(
-            self.loop.snapshot(),
-            self._last_switch_s,
-            self._prev_pos_xy.copy(),
-            copy.deepcopy(self.pending),
-            self.profile,
-        )
+        return EnvSnapshot(last_switch_s=self._last_switch_s, **self._snapshot_fields())
 
     def restore(self, snap: EnvSnapshot) -> None:
         """Put the simulation back at ``snap`` (which stays usable for further restores)."""
-        self.loop.restore(snap.loop)
+        self._restore_fields(snap)
         self._last_switch_s = snap.last_switch_s
-        self._prev_pos_xy = snap.prev_pos_xy.copy()
-        self.pending = copy.deepcopy(snap.pending)
-        if snap.profile is not None:
-            self.profile = snap.profile
 
     # ---- the interval ------------------------------------------------------------------------
     def _run(self, interval: Interval, max_ticks: int | None = None) -> None:
@@ -160,28 +210,11 @@ class IntervalSimulator:
     def _boundary(self, interval: Interval, first: bool = False) -> None:
         """At an MPC-step boundary: account the step just done, check for the end, update the
         command, and open a decision point if the schedule asks for a new gait."""
-        loop = self.loop
-        robot, controller = loop.robot, loop.controller
-        reason = loop.fall_check()
-        now = robot.time
-        if not first:
-            # The state now against the reference for now of the MPC step just done.
-            tracking, force = loop.stage_cost(controller.measured_state(), loop.reference_next())
-            interval.cost_tracking += tracking
-            interval.cost_force += force
-            interval.mpc_steps += 1
-            pos_xy = robot.base_pos_world()[:2]
-            interval.distance_m += float(np.hypot(*(pos_xy - self._prev_pos_xy)))
-            self._prev_pos_xy = pos_xy
-        if reason is not None:
-            interval.fell, interval.fall_reason = True, reason
+        if self._close_step(interval, first):
             return
-        if now >= self.profile.duration_s - 1e-9:
-            interval.profile_end = True
-            return
-        controller.set_command(self.profile.command_at(now))
+        controller = self.loop.controller
         current = controller.scheduler.gait
-        if now - self._last_switch_s < self.config.min_dwell_s:
+        if self.loop.robot.time - self._last_switch_s < self.config.min_dwell_s:
             return
         speed = float(controller.reference.vel_body[0])
         desired = self.config.schedule.desired_gait(speed, current.name)

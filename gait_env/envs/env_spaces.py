@@ -31,6 +31,22 @@ def observation_space(num_gaits: int, num_candidates: int, observe_costs: bool) 
     return spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
 
 
+def fill_robot_state(
+    obs: np.ndarray, robot: MiniCheetah, scheduler: GaitScheduler, command: np.ndarray, tail: int
+) -> None:
+    """Write the robot's entries into ``obs`` (shared by the GaitTransition and GaitChoice envs):
+    0-11 the trunk height, roll and pitch, body velocities and ``command`` (3,); from ``tail``
+    (after the gait one-hots) the gait clock's sin and cos and the four feet's contacts."""
+    obs[0] = robot.base_pos_world()[2]
+    obs[1:3] = robot.base_rpy()[:2]
+    obs[3:6] = robot.base_lin_vel_body()
+    obs[6:9] = robot.base_ang_vel_body()
+    obs[9:12] = command
+    angle = 2.0 * np.pi * scheduler.phase
+    obs[tail : tail + 2] = np.sin(angle), np.cos(angle)
+    obs[tail + 2 : tail + 6] = robot.feet_in_contact()
+
+
 def observe(
     space: spaces.Box,
     robot: MiniCheetah,
@@ -47,17 +63,10 @@ def observe(
     the observation carries them (None: it does not, or there is no decision pending).
     """
     obs = np.zeros(space.shape, dtype=np.float32)
-    obs[0] = robot.base_pos_world()[2]
-    obs[1:3] = robot.base_rpy()[:2]
-    obs[3:6] = robot.base_lin_vel_body()
-    obs[6:9] = robot.base_ang_vel_body()
-    obs[9:12] = command
+    i = 12 + 2 * num_gaits
+    fill_robot_state(obs, robot, scheduler, command, i)
     obs[12 + current_index] = 1.0
     obs[12 + num_gaits + target_index] = 1.0
-    angle = 2.0 * np.pi * scheduler.phase
-    i = 12 + 2 * num_gaits
-    obs[i : i + 2] = np.sin(angle), np.cos(angle)
-    obs[i + 2 : i + 6] = robot.feet_in_contact()
     if costs is not None:
         obs[i + 6 :] = normalized_costs(costs())
     # Bounded entries stay in the space even in a wild fall.

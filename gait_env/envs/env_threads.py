@@ -12,8 +12,9 @@ of that code. So the env limits itself, for the duration of each call only:
 - the limit is scoped (entered and left around ``reset``, ``step`` and the other calls that
   simulate), so that constructing or stepping an env never changes the thread settings of
   the caller's process (a learner's torch or numpy keeps its own);
-- the controller of the loaded thread pools is built once per process (building one scans
-  the loaded libraries, far dearer than entering its limit, which is small against a step);
+- the controller of the loaded thread pools is built once per env constructed (building one
+  scans the loaded libraries, far dearer than entering its limit, which is small against a
+  step), so that it sees the pools loaded before the env was made;
 - nested calls (``step`` asks for the candidate costs) enter the limit once.
 """
 
@@ -39,6 +40,14 @@ def _get_controller() -> ThreadpoolController:
         # Built lazily, so that it sees the libraries the env has loaded by its first call.
         _controller = ThreadpoolController()
     return _controller
+
+
+def rescan_thread_pools() -> None:
+    """Have the next limited call rebuild the controller, so that it sees the pools loaded
+    since it was built (each env's constructor calls this: a learner may load torch, and its
+    OpenMP pool, after an earlier env's first call)."""
+    global _controller
+    _controller = None
 
 
 def one_blas_thread(method: F) -> F:

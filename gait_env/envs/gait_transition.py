@@ -14,8 +14,6 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from gait_env.control.closed_loop import ClosedLoop
-from gait_env.control.controller import LocomotionController
 from gait_env.core.gait.gaits import Gait, get_gait
 from gait_env.core.planning.candidates import count_failures
 from gait_env.core.spatial import GRAVITY_M_S2
@@ -25,13 +23,13 @@ from gait_env.envs.env_kwargs import ENV_KWARGS, apply_overrides
 from gait_env.envs.env_rendering import EnvRenderer, has_display
 from gait_env.envs.env_simulator import IntervalSimulator
 from gait_env.envs.env_spaces import check_action, observation_space, observe
-from gait_env.envs.env_threads import one_blas_thread
-from gait_env.envs.episodes import CommandProfile, generate_profile, speed_bands
+from gait_env.envs.env_threads import one_blas_thread, rescan_thread_pools
+from gait_env.envs.env_views import SimulatedEnvViews
+from gait_env.envs.episodes import generate_profile, speed_bands
 from gait_env.errors import ConfigError
-from gait_env.sim.robot import MiniCheetah
 
 
-class GaitTransitionEnv(gym.Env, EzPickle):
+class GaitTransitionEnv(SimulatedEnvViews, gym.Env, EzPickle):
     r"""A Mini Cheetah runs under convex MPC in MuJoCo; the agent chooses how each gait change enters.
 
     ## Description
@@ -235,6 +233,7 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         self._frame_callback: Callable[[GaitTransitionEnv], None] | None = None
         self._end_interval = Interval()
         self._renderer = EnvRenderer(config.render)
+        rescan_thread_pools()
         self._hook_frames()
 
     # ---- the Gymnasium API -----------------------------------------------------------------
@@ -304,58 +303,14 @@ class GaitTransitionEnv(gym.Env, EzPickle):
             candidate_failures=count_failures(decision.results),
         )
         info.update(self._decision_info())
-        if self.config.record_timing:
-            info["mpc_ms_median"] = float(np.median(interval.mpc_ms)) if interval.mpc_ms else 0.0
-            info["step_wall_ms"] = 1e3 * (time.perf_counter() - start)
+        self._add_timing(info, interval.mpc_ms, start)
         return self._observation(), reward, terminated, truncated, info
-
-    def render(self) -> np.ndarray | None:
-        """An RGB frame (H, W, 3) uint8 in "rgb_array" mode; a viewer sync in "human" mode."""
-        if self.render_mode == "rgb_array":
-            return self._renderer.rgb(self.robot)
-        if self.render_mode == "human":
-            self._renderer.human(self.robot)
-        return None
-
-    def close(self) -> None:
-        """Release the renderer and the viewer (safe to call twice)."""
-        self._renderer.close()
-
-    @property
-    def loop(self) -> ClosedLoop:
-        """The closed loop: the robot and its controller."""
-        return self._sim.loop
-
-    @property
-    def robot(self) -> MiniCheetah:
-        """The simulated robot (the closed loop's)."""
-        return self.loop.robot
-
-    @property
-    def controller(self) -> LocomotionController:
-        """The locomotion controller (the closed loop's)."""
-        return self.loop.controller
-
-    @property
-    def profile(self) -> CommandProfile | None:
-        """The episode's command profile (None before the first reset)."""
-        return self._sim.profile
 
     # ---- the decision point, for selectors ---------------------------------------------------
     @property
     def pending_decision(self) -> Decision | None:
         """The decision point the last observation shows, or None at the episode's end."""
         return self._sim.pending
-
-    @property
-    def weight_n(self) -> float:
-        """The robot's weight m g, N (for the cost of transport)."""
-        return self._mass_g
-
-    @property
-    def current_phase(self) -> float:
-        """Phase of the current gait's clock, in [0, 1)."""
-        return self.controller.scheduler.phase
 
     def candidate_phases(self) -> np.ndarray:
         """(K,) entry phases of the pending decision's candidates (the action's meaning)."""
@@ -398,29 +353,6 @@ class GaitTransitionEnv(gym.Env, EzPickle):
         interval, time_left_s = self._sim.rollout(check_action(action, self.num_candidates), window_s)
         reward, _ = reward_terms(interval, self.config.reward, time_left_s)
         return -reward
-
-    def set_frame_callback(self, callback: Callable[[GaitTransitionEnv], None] | None) -> None:
-        """Call ``callback(env)`` every 1 / ``render.fps`` simulated s while simulating (None: stop)."""
-        self._frame_callback = callback
-        self._hook_frames()
-
-    def command_now(self) -> np.ndarray:
-        """(3,) the command now: forward speed m/s, lateral speed m/s, yaw rate rad/s."""
-        if self.profile is None:
-            return np.zeros(3)
-        return self.profile.value_at(self.robot.time)
-
-    # ---- frames while simulating ------------------------------------------------------------
-    def _hook_frames(self) -> None:
-        """Have the simulator call :meth:`_on_frame` only if a frame has somewhere to go."""
-        wanted = self._frame_callback is not None or self.render_mode == "human"
-        self._sim.on_frame = self._on_frame if wanted else None
-
-    def _on_frame(self) -> None:
-        if self._frame_callback is not None:
-            self._frame_callback(self)
-        if self.render_mode == "human":
-            self._renderer.human(self.robot)
 
     # ---- observation, reward, info ---------------------------------------------------------
     def _observation(self) -> np.ndarray:

@@ -12,19 +12,18 @@ force costs, positive joint work, distance, MPC failures) and the motors' Joule 
 
 from __future__ import annotations
 
-import copy
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from gait_env.control.closed_loop import ClosedLoop, LoopSnapshot
+from gait_env.control.closed_loop import LoopSnapshot
 from gait_env.core.gait.gaits import Gait
 from gait_env.envs.choice.choice_costs import GaitOption, evaluate_option, keep_option, switch_option
 from gait_env.envs.choice.gait_choice_config import GaitChoiceConfig
 from gait_env.envs.env_interval import Interval
+from gait_env.envs.env_simulator import LoopSimulator
 from gait_env.envs.episodes import CommandProfile
 from gait_env.sim.motors import joule_power_w
 
@@ -77,7 +76,7 @@ class Applied:
     candidate_failures: int = 0
 
 
-class ChoiceSimulator:
+class ChoiceSimulator(LoopSimulator):
     """The closed loop of a GaitChoice env, run one decision interval at a time.
 
     Args:
@@ -89,21 +88,13 @@ class ChoiceSimulator:
     """
 
     def __init__(self, config: GaitChoiceConfig, gaits: tuple[Gait, ...]) -> None:
-        self.config = config
         self.gaits = gaits
         self._index = {g.name: i for i, g in enumerate(gaits)}
         self._start_gait = gaits[self._index[config.start_gait]]
-        self.loop = ClosedLoop(self._start_gait, config.controller)
-        self._mpc_every = config.controller.mpc_every_ticks
-        self._leg_dt = config.controller.leg_dt_s
+        super().__init__(config, self._start_gait)
         self._decision_steps = config.decision_mpc_steps
-        self._frame_every_ticks = max(1, round(1.0 / (config.render.fps * self._leg_dt)))
-        self.on_frame: Callable[[], None] | None = None
-        self.profile: CommandProfile | None = None
         self.pending: ChoicePoint | None = None
         self._mpc_steps = 0
-        self._prev_pos_xy = np.zeros(2)
-        self._in_rollout = False
 
     @property
     def current_index(self) -> int:
@@ -184,28 +175,14 @@ class ChoiceSimulator:
             self.restore(snap)
             self.pending = point
 
-    def time_left_s(self) -> float:
-        """Simulated time left in the command profile, s."""
-        return max(self.profile.duration_s - self.loop.robot.time, 0.0)
-
     def snapshot(self) -> ChoiceSnapshot:
         """A copy of the whole simulation state (MuJoCo data, controller, counters, decision)."""
-        return ChoiceSnapshot(
-            self.loop.snapshot(),
-            self._mpc_steps,
-            self._prev_pos_xy.copy(),
-            copy.deepcopy(self.pending),
-            self.profile,
-        )
+        return ChoiceSnapshot(mpc_steps=self._mpc_steps, **self._snapshot_fields())
 
     def restore(self, snap: ChoiceSnapshot) -> None:
         """Put the simulation back at ``snap`` (which stays usable for further restores)."""
-        self.loop.restore(snap.loop)
+        self._restore_fields(snap)
         self._mpc_steps = snap.mpc_steps
-        self._prev_pos_xy = snap.prev_pos_xy.copy()
-        self.pending = copy.deepcopy(snap.pending)
-        if snap.profile is not None:
-            self.profile = snap.profile
 
     # ---- the interval ------------------------------------------------------------------------
     def _run(self, interval: ChoiceInterval, max_ticks: int | None = None) -> None:
@@ -233,25 +210,9 @@ class ChoiceSimulator:
     def _boundary(self, interval: ChoiceInterval, first: bool = False) -> None:
         """At an MPC-step boundary: account the step just done, check for the end, update the
         command, and open a decision every ``decision_mpc_steps`` steps (not in a rollout)."""
-        loop = self.loop
-        robot, controller = loop.robot, loop.controller
-        reason = loop.fall_check()
-        if not first:
-            tracking, force = loop.stage_cost(controller.measured_state(), loop.reference_next())
-            interval.cost_tracking += tracking
-            interval.cost_force += force
-            interval.mpc_steps += 1
-            pos_xy = robot.base_pos_world()[:2]
-            interval.distance_m += float(np.hypot(*(pos_xy - self._prev_pos_xy)))
-            self._prev_pos_xy = pos_xy
-        if reason is not None:
-            interval.fell, interval.fall_reason = True, reason
+        if self._close_step(interval, first):
             return
-        now = robot.time
-        if now >= self.profile.duration_s - 1e-9:
-            interval.profile_end = True
-            return
-        controller.set_command(self.profile.command_at(now))
+        controller = self.loop.controller
         if self._in_rollout or self._mpc_steps % self._decision_steps != 0:
             return
         interval.decision = True

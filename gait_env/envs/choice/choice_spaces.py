@@ -14,6 +14,7 @@ from gait_env.envs.env_spaces import (
     COMMAND_BOUND,
     HEIGHT_BOUND_M,
     LIN_VEL_BOUND_M_S,
+    fill_robot_state,
     normalized_costs,
 )
 
@@ -56,16 +57,9 @@ def observe(
     """The observation vector (the env card's table), clipped to ``space``; ``costs`` (G,) the
     predicted cost of each gait (None: not observed, or no decision pending: zeros)."""
     obs = np.zeros(space.shape, dtype=np.float32)
-    obs[0] = robot.base_pos_world()[2]
-    obs[1:3] = robot.base_rpy()[:2]
-    obs[3:6] = robot.base_lin_vel_body()
-    obs[6:9] = robot.base_ang_vel_body()
-    obs[9:12] = command
-    obs[12 + current_index] = 1.0
-    angle = 2.0 * np.pi * scheduler.phase
     i = 12 + num_gaits
-    obs[i : i + 2] = np.sin(angle), np.cos(angle)
-    obs[i + 2 : i + 6] = robot.feet_in_contact()
+    fill_robot_state(obs, robot, scheduler, command, i)
+    obs[12 + current_index] = 1.0
     if costs is not None:
         obs[i + 6 :] = normalized_costs(costs)
     return np.clip(obs, space.low, space.high)

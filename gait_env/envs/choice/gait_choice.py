@@ -12,8 +12,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.utils import EzPickle
 
-from gait_env.control.closed_loop import ClosedLoop
-from gait_env.control.controller import LocomotionController
 from gait_env.core.gait.gaits import Gait, get_gait
 from gait_env.core.spatial import GRAVITY_M_S2
 from gait_env.envs.choice.choice_simulator import ChoiceInterval, ChoiceSimulator, ChoiceSnapshot
@@ -28,13 +26,13 @@ from gait_env.envs.choice.choice_spaces import (
 from gait_env.envs.choice.gait_choice_config import GaitChoiceConfig, apply_overrides, load_choice_config
 from gait_env.envs.env_interval import interval_info
 from gait_env.envs.env_rendering import EnvRenderer, has_display
-from gait_env.envs.env_threads import one_blas_thread
-from gait_env.envs.episodes import CommandProfile, generate_profile
+from gait_env.envs.env_threads import one_blas_thread, rescan_thread_pools
+from gait_env.envs.env_views import SimulatedEnvViews
+from gait_env.envs.episodes import generate_profile
 from gait_env.errors import ConfigError
-from gait_env.sim.robot import MiniCheetah
 
 
-class GaitChoiceEnv(gym.Env, EzPickle):
+class GaitChoiceEnv(SimulatedEnvViews, gym.Env, EzPickle):
     r"""A Mini Cheetah runs under convex MPC in MuJoCo; the agent chooses its gait, and when to change it.
 
     ## Description
@@ -232,6 +230,7 @@ class GaitChoiceEnv(gym.Env, EzPickle):
         self._episode_over = True
         self._frame_callback: Callable[[GaitChoiceEnv], None] | None = None
         self._renderer = EnvRenderer(config.render)
+        rescan_thread_pools()
         self._hook_frames()
 
     # ---- the Gymnasium API -----------------------------------------------------------------
@@ -283,42 +282,8 @@ class GaitChoiceEnv(gym.Env, EzPickle):
             candidate_failures=applied.candidate_failures,
         )
         info.update(self._decision_info())
-        if self.config.record_timing:
-            info["mpc_ms_median"] = float(np.median(interval.mpc_ms)) if interval.mpc_ms else 0.0
-            info["step_wall_ms"] = 1e3 * (time.perf_counter() - start)
+        self._add_timing(info, interval.mpc_ms, start)
         return self._observation(), reward, terminated, truncated, info
-
-    def render(self) -> np.ndarray | None:
-        """An RGB frame (H, W, 3) uint8 in "rgb_array" mode; a viewer sync in "human" mode."""
-        if self.render_mode == "rgb_array":
-            return self._renderer.rgb(self.robot)
-        if self.render_mode == "human":
-            self._renderer.human(self.robot)
-        return None
-
-    def close(self) -> None:
-        """Release the renderer and the viewer (safe to call twice)."""
-        self._renderer.close()
-
-    @property
-    def loop(self) -> ClosedLoop:
-        """The closed loop: the robot and its controller."""
-        return self._sim.loop
-
-    @property
-    def robot(self) -> MiniCheetah:
-        """The simulated robot."""
-        return self.loop.robot
-
-    @property
-    def controller(self) -> LocomotionController:
-        """The locomotion controller."""
-        return self.loop.controller
-
-    @property
-    def profile(self) -> CommandProfile | None:
-        """The episode's command profile (None before the first reset)."""
-        return self._sim.profile
 
     # ---- the decision, for selectors ---------------------------------------------------------
     @property
@@ -327,19 +292,9 @@ class GaitChoiceEnv(gym.Env, EzPickle):
         return self._sim.pending is not None and not self._episode_over
 
     @property
-    def weight_n(self) -> float:
-        """The robot's weight m g, N (for the cost of transport)."""
-        return self._mass_g
-
-    @property
     def current_gait_index(self) -> int:
         """Index in ``gaits`` of the gait running."""
         return self._sim.current_index
-
-    @property
-    def current_phase(self) -> float:
-        """Phase of the current gait's clock, in [0, 1)."""
-        return self.controller.scheduler.phase
 
     def gait_action(self, gait_index: int) -> int:
         """The gait action that runs gait ``gait_index`` from now (0, keep, if it runs)."""
@@ -388,28 +343,7 @@ class GaitChoiceEnv(gym.Env, EzPickle):
         reward, _ = reward_terms(interval, self.config.reward, time_left_s)
         return -reward
 
-    def set_frame_callback(self, callback: Callable[[GaitChoiceEnv], None] | None) -> None:
-        """Call ``callback(env)`` every 1 / ``render.fps`` simulated s while simulating (None: stop)."""
-        self._frame_callback = callback
-        self._hook_frames()
-
-    def command_now(self) -> np.ndarray:
-        """(3,) the command now: forward speed m/s, lateral speed m/s, yaw rate rad/s."""
-        if self.profile is None:
-            return np.zeros(3)
-        return self.profile.value_at(self.robot.time)
-
-    # ---- frames, observation, reward, info -------------------------------------------------
-    def _hook_frames(self) -> None:
-        wanted = self._frame_callback is not None or self.render_mode == "human"
-        self._sim.on_frame = self._on_frame if wanted else None
-
-    def _on_frame(self) -> None:
-        if self._frame_callback is not None:
-            self._frame_callback(self)
-        if self.render_mode == "human":
-            self._renderer.human(self.robot)
-
+    # ---- observation, reward, info ---------------------------------------------------------
     def _observation(self) -> np.ndarray:
         point = self._sim.pending
         costs = point.costs() if self.config.observe_costs and point is not None else None
