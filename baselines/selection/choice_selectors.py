@@ -37,7 +37,12 @@ from typing import Any
 import numpy as np
 
 from baselines.selection.cot_schedule import load_schedule
-from baselines.selection.selectors import DEFAULT_ORACLE_WINDOW_S, AttachedSelector
+from baselines.selection.selectors import (
+    DEFAULT_ORACLE_WINDOW_S,
+    AttachedSelector,
+    SeededSelector,
+    check_workers,
+)
 from gait_env.core.planning.candidates import SpeedGaitSchedule
 from gait_env.errors import ConfigError, UsageError
 
@@ -178,8 +183,7 @@ class OracleSelector(ChoiceSelector):
     def __init__(
         self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S, workers: int = 1
     ) -> None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"the oracle's workers must be an integer of at least 1, got {workers!r}")
+        check_workers(workers)
         super().__init__(env)
         self.window_s = window_s
         self.workers = workers
@@ -203,18 +207,10 @@ class OracleSelector(ChoiceSelector):
         """Nothing to release (no worker processes); for the evaluators' sake."""
 
 
-class RandomSelector(ChoiceSelector):
+class RandomSelector(SeededSelector, ChoiceSelector):
     """A uniformly random action from its own generator (``seed``; reseeded by ``reset``)."""
 
     name = ChoiceSelectorName.RANDOM
-
-    def __init__(self, env: Any = None, seed: int | None = 0) -> None:
-        super().__init__(env)
-        self.rng = np.random.default_rng(seed)
-
-    def reset(self, seed: int | None = None) -> None:
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
 
     def action(self) -> np.ndarray:
         env = self.env

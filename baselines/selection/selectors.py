@@ -95,6 +95,26 @@ class AttachedSelector:
         raise NotImplementedError
 
 
+class SeededSelector(AttachedSelector):
+    """A selector with its own random generator, ``rng`` (``seed``; reseeded by ``reset``): mixed
+    in before the GaitTransition or GaitChoice base."""
+
+    def __init__(self, env: Any = None, seed: int | None = 0) -> None:
+        super().__init__(env)
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+
+
+def check_workers(workers: Any) -> int:
+    """An oracle's ``workers``, an integer of at least 1 (else a ValueError)."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"the oracle's workers must be an integer of at least 1, got {workers!r}")
+    return workers
+
+
 class Selector(AttachedSelector):
     """Base class of the GaitTransition selectors: the action is :meth:`choose`'s entry phase."""
 
@@ -142,8 +162,7 @@ class OracleSelector(Selector):
     def __init__(
         self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S, workers: int = 1
     ) -> None:
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"the oracle's workers must be an integer of at least 1, got {workers!r}")
+        check_workers(workers)
         super().__init__(env)
         self.window_s = window_s
         self.workers = workers
@@ -188,18 +207,10 @@ class OracleSelector(Selector):
         self.close()
 
 
-class RandomSelector(Selector):
+class RandomSelector(SeededSelector, Selector):
     """A uniformly random candidate from its own generator (``seed``; reseeded by ``reset``)."""
 
     name = SelectorName.RANDOM
-
-    def __init__(self, env: Any = None, seed: int | None = 0) -> None:
-        super().__init__(env)
-        self.rng = np.random.default_rng(seed)
-
-    def reset(self, seed: int | None = None) -> None:
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
 
     def choose(self) -> int:
         return int(self.rng.integers(self.env.num_candidates))
