@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
+
 
 def fixed_rollout(
     env: Any, seed: int, actions: Sequence[Any], to_action: Callable[[Any, int], Any] | None = None
@@ -25,3 +27,14 @@ def fixed_rollout(
         if terminated or truncated:
             break
     return observations, rewards, infos
+
+
+def assert_same_rollouts(first: tuple[list, list, list], second: tuple[list, list, list]) -> None:
+    """Two :func:`fixed_rollout` results are equal bit for bit: observations, rewards and infos."""
+    for a, b in zip(first[0], second[0], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert first[1] == second[1]
+    for a, b in zip(first[2], second[2], strict=True):
+        assert a.keys() == b.keys()
+        for key in a:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)

@@ -13,7 +13,7 @@ from pathlib import Path
 import gymnasium
 import numpy as np
 import pytest
-from rollouts import fixed_rollout
+from rollouts import assert_same_rollouts, fixed_rollout
 from short_env import SHORT
 
 from gait_env.core.planning.candidates import CandidateMode, SpeedGaitSchedule, SwitchConfig
@@ -67,13 +67,7 @@ def test_sb3_check_env():
 def test_same_seed_same_episode():
     first, second = rollout(make_short(), 5), rollout(make_short(), 5)
     assert len(first[0]) == len(second[0]) >= 2
-    for a, b in zip(first[0], second[0], strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert first[1] == second[1]
-    for a, b in zip(first[2], second[2], strict=True):
-        assert a.keys() == b.keys()
-        for key in a:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert_same_rollouts(first, second)
     other = rollout(make_short(), 6)
     assert not np.array_equal(first[0][0], other[0][0])
 

@@ -7,7 +7,7 @@ import pickle
 import gymnasium
 import numpy as np
 import pytest
-from rollouts import fixed_rollout
+from rollouts import assert_same_rollouts, fixed_rollout
 
 from gait_env.envs import CHOICE_ENV_IDS, register_envs
 from gait_env.envs.choice.choice_spaces import KEEP
@@ -77,13 +77,7 @@ def test_sb3_check_env():
 def test_same_seed_same_episode_bit_for_bit():
     first, second = rollout(make_short(), 5), rollout(make_short(), 5)
     assert len(first[0]) == len(second[0]) >= 4
-    for a, b in zip(first[0], second[0], strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert first[1] == second[1]
-    for a, b in zip(first[2], second[2], strict=True):
-        assert a.keys() == b.keys()
-        for key in a:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert_same_rollouts(first, second)
     env = make_short()
     again = rollout(env, 5)
     assert rollout(env, 5)[1] == again[1] == first[1]  # reset(seed) again replays it
