@@ -217,13 +217,14 @@ def run(args: argparse.Namespace) -> int:
     comparison = compare(combined, choosers, groups, n_resamples=resamples, reference=args.reference)
     # Everything is computed: only now is anything written (each file through a rename).
     from baselines.analysis.comparison_plot import plot_paired_differences
-    from gait_env.io import write_json, write_text_atomic
+    from gait_env.commands.report_files import write_report
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    report = markdown_report(comparison)
-    json_path = write_json(comparison, args.out / "comparison.json")
-    md_path = write_text_atomic(args.out / "comparison.md", report)
-    png_path = plot_paired_differences(comparison, args.out / "paired_differences.png")
-    print(report)
-    print(f"wrote {json_path}, {md_path} and {png_path}")
+    write_report(
+        args.out,
+        "comparison",
+        comparison,
+        markdown_report(comparison),
+        plot_paired_differences,
+        "paired_differences.png",
+    )
     return 0

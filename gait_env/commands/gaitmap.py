@@ -59,13 +59,7 @@ def run(args: argparse.Namespace) -> int:
     result["settings"]["source"] = str(path)
     # Everything is computed: only now is anything written (each file through a rename).
     from baselines.analysis.gait_map_plot import plot_gait_map
-    from gait_env.io import write_json, write_text_atomic
+    from gait_env.commands.report_files import write_report
 
-    args.out.mkdir(parents=True, exist_ok=True)
-    report = markdown_table(result)
-    json_path = write_json(result, args.out / "gait_map.json")
-    md_path = write_text_atomic(args.out / "gait_map.md", report)
-    png_path = plot_gait_map(result, args.out / "gait_map.png")
-    print(report)
-    print(f"wrote {json_path}, {md_path} and {png_path}")
+    write_report(args.out, "gait_map", result, markdown_table(result), plot_gait_map, "gait_map.png")
     return 0
