@@ -17,7 +17,7 @@ import numpy as np
 
 from gait_env.control.closed_loop import ClosedLoop
 from gait_env.control.controller import LocomotionController
-from gait_env.envs.episodes import CommandProfile
+from gait_env.envs.episodes import CommandProfile, generate_profile
 from gait_env.sim.robot import MiniCheetah
 
 
@@ -28,6 +28,9 @@ class SimulatedEnvViews:
     _renderer: Any
     _frame_callback: Callable[[Any], None] | None
     _mass_g: float
+    _bands: Any
+    _episode_over: bool
+    np_random: Any
     render_mode: str | None
     config: Any
 
@@ -83,6 +86,20 @@ class SimulatedEnvViews:
         if self.profile is None:
             return np.zeros(3)
         return self.profile.value_at(self.robot.time)
+
+    def _start_episode(self, seed: int | None, options: dict[str, Any] | None, env_name: str) -> Any:
+        """``reset``'s work: refuse any ``options`` (naming them and ``env_name``), seed the env,
+        draw a command profile and start the simulator on it; what the simulator accounts up to
+        its first stop."""
+        if options:
+            keys = ", ".join(sorted(map(repr, options)))
+            raise ValueError(f"reset options {keys} are not supported: {env_name}.reset takes none")
+        super().reset(seed=seed)  # type: ignore[misc]
+        rng = self.np_random
+        cfg = self.config
+        profile = generate_profile(rng, self._bands, cfg.episode, cfg.controller.reference.max_accel_m_s2)
+        self._episode_over = False
+        return self._sim.start(profile, rng, cfg.init_joint_noise_rad)
 
     # ---- frames while simulating ------------------------------------------------------------
     def _hook_frames(self) -> None:

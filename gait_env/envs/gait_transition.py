@@ -25,7 +25,7 @@ from gait_env.envs.env_simulator import IntervalSimulator
 from gait_env.envs.env_spaces import check_action, observation_space, observe
 from gait_env.envs.env_threads import one_blas_thread, rescan_thread_pools
 from gait_env.envs.env_views import SimulatedEnvViews
-from gait_env.envs.episodes import generate_profile, speed_bands
+from gait_env.envs.episodes import speed_bands
 from gait_env.errors import ConfigError
 
 
@@ -243,15 +243,7 @@ class GaitTransitionEnv(SimulatedEnvViews, gym.Env, EzPickle):
 
         The env takes no reset ``options``; any key raises ``ValueError`` naming it.
         """
-        if options:
-            keys = ", ".join(sorted(map(repr, options)))
-            raise ValueError(f"reset options {keys} are not supported: GaitTransitionEnv.reset takes none")
-        super().reset(seed=seed)
-        rng = self.np_random
-        cfg = self.config
-        profile = generate_profile(rng, self._bands, cfg.episode, cfg.controller.reference.max_accel_m_s2)
-        self._episode_over = False
-        self._end_interval = self._sim.start(profile, rng, cfg.init_joint_noise_rad)
+        self._end_interval = self._start_episode(seed, options, "GaitTransitionEnv")
         return self._observation(), self._decision_info()
 
     @one_blas_thread

@@ -28,7 +28,6 @@ from gait_env.envs.env_interval import interval_info
 from gait_env.envs.env_rendering import EnvRenderer, has_display
 from gait_env.envs.env_threads import one_blas_thread, rescan_thread_pools
 from gait_env.envs.env_views import SimulatedEnvViews
-from gait_env.envs.episodes import generate_profile
 from gait_env.errors import ConfigError
 
 
@@ -240,15 +239,7 @@ class GaitChoiceEnv(SimulatedEnvViews, gym.Env, EzPickle):
 
         The env takes no reset ``options``; any key raises ``ValueError`` naming it.
         """
-        if options:
-            keys = ", ".join(sorted(map(repr, options)))
-            raise ValueError(f"reset options {keys} are not supported: GaitChoiceEnv.reset takes none")
-        super().reset(seed=seed)
-        rng = self.np_random
-        cfg = self.config
-        profile = generate_profile(rng, self._bands, cfg.episode, cfg.controller.reference.max_accel_m_s2)
-        self._episode_over = False
-        self._sim.start(profile, rng, cfg.init_joint_noise_rad)
+        self._start_episode(seed, options, "GaitChoiceEnv")
         return self._observation(), self._decision_info()
 
     @one_blas_thread
