@@ -38,10 +38,9 @@ import numpy as np
 
 from baselines.selection.cot_schedule import load_schedule
 from baselines.selection.selectors import (
-    DEFAULT_ORACLE_WINDOW_S,
     AttachedSelector,
     SeededSelector,
-    check_workers,
+    TryingSelector,
 )
 from gait_env.core.planning.candidates import SpeedGaitSchedule
 from gait_env.errors import ConfigError, UsageError
@@ -175,22 +174,13 @@ class ArgminSelector(ChoiceSelector):
         return current if costs[current] <= costs[best] else best
 
 
-class OracleSelector(ChoiceSelector):
+class OracleSelector(TryingSelector, ChoiceSelector):
     """The gait of least realized cost over ``window_s`` of simulated time, each tried in a copy."""
 
     name = ChoiceSelectorName.ORACLE
-
-    def __init__(
-        self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S, workers: int = 1
-    ) -> None:
-        check_workers(workers)
-        super().__init__(env)
-        self.window_s = window_s
-        self.workers = workers
-        # (1 + G,) the realized cost of each gait action at the last decision, indexed as the
-        # env's actions and its info's candidate_costs (0 keeps: the entry of 1 + current
-        # again, not tried twice); None before one.
-        self.last_costs: np.ndarray | None = None
+    # last_costs: (1 + G,) the realized cost of each gait action at the last decision, indexed
+    # as the env's actions and its info's candidate_costs (0 keeps: the entry of 1 + current
+    # again, not tried twice).
 
     def choose_gait(self) -> int:
         env = self.env

@@ -108,11 +108,20 @@ class SeededSelector(AttachedSelector):
             self.rng = np.random.default_rng(seed)
 
 
-def check_workers(workers: Any) -> int:
-    """An oracle's ``workers``, an integer of at least 1 (else a ValueError)."""
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"the oracle's workers must be an integer of at least 1, got {workers!r}")
-    return workers
+class TryingSelector(AttachedSelector):
+    """An oracle's settings, mixed in before the GaitTransition or GaitChoice base: tries of up
+    to ``window_s`` of simulated time, by ``workers`` processes (an integer of at least 1, else
+    a ValueError); ``last_costs``, the realized costs of the last decision's tries (None before one)."""
+
+    def __init__(
+        self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S, workers: int = 1
+    ) -> None:
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"the oracle's workers must be an integer of at least 1, got {workers!r}")
+        super().__init__(env)
+        self.window_s = window_s
+        self.workers = workers
+        self.last_costs: np.ndarray | None = None
 
 
 class Selector(AttachedSelector):
@@ -142,7 +151,7 @@ class ArgminSelector(Selector):
         return int(np.argmin(self.env.candidate_costs()))
 
 
-class OracleSelector(Selector):
+class OracleSelector(TryingSelector, Selector):
     """Least realized cost, every candidate tried in a copy of the simulation.
 
     Args:
@@ -158,17 +167,8 @@ class OracleSelector(Selector):
     """
 
     name = SelectorName.ORACLE
-
-    def __init__(
-        self, env: Any = None, window_s: float | None = DEFAULT_ORACLE_WINDOW_S, workers: int = 1
-    ) -> None:
-        check_workers(workers)
-        super().__init__(env)
-        self.window_s = window_s
-        self.workers = workers
-        self._pool: Any = None  # an OraclePool, made at the first decision that needs it
-        # (num_candidates,) the realized costs of the last decision's tries; None before one.
-        self.last_costs: np.ndarray | None = None
+    _pool: Any = None  # an OraclePool, made at the first decision that needs it
+    # last_costs: (num_candidates,) the realized costs of the last decision's tries.
 
     def choose(self) -> int:
         env = self.env
