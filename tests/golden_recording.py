@@ -105,20 +105,10 @@ def assert_replays_as_recorded(replay: dict[str, Any], golden: dict[str, Any], b
     env_id = golden["env_id"]
     assert replay["actions"] == golden["actions"], bump.format(env_id=env_id, what="the actions")
     assert replay["terminated"] == golden["terminated"], bump.format(env_id=env_id, what="the ending")
-    np.testing.assert_allclose(
-        replay["rewards"],
-        golden["rewards"],
-        rtol=0,
-        atol=TOLERANCE,
-        err_msg=bump.format(env_id=env_id, what="the rewards"),
-    )
+    for key, what in (("rewards", "the rewards"), ("final_observation", "the final observation")):
+        np.testing.assert_allclose(
+            replay[key], golden[key], rtol=0, atol=TOLERANCE, err_msg=bump.format(env_id=env_id, what=what)
+        )
     assert abs(replay["return"] - golden["return"]) <= TOLERANCE, bump.format(
         env_id=env_id, what="the return"
-    )
-    np.testing.assert_allclose(
-        replay["final_observation"],
-        golden["final_observation"],
-        rtol=0,
-        atol=TOLERANCE,
-        err_msg=bump.format(env_id=env_id, what="the final observation"),
     )
