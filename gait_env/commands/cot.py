@@ -10,14 +10,17 @@ does not fail on them (exit 0). Every input is checked before the directory is c
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gait_env.commands.options import finite_float
-from gait_env.commands.sweep_progress import run_sweep
-from gait_env.errors import ConfigError, UsageError
+from gait_env.commands.sweep_progress import (
+    add_sweep_arguments,
+    apply_options,
+    check_sweep_arguments,
+    run_sweep,
+)
+from gait_env.errors import UsageError
 from gait_env.io import format_value as fmt
 
 if TYPE_CHECKING:
@@ -48,14 +51,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="a smoke test: the config's quick gaits, speeds, starts and duration",
     )
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=os.cpu_count() or 1,
-        metavar="N",
-        help="processes (default: every core)",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_sweep_arguments(parser)
 
 
 def _speeds(text: str) -> tuple[float, ...]:
@@ -75,10 +71,7 @@ def _resolve(args: argparse.Namespace) -> CotConfig:
     """The sweep to run, from the config and the options; any bad input raises here."""
     from gait_env.studies.cost_of_transport import load_cot_config
 
-    if args.out.exists() and not args.out.is_dir():
-        raise UsageError(f"--out {args.out} exists and is not a directory")
-    if args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    check_sweep_arguments(args)
     config = load_cot_config(args.config)
     if args.quick:
         config = config.quick_version()
@@ -94,13 +87,7 @@ def _resolve(args: argparse.Namespace) -> CotConfig:
         changes.append(("--gaits", "gaits", names))
     if args.speeds is not None:
         changes.append(("--speeds", "speeds_m_s", _speeds(args.speeds)))
-    for option, name, value in changes:
-        if value is not None:
-            try:
-                config = dataclasses.replace(config, **{name: value})
-            except ConfigError as exc:
-                raise UsageError(f"{option}: {exc}") from None
-    return config
+    return apply_options(config, changes)
 
 
 def cot_table(data: dict[str, Any], measure: str) -> str:

@@ -9,13 +9,16 @@ not fail on them (exit 0). Every input is checked before the directory is create
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gait_env.commands.options import finite_float
-from gait_env.commands.sweep_progress import run_sweep
+from gait_env.commands.sweep_progress import (
+    add_sweep_arguments,
+    apply_options,
+    check_sweep_arguments,
+    run_sweep,
+)
 from gait_env.errors import ConfigError, UsageError
 from gait_env.io import format_value as fmt
 
@@ -43,14 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="a smoke test: each axis's ends and value nearest 0, the config's quick seeds and duration",
     )
-    parser.add_argument(
-        "--workers",
-        type=int,
-        default=os.cpu_count() or 1,
-        metavar="N",
-        help="processes (default: every core)",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_sweep_arguments(parser)
 
 
 def gait_table(gait: str, entry: dict[str, Any]) -> str:
@@ -78,10 +74,7 @@ def _resolve(args: argparse.Namespace) -> EnvelopeConfig:
     """The envelope to run, from the config and the options; any bad input raises here."""
     from gait_env.studies.envelope import load_envelope_config
 
-    if args.out.exists() and not args.out.is_dir():
-        raise UsageError(f"--out {args.out} exists and is not a directory")
-    if args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    check_sweep_arguments(args)
     if args.seeds is not None and args.seeds < 1:
         raise UsageError(f"--seeds must be at least 1, got {args.seeds}")
     config = load_envelope_config(args.config)
@@ -95,16 +88,10 @@ def _resolve(args: argparse.Namespace) -> EnvelopeConfig:
             raise UsageError(f"--gaits: {exc}") from None
     if args.quick:
         config = config.quick_version()
-    for option, name, value in (
-        ("--seeds", "seeds", args.seeds),
-        ("--duration", "duration_s", args.duration),
-    ):
-        if value is not None:
-            try:
-                config = dataclasses.replace(config, **{name: value})
-            except ConfigError as exc:
-                raise UsageError(f"{option}: {exc}") from None
-    return config
+    return apply_options(
+        config,
+        [("--seeds", "seeds", args.seeds), ("--duration", "duration_s", args.duration)],
+    )
 
 
 def run(args: argparse.Namespace) -> int:

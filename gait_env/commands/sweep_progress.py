@@ -1,17 +1,56 @@
-"""The run of a sweep shared by ``gait-env cot`` and ``gait-env envelope``.
+"""The pieces of a sweep shared by ``gait-env cot`` and ``gait-env envelope``.
 
-Prints the announce line, draws a tqdm bar of the runs with the falls so far (unless
-``--no-progress``), times the sweep and adds ``timing`` and ``settings.quick`` to its data.
+Their ``--workers`` and ``--no-progress`` options, the checks of ``--out`` and ``--workers``, the
+options applied to the config, and the run: the announce line, a tqdm bar of the runs with the
+falls so far (unless ``--no-progress``), the timed sweep, ``timing`` and ``settings.quick`` in its
+data.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
 import time
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Iterable
+from typing import Any, TypeVar
+
+from gait_env.errors import ConfigError, UsageError
 
 OnDone = Callable[[dict[str, Any]], None]
+C = TypeVar("C")
+
+
+def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--workers`` (default: every core) and ``--no-progress``."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        metavar="N",
+        help="processes (default: every core)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def check_sweep_arguments(args: argparse.Namespace) -> None:
+    """``--out`` is a directory or does not exist yet; ``--workers`` is at least 1."""
+    if args.out.exists() and not args.out.is_dir():
+        raise UsageError(f"--out {args.out} exists and is not a directory")
+    if args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+
+
+def apply_options(config: C, changes: Iterable[tuple[str, str, Any]]) -> C:
+    """``config`` with each ``(option, field, value)`` whose value is not None replaced; a value
+    the config refuses is a UsageError naming the option."""
+    for option, name, value in changes:
+        if value is not None:
+            try:
+                config = dataclasses.replace(config, **{name: value})  # type: ignore[type-var]
+            except ConfigError as exc:
+                raise UsageError(f"{option}: {exc}") from None
+    return config
 
 
 def run_sweep(
