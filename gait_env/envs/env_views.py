@@ -1,4 +1,5 @@
-"""What the GaitTransition and GaitChoice envs show alike: rendering, the closed loop's parts, the
+"""What the GaitTransition and GaitChoice envs do alike: the start of an episode (``reset``'s
+options check, seeding, the command profile's draw), rendering, the closed loop's parts, the
 command now, frames while simulating and the timing entries of ``info``.
 
 :class:`SimulatedEnvViews` is a mixin (put it before ``gym.Env`` among the bases, so that its
