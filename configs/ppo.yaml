@@ -1,6 +1,7 @@
-# PPO hyperparameters of the GaitTransition envs, one section per env id (rl-baselines3-zoo style).
+# PPO hyperparameters, one section per env id (rl-baselines3-zoo style).
 #
 #   gait-env train --algo ppo --env GaitTransition-v1 --config configs/ppo.yaml --out runs/ppo_v1
+#   gait-env train --algo ppo --env GaitChoice-v1 --seeds 0,1,2 --out runs/ppo_choice_v1
 #
 # Keys are the fields of baselines.rl.hyperparams.PPOHyperparams; a key left out keeps its default.
 # An unknown key (or env id) or an out-of-range value is an error naming the key and this file.
@@ -50,6 +51,33 @@ GaitTransitionBlind-v1:
     net_arch: [64, 64]
     activation: tanh
   normalize:               # VecNormalize of the training env 
+    obs: true
+    reward: true
+    clip_obs: 10.0
+    clip_reward: 10.0
+
+# GaitChoice: one step is the gait for the next 0.26 s (47 decisions in a 12 s episode), and a
+# gait's worth shows over several of them (a switch's transient, then the gait's steady cost and
+# its risk of a fall), so the discount is longer than GaitTransition's. Not searched: set from
+# that horizon; the rest as GaitTransition's.
+GaitChoice-v1:
+  n_timesteps: 100000
+  collector: async
+  n_envs: null
+  n_steps: 512             # 1024 decisions per update with 2 envs (~22 episodes)
+  batch_size: 128
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.95              # per decision of 0.26 s: a horizon of ~20 decisions, ~5 s
+  gae_lambda: 0.95
+  ent_coef: 0.01
+  vf_coef: 0.5
+  clip_range: 0.2
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: [64, 64]
+    activation: tanh
+  normalize:
     obs: true
     reward: true
     clip_obs: 10.0

@@ -28,7 +28,7 @@ COMMANDS: dict[str, str] = {
     "transition": "Run a gait transition at a chosen candidate phase; write transition.json and plots.",
     "switches": "Run every switch the env can ask for at every candidate phase; write the switch table.",
     "figures": "Reproduce the paper's figures from closed-loop runs; write PNGs, JSON and REPORT.md.",
-    "train": "Train a PPO or DQN agent on a GaitTransition env with stable-baselines3.",
+    "train": "Train a PPO or DQN agent on a GaitTransition or GaitChoice env with stable-baselines3.",
     "evaluate": "Evaluate selectors and trained agents on the same seeded episodes.",
     "collect": "Record every candidate's realized and predicted cost at each decision (cost model data).",
     "fit-costmodel": "Fit the learned cost model (learned eq. 16) on collected decisions.",

@@ -1,4 +1,5 @@
-"""Learning curves from runs' validation.json: the seed mean, its band, the time to argmin, the CLI."""
+"""Learning curves from runs' validation.json: the seed mean, its band, the time to the reference
+(argmin, or the speed schedule on GaitChoice), the CLI."""
 
 from __future__ import annotations
 
@@ -13,7 +14,11 @@ from gait_env.cli import main
 SEEDS = [20_000_000, 20_000_001]
 
 
-def fake_run(root: Path, name: str, means: list[float], argmin: float, seeds=SEEDS) -> Path:
+def fake_run(
+    root: Path, name: str, means: list[float], argmin: float, seeds=SEEDS, reference: str | None = None
+) -> Path:
+    """A run dir whose curve reaches ``argmin`` (the reference's mean return); ``reference`` None: a
+    file of before the GaitChoice envs, naming no reference (argmin's)."""
     run = root / name
     run.mkdir(parents=True)
     points = [
@@ -21,13 +26,16 @@ def fake_run(root: Path, name: str, means: list[float], argmin: float, seeds=SEE
         for i, m in enumerate(means)
     ]
     first = next((p for p in points if p["mean_return"] >= argmin), None)
+    ref = reference or "argmin"
     curve = {
         "seeds": seeds,
-        "argmin": {"mean_return": argmin},
+        ref: {"mean_return": argmin},
         "points": points,
         "best": max(points, key=lambda p: p["mean_return"]),
-        "first_at_argmin": first,
+        f"first_at_{ref}": first,
     }
+    if reference is not None:
+        curve["reference"] = reference
     (run / "validation.json").write_text(json.dumps(curve))
     (run / "summary.json").write_text(json.dumps({"seed": int(name[-1]), "wall_s": 30.0}))
     return run
@@ -66,3 +74,18 @@ def test_cli_writes_figure_and_refuses_mixed_episodes(tmp_path: Path, capsys):
     bad = tmp_path / "bad"
     assert main(["curves", "--runs", f"ppo={a};dqn={b}", "--out", str(bad)]) == 2
     assert "different episodes" in capsys.readouterr().err and not bad.exists()
+
+
+def test_a_gaitchoice_curve_is_measured_against_the_speed_schedule(tmp_path: Path, capsys):
+    run = fake_run(tmp_path, "c0", [-90, -60], -67, reference="speed")
+    summary = curve_summary({"ppo": [read_curve(run)]})["ppo"]
+    assert summary["reference"] == "speed" and summary["speed_mean_return"] == -67
+    assert summary["runs"][0]["first_at_speed"]["decisions"] == 1000
+    out = tmp_path / "curves"
+    assert main(["curves", "--runs", f"ppo={run}", "--out", str(out)]) == 0
+    assert "speed's validation return reached at 1000 decisions" in capsys.readouterr().out
+    # Runs measured against different references do not share a figure.
+    old = fake_run(tmp_path, "t0", [-140, -120], -125)
+    bad = tmp_path / "bad"
+    assert main(["curves", "--runs", f"ppo={old};choice={run}", "--out", str(bad)]) == 2
+    assert "different references" in capsys.readouterr().err and not bad.exists()

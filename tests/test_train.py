@@ -1,5 +1,5 @@
-"""Tests of PPO training (``gait-env train``, :mod:`baselines.rl.training`) on short
-GaitTransition episodes."""
+"""Tests of PPO and DQN training (``gait-env train``, :mod:`baselines.rl.training`) on short
+GaitTransition and GaitChoice episodes."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from baselines.rl.training import DEFAULT_HYPERPARAMS_FILE, TrainArgs, validate
 from gait_env.cli import main
 from gait_env.config_loader import to_dict
 from gait_env.core.planning.candidates import SwitchConfig
-from gait_env.envs import ENV_IDS
+from gait_env.envs import ALL_ENV_IDS, ENV_IDS
 from gait_env.envs.env_spaces import normalized_costs
 from gait_env.envs.gait_transition import GaitTransitionEnv
 from gait_env.errors import ConfigError
@@ -53,8 +53,8 @@ def train_cli(out: Path, *extra: str) -> int:
     )
 
 
-def test_repo_hyperparams_cover_both_env_ids():
-    for env_id in ENV_IDS:
+def test_repo_hyperparams_cover_the_trained_env_ids():
+    for env_id in (*ENV_IDS, "GaitChoice-v1"):
         hyper = load_hyperparams(env_id, DEFAULT_HYPERPARAMS_FILE)
         assert isinstance(hyper, PPOHyperparams)
         assert hyper.n_envs is None  # one env per core
@@ -291,3 +291,66 @@ def test_tiny_dqn_training_writes_run_and_the_evaluator_loads_it(tmp_path: Path,
         [spec], "GaitTransition-v1", episodes=1, seed=3, env_kwargs={"config": SHORT}, progress=False
     )
     assert result["policies"][spec.label]["summary"]["decisions"] >= 1
+
+
+def test_tiny_gaitchoice_training_is_measured_against_the_speed_schedule(tmp_path: Path):
+    """On GaitChoice the curve's reference is the speed schedule: its validation returns are the
+    ones ``evaluate`` gives the ``speed`` selector on the same episode, and each point pairs the
+    learner with them."""
+    from gait_env.envs.choice.gait_choice_config import load_choice_config
+    from gait_env.envs.seed_splits import load_splits
+
+    choice_yaml = tmp_path / "choice.yaml"
+    choice_yaml.write_text("episode:\n  duration_s: 1.56\n")  # 6 decisions
+    out = tmp_path / "choice"
+    code = train_cli(
+        out,
+        *("--env", "GaitChoice-v1", "--timesteps", "12", "--n-envs", "1", "--env-config", str(choice_yaml)),
+        *("--eval-freq", "6", "--eval-episodes", "1", "--checkpoint-freq", "0"),
+    )
+    assert code == 0
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["env_id"] == "GaitChoice-v1"
+    assert resolved["hyperparams"]["gamma"] == load_hyperparams("GaitChoice-v1").gamma
+    assert resolved["env_config"]["episode"]["duration_s"] == 1.56
+    curve = json.loads((out / "validation.json").read_text())
+    assert curve["reference"] == "speed" and "argmin" not in curve
+    (seed,) = curve["seeds"]
+    assert seed == load_splits().validation.seeds(1)[0]
+    config = load_choice_config(choice_yaml)
+    result = evaluate(
+        parse_policies(f"speed,ppo:{out}"),
+        "GaitChoice-v1",
+        episodes=1,
+        seed=seed,
+        env_kwargs={"config": config},
+        progress=False,
+    )
+    speed_return = result["policies"]["speed"]["episodes"][0]["return"]
+    assert curve["speed"]["returns"] == pytest.approx([speed_return], abs=1e-9)
+    assert [p["decisions"] for p in curve["points"]] == [0, 6, 12]
+    for point in curve["points"]:
+        assert point["paired_vs_speed"] == pytest.approx(point["returns"][0] - speed_return, abs=1e-9)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["validation"]["reference"] == "speed"
+    assert summary["validation"]["speed_mean_return"] == pytest.approx(speed_return, abs=1e-9)
+    # The best model, saved with its statistics at its evaluation, gives ``evaluate`` that return.
+    (ppo_label,) = set(result["policies"]) - {"speed"}
+    best = evaluate(
+        parse_policies(f"ppo:{out}/best"),
+        "GaitChoice-v1",
+        episodes=1,
+        seed=seed,
+        env_kwargs={"config": config},
+        progress=False,
+    )
+    (best_result,) = best["policies"].values()
+    assert best_result["episodes"][0]["return"] == pytest.approx(curve["best"]["mean_return"], abs=1e-9)
+    assert result["policies"][ppo_label]["summary"]["decisions"] >= 1
+
+
+def test_an_unknown_env_id_names_every_trainable_id(tmp_path: Path, capsys):
+    assert train_cli(tmp_path / "bad", "--env", "GaitChoice-v9") == 2
+    err = capsys.readouterr().err
+    assert "GaitChoice-v9" in err and all(env_id in err for env_id in ALL_ENV_IDS)
+    assert not (tmp_path / "bad").exists()

@@ -1,14 +1,16 @@
 """Learning curves of training runs: validation return against decisions, over seeds.
 
 Each run directory holds ``validation.json`` (:mod:`baselines.rl.validation`): the policy's return on
-the same validation episodes at every evaluation, and argmin's on them. Runs of one learner
-(its seeds) are grouped; the figure shows, per learner, the mean over its seeds at each
+the same validation episodes at every evaluation, and its reference's on them (argmin, eq. 16, on
+the GaitTransition envs; the speed schedule, ``speed``, on the GaitChoice envs). Runs of one
+learner (its seeds) are grouped; the figure shows, per learner, the mean over its seeds at each
 evaluation with a 95% CI band (a bootstrap over seeds of the seed means, ``scipy.stats.bootstrap``;
-no band with one seed), argmin's mean return as a line, and the oracle's on the same episodes
-as another (from an evaluation holding the oracle on the validation split, if given).
-:func:`curve_summary` also gives each run's wall time to argmin's validation return (the first
-evaluation whose mean return reaches argmin's; the run's wall time without the validation
-episodes, and with them).
+no band with one seed), the reference's mean return as a line, and the oracle's on the same
+episodes as another (from an evaluation holding the oracle on the validation split, if given).
+:func:`curve_summary` also gives each run's wall time to the reference's validation return (the
+first evaluation whose mean return reaches it; the run's wall time without the validation
+episodes, and with them). Output keys name the reference: ``argmin_mean_return``,
+``first_at_argmin`` (``speed_mean_return``, ``first_at_speed``).
 """
 
 from __future__ import annotations
@@ -18,6 +20,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+# How the figure names each reference.
+REFERENCE_NAMES = {"argmin": "argmin (eq. 16)", "speed": "speed schedule"}
+
+
+def reference_label(curve: dict[str, Any]) -> str:
+    """The label of the selector a ``validation.json`` content measures its learner against; a
+    file written before the GaitChoice envs could be trained names none, and is argmin's."""
+    return curve.get("reference", "argmin")
 
 
 def read_curve(run_dir: Path) -> dict[str, Any]:
@@ -58,7 +69,15 @@ def oracle_mean(evaluation: dict[str, Any], seeds: list[int]) -> float | None:
 
 
 def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
-    """Per learner: the seed-mean curve with its band, and per run the time to argmin's return."""
+    """Per learner: the seed-mean curve with its band, and per run the time to the reference's return.
+
+    Every run must have the same reference (a UsageError otherwise)."""
+    from gait_env.errors import UsageError
+
+    refs = {reference_label(c) for curves in groups.values() for c in curves}
+    if len(refs) != 1:
+        raise UsageError(f"the runs are measured against different references ({', '.join(sorted(refs))})")
+    (ref,) = refs
     out: dict[str, Any] = {}
     for name, curves in groups.items():
         lengths = {len(c["points"]) for c in curves}
@@ -71,12 +90,13 @@ def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
             "mean_return": matrix.mean(axis=0).tolist(),
             "ci_low": [b[0] for b in bands],
             "ci_high": [b[1] for b in bands],
-            "argmin_mean_return": float(np.mean([c["argmin"]["mean_return"] for c in curves])),
+            "reference": ref,
+            f"{ref}_mean_return": float(np.mean([c[ref]["mean_return"] for c in curves])),
             "runs": [
                 {
                     "dir": c["dir"],
                     "seed": c["run"].get("seed"),
-                    "first_at_argmin": c["first_at_argmin"],
+                    f"first_at_{ref}": c[f"first_at_{ref}"],
                     "wall_s": c["run"].get("wall_s"),
                     "best": c["best"],
                 }
@@ -87,22 +107,23 @@ def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
 
 
 def plot_curves(summary: dict[str, Any], oracle: float | None, path: Path, episodes: int) -> None:
-    """The figure (PNG at ``path``): one panel, a line and band per learner, argmin and oracle lines."""
+    """The figure (PNG at ``path``): one panel, a line and band per learner, reference and oracle lines."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    argmin = None
+    reference = None
     for i, (name, s) in enumerate(summary.items()):
         x = np.array(s["decisions"]) / 1000
         seeds = len(s["runs"])
         ax.plot(x, s["mean_return"], color=f"C{i}", label=f"{name} ({seeds} seed{'s' if seeds > 1 else ''})")
         ax.fill_between(x, s["ci_low"], s["ci_high"], color=f"C{i}", alpha=0.2, linewidth=0)
-        argmin = s["argmin_mean_return"]
-    if argmin is not None:
-        ax.axhline(argmin, color="k", linestyle="--", label="argmin (eq. 16)")
+        ref = s["reference"]
+        reference = (REFERENCE_NAMES.get(ref, ref), s[f"{ref}_mean_return"])
+    if reference is not None:
+        ax.axhline(reference[1], color="k", linestyle="--", label=reference[0])
     if oracle is not None:
         ax.axhline(oracle, color="k", linestyle=":", label="oracle")
     ax.set_xlabel("training decisions (thousands)")

@@ -1,9 +1,9 @@
 """Hyperparameters of the learners, one section per env id in ``configs/<algo>.yaml``.
 
 rl-baselines3-zoo style: ``configs/ppo.yaml`` holds :class:`PPOHyperparams`, ``configs/dqn.yaml``
-:class:`DQNHyperparams`, each keyed by a registered GaitTransition env id. A key left out keeps
-its default; an unknown key or env id, or a value out of range, is a ConfigError naming the key
-and the file.
+:class:`DQNHyperparams`, each keyed by an env id of the package (GaitTransition or GaitChoice).
+A key left out keeps its default; an unknown key or env id, or a value out of range, is a
+ConfigError naming the key and the file.
 """
 
 from __future__ import annotations
@@ -207,20 +207,20 @@ def default_hyperparams_file(algo: str) -> Path:
 def load_hyperparams(env_id: str, path: str | Path | None = None, algo: str = "ppo") -> Hyperparams:
     """The section ``env_id`` of the YAML file ``path`` (default ``configs/<algo>.yaml``).
 
-    Every top-level key must be a registered GaitTransition env id; a missing section, an
+    Every top-level key must be an env id of the package; a missing section, an
     unknown key or a value out of range is a ConfigError naming the key and the file.
     """
-    from gait_env.envs import ENV_IDS
+    from gait_env.envs import ALL_ENV_IDS
 
     if algo not in HYPERPARAMS:
         raise ConfigError(f"unknown algorithm {algo!r}; known: {', '.join(ALGOS)}")
     path = Path(default_hyperparams_file(algo) if path is None else path)
     content = read_yaml(path)
-    unknown = sorted(set(content) - set(ENV_IDS))
+    unknown = sorted(set(content) - set(ALL_ENV_IDS))
     if unknown:
         raise ConfigError(
             f"{path}: unknown env id{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}; "
-            f"known: {', '.join(ENV_IDS)}"
+            f"known: {', '.join(ALL_ENV_IDS)}"
         )
     if env_id not in content:
         raise ConfigError(f"{path}: no section for env id {env_id!r}")

@@ -1,17 +1,22 @@
-"""Train a PPO or DQN agent on a GaitTransition env with Stable-Baselines3 (readable top to bottom).
+"""Train a PPO or DQN agent on a GaitTransition or GaitChoice env with Stable-Baselines3.
+
+Readable top to bottom.
 
 ::
 
     gait-env train --algo ppo --env GaitTransition-v1 --seed 0 --out runs/ppo_v1
     gait-env train --algo dqn --env GaitTransition-v1 --seeds 0,1,2 --out runs/dqn_v1
+    gait-env train --algo ppo --env GaitChoice-v1 --seeds 0,1,2 --out runs/ppo_choice_v1
 
-One env step is one gait-transition decision, so ``timesteps`` counts decisions. The steps:
+One env step is one decision (a gait transition's entry phase; on GaitChoice, the gait for the
+next 0.26 s), so ``timesteps`` counts decisions. The steps:
 
 1. the hyperparameters of the env id from ``configs/<algo>.yaml`` (:mod:`baselines.rl.hyperparams`;
    an unknown key is an error naming the key and the file), then the command line's overrides
    (timesteps, number of envs); the number of envs, unless the YAML or ``--n-envs`` gives one,
    is :func:`baselines.rl.throughput.default_n_envs` (the count that measured fastest here);
-2. a probe env checks the env id and the env settings before anything is written;
+2. a probe env checks the env id and the env settings (``--env-config``: an ``EnvConfig`` YAML,
+   or a ``GaitChoiceConfig`` one for the GaitChoice ids) before anything is written;
 3. optionally (``throughput_probe_s`` > 0) one env steps alone in this process for that long,
    with random actions: the decisions per second of one env process, measured back to back
    with the run's own, for ``summary.json``;
@@ -23,7 +28,8 @@ One env step is one gait-transition decision, so ``timesteps`` counts decisions.
    stepping its own envs a whole rollout, counting and timing like the above) and ``AsyncPPO``;
 5. the model learns with a checkpoint callback, the validation callback
    (:class:`baselines.rl.validation.ValidationCallback`: the policy on the first ``eval_episodes``
-   validation episodes every ``eval_freq`` decisions, the best kept in ``OUT/best``) and a
+   validation episodes every ``eval_freq`` decisions against argmin's, or on GaitChoice the speed
+   schedule's, the best kept in ``OUT/best``) and a
    progress bar; tensorboard logs go to ``OUT/tb``; after every rollout (PPO) or log interval
    (DQN) the log table shows ``time/decisions_per_s`` and ``time/env_decisions_per_s``;
 6. the run directory ``OUT`` receives (each file written to a temporary name, then renamed)::
@@ -100,11 +106,11 @@ class TrainArgs:
     algo: str = "ppo"
     """the learner: ppo or dqn."""
     env_id: str = "GaitTransition-v1"
-    """the env to train on (a registered GaitTransition id)."""
+    """the env to train on (a GaitTransition or GaitChoice id)."""
     hyperparams_file: Path | None = None
     """YAML of hyperparameters keyed by env id (None: configs/<algo>.yaml)."""
     env_config: Path | None = None
-    """YAML of env settings (gait_env.envs.env_config.EnvConfig; None: the defaults)."""
+    """YAML of env settings (EnvConfig, or GaitChoiceConfig for a GaitChoice id; None: the defaults)."""
     total_timesteps: int | None = None
     """training budget in decisions (None: n_timesteps of the hyperparameters)."""
     n_envs: int | None = None
@@ -133,15 +139,14 @@ def validate(args: TrainArgs) -> tuple[Hyperparams, Any]:
     The returned ``n_envs`` is always a number. Nothing is written. A probe env is made, so a
     bad env id or env setting fails here.
     """
-    from gait_env.envs import ENV_IDS, register_envs
-    from gait_env.envs.env_config import load_env_config
+    from gait_env.envs import ALL_ENV_IDS, load_settings, register_envs
     from gait_env.envs.seed_splits import load_splits
 
     register_envs()
     if args.algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {args.algo!r}; known: {', '.join(ALGOS)}")
-    if args.env_id not in ENV_IDS:
-        raise ConfigError(f"unknown env id {args.env_id!r}; known: {', '.join(ENV_IDS)}")
+    if args.env_id not in ALL_ENV_IDS:
+        raise ConfigError(f"unknown env id {args.env_id!r}; known: {', '.join(ALL_ENV_IDS)}")
     hyper = load_hyperparams(args.env_id, args.hyperparams_file, args.algo)
     overrides: dict[str, Any] = {}
     if args.total_timesteps is not None:
@@ -179,7 +184,7 @@ def validate(args: TrainArgs) -> tuple[Hyperparams, Any]:
         raise ConfigError(f"throughput_probe_s must be non-negative, got {args.throughput_probe_s}")
     if args.out_dir.exists() and (not args.out_dir.is_dir() or any(args.out_dir.iterdir())):
         raise ConfigError(f"out {args.out_dir} exists and is not an empty directory")
-    env_config = load_env_config(args.env_config)
+    env_config = load_settings(args.env_id, args.env_config)
     probe = gymnasium.make(args.env_id, config=env_config)
     probe.close()
     return hyper, env_config
@@ -381,11 +386,13 @@ def train(args: TrainArgs) -> dict[str, Any]:
     }
     if validation is not None:
         curve = validation.summary()
+        ref = curve["reference"]
         summary["validation"] = {
             "file": str(out / VALIDATION_FILE),
-            "argmin_mean_return": curve["argmin"]["mean_return"],
+            "reference": ref,
+            f"{ref}_mean_return": curve[ref]["mean_return"],
             "best": curve["best"],
-            "first_at_argmin": curve["first_at_argmin"],
+            f"first_at_{ref}": curve[f"first_at_{ref}"],
         }
     tmp = out / ".summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2))

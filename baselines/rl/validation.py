@@ -7,13 +7,18 @@ observations normalized by the training env's running statistics at that moment.
 the model of the best mean validation return (``OUT/best/``, with its statistics) and writes
 ``OUT/validation.json`` after every evaluation (so a run stopped early keeps its curve):
 
-- ``argmin``: eq. 16's returns on the same episodes (evaluated once, at the start), the line a
-  learner is measured against;
+- ``reference``: the label REF of the analytic selector a learner is measured against
+  (:func:`reference_of`): ``argmin`` (eq. 16) on the GaitTransition envs, ``speed`` (the speed
+  schedule) on the GaitChoice envs;
+- ``REF``: its returns on the same episodes (evaluated once, at the start), and their mean;
 - ``points``: per evaluation, ``decisions``, ``train_wall_s`` (the run's wall time without the
   validation evaluations: what the run would take without the curve), ``wall_s`` (with them),
-  the episodes' ``returns`` and ``falls``, ``mean_return`` and ``paired_vs_argmin`` (the mean
-  over episodes of return minus argmin's return);
-- ``first_at_argmin``: the first point whose mean return reaches argmin's (None until then).
+  the episodes' ``returns`` and ``falls``, ``mean_return`` and ``paired_vs_REF`` (the mean
+  over episodes of return minus the reference's return);
+- ``first_at_REF``: the first point whose mean return reaches the reference's (None until then).
+
+A file without ``reference`` (written before the GaitChoice envs could be trained) is argmin's:
+:func:`baselines.analysis.learning_curves.reference_label` reads both.
 """
 
 from __future__ import annotations
@@ -30,9 +35,18 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from baselines.evaluation.episode_runner import run_episode
 from baselines.rl.run_files import BEST_DIR, BEST_MODEL_FILE, VECNORMALIZE_FILE, atomic_save
+from baselines.selection.choice_selectors import SpeedScheduleSelector, is_choice_env
 from baselines.selection.selectors import ArgminSelector
 
 VALIDATION_FILE = "validation.json"
+
+
+def reference_of(env: Any) -> tuple[str, Any]:
+    """The label and the selector a learner on ``env`` is measured against: the speed schedule on a
+    GaitChoice env (the gait choice the GaitTransition envs make), eq. 16's argmin otherwise."""
+    if is_choice_env(env):
+        return "speed", SpeedScheduleSelector(env)
+    return "argmin", ArgminSelector(env)
 
 
 class _TrainingPolicy:
@@ -83,7 +97,8 @@ class ValidationCallback(BaseCallback):
         self.out_dir = Path(out_dir)
         self.save_best = save_best
         self.points: list[dict[str, Any]] = []
-        self.argmin_returns: list[float] = []
+        self.reference = "argmin"  # set by the env at the start of training (reference_of)
+        self.reference_returns: list[float] = []
         self.best_mean = -np.inf
         self.validation_s = 0.0
         self._env: Any = None
@@ -98,8 +113,8 @@ class ValidationCallback(BaseCallback):
         self._env = gymnasium.make(self.env_id, config=self.env_config)
         self._start = time.perf_counter()
         begin = time.perf_counter()
-        argmin = ArgminSelector(self._env)
-        self.argmin_returns = [run_episode(self._env, argmin, s).ret for s in self.seeds]
+        self.reference, selector = reference_of(self._env)
+        self.reference_returns = [run_episode(self._env, selector, s).ret for s in self.seeds]
         self.validation_s += time.perf_counter() - begin
         self._evaluate()
 
@@ -130,13 +145,13 @@ class ValidationCallback(BaseCallback):
             "train_wall_s": wall_s - self.validation_s,
             "wall_s": wall_s,
             "mean_return": mean,
-            "paired_vs_argmin": float(np.mean(np.subtract(returns, self.argmin_returns))),
+            self._paired: float(np.mean(np.subtract(returns, self.reference_returns))),
             "falls": int(sum(r.fell for r in results)),
             "returns": returns,
         }
         self.points.append(point)
         self.logger.record("validation/mean_return", mean)
-        self.logger.record("validation/paired_vs_argmin", point["paired_vs_argmin"])
+        self.logger.record(f"validation/{self._paired}", point[self._paired])
         if self.save_best and mean > self.best_mean:
             self.best_mean = mean
             self._save_best()
@@ -144,7 +159,7 @@ class ValidationCallback(BaseCallback):
         if self.verbose:
             print(
                 f"validation at {point['decisions']} decisions: {mean:.2f} "
-                f"({point['paired_vs_argmin']:+.2f} against argmin, {point['falls']} falls)"
+                f"({point[self._paired]:+.2f} against {self.reference}, {point['falls']} falls)"
             )
 
     def _save_best(self) -> None:
@@ -155,22 +170,26 @@ class ValidationCallback(BaseCallback):
         if normalizer is not None:
             atomic_save(normalizer.save, best / VECNORMALIZE_FILE)
 
+    @property
+    def _paired(self) -> str:
+        return f"paired_vs_{self.reference}"
+
     def summary(self) -> dict[str, Any]:
         """The curve (``validation.json``'s content)."""
-        argmin_mean = float(np.mean(self.argmin_returns)) if self.argmin_returns else None
-        first = next(
-            (p for p in self.points if argmin_mean is not None and p["mean_return"] >= argmin_mean), None
-        )
+        ref = self.reference
+        ref_mean = float(np.mean(self.reference_returns)) if self.reference_returns else None
+        first = next((p for p in self.points if ref_mean is not None and p["mean_return"] >= ref_mean), None)
         best = max(self.points, key=lambda p: p["mean_return"]) if self.points else None
         return {
             "env_id": self.env_id,
             "seeds": self.seeds,
-            "argmin": {"returns": self.argmin_returns, "mean_return": argmin_mean},
+            "reference": ref,
+            ref: {"returns": self.reference_returns, "mean_return": ref_mean},
             "points": self.points,
             "best": None
             if best is None
-            else {k: best[k] for k in ("decisions", "mean_return", "paired_vs_argmin")},
-            "first_at_argmin": None
+            else {k: best[k] for k in ("decisions", "mean_return", self._paired)},
+            f"first_at_{ref}": None
             if first is None
             else {k: first[k] for k in ("decisions", "train_wall_s", "wall_s", "mean_return")},
             "validation_s": self.validation_s,

@@ -1,14 +1,15 @@
-"""``gait-env curves``: learning curves of training runs, with argmin and the oracle as lines.
+"""``gait-env curves``: learning curves of training runs, with their reference and the oracle as lines.
 
     gait-env curves --runs "ppo=runs/ppo/seed0+runs/ppo/seed1;dqn=runs/dqn/seed0" \\
         --oracle runs/collect_val/evaluation.json --out docs/learning
 
 reads each run's ``validation.json`` and writes ``OUT/curves.png`` (validation return against
 decisions, the mean over each learner's seeds with a 95% CI band) and ``OUT/curves.json`` (the
-curves, and each run's wall time to argmin's validation return). ``--oracle`` is an evaluation
+curves, and each run's wall time to its reference's validation return: argmin's, or on the
+GaitChoice envs the speed schedule's). ``--oracle`` is an evaluation
 holding the oracle on the validation episodes (``gait-env collect --split validation`` writes
-one). Bad input (a run without ``validation.json``, runs validated on other episodes) is one
-error line and exit status 2, before anything is written.
+one). Bad input (a run without ``validation.json``, runs validated on other episodes or against
+other references) is one error line and exit status 2, before anything is written.
 """
 
 from __future__ import annotations
@@ -71,11 +72,12 @@ def run(args: argparse.Namespace) -> int:
     )
     tmp.replace(args.out / "curves.json")
     for name, s in summary.items():
+        ref = s["reference"]
         for r in s["runs"]:
-            first = r["first_at_argmin"]
+            first = r[f"first_at_{ref}"]
             reached = (
                 "never" if first is None else f"{first['decisions']} decisions, {first['train_wall_s']:.0f} s"
             )
-            print(f"{name} seed {r['seed']}: argmin's validation return reached at {reached}")
+            print(f"{name} seed {r['seed']}: {ref}'s validation return reached at {reached}")
     print(f"wrote {args.out / 'curves.png'} and {args.out / 'curves.json'}")
     return 0

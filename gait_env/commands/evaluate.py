@@ -83,8 +83,7 @@ def run(args: argparse.Namespace) -> int:
     import gymnasium
 
     from baselines.evaluation.evaluate import evaluate, parse_policies, write_outputs
-    from gait_env.envs import CHOICE_ENTRY_POINT, register_envs
-    from gait_env.envs.env_config import load_env_config
+    from gait_env.envs import load_settings, register_envs
 
     register_envs()
     specs = parse_policies(args.policies)
@@ -123,12 +122,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"unknown env id {args.env!r}; known: {known}")
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a directory")
-    if args.config is not None and gymnasium.spec(args.env).entry_point == CHOICE_ENTRY_POINT:
-        from gait_env.envs.choice.gait_choice_config import load_choice_config
-
-        env_kwargs = {"config": load_choice_config(args.config)}
-    else:
-        env_kwargs = {} if args.config is None else {"config": load_env_config(args.config)}
+    env_kwargs = {} if args.config is None else {"config": load_settings(args.env, args.config)}
     evaluation = evaluate(
         specs,
         args.env,

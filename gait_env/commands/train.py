@@ -1,6 +1,7 @@
-"""``gait-env train``: train a PPO or DQN agent on a GaitTransition env with stable-baselines3.
+"""``gait-env train``: train a PPO or DQN agent on a GaitTransition or GaitChoice env with stable-baselines3.
 
     gait-env train --algo ppo --env GaitTransition-v1 --seed 0 --out runs/ppo_v1
+    gait-env train --algo ppo --env GaitChoice-v1 --seeds 0,1,2 --out runs/ppo_choice_v1
     gait-env train --algo ppo --seeds 0,1,2 --out runs/ppo_v1        # runs/ppo_v1/seed0, seed1, seed2
     gait-env train --algo dqn --seeds 0,1,2 --backend ray --address HEAD:6379 --out runs/dqn_v1
 
@@ -8,7 +9,8 @@ writes the run directory ``--out`` (model.zip, vecnormalize.pkl, best/, checkpoi
 validation.json, tb/, config.yaml, summary.json; see :mod:`baselines.rl.training`); with
 ``--seeds`` one such directory per seed, ``OUT/seed<S>``, run one after another, or each as a
 Ray task (``--backend ray``) holding its envs' CPUs. Then ``gait-env evaluate --policies
-argmin,ppo:runs/ppo_v1`` compares it with the selectors. Bad input (an unknown algorithm or env
+argmin,ppo:runs/ppo_v1`` compares it with the selectors (GaitChoice: ``--env GaitChoice-v1
+--policies speed,ppo:runs/ppo_choice_v1/seed0``). Bad input (an unknown algorithm or env
 id, a non-positive budget, a bad key in the hyperparameter file, a non-empty ``--out``) ends with
 one error line and exit status 2, before anything is written.
 """
@@ -45,7 +47,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="hyperparameters keyed by env id (default configs/ALGO.yaml)",
     )
-    parser.add_argument("--env-config", type=Path, default=None, help="env settings YAML (configs/env.yaml)")
+    parser.add_argument(
+        "--env-config",
+        type=Path,
+        default=None,
+        help="env settings YAML (configs/env.yaml; GaitChoice: a GaitChoiceConfig YAML)",
+    )
     parser.add_argument(
         "--timesteps", type=int, default=None, help="budget in decisions (default: the YAML's)"
     )

@@ -7,6 +7,9 @@ interpreter). This module imports only Gymnasium: the env (MuJoCo, the MPC) load
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
 ENV_IDS: tuple[str, ...] = ("GaitTransition-v1", "GaitTransitionBlind-v1")
 ENTRY_POINT = "gait_env.envs.gait_transition:GaitTransitionEnv"
 # An episode of 12 s holds a handful of decisions; min_dwell_s bounds them, this bounds them again.
@@ -15,6 +18,27 @@ MAX_EPISODE_STEPS = 64
 CHOICE_ENV_IDS: tuple[str, ...] = ("GaitChoice-v1", "GaitChoiceBlind-v1")
 CHOICE_ENTRY_POINT = "gait_env.envs.choice.gait_choice:GaitChoiceEnv"
 CHOICE_MAX_EPISODE_STEPS = 64
+# Every id this package registers (a learner may train on any of them).
+ALL_ENV_IDS: tuple[str, ...] = ENV_IDS + CHOICE_ENV_IDS
+
+
+def is_choice_id(env_id: str) -> bool:
+    """Whether ``env_id`` is one of the GaitChoice ids."""
+    return env_id in CHOICE_ENV_IDS
+
+
+def load_settings(env_id: str, path: str | Path | None = None) -> Any:
+    """The settings object of ``env_id``'s env from the YAML file ``path`` (None: the defaults): a
+    :class:`~gait_env.envs.choice.gait_choice_config.GaitChoiceConfig` for the GaitChoice ids, an
+    :class:`~gait_env.envs.env_config.EnvConfig` for the GaitTransition ids. A bad key or value
+    is a ConfigError naming it."""
+    if is_choice_id(env_id):
+        from gait_env.envs.choice.gait_choice_config import load_choice_config
+
+        return load_choice_config(path)
+    from gait_env.envs.env_config import load_env_config
+
+    return load_env_config(path)
 
 
 def register_envs() -> None:
