@@ -358,3 +358,41 @@ def test_the_command_replays_a_blind_model_on_the_oracles_records(tmp_path: Path
     blind = json.loads((out / "comparison.json").read_text())["offline"]["choosers"]["blind"]
     assert blind["decisions"] == 4 and blind["observation_width"] == 24
     assert 0.0 <= blind["best_share"] <= 1.0 and blind["mean_regret"] >= 0.0
+
+
+@pytest.mark.parametrize("command", ["compare", "gaitmap", "ship", "curves"])
+@pytest.mark.parametrize(
+    ("content", "message"), [("{not json", "cannot read"), ("[1, 2]", "is not an evaluation")]
+)
+def test_every_command_reading_an_evaluation_names_a_bad_file(
+    tmp_path: Path, capsys, command: str, content: str, message: str
+) -> None:
+    """compare, gaitmap, ship and curves --oracle read an evaluation.json through one reader."""
+    bad = tmp_path / "bad.json"
+    bad.write_text(content)
+    out = tmp_path / "out"
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "validation.json").write_text(json.dumps({"seeds": [1], "points": [], "best": None}))
+    argv = {
+        "compare": ["compare", "--evaluations", str(bad), "--out", str(out)],
+        "gaitmap": ["gaitmap", "--evaluation", str(bad), "--out", str(out)],
+        "ship": [
+            "ship",
+            "--model",
+            str(run),
+            "--name",
+            "x",
+            "--validation",
+            f"{bad}:a",
+            "--test",
+            f"{bad}:a",
+        ],
+        "curves": ["curves", "--runs", f"ppo={run}", "--oracle", str(bad), "--out", str(out)],
+    }[command]
+    if command == "ship":
+        argv += ["--models-root", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and str(bad) in err
+    assert not out.exists()

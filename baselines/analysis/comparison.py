@@ -86,18 +86,24 @@ def load_evaluations(paths: Sequence[str | Path]) -> dict[str, Any]:
     """
     if not paths:
         raise UsageError("no evaluation file given")
-    named: list[tuple[str, dict[str, Any]]] = []
-    for path in map(Path, paths):
-        if not path.is_file():
-            raise UsageError(f"evaluation file not found: {path}")
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise UsageError(f"cannot read {path} as JSON: {exc}") from None
-        if not isinstance(data, dict) or not isinstance(data.get("policies"), dict) or "seeds" not in data:
-            raise UsageError(f"{path} is not an evaluation.json (it needs 'seeds' and 'policies')")
-        named.append((str(path), data))
-    return combine_evaluations(named)
+    return combine_evaluations([(str(path), read_evaluation(path)) for path in map(Path, paths)])
+
+
+def read_evaluation(path: str | Path) -> dict[str, Any]:
+    """One ``evaluation.json`` (``gait-env evaluate``'s output) as a dict.
+
+    A missing or unreadable file, or one that is not an evaluation, is a UsageError naming it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UsageError(f"evaluation file not found: {path}")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"cannot read {path} as JSON: {exc}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("policies"), dict) or "seeds" not in data:
+        raise UsageError(f"{path} is not an evaluation.json (it needs 'seeds' and 'policies')")
+    return data
 
 
 def combine_evaluations(named: Sequence[tuple[str, dict[str, Any]]]) -> dict[str, Any]:

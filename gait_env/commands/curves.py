@@ -54,9 +54,9 @@ def run(args: argparse.Namespace) -> int:
     (episode_seeds,) = seeds
     oracle = None
     if args.oracle is not None:
-        if not args.oracle.is_file():
-            raise UsageError(f"no evaluation at {args.oracle}")
-        oracle = oracle_mean(json.loads(args.oracle.read_text()), list(episode_seeds))
+        from baselines.analysis.comparison import read_evaluation
+
+        oracle = oracle_mean(read_evaluation(args.oracle), list(episode_seeds))
         if oracle is None:
             raise UsageError(f"{args.oracle} holds no oracle on every validation episode of the runs")
     if args.out.exists() and not args.out.is_dir():

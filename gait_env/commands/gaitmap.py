@@ -16,7 +16,6 @@ evaluation, a bin width that is not a positive number) ends with one error line 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from gait_env.commands.options import finite_float
@@ -40,23 +39,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from baselines.analysis.comparison import read_evaluation
     from baselines.analysis.gait_map import gait_map, markdown_table
 
     if args.bin_width <= 0:
         raise UsageError(f"--bin-width must be a positive number of m/s, got {args.bin_width}")
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {args.out} exists and is not a directory")
-    path = args.evaluation
-    if not path.is_file():
-        raise UsageError(f"evaluation file not found: {path}")
-    try:
-        evaluation = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UsageError(f"cannot read {path} as JSON: {exc}") from None
-    if not isinstance(evaluation, dict) or not isinstance(evaluation.get("policies"), dict):
-        raise UsageError(f"{path} is not an evaluation.json (it needs 'seeds' and 'policies')")
+    evaluation = read_evaluation(args.evaluation)
     result = gait_map(evaluation, args.bin_width)
-    result["settings"]["source"] = str(path)
+    result["settings"]["source"] = str(args.evaluation)
     # Everything is computed: only now is anything written (each file through a rename).
     from baselines.analysis.gait_map_plot import plot_gait_map
     from gait_env.commands.report_files import write_report

@@ -16,7 +16,6 @@ written if any input is bad (the directory appears complete or not at all).
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from gait_env.errors import UsageError
@@ -26,10 +25,9 @@ def _evaluation(text: str) -> tuple[dict, str]:
     path, sep, label = text.partition(".json:")
     if not sep or not label:
         raise UsageError(f"expected FILE.json:LABEL, got {text!r}")
-    file = Path(path + ".json")
-    if not file.is_file():
-        raise UsageError(f"no evaluation at {file}")
-    return json.loads(file.read_text()), label
+    from baselines.analysis.comparison import read_evaluation
+
+    return read_evaluation(Path(path + ".json")), label
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
