@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.analysis.learning_curves import curve_summary, oracle_mean, read_curve
+from baselines.analysis.learning_curves import curve_summary, oracle_mean, read_curve, zoom_limits
 from gait_env.cli import main
 
 SEEDS = [20_000_000, 20_000_001]
@@ -89,3 +89,10 @@ def test_a_gaitchoice_curve_is_measured_against_the_speed_schedule(tmp_path: Pat
     bad = tmp_path / "bad"
     assert main(["curves", "--runs", f"ppo={old};choice={run}", "--out", str(bad)]) == 2
     assert "different references" in capsys.readouterr().err and not bad.exists()
+
+
+def test_the_zoomed_panel_frames_the_reference_and_the_oracle():
+    # A gap of 8 between argmin (-126) and the oracle (-118): from -126 - 16 to -118 + 4.
+    assert zoom_limits(-126.0, -118.0, [[-300.0, -125.0, -121.0]]) == (-142.0, -114.0)
+    # A learner above the oracle raises the top; without an oracle the scale is 5% of the reference.
+    assert zoom_limits(-100.0, None, [[-300.0, -90.0]]) == (-110.0, -87.5)

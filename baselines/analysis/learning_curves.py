@@ -106,30 +106,51 @@ def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     return out
 
 
+def zoom_limits(reference: float, oracle: float | None, curves: list[list[float]]) -> tuple[float, float]:
+    """The y-range of the figure's right panel: around the reference and the oracle, where the
+    learners differ (the left panel's range is set by the first, near-random evaluations).
+
+    The scale is the gap between the oracle and the reference (5% of the reference's magnitude
+    without an oracle, or if the gap is smaller): from the reference minus twice the scale to
+    the highest of the oracle and the curves plus half of it."""
+    gap = abs(oracle - reference) if oracle is not None else 0.0
+    scale = max(gap, 0.05 * abs(reference), 1e-6)
+    top = max([reference] + ([oracle] if oracle is not None else []) + [max(c) for c in curves if c])
+    return reference - 2.0 * scale, top + 0.5 * scale
+
+
 def plot_curves(summary: dict[str, Any], oracle: float | None, path: Path, episodes: int) -> None:
-    """The figure (PNG at ``path``): one panel, a line and band per learner, reference and oracle lines."""
+    """The figure (PNG at ``path``): two panels of the same curves, a line and band per learner,
+    the reference and the oracle as lines; the right one zoomed on them (:func:`zoom_limits`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.2))
     reference = None
-    for i, (name, s) in enumerate(summary.items()):
-        x = np.array(s["decisions"]) / 1000
-        seeds = len(s["runs"])
-        ax.plot(x, s["mean_return"], color=f"C{i}", label=f"{name} ({seeds} seed{'s' if seeds > 1 else ''})")
-        ax.fill_between(x, s["ci_low"], s["ci_high"], color=f"C{i}", alpha=0.2, linewidth=0)
-        ref = s["reference"]
-        reference = (REFERENCE_NAMES.get(ref, ref), s[f"{ref}_mean_return"])
+    for ax in axes:
+        for i, (name, s) in enumerate(summary.items()):
+            x = np.array(s["decisions"]) / 1000
+            seeds = len(s["runs"])
+            label = f"{name} ({seeds} seed{'s' if seeds > 1 else ''})"
+            ax.plot(x, s["mean_return"], color=f"C{i}", marker=".", label=label)
+            ax.fill_between(x, s["ci_low"], s["ci_high"], color=f"C{i}", alpha=0.2, linewidth=0)
+            ref = s["reference"]
+            reference = (REFERENCE_NAMES.get(ref, ref), s[f"{ref}_mean_return"])
+        if reference is not None:
+            ax.axhline(reference[1], color="k", linestyle="--", label=reference[0])
+        if oracle is not None:
+            ax.axhline(oracle, color="k", linestyle=":", label="oracle")
+        ax.set_xlabel("training decisions (thousands)")
+    axes[0].set_ylabel(f"mean validation return ({episodes} episodes)")
+    axes[0].set_title("all evaluations")
     if reference is not None:
-        ax.axhline(reference[1], color="k", linestyle="--", label=reference[0])
-    if oracle is not None:
-        ax.axhline(oracle, color="k", linestyle=":", label="oracle")
-    ax.set_xlabel("training decisions (thousands)")
-    ax.set_ylabel(f"mean validation return ({episodes} episodes)")
-    ax.set_title("Learning curves: mean over seeds, 95% bootstrap CI over seeds")
-    ax.legend(fontsize=8, loc="lower right")
+        curves = [s["ci_high"] for s in summary.values()]
+        axes[1].set_ylim(*zoom_limits(reference[1], oracle, curves))
+    axes[1].set_title(f"near {reference[0] if reference else 'the reference'} and the oracle")
+    axes[1].legend(fontsize=8, loc="lower right")
+    fig.suptitle("Learning curves: mean over seeds, 95% bootstrap CI over seeds")
     fig.tight_layout()
     tmp = path.with_suffix(".tmp.png")
     fig.savefig(tmp, dpi=120)
