@@ -174,7 +174,7 @@ OUTPUTS: dict[str, list[str]] = {
     "fit-costmodel": ["costmodel/costmodel.pkl", "costmodel/card.json"],
     "curves": ["curves/curves.png", "curves/curves.json"],
     "compare": ["compare/comparison.json", "compare/comparison.md", "compare/paired_differences.png"],
-    "ship": ["models/ppo_small/card.json", "models/ppo_small/model.zip"],
+    "ship": ["models/ppo_small/card.json", "models/ppo_small/model.zip", "models/ppo_small/validation.json"],
     "video": ["episode.mp4"],
     "trace": ["trace/trace.json", "trace/trace.png"],
     "gaitmap": ["gaitmap/gait_map.json", "gaitmap/gait_map.md", "gaitmap/gait_map.png"],

@@ -51,6 +51,19 @@ def test_shipped_model_reproduces_its_card(model_dir: Path):
     np.testing.assert_allclose(returns, replay["returns"], rtol=0, atol=1e-6)
 
 
+@pytest.mark.parametrize("model_dir", SHIPPED, ids=lambda p: p.name)
+def test_a_shipped_learner_carries_its_learning_curve(model_dir: Path):
+    card = json.loads((model_dir / "card.json").read_text())
+    if card["policy"] not in ("ppo", "dqn"):
+        pytest.skip("not a learner with a learning curve")
+    from baselines.analysis.learning_curves import read_curve
+
+    curve = read_curve(model_dir)  # validation.json and summary.json beside the card
+    assert card["validation_curve"]["file"] == "validation.json"
+    assert curve["best"] == card["validation_curve"]["best"]
+    assert curve["run"]["seed"] == card["seed"] and curve["env_id"] == card["env_id"]
+
+
 def _pickled_modules(data: bytes) -> set[str]:
     """The modules a pickle names (its GLOBAL and STACK_GLOBAL operands)."""
     import pickletools

@@ -5,7 +5,9 @@ A shipped model directory holds the model file(s) and ``card.json``:
 - SB3 learners (PPO, DQN): ``model.zip`` and ``vecnormalize.pkl``, copied from the run's
   chosen model (``best/`` or the final one: the card says which); the card gives the env id,
   algorithm, hyperparameters, budget, seed, wall time, decisions per second, machine, commit
-  of the run (from its ``config.yaml`` and ``summary.json``);
+  of the run (from its ``config.yaml`` and ``summary.json``); the run's learning curve
+  (``validation.json``) and ``summary.json`` come along, so that ``gait-env curves --runs
+  ppo=models/A+models/B`` draws the shipped runs' curves from a checkout;
 - the cost model: ``costmodel.pkl`` with the card ``gait-env fit-costmodel`` wrote.
 
 Every card gets the model's results: ``validation`` and ``test`` (mean return and falls over
@@ -26,6 +28,7 @@ from gait_env.errors import UsageError
 from gait_env.io import source_commit
 
 CARD_FILE = "card.json"
+CURVE_FILE = "validation.json"  # baselines.rl.validation.VALIDATION_FILE (not imported: torch)
 REPRODUCE_EPISODES = 3
 
 
@@ -104,7 +107,11 @@ def _sb3_card(model_dir: Path) -> tuple[dict[str, Any], list[Path]]:
         raise UsageError(f"no model.zip or best_model.zip in {model_dir}")
     config = yaml.safe_load((run / "config.yaml").read_text())
     summary = json.loads((run / "summary.json").read_text())
-    files = [model] + [p for p in [model_dir / "vecnormalize.pkl"] if p.is_file()]
+    extras = [model_dir / "vecnormalize.pkl", run / CURVE_FILE, run / "summary.json"]
+    files = [model] + [p for p in extras if p.is_file()]
+    curve = summary.get("validation")
+    if curve is not None:
+        curve = {**curve, "file": CURVE_FILE}  # beside the card, not the run's path on the training machine
     card = {
         "policy": config["algo"],
         "env_id": config["env_id"],
@@ -120,7 +127,7 @@ def _sb3_card(model_dir: Path) -> tuple[dict[str, Any], list[Path]]:
         "machine": summary.get("machine"),
         "cores": summary.get("cores"),
         "train_commit": config.get("commit"),
-        "validation_curve": summary.get("validation"),
+        "validation_curve": curve,
     }
     return card, files
 
