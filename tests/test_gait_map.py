@@ -14,7 +14,13 @@ from fake_evaluations import GAITS
 from fake_evaluations import episode as _episode
 from fake_evaluations import evaluation as _evaluation
 
-from baselines.analysis.gait_map import SPEED_REBUILT, SPEED_RECORDED, gait_map, rebuilt_speeds
+from baselines.analysis.gait_map import (
+    SPEED_REBUILT,
+    SPEED_RECORDED,
+    gait_map,
+    rebuilt_speeds,
+    switching_speeds,
+)
 from baselines.evaluation.episode_runner import EpisodeResult
 from baselines.evaluation.evaluate import evaluate, parse_policies
 from baselines.evaluation.evaluation_report import episode_record
@@ -56,6 +62,25 @@ def test_the_gait_map_counts_each_bins_decisions() -> None:
     json.dumps(result, allow_nan=False)
 
 
+def _bin(low: float, shares: dict[str, float], decisions: int = 10) -> dict[str, Any]:
+    return {"low_m_s": low, "high_m_s": low + 0.5, "decisions": decisions, "shares": shares}
+
+
+def test_switching_speeds_are_where_the_next_gait_overtakes() -> None:
+    bins = [
+        _bin(0.0, {"trot": 1.0, "gallop": 0.0}),
+        _bin(0.5, {"trot": 0.8, "gallop": 0.2}),  # centre 0.75: gallop - trot = -0.6
+        _bin(1.0, {"trot": 0.0, "gallop": 0.0}, decisions=0),  # empty: skipped
+        _bin(1.5, {"trot": 0.4, "gallop": 0.6}),  # centre 1.75: +0.2
+    ]
+    (mark,) = switching_speeds(bins, ["trot", "trot", None, "gallop"], hip_height=0.29)
+    assert (mark["from"], mark["to"]) == ("trot", "gallop")
+    # Linear between 0.75 (-0.6) and 1.75 (+0.2): zero at 0.75 + 1.0 * 0.6 / 0.8 = 1.5 m/s.
+    assert mark["speed_m_s"] == pytest.approx(1.5)
+    assert mark["froude"] == pytest.approx(1.5**2 / (9.81 * 0.29), rel=1e-3)
+    assert switching_speeds(bins[:2], ["trot", "trot"], hip_height=0.29) == []
+
+
 def test_the_gaitmap_command(tmp_path: Path, capsys) -> None:
     path = tmp_path / "evaluation.json"
     path.write_text(json.dumps(_mapped()))
@@ -74,6 +99,25 @@ def test_the_gaitmap_command(tmp_path: Path, capsys) -> None:
         assert message in err and err.count("\n") == 1 and not bad.exists()
     with pytest.raises(UsageError, match="GaitChoice"):
         gait_map(transition)
+
+
+def test_the_gaitmap_command_merges_evaluations_of_the_same_episodes(tmp_path: Path, capsys) -> None:
+    first, second = _mapped(), _mapped()
+    second["policies"] = {"other": second["policies"]["sel"]}
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps(first))
+    b.write_text(json.dumps(second))
+    out = tmp_path / "maps"
+    assert main(["gaitmap", "--evaluation", f"{a},{b}", "--bin-width", "0.5", "--out", str(out)]) == 0
+    merged = json.loads((out / "gait_map.json").read_text())
+    assert list(merged["policies"]) == ["sel", "other"]
+    assert merged["policies"]["other"]["bins"] == merged["policies"]["sel"]["bins"]
+    capsys.readouterr()
+    second["env_config"] = dict(second["env_config"], decision_period_s=0.52)
+    b.write_text(json.dumps(second))
+    bad = tmp_path / "bad"
+    assert main(["gaitmap", "--evaluation", f"{a},{b}", "--out", str(bad)]) == 2
+    assert "do not compare" in capsys.readouterr().err and not bad.exists()
 
 
 # ---- what evaluate records ------------------------------------------------------------------------

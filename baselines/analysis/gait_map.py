@@ -16,10 +16,16 @@ tests/test_gait_map.py). ``settings.speed_source`` says which.
 For reference the map carries the speed schedule's switch speeds (the GaitTransition env's,
 :class:`~gait_env.core.planning.candidates.SpeedGaitSchedule`) and the least-CoT crossovers of
 the env's energy measure (the packaged ``configs/cot_schedule.yaml``).
+
+Each policy's own switching speeds (:func:`switching_speeds`) are read off its map: where the
+gait it runs most changes from one non-empty bin to the next (A to B), the speed at which B's
+share overtakes A's, linear between the two bins' centres; with the Froude number v^2 / (g L)
+(L the hip height, the model's home trunk height, as ``gait-env cot`` takes it).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -130,18 +136,49 @@ def switch_speed_markers(env_config: Mapping[str, Any]) -> dict[str, list[dict[s
     }
 
 
+def hip_height_m() -> float:
+    """L of the Froude number: the model's home trunk height (hips at trunk height), m."""
+    from gait_env.sim.robot import MiniCheetah
+
+    return MiniCheetah().nominal_height()
+
+
+def switching_speeds(
+    bins: Sequence[Mapping[str, Any]], most_run: Sequence[str | None], hip_height: float
+) -> list[dict[str, Any]]:
+    """A policy's switching speeds from its map (see the module docstring):
+    ``[{"from", "to", "speed_m_s", "froude"}]``, by increasing speed. Empty bins are skipped."""
+    from gait_env.studies.cost_of_transport import froude_number
+
+    full = [(b, g) for b, g in zip(bins, most_run, strict=True) if g is not None]
+    out = []
+    for (lo, a), (hi, b) in itertools.pairwise(full):
+        if a == b:
+            continue
+        c1, c2 = [(x["low_m_s"] + x["high_m_s"]) / 2 for x in (lo, hi)]
+        d1 = lo["shares"][b] - lo["shares"][a]  # < 0: A leads in the lower bin
+        d2 = hi["shares"][b] - hi["shares"][a]  # > 0: B leads in the upper one
+        speed = c1 + (c2 - c1) * (-d1) / (d2 - d1)
+        out.append(
+            {"from": a, "to": b, "speed_m_s": float(speed), "froude": float(froude_number(speed, hip_height))}
+        )
+    return out
+
+
 def gait_map(evaluation: Mapping[str, Any], bin_width_m_s: float = DEFAULT_BIN_WIDTH_M_S) -> dict[str, Any]:
     """The gait map of every policy of a GaitChoice ``evaluation`` (an ``evaluation.json`` dict),
     JSON-ready: ``settings`` (env id, episodes, bin edges, the speeds' source), ``gaits`` (the
     env's, in action order), ``markers`` (:func:`switch_speed_markers`) and per policy
     ``decisions``, ``bins`` ([{"low_m_s", "high_m_s", "decisions", "shares": {gait: share}}])
-    and ``most_run`` (per bin the gait of the largest share, None in an empty bin)."""
+    ``most_run`` (per bin the gait of the largest share, None in an empty bin) and
+    ``switching_speeds`` (:func:`switching_speeds`)."""
     points, source = decision_points(evaluation)
     gaits = choice_gaits(evaluation["env_config"]) or []
     every = np.concatenate([s for s, _ in points.values()] or [np.zeros(0)])
     if every.size == 0:
         raise UsageError("the evaluation holds no decisions")
     edges = bin_edges(every, bin_width_m_s)
+    hip_height = hip_height_m()
     policies = {}
     for label, (speeds, ran) in points.items():
         which = np.clip(np.searchsorted(edges, speeds, side="right") - 1, 0, len(edges) - 2)
@@ -160,6 +197,7 @@ def gait_map(evaluation: Mapping[str, Any], bin_width_m_s: float = DEFAULT_BIN_W
             )
             most.append(max(gaits, key=lambda g: shares[g]) if here.size else None)
         policies[label] = {"decisions": int(speeds.size), "bins": bins, "most_run": most}
+        policies[label]["switching_speeds"] = switching_speeds(bins, most, hip_height)
     return json_ready(
         {
             "settings": {
@@ -200,4 +238,11 @@ def markdown_table(result: Mapping[str, Any]) -> str:
         shown = ", ".join(f"{m['from']}->{m['to']} at {m['speed_m_s']:.2f}" for m in marks) or "none"
         lines.append(f"- {name}: {shown} m/s")
     lines.append(f"- commanded speeds: {result['settings']['speed_source']}")
+    lines += ["", "Switching speeds read off each map (where the most-run gait changes; m/s, Froude):", ""]
+    for label, entry in result["policies"].items():
+        shown = ", ".join(
+            f"{m['from']}->{m['to']} at {m['speed_m_s']:.2f} ({m['froude']:.2f})"
+            for m in entry["switching_speeds"]
+        )
+        lines.append(f"- {label}: {shown or 'no change'}")
     return "\n".join(lines) + "\n"
