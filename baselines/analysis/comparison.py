@@ -582,8 +582,9 @@ def compare(
     ``groups``: name -> the labels of one learner's training seeds (for the IQM);
     ``n_resamples``, ``seed``: of every bootstrap. Keys: ``settings``, ``policies``
     (:func:`policy_summary` per label), ``offline`` (None without oracle records), ``groups``
-    (name -> members, ``return_iqm`` and each member's mean return), ``argmin_iqm`` (argmin's
-    episodes as one row, for scale; None without groups or without argmin), ``switches``
+    (name -> members, ``return_iqm`` and each member's mean return), ``reference_iqm`` (the
+    reference's episodes as one row, for scale; None without groups; also ``argmin_iqm``, its key
+    before the reference could be chosen, when the reference is argmin), ``switches``
     (:func:`per_switch`), ``notes``.
     """
     policies = combined["policies"]
@@ -627,12 +628,15 @@ def compare(
             "return_iqm": stratified_bootstrap_iqm(matrix, n_resamples, seed),
             "member_mean_returns": {m: float(np.mean(matrix[i])) for i, m in enumerate(members)},
         }
-    # argmin's IQM over its own episodes (one row), for scale beside the groups'.
-    argmin_iqm = (
-        stratified_bootstrap_iqm(_returns(policies[ARGMIN]["episodes"])[None, :], n_resamples, seed)
-        if grouped and ARGMIN in policies
+    # The reference's IQM over its own episodes (one row), for scale beside the groups'.
+    reference_iqm = (
+        stratified_bootstrap_iqm(_returns(policies[reference]["episodes"])[None, :], n_resamples, seed)
+        if grouped
         else None
     )
+    by_reference = {"reference_iqm": reference_iqm}
+    if reference == ARGMIN:
+        by_reference["argmin_iqm"] = reference_iqm
     seeds = combined["seeds"]
     return json_ready(
         {
@@ -648,7 +652,7 @@ def compare(
             "policies": summaries,
             "offline": offline,
             "groups": grouped,
-            "argmin_iqm": argmin_iqm,
+            **by_reference,
             "switches": per_switch(policies, decisions, picks),
             "notes": list(combined.get("notes", [])),
         }
@@ -762,8 +766,9 @@ def markdown_report(comparison: dict[str, Any]) -> str:
     if comparison.get("groups"):
         lines += ["", "Across training seeds (IQM of the seed x episode return matrix):", ""]
         cells = [(name, g["return_iqm"]) for name, g in comparison["groups"].items()]
-        if comparison.get("argmin_iqm"):
-            cells.append((f"{ARGMIN} (reference)", comparison["argmin_iqm"]))
+        reference_iqm = comparison.get("reference_iqm", comparison.get("argmin_iqm"))
+        if reference_iqm:
+            cells.append((f"{comparison['settings'].get('reference', ARGMIN)} (reference)", reference_iqm))
         rows = [[name, str(c["seeds"]), _ci({"mean": c["iqm"], **c})] for name, c in cells]
         lines += _table(["learner", "seeds", "return IQM [95% CI]"], rows)
         lines += [
