@@ -40,7 +40,8 @@ def plot_gait_map(result: dict[str, Any], path: str | Path) -> Path:
             for m in marks:
                 ax.axvline(m["speed_m_s"], color="0.15", linestyle=style, linewidth=1.0)
         ax.set_ylim(0.0, 1.0)
-        ax.set_ylabel(f"{label}\nshare", fontsize=9)
+        # A model's label is ppo:NAME: its name alone, so that long names do not overlap.
+        ax.set_ylabel(f"{label.partition(':')[2] or label}\nshare", fontsize=8)
         ax.set_yticks([0.0, 0.5, 1.0])
     handles = [plt.Rectangle((0, 0), 1, 1, color=GAIT_COLORS.get(g)) for g in gaits]
     names = list(gaits)
