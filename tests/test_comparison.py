@@ -255,16 +255,16 @@ def test_compare_gives_everything_json_ready() -> None:
     combined = combine_evaluations([("a", baselines), ("b", learned)])
     result = compare(combined, {"model": ReadsPick()}, {"ppo": ["p0", "p1"]}, n_resamples=RESAMPLES)
     json.dumps(result, allow_nan=False)  # no nan: JSON-ready
-    keys = {"settings", "policies", "offline", "groups", "reference_iqm", "argmin_iqm", "switches", "notes"}
-    assert set(result) == keys
+    assert set(result) == {"settings", "policies", "offline", "groups", "reference_iqm", "switches", "notes"}
     assert result["policies"]["p0"]["difference_to_argmin"]["mean"] == pytest.approx(4.5)
     assert result["offline"]["choosers"]["model"]["best_share"] == 0.75
     assert result["groups"]["ppo"]["return_iqm"]["iqm"] == -97.5  # the middle two of -99, -98, -97, -95
-    assert result["argmin_iqm"]["iqm"] == -100.5 and result["argmin_iqm"]["seeds"] == 1  # for scale
-    assert result["reference_iqm"] == result["argmin_iqm"]
+    assert result["reference_iqm"]["iqm"] == -100.5 and result["reference_iqm"]["seeds"] == 1  # argmin's
+    # A comparison.json written before the reference could be chosen names the row argmin_iqm.
+    old = {k: v for k, v in result.items() if k != "reference_iqm"} | {"argmin_iqm": result["reference_iqm"]}
+    assert "| argmin (reference) | 1 |" in markdown_report(old)
     # Against another reference, its own episodes are the scale row (not argmin's).
     other = compare(combined, groups={"ppo": ["p0", "p1"]}, reference="p0", n_resamples=RESAMPLES)
-    assert "argmin_iqm" not in other
     p0 = np.array([e["return"] for e in combined["policies"]["p0"]["episodes"]])
     assert other["reference_iqm"]["iqm"] == pytest.approx(iqm(p0))
     assert "| p0 (reference) | 1 |" in markdown_report(other)

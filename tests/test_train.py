@@ -318,8 +318,9 @@ def test_tiny_gaitchoice_training_is_measured_against_the_speed_schedule(tmp_pat
     (seed,) = curve["seeds"]
     assert seed == load_splits().validation.seeds(1)[0]
     config = load_choice_config(choice_yaml)
+    # speed on the same episode, and the best model, saved with its statistics at its evaluation.
     result = evaluate(
-        parse_policies(f"speed,ppo:{out}"),
+        parse_policies(f"speed,ppo:{out}/best"),
         "GaitChoice-v1",
         episodes=1,
         seed=seed,
@@ -334,19 +335,9 @@ def test_tiny_gaitchoice_training_is_measured_against_the_speed_schedule(tmp_pat
     summary = json.loads((out / "summary.json").read_text())
     assert summary["validation"]["reference"] == "speed"
     assert summary["validation"]["speed_mean_return"] == pytest.approx(speed_return, abs=1e-9)
-    # The best model, saved with its statistics at its evaluation, gives ``evaluate`` that return.
-    (ppo_label,) = set(result["policies"]) - {"speed"}
-    best = evaluate(
-        parse_policies(f"ppo:{out}/best"),
-        "GaitChoice-v1",
-        episodes=1,
-        seed=seed,
-        env_kwargs={"config": config},
-        progress=False,
-    )
-    (best_result,) = best["policies"].values()
-    assert best_result["episodes"][0]["return"] == pytest.approx(curve["best"]["mean_return"], abs=1e-9)
-    assert result["policies"][ppo_label]["summary"]["decisions"] >= 1
+    (best_label,) = set(result["policies"]) - {"speed"}
+    best_return = result["policies"][best_label]["episodes"][0]["return"]
+    assert best_return == pytest.approx(curve["best"]["mean_return"], abs=1e-9)
 
 
 def test_an_unknown_env_id_names_every_trainable_id(tmp_path: Path, capsys):

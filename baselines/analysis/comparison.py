@@ -583,8 +583,8 @@ def compare(
     ``n_resamples``, ``seed``: of every bootstrap. Keys: ``settings``, ``policies``
     (:func:`policy_summary` per label), ``offline`` (None without oracle records), ``groups``
     (name -> members, ``return_iqm`` and each member's mean return), ``reference_iqm`` (the
-    reference's episodes as one row, for scale; None without groups; also ``argmin_iqm``, its key
-    before the reference could be chosen, when the reference is argmin), ``switches``
+    reference's episodes as one row, for scale; None without groups; files written before the
+    reference could be chosen call it ``argmin_iqm``), ``switches``
     (:func:`per_switch`), ``notes``.
     """
     policies = combined["policies"]
@@ -634,9 +634,6 @@ def compare(
         if grouped
         else None
     )
-    by_reference = {"reference_iqm": reference_iqm}
-    if reference == ARGMIN:
-        by_reference["argmin_iqm"] = reference_iqm
     seeds = combined["seeds"]
     return json_ready(
         {
@@ -652,7 +649,7 @@ def compare(
             "policies": summaries,
             "offline": offline,
             "groups": grouped,
-            **by_reference,
+            "reference_iqm": reference_iqm,
             "switches": per_switch(policies, decisions, picks),
             "notes": list(combined.get("notes", [])),
         }
