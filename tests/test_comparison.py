@@ -250,6 +250,20 @@ def test_combining_evaluations_checks_the_seeds_and_the_labels() -> None:
         )
 
 
+def test_combining_notes_differing_settings_apart_from_keys_one_file_lacks() -> None:
+    baselines, learned = _files_content()
+    baselines["env_config"] = {"controller": {"mpc": {"horizon": 10}, "reference": {"trim": 0.3}}}
+    learned["env_config"] = {"controller": {"mpc": {"horizon": 12}, "reference": {}}}
+    notes = combine_evaluations([("a", baselines), ("b", learned)])["notes"]
+    assert notes == [
+        "b's env settings differ from a's at: controller.mpc.horizon",
+        "settings only one of a and b records (a file written before the setting was moved into the YAML "
+        "has none; the golden episodes decide whether it changed): controller.reference.trim",
+    ]
+    learned["env_config"] = baselines["env_config"]
+    assert combine_evaluations([("a", baselines), ("b", learned)])["notes"] == []
+
+
 def test_compare_gives_everything_json_ready() -> None:
     baselines, learned = _files_content()
     combined = combine_evaluations([("a", baselines), ("b", learned)])

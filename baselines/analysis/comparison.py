@@ -130,9 +130,15 @@ def combine_evaluations(named: Sequence[tuple[str, dict[str, Any]]]) -> dict[str
                 f"the evaluations are not on the same seeds: {first_name} has {_describe_seeds(seeds)}, "
                 f"{name} has {_describe_seeds(other)}; compare runs of evaluate on the same seeds"
             )
-        differing = _differing_settings(first.get("env_config"), evaluation.get("env_config"))
+        differing, one_sided = _differing_settings(first.get("env_config"), evaluation.get("env_config"))
         if differing:
             notes.append(f"{name}'s env settings differ from {first_name}'s at: {', '.join(differing)}")
+        if one_sided:
+            notes.append(
+                f"settings only one of {first_name} and {name} records (a file written before the setting "
+                f"was moved into the YAML has none; the golden episodes decide whether it changed): "
+                f"{', '.join(one_sided)}"
+            )
         for label, entry in evaluation["policies"].items():
             episodes = _by_seed(entry.get("episodes", []), seeds, f"{name}: policy {label!r}")
             if label in policies:
@@ -170,17 +176,26 @@ def _by_seed(episodes: list[dict[str, Any]], seeds: list[int], what: str) -> lis
     return [by_seed[s] for s in seeds]
 
 
-def _differing_settings(a: Any, b: Any, prefix: str = "") -> list[str]:
-    """The dotted keys where two env_config dicts differ (missing on one side counts)."""
+def _differing_settings(a: Any, b: Any, prefix: str = "") -> tuple[list[str], list[str]]:
+    """The dotted keys where two env_config dicts differ: ``(values that differ, keys only one has)``.
+
+    A key only one side records is kept apart: an evaluation written before a constant moved into
+    the YAML has no such key, which says nothing about whether its value was the same.
+    """
     if a is None or b is None:
-        return []
+        return [], []
     if not (isinstance(a, dict) and isinstance(b, dict)):
-        return [prefix.rstrip(".")] if a != b else []
-    keys = [k for k in dict.fromkeys([*a, *b]) if k not in _SETTINGS_NOT_COMPARED]
-    out: list[str] = []
-    for key in keys:
-        out += _differing_settings(a.get(key, "missing"), b.get(key, "missing"), f"{prefix}{key}.")
-    return out
+        return ([prefix.rstrip(".")] if a != b else []), []
+    differing: list[str] = []
+    one_sided: list[str] = []
+    for key in (k for k in dict.fromkeys([*a, *b]) if k not in _SETTINGS_NOT_COMPARED):
+        if (key in a) != (key in b):
+            one_sided.append(f"{prefix}{key}")
+            continue
+        inner_differing, inner_one_sided = _differing_settings(a[key], b[key], f"{prefix}{key}.")
+        differing += inner_differing
+        one_sided += inner_one_sided
+    return differing, one_sided
 
 
 def _values(episodes: list[dict[str, Any]], key: str) -> np.ndarray:
