@@ -12,7 +12,8 @@ from fake_evaluations import episode as _episode
 from fake_evaluations import evaluation as _evaluation
 
 from baselines.analysis.choice_decisions import GAIT_KEPT, decisions_of
-from baselines.analysis.comparison import combine_evaluations, compare, markdown_report
+from baselines.analysis.comparison import combine_evaluations, compare
+from baselines.analysis.comparison_report import markdown_report
 from gait_env.cli import main
 
 RESAMPLES = 300

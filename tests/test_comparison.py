@@ -1,4 +1,5 @@
-"""``gait-env compare`` and :mod:`baselines.analysis.comparison`: known answers on synthetic evaluations.
+"""``gait-env compare`` and :mod:`baselines.analysis.comparison` (with its statistics, offline replay and
+report modules): known answers on synthetic evaluations.
 
 The statistics (a paired difference of exactly +1, the IQM of known matrices, a bootstrap CI that
 holds the true mean and shrinks with n), the agreement shares and regrets on a hand-made oracle
@@ -17,19 +18,10 @@ from typing import Any
 import numpy as np
 import pytest
 
-from baselines.analysis.comparison import (
-    bootstrap_mean,
-    combine_evaluations,
-    compare,
-    iqm,
-    markdown_report,
-    offline_agreement,
-    offline_picks,
-    per_switch,
-    policy_summary,
-    recorded_decisions,
-    stratified_bootstrap_iqm,
-)
+from baselines.analysis.bootstrap import bootstrap_mean, iqm, stratified_bootstrap_iqm
+from baselines.analysis.comparison import combine_evaluations, compare, per_switch, policy_summary
+from baselines.analysis.comparison_report import markdown_report
+from baselines.analysis.offline_decisions import offline_agreement, offline_picks, recorded_decisions
 from gait_env.cli import main
 from gait_env.errors import UsageError
 

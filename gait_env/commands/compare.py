@@ -144,7 +144,7 @@ def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str
     """label -> :class:`baselines.selection.policies.SB3Policy` for each model, checked against the spaces
     of a real env: the oracle's env id for a model as wide as the recorded observations, the
     Blind id for a narrower one (each env made once)."""
-    from baselines.analysis.comparison import find_oracle, recorded_decisions
+    from baselines.analysis.offline_decisions import find_oracle, recorded_decisions
     from baselines.selection.policies import COSTMODEL_ALGO, SB3Policy
 
     if not models:
@@ -190,14 +190,9 @@ def build_choosers(models: dict[str, Any], combined: dict[str, Any]) -> dict[str
 
 
 def run(args: argparse.Namespace) -> int:
-    from baselines.analysis.comparison import (
-        DEFAULT_RESAMPLES,
-        check_groups,
-        check_reference,
-        compare,
-        load_evaluations,
-        markdown_report,
-    )
+    from baselines.analysis.bootstrap import DEFAULT_RESAMPLES
+    from baselines.analysis.comparison import check_groups, check_reference, compare, load_evaluations
+    from baselines.analysis.comparison_report import markdown_report
 
     paths = [Path(p.strip()) for p in args.evaluations.split(",") if p.strip()]
     resamples = DEFAULT_RESAMPLES if args.resamples is None else args.resamples
