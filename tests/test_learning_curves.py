@@ -56,6 +56,22 @@ def test_seed_mean_band_and_time_to_argmin(tmp_path: Path):
     assert [r["first_at_argmin"]["decisions"] for r in summary["runs"]] == [2000, 2000]
 
 
+def test_runs_validated_at_other_decisions_are_not_averaged(tmp_path: Path):
+    import pytest
+
+    from gait_env.errors import UsageError
+
+    runs = [read_curve(fake_run(tmp_path, "s0", [-140, -130, -120], -125))]
+    other = fake_run(tmp_path, "s1", [-150, -126, -110], -125)
+    curve = json.loads((other / "validation.json").read_text())
+    curve["points"][1]["decisions"] = 1500  # validated every 1500 decisions, not 1000
+    (other / "validation.json").write_text(json.dumps(curve))
+    with pytest.raises(UsageError, match=r"learner 'ppo': .*s1 was validated at other decisions than .*s0"):
+        curve_summary({"ppo": [*runs, read_curve(other)]})
+    shorter = read_curve(fake_run(tmp_path, "s2", [-150, -126], -125))  # stopped early: the mean ends with it
+    assert curve_summary({"ppo": [*runs, shorter]})["ppo"]["decisions"] == [0, 1000]
+
+
 def test_oracle_line_needs_every_episode():
     evaluation = {"policies": {"oracle": {"episodes": [{"seed": SEEDS[0], "return": -100.0}]}}}
     assert oracle_mean(evaluation, SEEDS) is None

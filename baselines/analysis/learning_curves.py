@@ -71,7 +71,8 @@ def oracle_mean(evaluation: dict[str, Any], seeds: list[int]) -> float | None:
 def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Per learner: the seed-mean curve with its band, and per run the time to the reference's return.
 
-    Every run must have the same reference (a UsageError otherwise)."""
+    Every run must have the same reference, and a learner's runs their validation points at the same
+    decisions up to the shortest run's last (a UsageError otherwise)."""
     from gait_env.errors import UsageError
 
     refs = {reference_label(c) for curves in groups.values() for c in curves}
@@ -83,6 +84,15 @@ def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
         lengths = {len(c["points"]) for c in curves}
         n = min(lengths)
         decisions = [c["points"][i]["decisions"] for c in curves[:1] for i in range(n)]
+        for c in curves[
+            1:
+        ]:  # the seed mean pairs the runs' points by index: they must be at the same decisions
+            other = [c["points"][i]["decisions"] for i in range(n)]
+            if other != decisions:
+                raise UsageError(
+                    f"learner {name!r}: {c['dir']} was validated at other decisions than {curves[0]['dir']} "
+                    f"({other[:4]}... against {decisions[:4]}...): group runs of the same budget and interval"
+                )
         matrix = np.array([[c["points"][i]["mean_return"] for i in range(n)] for c in curves])  # (seeds, n)
         bands = [_band(matrix[:, i]) for i in range(n)]
         out[name] = {
