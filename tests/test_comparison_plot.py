@@ -6,23 +6,23 @@ from pathlib import Path
 
 import pytest
 
-from baselines.analysis.comparison_plot import plot_paired_differences, zoom_limits
+from baselines.analysis.comparison_plot import near_reference_limits, plot_paired_differences
 
 
 def _cell(mean: float, low: float | None, high: float | None) -> dict[str, float | None]:
     return {"mean": mean, "low": low, "high": high}
 
 
-def test_zoom_limits_hold_zero_and_the_near_policies_cis() -> None:
+def test_near_reference_limits_hold_zero_and_the_near_policies_cis() -> None:
     far = _cell(-120.0, -134.0, -108.0)
     near = [_cell(6.0, 5.0, 9.0), _cell(2.0, -1.0, 4.0), _cell(3.0, None, None)]
-    low, high = zoom_limits([far, *near])
+    low, high = near_reference_limits([far, *near])
     # the near CIs span [-1, 9]; padded by 8% of 10
     assert (low, high) == pytest.approx((-1.8, 9.8))
-    assert zoom_limits(near) is None  # every policy near: one panel
-    assert zoom_limits([]) is None
+    assert near_reference_limits(near) is None  # every policy near: one panel
+    assert near_reference_limits([]) is None
     # all near positive CIs still hold 0
-    assert zoom_limits([far, _cell(6.0, 5.0, 9.0)]) == pytest.approx((-0.72, 9.72))
+    assert near_reference_limits([far, _cell(6.0, 5.0, 9.0)]) == pytest.approx((-0.72, 9.72))
 
 
 def _comparison(cells: dict[str, dict[str, float | None]]) -> dict:

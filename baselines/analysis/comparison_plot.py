@@ -6,7 +6,7 @@ names another, left out; the oracle in), its mean paired return difference to th
 vertical line at 0: a bar wholly right of it is a policy that beats the reference on these
 episodes. Where some policies lie far from the reference (random and fixed, a hundred below
 argmin) and squeeze the rest onto the zero line, a second panel zooms on the near ones
-(:func:`zoom_limits`). Reads :func:`baselines.analysis.comparison.compare`'s dict (nan as None).
+(:func:`near_reference_limits`). Reads :func:`baselines.analysis.comparison.compare`'s dict (nan as None).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from gait_env.plots.plotting import plt, save_figure
 NEAR_SHARE = 0.2
 
 
-def zoom_limits(cells: list[dict[str, Any]]) -> tuple[float, float] | None:
+def near_reference_limits(cells: list[dict[str, Any]]) -> tuple[float, float] | None:
     """x-limits (return units) of a panel zoomed on the policies near the reference.
 
     ``cells``: each policy's ``difference_to_reference`` (``mean``, ``low``, ``high``; no CI: None).
@@ -55,12 +55,12 @@ def _draw(ax: Any, rows: list[tuple[str, dict[str, Any]]]) -> None:
 
 def plot_paired_differences(comparison: dict[str, Any], path: str | Path) -> Path:
     """Write the forest plot of the paired return differences to the reference to ``path`` (PNG):
-    one panel, or two (all policies; zoomed on those near the reference) where :func:`zoom_limits`
+    one panel, or two (all policies; zoomed on those near the reference) where :func:`near_reference_limits`
     finds some far away."""
     reference = comparison["settings"]["reference"]
     rows = [(label, p["difference_to_reference"]) for label, p in comparison["policies"].items()]
     rows = [(label, cell) for label, cell in rows if label != reference and cell["mean"] is not None]
-    limits = zoom_limits([cell for _, cell in rows])
+    limits = near_reference_limits([cell for _, cell in rows])
     panels = 1 if limits is None else 2
     fig, axes = plt.subplots(
         1, panels, figsize=(7.0 if panels == 1 else 11.0, 1.2 + 0.45 * max(len(rows), 1)), squeeze=False

@@ -84,9 +84,8 @@ def curve_summary(groups: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
         lengths = {len(c["points"]) for c in curves}
         n = min(lengths)
         decisions = [c["points"][i]["decisions"] for c in curves[:1] for i in range(n)]
-        for c in curves[
-            1:
-        ]:  # the seed mean pairs the runs' points by index: they must be at the same decisions
+        # The seed mean pairs the runs' points by index: they must be at the same decisions.
+        for c in curves[1:]:
             other = [c["points"][i]["decisions"] for i in range(n)]
             if other != decisions:
                 raise UsageError(
